@@ -1,0 +1,19 @@
+//! Numerics for `stride` that know nothing about legs.
+//!
+//! * [`scalar`]: the [`Real`] scalar abstraction (`f64` or a `num-dual` number over `f64`), so
+//!   that every routine can also propagate forward-mode sensitivities.
+//! * [`ode`]: Dormand–Prince 5(4) integration of fixed-size systems with dense output and exact,
+//!   sensitivity-aware event location.
+//! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
+//!
+//! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
+//! consistently); tolerances are absolute in that unit unless stated otherwise; all decisions
+//! (step control, root bracketing, convergence tests) are taken on real parts only.
+
+#![warn(missing_docs)]
+
+pub mod newton;
+pub mod ode;
+pub mod scalar;
+
+pub use scalar::{re, Real};

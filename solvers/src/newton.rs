@@ -1,0 +1,376 @@
+//! Newton iteration for fixed points `u = f(u)` of maps (e.g. Poincaré return maps), and the
+//! Floquet multipliers (eigenvalues of the map's Jacobian) that decide their stability.
+//!
+//! Everything is in plain `f64`; the map supplies its own Jacobian (typically computed with
+//! dual numbers through [`crate::ode::integrate`]). Norms are max-norms in the units of `u`.
+
+use nalgebra::{DMatrix, DVector, Schur};
+
+/// Settings of [`solve_fixed_point`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Convergence threshold on the max-norm of the applied update Δu (units of u). Default 1e-10.
+    pub step_tol: f64,
+    /// Maximum number of Newton updates. Default 30.
+    pub max_iterations: usize,
+    /// Maximum number of step halvings per update when `f` fails at the trial point or the
+    /// residual grows by more than 2× (and above 1e-6). Default 8.
+    pub max_halvings: usize,
+}
+
+impl Default for Settings {
+    /// step_tol 1e-10, 30 iterations, 8 halvings.
+    fn default() -> Self {
+        Self {
+            step_tol: 1e-10,
+            max_iterations: 30,
+            max_halvings: 8,
+        }
+    }
+}
+
+/// Termination status of [`solve_fixed_point`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// The last applied update was a full (undamped) Newton step with max-norm below `step_tol`.
+    Converged,
+    /// `max_iterations` updates did not converge.
+    MaxIterations,
+    /// `I − H` was singular, or the Newton step was not finite.
+    SingularJacobian,
+    /// `f` failed (or returned non-finite values or wrong dimensions) at the initial point, or at
+    /// every trial point of the last line search; carries the last error message.
+    ModelFailure(String),
+    /// The residual kept growing after all step halvings.
+    LineSearchFailed,
+}
+
+/// Record of one applied Newton update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iteration {
+    /// Max-norm of `f(u) − u` at the iterate *before* this update.
+    pub residual_norm: f64,
+    /// Max-norm of the applied (damped) update.
+    pub step_norm: f64,
+    /// Damping factor applied to the full Newton step (1, 1/2, 1/4, …).
+    pub damping: f64,
+}
+
+/// Result of [`solve_fixed_point`].
+#[derive(Debug, Clone)]
+pub struct FixedPoint {
+    /// Why the iteration stopped.
+    pub status: Status,
+    /// Returned iterate: the converged point, or the last good iterate on failure.
+    pub u: DVector<f64>,
+    /// Max-norm of `f(u) − u` at the returned `u` (`INFINITY` if `f` never succeeded).
+    pub residual: f64,
+    /// Number of applied updates (`history.len()`).
+    pub iterations: usize,
+    /// One entry per applied update.
+    pub history: Vec<Iteration>,
+    /// `H = ∂f/∂u` at the returned `u` (`None` if `f` never succeeded).
+    pub jacobian: Option<DMatrix<f64>>,
+}
+
+fn max_norm(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// A successful evaluation of the map: value, Jacobian and residual norm.
+struct Eval {
+    h: DMatrix<f64>,
+    r: DVector<f64>,
+    rn: f64,
+}
+
+fn evaluate<E: std::fmt::Display>(
+    f: &mut impl FnMut(&DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), E>,
+    u: &DVector<f64>,
+) -> Result<Eval, String> {
+    let (fu, h) = f(u).map_err(|e| e.to_string())?;
+    let n = u.len();
+    if fu.len() != n || h.nrows() != n || h.ncols() != n {
+        return Err(format!(
+            "map returned value of length {} and Jacobian {}x{} for input of length {n}",
+            fu.len(),
+            h.nrows(),
+            h.ncols()
+        ));
+    }
+    if fu.iter().any(|x| !x.is_finite()) {
+        return Err("map returned a non-finite value".to_string());
+    }
+    let r = fu - u;
+    let rn = max_norm(&r);
+    Ok(Eval { h, r, rn })
+}
+
+/// Solves `u = f(u)` by Newton's method, `Δu = (I − H)⁻¹ (f(u) − u)` with `H = ∂f/∂u`.
+///
+/// `f` returns `(f(u), H)`. Each update is halved (up to `max_halvings` times) while `f` fails at
+/// the trial point or the residual max-norm grows by more than 2× and exceeds 1e-6. Converged
+/// when an undamped update has max-norm below `step_tol` (a tiny *damped* step is not taken as
+/// convergence); `residual` and `jacobian` are then at
+/// the returned point. On any failure the last good iterate is returned. Never panics.
+pub fn solve_fixed_point<E: std::fmt::Display>(
+    mut f: impl FnMut(&DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), E>,
+    u0: DVector<f64>,
+    settings: &Settings,
+) -> FixedPoint {
+    let mut history = Vec::new();
+    let mut u = u0;
+    let mut cur = match evaluate(&mut f, &u) {
+        Ok(e) => e,
+        Err(msg) => {
+            return FixedPoint {
+                status: Status::ModelFailure(msg),
+                u,
+                residual: f64::INFINITY,
+                iterations: 0,
+                history,
+                jacobian: None,
+            }
+        }
+    };
+    let n = u.len();
+    let finish = |status, u, cur: Eval, history: Vec<Iteration>| FixedPoint {
+        status,
+        u,
+        residual: cur.rn,
+        iterations: history.len(),
+        history,
+        jacobian: Some(cur.h),
+    };
+
+    for _ in 0..settings.max_iterations {
+        let a = DMatrix::<f64>::identity(n, n) - &cur.h;
+        let step = match a.lu().solve(&cur.r) {
+            Some(s) if s.iter().all(|x| x.is_finite()) => s,
+            _ => return finish(Status::SingularJacobian, u, cur, history),
+        };
+        let full_norm = max_norm(&step);
+
+        let mut damping = 1.0;
+        let mut accepted = None;
+        let mut last_model_error = None;
+        for _ in 0..=settings.max_halvings {
+            let trial = &u + &step * damping;
+            match evaluate(&mut f, &trial) {
+                Ok(e) if !(e.rn > 2.0 * cur.rn && e.rn > 1e-6) => {
+                    accepted = Some((trial, e));
+                    break;
+                }
+                Ok(_) => last_model_error = None,
+                Err(msg) => last_model_error = Some(msg),
+            }
+            damping *= 0.5;
+        }
+        let Some((trial, next)) = accepted else {
+            let status = match last_model_error {
+                Some(msg) => Status::ModelFailure(msg),
+                None => Status::LineSearchFailed,
+            };
+            return finish(status, u, cur, history);
+        };
+
+        let step_norm = full_norm * damping;
+        history.push(Iteration {
+            residual_norm: cur.rn,
+            step_norm,
+            damping,
+        });
+        u = trial;
+        cur = next;
+        if damping == 1.0 && step_norm < settings.step_tol {
+            return finish(Status::Converged, u, cur, history);
+        }
+    }
+    finish(Status::MaxIterations, u, cur, history)
+}
+
+/// Eigenvalues `(re, im)` of the (monodromy / Poincaré-map) Jacobian `h`, sorted by decreasing
+/// modulus (conjugate pairs with positive imaginary part first).
+///
+/// Returns an empty vector if `h` is empty, not square, contains non-finite entries, or the
+/// Schur iteration does not converge.
+pub fn floquet_multipliers(h: &DMatrix<f64>) -> Vec<(f64, f64)> {
+    let n = h.nrows();
+    if n == 0 || h.ncols() != n || h.iter().any(|x| !x.is_finite()) {
+        return Vec::new();
+    }
+    let Some(schur) = Schur::try_new(h.clone(), f64::EPSILON, 1000 * n) else {
+        return Vec::new();
+    };
+    let mut eig: Vec<(f64, f64)> = schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| (z.re, z.im))
+        .collect();
+    eig.sort_by(|a, b| {
+        b.0.hypot(b.1)
+            .total_cmp(&a.0.hypot(a.1))
+            .then(b.1.total_cmp(&a.1))
+    });
+    eig
+}
+
+/// Largest eigenvalue modulus of `h` (dimensionless; a fixed point of a map is asymptotically
+/// stable when this is < 1). `0` for an empty matrix, `NaN` when the eigenvalues cannot be
+/// computed (see [`floquet_multipliers`]).
+pub fn spectral_radius(h: &DMatrix<f64>) -> f64 {
+    if h.nrows() == 0 && h.ncols() == 0 {
+        return 0.0;
+    }
+    floquet_multipliers(h)
+        .first()
+        .map_or(f64::NAN, |(re, im)| re.hypot(*im))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{dmatrix, dvector};
+
+    /// A nonlinear 2-D map with fixed point (1, 2) and its exact Jacobian.
+    fn map(u: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let (a, b) = (u[0] - 1.0, u[1] - 2.0);
+        let f = dvector![
+            1.0 + 0.5 * a + b * b + 0.3 * a * b,
+            2.0 + 0.3 * b - 0.2 * a * a + 0.1 * a * b
+        ];
+        let h = dmatrix![
+            0.5 + 0.3 * b, 2.0 * b + 0.3 * a;
+            -0.4 * a + 0.1 * b, 0.3 + 0.1 * a
+        ];
+        Ok((f, h))
+    }
+
+    #[test]
+    fn converges_quadratically() {
+        let r = solve_fixed_point(map, dvector![1.4, 1.7], &Settings::default());
+        assert_eq!(r.status, Status::Converged);
+        assert!(
+            (r.u[0] - 1.0).abs() < 1e-13 && (r.u[1] - 2.0).abs() < 1e-13,
+            "{}",
+            r.u
+        );
+        assert!(r.residual < 1e-13);
+        assert_eq!(r.iterations, r.history.len());
+        assert!(r.iterations >= 3 && r.iterations <= 7, "{:?}", r.history);
+        assert!(r.history.iter().all(|it| it.damping == 1.0));
+        // Quadratic convergence: s_{k+1} ≤ C s_k² while the steps are above round-off.
+        for w in r.history.windows(2) {
+            let (s0, s1) = (w[0].step_norm, w[1].step_norm);
+            if s0 > 1e-7 {
+                assert!(s1 <= 5.0 * s0 * s0, "not quadratic: {s0:e} -> {s1:e}");
+            }
+        }
+        // The Jacobian is reported at the returned point.
+        let h = r.jacobian.unwrap();
+        assert!((h - dmatrix![0.5, 0.0; 0.0, 0.3]).amax() < 1e-12);
+    }
+
+    #[test]
+    fn singular_jacobian_is_reported() {
+        // f(u) = u + c has no fixed point; I − H = 0.
+        let f = |u: &DVector<f64>| -> Result<_, String> {
+            Ok((u + dvector![1.0, -1.0], DMatrix::identity(2, 2)))
+        };
+        let r = solve_fixed_point(f, dvector![0.0, 0.0], &Settings::default());
+        assert_eq!(r.status, Status::SingularJacobian);
+        assert_eq!(r.u, dvector![0.0, 0.0]);
+        assert_eq!(r.residual, 1.0);
+        assert_eq!(r.iterations, 0);
+        // Non-finite Jacobian.
+        let f = |u: &DVector<f64>| -> Result<_, String> { Ok((u * 0.5, dmatrix![f64::NAN])) };
+        let r = solve_fixed_point(f, dvector![1.0], &Settings::default());
+        assert_eq!(r.status, Status::SingularJacobian);
+    }
+
+    #[test]
+    fn model_failure_is_reported() {
+        let f = |_: &DVector<f64>| -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            Err("singular mass matrix".to_string())
+        };
+        let r = solve_fixed_point(f, dvector![0.0], &Settings::default());
+        assert_eq!(
+            r.status,
+            Status::ModelFailure("singular mass matrix".into())
+        );
+        assert!(r.jacobian.is_none());
+        assert_eq!(r.residual, f64::INFINITY);
+
+        // Fixed point 0.5, but the map fails beyond 0.3: steps are halved until no halving
+        // helps any more; the last good iterate is returned.
+        let f = |u: &DVector<f64>| -> Result<_, String> {
+            if u[0] > 0.3 {
+                Err(format!("no ground contact at {}", u[0]))
+            } else {
+                Ok((u * 0.5 + dvector![0.25], dmatrix![0.5]))
+            }
+        };
+        let r = solve_fixed_point(f, dvector![0.0], &Settings::default());
+        assert!(matches!(r.status, Status::ModelFailure(ref m) if m.contains("no ground")));
+        assert!(r.u[0] <= 0.3 && r.u[0] > 0.29, "{}", r.u);
+        assert!((r.residual - (0.25 - 0.5 * r.u[0])).abs() < 1e-15);
+        assert!(r.history.iter().any(|it| it.damping < 1.0));
+
+        // Wrong dimensions are a model failure too.
+        let f = |_: &DVector<f64>| -> Result<_, String> { Ok((dvector![1.0], dmatrix![0.0])) };
+        let r = solve_fixed_point(f, dvector![0.0, 0.0], &Settings::default());
+        assert!(matches!(r.status, Status::ModelFailure(_)));
+    }
+
+    #[test]
+    fn line_search_failure_and_iteration_limit() {
+        // Wrong Jacobian (1.25 instead of 0.5) overshoots; without halvings the residual
+        // triples and the step is refused.
+        let f = |u: &DVector<f64>| -> Result<_, String> { Ok((u * 0.5, dmatrix![1.25])) };
+        let s = Settings {
+            max_halvings: 0,
+            ..Settings::default()
+        };
+        let r = solve_fixed_point(f, dvector![1.0], &s);
+        assert_eq!(r.status, Status::LineSearchFailed);
+        assert_eq!(r.u, dvector![1.0]);
+        assert_eq!(r.residual, 0.5);
+        let s = Settings {
+            max_iterations: 1,
+            ..Settings::default()
+        };
+        let r = solve_fixed_point(map, dvector![1.4, 1.7], &s);
+        assert_eq!(r.status, Status::MaxIterations);
+        assert_eq!(r.iterations, 1);
+    }
+
+    #[test]
+    fn multipliers_sorted_by_modulus() {
+        // Block diagonal: 0.9, and a rotation-scaling with eigenvalues 0.5·e^{±i·0.7}.
+        let (c, s) = (0.5 * 0.7f64.cos(), 0.5 * 0.7f64.sin());
+        let h = dmatrix![
+            c, -s, 0.0;
+            s, c, 0.0;
+            0.0, 0.0, 0.9
+        ];
+        let m = floquet_multipliers(&h);
+        assert_eq!(m.len(), 3);
+        assert!((m[0].0 - 0.9).abs() < 1e-14 && m[0].1.abs() < 1e-14);
+        assert!(
+            (m[1].0 - c).abs() < 1e-14 && (m[1].1 - s).abs() < 1e-14,
+            "{m:?}"
+        );
+        assert!(
+            (m[2].0 - c).abs() < 1e-14 && (m[2].1 + s).abs() < 1e-14,
+            "{m:?}"
+        );
+        assert!((spectral_radius(&h) - 0.9).abs() < 1e-14);
+        let h = dmatrix![2.0, 1.0; 0.0, -3.0];
+        assert_eq!(floquet_multipliers(&h)[0], (-3.0, 0.0));
+        assert!((spectral_radius(&h) - 3.0).abs() < 1e-14);
+        // Degenerate inputs do not panic.
+        assert!(floquet_multipliers(&DMatrix::zeros(2, 3)).is_empty());
+        assert!(spectral_radius(&dmatrix![f64::NAN]).is_nan());
+        assert_eq!(spectral_radius(&DMatrix::zeros(0, 0)), 0.0);
+    }
+}

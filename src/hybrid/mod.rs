@@ -1,0 +1,39 @@
+//! Hybrid (contact-set) simulation of the flat-foot walker and the return-map abstraction used
+//! by the Newton–Poincaré engine.
+
+pub mod contact;
+pub mod dynamics;
+pub mod simulate;
+pub mod step_map;
+
+use nalgebra::{Const, DMatrix, DVector, U1};
+use num_dual::DualSVec64;
+use stride_solvers::Real;
+
+/// A Poincaré return map on `D` independent states, generic over the scalar so that its
+/// Jacobian comes from dual numbers propagated through the integrator and the events.
+pub trait ReturnMap<const D: usize> {
+    /// Why the map could not be evaluated (fall, running, …).
+    type Failure: std::fmt::Display;
+    /// `u ↦ f(u)`.
+    fn apply<S: Real>(&self, u: [S; D]) -> Result<[S; D], Self::Failure>;
+}
+
+/// `f(u)` and its Jacobian `H = ∂f/∂u` by forward-mode AD with `D` directions.
+pub fn value_and_jacobian<M: ReturnMap<D>, const D: usize>(
+    map: &M,
+    u: &DVector<f64>,
+) -> Result<(DVector<f64>, DMatrix<f64>), M::Failure> {
+    let seeded: [DualSVec64<D>; D] =
+        std::array::from_fn(|i| DualSVec64::<D>::from_re(u[i]).derivative(i));
+    let out = map.apply(seeded)?;
+    let value = DVector::from_iterator(D, out.iter().map(|x| x.re));
+    let mut jac = DMatrix::zeros(D, D);
+    for (r, x) in out.iter().enumerate() {
+        let d = x.eps.unwrap_generic(Const::<D>, U1);
+        for c in 0..D {
+            jac[(r, c)] = d[c];
+        }
+    }
+    Ok((value, jac))
+}

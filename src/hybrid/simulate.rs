@@ -1,0 +1,564 @@
+//! Exact event-driven simulation of the flat-foot walker over one step.
+//!
+//! Between events the state `x = (q, q̇, W)` (with `W` the accumulated active work, Eq. 3.20)
+//! is integrated by Dormand–Prince 5(4) in a fixed *mode*: contact set, ankle-spring branch of
+//! each leg, swing-leg passing flag, armed touchdown points and the sign of the hip power. The
+//! right-hand side is smooth within a mode; every discontinuity is an event located on the dense
+//! output to solver tolerance and refined in dual arithmetic, so event-time sensitivities are
+//! exact. Events:
+//!
+//! * **lift-off**: the normal force at an active point falls to zero;
+//! * **touchdown**: an armed inactive point reaches the ground moving down → plastic impact;
+//! * **ankle switch**: `θi − θfi` changes sign (Eq. 3.1);
+//! * **passing** / **arming** (the swing-foot scuffing rule, assumption (b) of Section 3.1): a
+//!   foot that has left the ground entirely is *disarmed*; its points may land only after its
+//!   leg has passed the stance leg (`θ_swing − θ_stance` rising through zero) **and** the point
+//!   has been above the ground since that moment (armed at passing if above ground, otherwise
+//!   when it next rises through the ground). Points of a foot that still touches the ground are
+//!   always armed (heel re-strike, foot strike).
+//! * **hip-power zero**: `θ̇_swing − θ̇_stance` changes sign, keeping `|τ_hip (θ̇2 − θ̇1)|` smooth;
+//! * **fall**: a leg with ground contact passes ±`fall_angle` (60° by default).
+//!
+//! Running (the vertical ground force vanishing, i.e. no contact left) is a failure too.
+
+use super::contact::{ContactPoint, ContactSet, PostureName};
+use super::dynamics::{consistent_contacts, evaluate, impact, point_index, ContactError};
+use crate::mechanics::Kinematics;
+use crate::models::flat_foot::{Actuation, AnkleBranch, Geometry, Leg, NQ, THETA, THETA_F};
+use serde::Serialize;
+use stride_solvers::ode::{self, Direction, OdeSystem};
+use stride_solvers::{re, Real};
+
+/// State dimension: `q` (6), `q̇` (6), active work `W` [J].
+pub const NX: usize = 2 * NQ + 1;
+/// Index of the active-work component.
+pub const WORK: usize = 2 * NQ;
+
+/// A walker ready to simulate: geometry, actuation (possibly dual-valued) and the fall angle.
+#[derive(Clone, Debug)]
+pub struct Walker<S> {
+    /// Masses and lengths.
+    pub geometry: Geometry,
+    /// Springs, damper, hip torque.
+    pub actuation: Actuation<S>,
+    /// Stance-leg angle [rad] beyond which the walker has fallen (Section 3.4: 60°).
+    pub fall_angle: f64,
+}
+
+/// Discrete part of the hybrid state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode {
+    /// Active contact points.
+    pub contacts: ContactSet,
+    /// Ankle-spring branch of legs 1 and 2.
+    pub branches: [AnkleBranch; 2],
+    /// The swing leg has passed the stance leg since its foot left the ground.
+    pub passed: bool,
+    /// Whether each contact point may land.
+    pub armed: [bool; 4],
+    /// Sign of the hip power `τ_hip (θ̇_swing − θ̇_stance)` (±1), valid in single support.
+    pub power_sign: f64,
+}
+
+/// Full hybrid state.
+#[derive(Clone, Copy, Debug)]
+pub struct HybridState<S> {
+    /// Time [s].
+    pub t: S,
+    /// `(q, q̇, W)`.
+    pub x: [S; NX],
+    /// Discrete mode.
+    pub mode: Mode,
+}
+
+impl<S: Real> HybridState<S> {
+    /// Generalized coordinates.
+    pub fn q(&self) -> [S; NQ] {
+        std::array::from_fn(|i| self.x[i])
+    }
+    /// Generalized velocities.
+    pub fn qdot(&self) -> [S; NQ] {
+        std::array::from_fn(|i| self.x[NQ + i])
+    }
+}
+
+/// What happened at an event.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", content = "point", rename_all = "snake_case")]
+pub enum EventKind {
+    /// Normal force at the point reached zero.
+    LiftOff(&'static str),
+    /// The point landed (plastic impact).
+    Touchdown(&'static str),
+    /// The point was armed for touchdown (scuffing rule).
+    Armed(&'static str),
+    /// The swing leg passed the stance leg.
+    Passing,
+    /// Ankle spring of leg 1 / 2 changed branch (Eq. 3.1).
+    AnkleSwitch(u8),
+    /// Hip power changed sign.
+    HipPowerZero,
+}
+
+/// Log entry of one event.
+#[derive(Clone, Debug, Serialize)]
+pub struct EventRecord {
+    /// Time [s].
+    pub t: f64,
+    /// The event.
+    pub event: EventKind,
+    /// Impact name (touchdowns only), e.g. `DIP:L1F:L2HS`.
+    pub impact: Option<PostureName>,
+    /// Posture after the event, e.g. `SSP:L1F:L2S`.
+    pub posture: PostureName,
+    /// Normal impulses [N·s] at heel1, toe1, heel2, toe2 (touchdowns only).
+    pub impulses: Option<[f64; 4]>,
+    /// Kinetic energy lost [J] (touchdowns only).
+    pub energy_loss: Option<f64>,
+}
+
+/// Why a simulation stopped early.
+#[derive(Clone, Debug, thiserror::Error, Serialize)]
+#[serde(tag = "failure", rename_all = "snake_case")]
+pub enum Failure {
+    /// A leg in contact passed the fall angle.
+    #[error("fall at t = {t:.4} s (leg {leg} beyond the fall angle) in {posture}")]
+    Fall {
+        /// Time [s].
+        t: f64,
+        /// Physical leg number.
+        leg: u8,
+        /// Posture at the fall.
+        posture: String,
+    },
+    /// No contact left: the walker would run.
+    #[error("running at t = {t:.4} s (total vertical ground force reached zero) after {posture}")]
+    Running {
+        /// Time [s].
+        t: f64,
+        /// Last posture with contact.
+        posture: String,
+    },
+    /// No consistent contact set or a singular contact problem.
+    #[error("contact failure at t = {t:.4} s in {posture}: {message}")]
+    Contact {
+        /// Time [s].
+        t: f64,
+        /// Posture.
+        posture: String,
+        /// Details.
+        message: String,
+    },
+    /// The integrator failed.
+    #[error("integration failure at t = {t:.4} s in {posture}: {message}")]
+    Integration {
+        /// Time [s].
+        t: f64,
+        /// Posture.
+        posture: String,
+        /// Details.
+        message: String,
+    },
+    /// The step did not end within the time or event budget.
+    #[error("no foot-strike within {t:.2} s / {events} events (last posture {posture})")]
+    NoSection {
+        /// Time reached [s].
+        t: f64,
+        /// Events processed.
+        events: usize,
+        /// Last posture.
+        posture: String,
+    },
+}
+
+/// Limits and tolerances of a simulation.
+#[derive(Clone, Debug)]
+pub struct SimSettings {
+    /// Integrator settings.
+    pub ode: ode::Settings,
+    /// Longest step [s] before giving up.
+    pub max_step_time: f64,
+    /// Most events per step before giving up.
+    pub max_events: usize,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            ode: ode::Settings::default(),
+            max_step_time: 10.0,
+            max_events: 200,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Guard {
+    LiftOff(ContactPoint),
+    Touchdown(ContactPoint),
+    Arm(ContactPoint),
+    Passing(Leg),
+    AnkleSwitch(Leg),
+    Fall(Leg),
+    PowerZero(Leg),
+}
+
+/// The ODE of one mode together with its guards.
+struct Phase<'a, S> {
+    walker: &'a Walker<S>,
+    mode: Mode,
+    guards: Vec<(Guard, Direction)>,
+}
+
+impl<'a, S: Real> Phase<'a, S> {
+    fn new(walker: &'a Walker<S>, mode: Mode) -> Self {
+        let mut guards = Vec::with_capacity(16);
+        let c = mode.contacts;
+        let swing = c.swing_leg();
+        for p in ContactPoint::all() {
+            if c.contains(p) {
+                guards.push((Guard::LiftOff(p), Direction::Falling));
+            } else if mode.armed[p.index()] {
+                guards.push((Guard::Touchdown(p), Direction::Falling));
+            } else if mode.passed && swing == Some(p.leg()) {
+                guards.push((Guard::Arm(p), Direction::Rising));
+            }
+        }
+        if let Some(leg) = swing {
+            if !mode.passed {
+                guards.push((Guard::Passing(leg), Direction::Rising));
+            }
+            guards.push((Guard::PowerZero(leg), Direction::Either));
+        }
+        for leg in [Leg::One, Leg::Two] {
+            let dir = match mode.branches[leg.index()] {
+                AnkleBranch::Front => Direction::Falling,
+                AnkleBranch::Back => Direction::Rising,
+            };
+            guards.push((Guard::AnkleSwitch(leg), dir));
+            if c.touches(leg) {
+                guards.push((Guard::Fall(leg), Direction::Falling));
+            }
+        }
+        Self {
+            walker,
+            mode,
+            guards,
+        }
+    }
+}
+
+fn split<S: Real>(y: &[S; NX]) -> ([S; NQ], [S; NQ]) {
+    (
+        std::array::from_fn(|i| y[i]),
+        std::array::from_fn(|i| y[NQ + i]),
+    )
+}
+
+impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
+    type Error = ContactError;
+
+    fn rhs(&mut self, _t: S, y: &[S; NX]) -> Result<[S; NX], ContactError> {
+        let (q, qd) = split(y);
+        let w = self.walker;
+        let ev = evaluate(
+            &w.geometry,
+            &w.actuation,
+            &q,
+            &qd,
+            self.mode.contacts,
+            self.mode.branches,
+        )?;
+        let mut dx = [S::from(0.0); NX];
+        dx[..NQ].copy_from_slice(&qd);
+        dx[NQ..2 * NQ].copy_from_slice(&ev.qddot);
+        if let Some(sw) = self.mode.contacts.swing_leg() {
+            let rel = qd[THETA + sw.index()] - qd[THETA + sw.other().index()];
+            dx[WORK] = w.actuation.tau_hip * rel * self.mode.power_sign;
+        }
+        Ok(dx)
+    }
+
+    fn event_count(&self) -> usize {
+        self.guards.len()
+    }
+
+    fn events(&mut self, _t: S, y: &[S; NX], out: &mut [S]) -> Result<(), ContactError> {
+        let (q, qd) = split(y);
+        let w = self.walker;
+        let needs_forces = self
+            .guards
+            .iter()
+            .any(|(g, _)| matches!(g, Guard::LiftOff(_)));
+        let normal = if needs_forces {
+            evaluate(
+                &w.geometry,
+                &w.actuation,
+                &q,
+                &qd,
+                self.mode.contacts,
+                self.mode.branches,
+            )?
+            .normal
+        } else {
+            [S::from(0.0); 4]
+        };
+        let pts = w.geometry.points(&q);
+        for (o, (g, _)) in out.iter_mut().zip(&self.guards) {
+            *o = match *g {
+                Guard::LiftOff(p) => normal[p.index()],
+                Guard::Touchdown(p) | Guard::Arm(p) => pts[point_index(p)][1],
+                Guard::Passing(l) => q[THETA + l.index()] - q[THETA + l.other().index()],
+                Guard::AnkleSwitch(l) => q[THETA + l.index()] - q[THETA_F + l.index()],
+                Guard::Fall(l) => {
+                    let t = q[THETA + l.index()];
+                    S::from(w.fall_angle * w.fall_angle) - t * t
+                }
+                Guard::PowerZero(l) => qd[THETA + l.index()] - qd[THETA + l.other().index()],
+            };
+        }
+        Ok(())
+    }
+
+    fn direction(&self, index: usize) -> Direction {
+        self.guards[index].1
+    }
+}
+
+/// Mode bookkeeping after the contact set changed from `old` to `new` at state `q`.
+fn update_mode<S: Real>(
+    geo: &Geometry,
+    mode: &mut Mode,
+    new: ContactSet,
+    q: &[S; NQ],
+    qd: &[S; NQ],
+) {
+    let old = mode.contacts;
+    mode.contacts = new;
+    for leg in [Leg::One, Leg::Two] {
+        let (h, t) = (ContactPoint::heel(leg), ContactPoint::toe(leg));
+        if new.touches(leg) {
+            mode.armed[h.index()] = true;
+            mode.armed[t.index()] = true;
+        } else if old.touches(leg) {
+            // The foot just left the ground: disarm until it has passed the stance leg.
+            mode.armed[h.index()] = false;
+            mode.armed[t.index()] = false;
+            mode.passed = false;
+        }
+    }
+    if let Some(sw) = new.swing_leg() {
+        let rel = re(qd[THETA + sw.index()]) - re(qd[THETA + sw.other().index()]);
+        mode.power_sign = if rel >= 0.0 { 1.0 } else { -1.0 };
+        if mode.passed {
+            let pts = geo.points(q);
+            for p in [ContactPoint::heel(sw), ContactPoint::toe(sw)] {
+                if re(pts[point_index(p)][1]) > 0.0 {
+                    mode.armed[p.index()] = true;
+                }
+            }
+        }
+    }
+}
+
+/// Initial mode for a state: ankle branches from the deflections, all points of feet on the
+/// ground armed, swing feet (if any) not yet passed.
+pub fn initial_mode<S: Real>(
+    geo: &Geometry,
+    contacts: ContactSet,
+    q: &[S; NQ],
+    qd: &[S; NQ],
+) -> Mode {
+    let branches = [0, 1].map(|i| AnkleBranch::of(re(q[THETA + i]) - re(q[THETA_F + i])));
+    let mut mode = Mode {
+        contacts: ContactSet::default(),
+        branches,
+        passed: false,
+        armed: [false; 4],
+        power_sign: 1.0,
+    };
+    // Start from "all feet touching" so that feet in the air count as just lifted.
+    mode.contacts = ContactSet(0b1111);
+    update_mode(geo, &mut mode, contacts, q, qd);
+    mode
+}
+
+/// Result of simulating one step up to the Poincaré section.
+#[derive(Clone, Debug)]
+pub struct StepRun<S> {
+    /// State right after the foot-strike that ends the step (before relabelling).
+    pub end: HybridState<S>,
+    /// Every event of the step, in order.
+    pub events: Vec<EventRecord>,
+}
+
+/// Observer of accepted integration segments: `(segment, mode)`.
+pub type SegmentObserver<'o, S> = &'o mut dyn FnMut(&ode::Segment<S, NX>, &Mode);
+
+/// Simulates from `start` until the foot of `stance.other()` strikes flat: the Poincaré section
+/// (right after foot-strike). `stance` is the step frame's leg 1, used for posture names.
+pub fn run_step<S: Real>(
+    walker: &Walker<S>,
+    start: HybridState<S>,
+    stance: Leg,
+    settings: &SimSettings,
+    mut observer: Option<SegmentObserver<'_, S>>,
+) -> Result<StepRun<S>, Failure> {
+    let geo = &walker.geometry;
+    let striker_leg = stance.other();
+    let mut state = start;
+    let mut events = Vec::new();
+    let t_start = re(start.t);
+    let name = |m: &Mode| m.contacts.posture_name(stance).0;
+    for _ in 0..settings.max_events {
+        let mut phase = Phase::new(walker, state.mode);
+        let t_end = t_start + settings.max_step_time;
+        let mut wrapped;
+        let obs: Option<&mut dyn FnMut(&ode::Segment<S, NX>)> = match observer.as_mut() {
+            Some(o) => {
+                let mode = state.mode;
+                wrapped = move |seg: &ode::Segment<S, NX>| o(seg, &mode);
+                Some(&mut wrapped)
+            }
+            None => None,
+        };
+        let out = ode::integrate(&mut phase, state.t, state.x, t_end, &settings.ode, obs).map_err(
+            |e| Failure::Integration {
+                t: re(state.t),
+                posture: name(&state.mode),
+                message: e.to_string(),
+            },
+        )?;
+        let index = match out.stop {
+            ode::Stop::EndTime => {
+                return Err(Failure::NoSection {
+                    t: re(out.t) - t_start,
+                    events: events.len(),
+                    posture: name(&state.mode),
+                })
+            }
+            ode::Stop::Event { index } => index,
+        };
+        state.t = out.t;
+        state.x = out.y;
+        let (q, qd) = split(&state.x);
+        let t = re(state.t);
+        let contact_failure = |e: ContactError, m: &Mode| Failure::Contact {
+            t,
+            posture: name(m),
+            message: e.to_string(),
+        };
+        let mut record = |event, impact, mode: &Mode, imp: Option<([f64; 4], f64)>| {
+            if std::env::var("STRIDE_TRACE").is_ok() {
+                eprintln!(
+                    "{t:.5} {event:?} {impact:?} -> {}",
+                    mode.contacts.posture_name(stance)
+                );
+            }
+            events.push(EventRecord {
+                t,
+                event,
+                impact,
+                posture: mode.contacts.posture_name(stance),
+                impulses: imp.map(|x| x.0),
+                energy_loss: imp.map(|x| x.1),
+            })
+        };
+        match phase.guards[index].0 {
+            Guard::LiftOff(p) => {
+                let (set, _) = consistent_contacts(
+                    geo,
+                    &walker.actuation,
+                    &q,
+                    &qd,
+                    state.mode.contacts.without(p),
+                    state.mode.branches,
+                )
+                .map_err(|e| contact_failure(e, &state.mode))?;
+                if set.is_empty() {
+                    return Err(Failure::Running {
+                        t,
+                        posture: name(&state.mode),
+                    });
+                }
+                update_mode(geo, &mut state.mode, set, &q, &qd);
+                record(EventKind::LiftOff(p.name()), None, &state.mode, None);
+            }
+            Guard::Touchdown(p) => {
+                let imp = impact(geo, &q, &qd, state.mode.contacts, p)
+                    .map_err(|e| contact_failure(e, &state.mode))?;
+                let impact_name = imp.contacts.impact_name(p.leg(), stance);
+                let (set, _) = consistent_contacts(
+                    geo,
+                    &walker.actuation,
+                    &q,
+                    &imp.qdot,
+                    imp.contacts,
+                    state.mode.branches,
+                )
+                .map_err(|e| contact_failure(e, &state.mode))?;
+                if set.is_empty() {
+                    return Err(Failure::Running {
+                        t,
+                        posture: name(&state.mode),
+                    });
+                }
+                state.x[NQ..2 * NQ].copy_from_slice(&imp.qdot);
+                update_mode(geo, &mut state.mode, set, &q, &imp.qdot);
+                let impulses = imp.normal_impulse.map(re);
+                record(
+                    EventKind::Touchdown(p.name()),
+                    Some(impact_name),
+                    &state.mode,
+                    Some((impulses, imp.energy_loss)),
+                );
+                let struck_flat = imp.contacts.foot(striker_leg)
+                    == super::contact::FootStatus::Flat
+                    && p.leg() == striker_leg;
+                if struck_flat {
+                    return Ok(StepRun { end: state, events });
+                }
+            }
+            Guard::Arm(p) => {
+                state.mode.armed[p.index()] = true;
+                record(EventKind::Armed(p.name()), None, &state.mode, None);
+            }
+            Guard::Passing(leg) => {
+                state.mode.passed = true;
+                let contacts = state.mode.contacts;
+                update_mode(geo, &mut state.mode, contacts, &q, &qd);
+                let _ = leg;
+                record(EventKind::Passing, None, &state.mode, None);
+            }
+            Guard::AnkleSwitch(leg) => {
+                let b = &mut state.mode.branches[leg.index()];
+                *b = match *b {
+                    AnkleBranch::Front => AnkleBranch::Back,
+                    AnkleBranch::Back => AnkleBranch::Front,
+                };
+                record(
+                    EventKind::AnkleSwitch(leg.index() as u8 + 1),
+                    None,
+                    &state.mode,
+                    None,
+                );
+            }
+            Guard::Fall(leg) => {
+                return Err(Failure::Fall {
+                    t,
+                    leg: leg.index() as u8 + 1,
+                    posture: name(&state.mode),
+                })
+            }
+            Guard::PowerZero(_) => {
+                state.mode.power_sign = -state.mode.power_sign;
+                record(EventKind::HipPowerZero, None, &state.mode, None);
+            }
+        }
+    }
+    Err(Failure::NoSection {
+        t: re(state.t) - t_start,
+        events: events.len(),
+        posture: name(&state.mode),
+    })
+}

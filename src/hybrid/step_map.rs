@@ -1,0 +1,217 @@
+//! The step (stride) map of the flat-foot walker and its Poincaré section (Section 3.4.1).
+//!
+//! The section is right after foot-strike, at the start of `DSP:L1F:L2HO`: foot 1 flat, foot 2
+//! on its toe. Its independent states are `u = (θ1, θ2, θ̇1)`; the rest follow from the five
+//! contact constraints (Eq. 3.21): `θf1 = 0`, `y_h = l cos θ1 + h_a` (flat foot 1), `θf2` from toe
+//! 2 on the ground (`l_f sin θf2 − h_a cos θf2 = l cos θ2 − y_h`, the root with |θf2| < π/2), and
+//! the velocities from `A(q) q̇ = 0` given θ̇1. The hip starts above the origin (`x_h = 0`).
+//! One step runs to the next foot-strike of leg 2; the legs are then relabelled so that the
+//! landing leg becomes leg 1.
+
+use super::contact::{ContactPoint, ContactSet, FootStatus, PostureName};
+use super::dynamics::{consistent_contacts, point_index};
+use super::simulate::{
+    initial_mode, run_step, EventRecord, Failure, HybridState, SegmentObserver, SimSettings,
+    Walker, NX, WORK,
+};
+use super::ReturnMap;
+use crate::mechanics::{point_states, Kinematics, Square};
+use crate::models::flat_foot::{Geometry, Leg, NQ, THETA, THETA_F, X_H, Y_H};
+use stride_solvers::{re, Real};
+
+/// Contact set at the section: heel 1, toe 1, toe 2.
+pub fn section_contacts() -> ContactSet {
+    ContactSet::default()
+        .with(ContactPoint::heel(Leg::One))
+        .with(ContactPoint::toe(Leg::One))
+        .with(ContactPoint::toe(Leg::Two))
+}
+
+/// Full configuration and velocity at the section from the independent states `u`.
+pub fn section_state<S: Real>(geo: &Geometry, u: &[S; 3]) -> Result<([S; NQ], [S; NQ]), Failure> {
+    let fail = |message: String| Failure::Contact {
+        t: 0.0,
+        posture: "DSP:L1F:L2HO".into(),
+        message,
+    };
+    let zero = S::from(0.0);
+    let (t1, t2, w1) = (u[0], u[1], u[2]);
+    let yh = t1.cos() * geo.leg_length + geo.ankle_height;
+    let rhs = t2.cos() * geo.leg_length - yh;
+    let radius = geo.ankle_to_toe.hypot(geo.ankle_height);
+    let ratio = rhs / radius;
+    if !(re(ratio).abs() < 1.0) {
+        return Err(fail(format!(
+            "toe 2 cannot reach the ground with θ1 = {:.4}, θ2 = {:.4}",
+            re(t1),
+            re(t2)
+        )));
+    }
+    let tf2 = ratio.asin() + geo.ankle_height.atan2(geo.ankle_to_toe);
+    let mut q = [zero; NQ];
+    q[X_H] = zero;
+    q[Y_H] = yh;
+    q[THETA] = t1;
+    q[THETA + 1] = t2;
+    q[THETA_F] = zero;
+    q[THETA_F + 1] = tf2;
+    // Velocity constraints: heel1 x, y; toe1 y; toe2 x, y. Unknowns: all of q̇ except θ̇1.
+    let pts = point_states(geo, &q, &[zero; NQ]);
+    let rows = [
+        (ContactPoint::heel(Leg::One), 0),
+        (ContactPoint::heel(Leg::One), 1),
+        (ContactPoint::toe(Leg::One), 1),
+        (ContactPoint::toe(Leg::Two), 0),
+        (ContactPoint::toe(Leg::Two), 1),
+    ];
+    let unknowns = [X_H, Y_H, THETA + 1, THETA_F, THETA_F + 1];
+    let mut a = Square::<S, 5>::zeros(5);
+    let mut b = [zero; 5];
+    for (r, (p, axis)) in rows.iter().enumerate() {
+        let jac = &pts.jac[point_index(*p)][*axis];
+        for (c, &k) in unknowns.iter().enumerate() {
+            a.a[r][c] = jac[k];
+        }
+        b[r] = -jac[THETA] * w1;
+    }
+    a.lu_solve(&mut b).map_err(|e| fail(e.to_string()))?;
+    let mut qd = [zero; NQ];
+    qd[THETA] = w1;
+    for (c, &k) in unknowns.iter().enumerate() {
+        qd[k] = b[c];
+    }
+    Ok((q, qd))
+}
+
+/// One step from the section, with what the metrics need.
+#[derive(Clone, Debug)]
+pub struct Step<S> {
+    /// Independent states at the next section, legs relabelled.
+    pub u_next: [S; 3],
+    /// Step period [s].
+    pub period: S,
+    /// Active work of the hip actuator over the step [J] (Eq. 3.20).
+    pub work: S,
+    /// Forward advance per step [m]: heel of the landing foot minus heel of the stance foot.
+    pub advance: S,
+    /// Section state at the start (q, q̇).
+    pub start: ([S; NQ], [S; NQ]),
+    /// State right after the final foot-strike, before relabelling.
+    pub end: HybridState<S>,
+    /// Event log.
+    pub events: Vec<EventRecord>,
+    /// Posture sequence of the step (postures and impacts, step-frame names).
+    pub postures: Vec<PostureName>,
+}
+
+/// Postures and impacts in order, from the start posture and the event log.
+pub fn posture_sequence(start: ContactSet, events: &[EventRecord]) -> Vec<PostureName> {
+    let mut seq = vec![start.posture_name(Leg::One)];
+    for e in events {
+        if let Some(imp) = &e.impact {
+            seq.push(imp.clone());
+        }
+        if seq.last() != Some(&e.posture) {
+            seq.push(e.posture.clone());
+        }
+    }
+    seq
+}
+
+/// Whether single-support heel-off (`SSP:L1HO:L2S` or its mirror `SSP:L1S:L2HO`) occurs.
+pub fn has_heel_off(postures: &[PostureName]) -> bool {
+    postures
+        .iter()
+        .any(|p| p.0 == "SSP:L1HO:L2S" || p.0 == "SSP:L1S:L2HO")
+}
+
+/// Simulates one step from the section state `u`.
+pub fn step<S: Real>(
+    walker: &Walker<S>,
+    u: &[S; 3],
+    settings: &SimSettings,
+    observer: Option<SegmentObserver<'_, S>>,
+) -> Result<Step<S>, Failure> {
+    let geo = &walker.geometry;
+    let (q, qd) = section_state(geo, u)?;
+    let contacts = section_contacts();
+    let (set, _) = consistent_contacts(
+        geo,
+        &walker.actuation,
+        &q,
+        &qd,
+        contacts,
+        initial_mode(geo, contacts, &q, &qd).branches,
+    )
+    .map_err(|e| Failure::Contact {
+        t: 0.0,
+        posture: "DSP:L1F:L2HO".into(),
+        message: e.to_string(),
+    })?;
+    if set != contacts {
+        return Err(Failure::Contact {
+            t: 0.0,
+            posture: "DSP:L1F:L2HO".into(),
+            message: format!(
+                "section state is not consistent: the contact forces release it to {}",
+                set.posture_name(Leg::One)
+            ),
+        });
+    }
+    let mut x = [S::from(0.0); NX];
+    x[..NQ].copy_from_slice(&q);
+    x[NQ..2 * NQ].copy_from_slice(&qd);
+    let start = HybridState {
+        t: S::from(0.0),
+        x,
+        mode: initial_mode(geo, contacts, &q, &qd),
+    };
+    let run = run_step(walker, start, Leg::One, settings, observer)?;
+    let end = run.end;
+    let postures = posture_sequence(contacts, &run.events);
+    if end.mode.contacts.foot(Leg::One) != FootStatus::HeelOff {
+        return Err(Failure::Contact {
+            t: re(end.t),
+            posture: end.mode.contacts.posture_name(Leg::One).0,
+            message: format!(
+                "step ended in {} instead of DSP:L1HO:L2F: the section posture is not reached",
+                end.mode.contacts.posture_name(Leg::One)
+            ),
+        });
+    }
+    let qe = end.q();
+    let qde = end.qdot();
+    let heel = |q: &[S; NQ], leg: Leg| geo.points(q)[point_index(ContactPoint::heel(leg))][0];
+    let advance = heel(&qe, Leg::Two) - heel(&q, Leg::One);
+    Ok(Step {
+        u_next: [qe[THETA + 1], qe[THETA], qde[THETA + 1]],
+        period: end.t,
+        work: end.x[WORK],
+        advance,
+        start: (q, qd),
+        end,
+        events: run.events,
+        postures,
+    })
+}
+
+/// The step map as a [`ReturnMap`] on `(θ1, θ2, θ̇1)`.
+pub struct FlatFootMap<'a> {
+    /// Walker (f64 actuation).
+    pub walker: &'a Walker<f64>,
+    /// Simulation settings.
+    pub settings: &'a SimSettings,
+}
+
+impl ReturnMap<3> for FlatFootMap<'_> {
+    type Failure = Failure;
+
+    fn apply<S: Real>(&self, u: [S; 3]) -> Result<[S; 3], Failure> {
+        let w = Walker {
+            geometry: self.walker.geometry.clone(),
+            actuation: self.walker.actuation.lift(),
+            fall_angle: self.walker.fall_angle,
+        };
+        step(&w, &u, self.settings, None).map(|s| s.u_next)
+    }
+}

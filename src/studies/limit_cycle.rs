@@ -1,0 +1,304 @@
+//! Newton–Poincaré limit cycles with Floquet multipliers, metrics and posture sequence.
+
+use crate::gait::{GaitMetrics, Normalization, StepMeasures};
+use crate::hybrid::simulate::{EventRecord, Failure, SimSettings, Walker};
+use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap, Step};
+use crate::hybrid::{value_and_jacobian, ReturnMap};
+use crate::models::flat_foot::Geometry;
+use crate::models::simplest::SimplestWalker;
+use crate::problem::{FlatFootProblem, SimplestProblem, SolverSpec};
+use nalgebra::DVector;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+use stride_solvers::newton::{self, FixedPoint, Status};
+use stride_solvers::ode;
+
+/// Everything `stride limit-cycle` reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct LimitCycleReport {
+    /// Model name.
+    pub model: String,
+    /// Newton converged to `|Δu| < newton_tol`.
+    pub converged: bool,
+    /// Newton status, and the reason when it failed.
+    pub status: String,
+    /// Newton iterations.
+    pub newton_iterations: usize,
+    /// `‖f(u) − u‖∞` at the returned point.
+    pub residual: f64,
+    /// Residual and step norm per iteration.
+    pub history: Vec<[f64; 2]>,
+    /// Independent section states (named).
+    pub fixed_point: BTreeMap<String, f64>,
+    /// Full state at the section: `q`, `qdot`.
+    pub state: BTreeMap<String, Vec<f64>>,
+    /// Eigenvalues of the step-map Jacobian as `[re, im]`, by decreasing modulus.
+    pub floquet_multipliers: Vec<[f64; 2]>,
+    /// Largest Floquet modulus.
+    pub spectral_radius: f64,
+    /// Spectral radius below 1.
+    pub stable: bool,
+    /// Posture sequence of one step.
+    pub postures: Vec<String>,
+    /// Single-support heel-off occurs.
+    pub heel_off: bool,
+    /// Gait metrics of the model.
+    pub metrics: Option<Metrics>,
+    /// Every model parameter used.
+    pub parameters: serde_json::Value,
+    /// Solver wall time [s].
+    pub wall_time_s: f64,
+    /// Event log of the converged step (flat-foot walker).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventRecord>,
+}
+
+/// Gait metrics of either model.
+#[derive(Clone, Debug, Serialize)]
+#[serde(untagged)]
+pub enum Metrics {
+    /// Flat-foot walker: thesis and plain conventions.
+    FlatFoot(GaitMetrics),
+    /// Simplest walker: the metrics that apply to a passive point-foot walker.
+    Simplest(SimplestMetrics),
+}
+
+/// Metrics of the simplest walker, lengths in leg lengths and times in `√(l/g)`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SimplestMetrics {
+    /// Distance between the feet at heel strike `2 sin|θ⁻|` (along the slope).
+    pub step_length: f64,
+    /// Step period.
+    pub step_period: f64,
+    /// Froude number `step_length / step_period`.
+    pub froude: f64,
+    /// Cost of transport of a passive walker: the slope's `sin γ` (gravity supplies the work).
+    pub cot: f64,
+}
+
+/// Simulation settings from a problem's solver table.
+pub fn sim_settings(s: &SolverSpec) -> SimSettings {
+    SimSettings {
+        ode: ode_settings(s),
+        max_step_time: s.max_step_time,
+        max_events: 200,
+    }
+}
+
+fn ode_settings(s: &SolverSpec) -> ode::Settings {
+    ode::Settings {
+        rtol: s.rtol,
+        atol: s.atol,
+        ..ode::Settings::default()
+    }
+}
+
+fn newton_settings(s: &SolverSpec) -> newton::Settings {
+    newton::Settings {
+        step_tol: s.newton_tol,
+        max_iterations: s.max_iterations,
+        ..newton::Settings::default()
+    }
+}
+
+/// Newton–Poincaré on any return map.
+pub fn solve<M: ReturnMap<D>, const D: usize>(
+    map: &M,
+    guess: [f64; D],
+    settings: &SolverSpec,
+) -> FixedPoint {
+    newton::solve_fixed_point(
+        |u: &DVector<f64>| value_and_jacobian(map, u),
+        DVector::from_column_slice(&guess),
+        &newton_settings(settings),
+    )
+}
+
+fn status_text(s: &Status) -> String {
+    match s {
+        Status::Converged => "converged".into(),
+        Status::MaxIterations => "max_iterations: Newton did not converge".into(),
+        Status::SingularJacobian => "singular_jacobian: I − H is singular".into(),
+        Status::ModelFailure(m) => format!("model_failure: {m}"),
+        Status::LineSearchFailed => "line_search_failed: the residual kept growing".into(),
+    }
+}
+
+fn floquet(fp: &FixedPoint) -> (Vec<[f64; 2]>, f64) {
+    match &fp.jacobian {
+        Some(h) => (
+            newton::floquet_multipliers(h)
+                .into_iter()
+                .map(|(a, b)| [a, b])
+                .collect(),
+            newton::spectral_radius(h),
+        ),
+        None => (Vec::new(), f64::NAN),
+    }
+}
+
+/// Normalizations of the flat-foot walker's metrics.
+pub fn normalization(g: &Geometry) -> Normalization {
+    Normalization {
+        leg_length: g.leg_length,
+        gravity: g.gravity,
+        thesis_mass: g.hip_mass + 2.0 * g.leg_mass,
+        total_mass: g.total_mass(),
+    }
+}
+
+/// Metrics of one simulated step.
+pub fn step_metrics(g: &Geometry, s: &Step<f64>) -> GaitMetrics {
+    GaitMetrics::new(
+        StepMeasures {
+            advance: s.advance,
+            period: s.period,
+            work: s.work,
+        },
+        normalization(g),
+    )
+}
+
+/// Builds the f64 walker of a problem.
+pub fn walker(p: &FlatFootProblem) -> Walker<f64> {
+    Walker {
+        geometry: p.geometry.clone(),
+        actuation: p.actuation.actuation(),
+        fall_angle: p.fall_angle_deg.to_radians(),
+    }
+}
+
+/// Limit cycle of the flat-foot walker from `guess`.
+pub fn flat_foot(p: &FlatFootProblem, guess: [f64; 3]) -> LimitCycleReport {
+    let start = Instant::now();
+    let w = walker(p);
+    let settings = sim_settings(&p.solver);
+    let map = FlatFootMap {
+        walker: &w,
+        settings: &settings,
+    };
+    let fp = solve(&map, guess, &p.solver);
+    let (multipliers, rho) = floquet(&fp);
+    let u = [fp.u[0], fp.u[1], fp.u[2]];
+    let step = step_map::step(&w, &u, &settings, None);
+    let wall = start.elapsed().as_secs_f64();
+    let mut report = LimitCycleReport {
+        model: "flat_foot".into(),
+        converged: fp.status == Status::Converged,
+        status: status_text(&fp.status),
+        newton_iterations: fp.iterations,
+        residual: fp.residual,
+        history: fp
+            .history
+            .iter()
+            .map(|h| [h.residual_norm, h.step_norm])
+            .collect(),
+        fixed_point: [("theta1", u[0]), ("theta2", u[1]), ("dtheta1", u[2])]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        state: BTreeMap::new(),
+        floquet_multipliers: multipliers,
+        spectral_radius: rho,
+        stable: rho < 1.0,
+        postures: Vec::new(),
+        heel_off: false,
+        metrics: None,
+        parameters: serde_json::json!({
+            "geometry": p.geometry,
+            "actuation": p.actuation,
+            "fall_angle_deg": p.fall_angle_deg,
+            "solver": p.solver,
+        }),
+        wall_time_s: wall,
+        events: Vec::new(),
+    };
+    match step {
+        Ok(s) => {
+            report.state.insert("q".into(), s.start.0.to_vec());
+            report.state.insert("qdot".into(), s.start.1.to_vec());
+            report.postures = s.postures.iter().map(|p| p.0.clone()).collect();
+            report.heel_off = has_heel_off(&s.postures);
+            report.metrics = Some(Metrics::FlatFoot(step_metrics(&p.geometry, &s)));
+            report.events = s.events;
+        }
+        Err(e) => {
+            if report.converged {
+                report.converged = false;
+                report.status = format!("model_failure: {e}");
+            }
+        }
+    }
+    report
+}
+
+/// A step failure, for callers that want it typed.
+pub type StepFailure = Failure;
+
+/// Limit cycle of the simplest walker.
+pub fn simplest(p: &SimplestProblem) -> LimitCycleReport {
+    let start = Instant::now();
+    let w = SimplestWalker {
+        slope: p.slope,
+        ode: ode_settings(&p.solver),
+        max_step_time: p.solver.max_step_time,
+    };
+    let fp = solve(&w, [p.guess.theta, p.guess.dtheta], &p.solver);
+    let (multipliers, rho) = floquet(&fp);
+    let u = [fp.u[0], fp.u[1]];
+    let step = w.step(&u);
+    let wall = start.elapsed().as_secs_f64();
+    let mut fixed = BTreeMap::new();
+    fixed.insert("theta".to_string(), u[0]);
+    fixed.insert("dtheta".to_string(), u[1]);
+    let mut state = BTreeMap::new();
+    state.insert("q".to_string(), vec![u[0], 2.0 * u[0]]);
+    state.insert(
+        "qdot".to_string(),
+        vec![u[1], (1.0 - (2.0 * u[0]).cos()) * u[1]],
+    );
+    let mut converged = fp.status == Status::Converged;
+    let mut status = status_text(&fp.status);
+    let metrics = match step {
+        Ok(s) => {
+            let step_length = 2.0 * s.theta_minus.abs().sin();
+            Some(Metrics::Simplest(SimplestMetrics {
+                step_length,
+                step_period: s.period,
+                froude: step_length / s.period,
+                cot: p.slope.sin(),
+            }))
+        }
+        Err(e) => {
+            if converged {
+                converged = false;
+                status = format!("model_failure: {e}");
+            }
+            None
+        }
+    };
+    LimitCycleReport {
+        model: "simplest_walker".into(),
+        converged,
+        status,
+        newton_iterations: fp.iterations,
+        residual: fp.residual,
+        history: fp
+            .history
+            .iter()
+            .map(|h| [h.residual_norm, h.step_norm])
+            .collect(),
+        fixed_point: fixed,
+        state,
+        floquet_multipliers: multipliers,
+        spectral_radius: rho,
+        stable: rho < 1.0,
+        postures: vec!["SSP".into(), "HS".into()],
+        heel_off: false,
+        metrics,
+        parameters: serde_json::json!({ "slope": p.slope, "solver": p.solver }),
+        wall_time_s: wall,
+        events: Vec::new(),
+    }
+}
