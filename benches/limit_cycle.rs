@@ -1,1 +1,58 @@
-fn main() {}
+//! Hot paths of the limit-cycle engine: one step map on f64, one step map with its dual
+//! Jacobian, and a full Newton–Poincaré solve from a guess perturbed by 1e-2.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::DVector;
+use std::hint::black_box;
+use stride::hybrid::step_map::{self, FlatFootMap};
+use stride::hybrid::value_and_jacobian;
+use stride::problem::Problem;
+use stride::studies::limit_cycle;
+
+fn reference() -> stride::problem::FlatFootProblem {
+    match Problem::load(None).expect("embedded problem") {
+        Problem::FlatFoot(p) => p,
+        Problem::Simplest(_) => unreachable!("the embedded problem is the flat-foot walker"),
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    let p = reference();
+    let w = limit_cycle::walker(&p);
+    let settings = limit_cycle::sim_settings(&p.solver);
+    let fixed = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    assert!(
+        fixed.converged,
+        "reference gait must converge: {}",
+        fixed.status
+    );
+    let u = [
+        fixed.fixed_point["theta1"],
+        fixed.fixed_point["theta2"],
+        fixed.fixed_point["dtheta1"],
+    ];
+    let mut g = c.benchmark_group("limit_cycle");
+    g.bench_function("step_map_f64", |b| {
+        b.iter(|| step_map::step(&w, black_box(&u), &settings, None).expect("step"))
+    });
+    let map = FlatFootMap {
+        walker: &w,
+        settings: &settings,
+    };
+    let uv = DVector::from_column_slice(&u);
+    g.bench_function("step_map_dual_jacobian", |b| {
+        b.iter(|| value_and_jacobian(&map, black_box(&uv)).expect("step"))
+    });
+    let guess = [u[0] + 1e-2, u[1] - 1e-2, u[2] + 1e-2];
+    g.bench_function("newton_solve_perturbed_1e-2", |b| {
+        b.iter(|| {
+            let fp = limit_cycle::solve(&map, black_box(guess), &p.solver);
+            let h = fp.jacobian.expect("converged");
+            stride_solvers::newton::floquet_multipliers(&h)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(limit_cycle_benches, benches);
+criterion_main!(limit_cycle_benches);

@@ -1,1 +1,79 @@
-fn main() {}
+//! The `stride` command line.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use stride::commands::{self, Format};
+
+/// stride: limit cycles, gait studies and stiffness co-optimisation for bipedal walkers.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Find a limit cycle by Newton–Poincaré with dual-number Jacobians (default: the embedded
+    /// reference gait of Section 3.5.1).
+    LimitCycle {
+        /// Problem file (TOML); omit for the embedded reference gait.
+        problem: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
+        /// Also write the report to this file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Simulate N steps and write the trajectory, the event log and figures.
+    Simulate {
+        /// Problem file (TOML).
+        problem: PathBuf,
+        /// Number of steps.
+        #[arg(long, default_value_t = 4)]
+        steps: usize,
+        /// Output folder.
+        #[arg(long, default_value = "simulation")]
+        out: PathBuf,
+    },
+    /// Identify K_h and B_a from the reference gait (Section 3.5.1).
+    Calibrate {
+        /// Problem file (TOML).
+        problem: PathBuf,
+        /// Record the fitted values and the method in the problem file.
+        #[arg(long)]
+        write: bool,
+        /// Write the comparison report (Markdown) here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::LimitCycle {
+            problem,
+            format,
+            out,
+        } => commands::limit_cycle::run(problem.as_deref(), *format, out.as_deref()),
+        Command::Simulate {
+            problem,
+            steps,
+            out,
+        } => commands::simulate::run(problem, *steps, out),
+        Command::Calibrate {
+            problem,
+            write,
+            report,
+        } => commands::calibrate::run(problem, *write, report.as_deref()),
+    };
+    match result {
+        Ok(text) => print!("{text}"),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(e.exit_code());
+        }
+    }
+}

@@ -5,6 +5,7 @@
 //! * [`ode`]: Dormand–Prince 5(4) integration of fixed-size systems with dense output and exact,
 //!   sensitivity-aware event location.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
+//! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
 //! consistently); tolerances are absolute in that unit unless stated otherwise; all decisions
@@ -12,6 +13,7 @@
 
 #![warn(missing_docs)]
 
+pub mod least_squares;
 pub mod newton;
 pub mod ode;
 pub mod scalar;

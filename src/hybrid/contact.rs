@@ -181,6 +181,13 @@ impl ContactSet {
     }
 }
 
+impl fmt::Display for ContactSet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<&str> = self.points().map(ContactPoint::name).collect();
+        write!(f, "{{{}}}", names.join(", "))
+    }
+}
+
 /// A posture or impact name such as `SSP:L1F:L2S`.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 pub struct PostureName(pub String);

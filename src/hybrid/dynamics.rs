@@ -128,7 +128,7 @@ pub enum ContactError {
     #[error("singular constrained dynamics: {0}")]
     Singular(#[from] SolveError),
     /// No subset of the candidate contacts has compressive forces and separating releases.
-    #[error("no consistent contact set among {candidates:?}")]
+    #[error("no consistent contact set among {candidates}: the no-slip contact problem has no solution with compressive forces (a sticking impact would need a pulling impulse)")]
     Inconsistent {
         /// The candidate set that was searched.
         candidates: ContactSet,

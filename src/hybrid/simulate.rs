@@ -485,6 +485,14 @@ pub fn run_step<S: Real>(
                 record(EventKind::LiftOff(p.name()), None, &state.mode, None);
             }
             Guard::Touchdown(p) => {
+                if std::env::var("STRIDE_TRACE").is_ok() {
+                    eprintln!(
+                        "touchdown {} q {:?} qd {:?}",
+                        p.name(),
+                        q.map(re),
+                        qd.map(re)
+                    );
+                }
                 let imp = impact(geo, &q, &qd, state.mode.contacts, p)
                     .map_err(|e| contact_failure(e, &state.mode))?;
                 let impact_name = imp.contacts.impact_name(p.leg(), stance);

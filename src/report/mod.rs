@@ -1,1 +1,3 @@
 //! Writers and figures.
+
+pub mod figures;

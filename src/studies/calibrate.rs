@@ -1,1 +1,227 @@
-//! Calibration.
+//! Identification of the parameters Table 3.2 leaves out (`K_h`, `B_a`) from the reference gait
+//! of Section 3.5.1.
+//!
+//! Method: weighted nonlinear least squares on the relative residuals
+//! `(ours − thesis)/|thesis|` of the six independent reference numbers — the fixed point
+//! `(θ1, θ2, θ̇1)`, the normalized step length and period, and `W_act` — over `(ln K_h, ln B_a)`
+//! (logarithms keep both positive), by Levenberg–Marquardt with central-difference Jacobians.
+//! Each residual evaluation is a full Newton–Poincaré solve, warm-started from the previous
+//! fixed point. The Froude number and the cost of transport follow from the fitted numbers and
+//! are reported, not fitted. If the starting values admit no limit cycle, a coarse grid over
+//! `K_h × B_a` supplies the start with the smallest cost.
+
+use crate::gait::GaitMetrics;
+use crate::problem::{CalibrationRecord, FlatFootProblem};
+use crate::studies::limit_cycle::{self, Metrics};
+use serde::Serialize;
+use std::cell::RefCell;
+use stride_solvers::least_squares::{self, Status};
+
+/// A published reference number.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Target {
+    /// Name, as in the reports.
+    pub name: &'static str,
+    /// Thesis value.
+    pub thesis: f64,
+    /// Whether it enters the fit (the others are derived from fitted ones).
+    pub fitted: bool,
+}
+
+/// The reference gait of Section 3.5.1 (Eq. 3.21 and the text after it).
+pub const REFERENCE_TARGETS: [Target; 8] = [
+    Target {
+        name: "theta1",
+        thesis: 0.1942,
+        fitted: true,
+    },
+    Target {
+        name: "theta2",
+        thesis: -0.2166,
+        fitted: true,
+    },
+    Target {
+        name: "dtheta1",
+        thesis: -0.7119,
+        fitted: true,
+    },
+    Target {
+        name: "step_length",
+        thesis: 0.82,
+        fitted: true,
+    },
+    Target {
+        name: "step_period",
+        thesis: 1.95,
+        fitted: true,
+    },
+    Target {
+        name: "w_act",
+        thesis: 0.3841,
+        fitted: true,
+    },
+    Target {
+        name: "froude",
+        thesis: 0.42,
+        fitted: false,
+    },
+    Target {
+        name: "cot",
+        thesis: 0.0299,
+        fitted: false,
+    },
+];
+
+/// Our value of a target from a fixed point and its metrics.
+pub fn value_of(name: &str, u: &[f64; 3], m: &GaitMetrics) -> f64 {
+    match name {
+        "theta1" => u[0],
+        "theta2" => u[1],
+        "dtheta1" => u[2],
+        "step_length" => m.step_length,
+        "step_period" => m.step_period,
+        "w_act" => m.w_act,
+        "froude" => m.froude,
+        "cot" => m.cot,
+        _ => f64::NAN,
+    }
+}
+
+/// Outcome of a calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct Calibration {
+    /// Fitted `K_h` [N·m/rad].
+    pub k_h: f64,
+    /// Fitted `B_a` [N·m·s/rad].
+    pub b_a: f64,
+    /// Fixed point at the fitted parameters.
+    pub fixed_point: [f64; 3],
+    /// Metrics at the fitted parameters.
+    pub metrics: GaitMetrics,
+    /// `(name, thesis, ours)` for every target.
+    pub comparison: Vec<(String, f64, f64)>,
+    /// Record to store in the problem file.
+    pub record: CalibrationRecord,
+    /// Where the fit started `(K_h, B_a)`.
+    pub start: [f64; 2],
+}
+
+/// Why calibration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    /// No limit cycle anywhere on the start grid.
+    #[error("no limit cycle found for any start (K_h, B_a) on the search grid")]
+    NoStart,
+    /// The optimiser failed.
+    #[error("least-squares fit failed: {0}")]
+    Fit(String),
+}
+
+/// Fixed point and metrics of `p` with `(K_h, B_a)` set, Newton from `guess`.
+fn solve_at(
+    p: &FlatFootProblem,
+    k_h: f64,
+    b_a: f64,
+    guess: [f64; 3],
+) -> Option<([f64; 3], GaitMetrics)> {
+    let mut q = p.clone();
+    q.actuation.k_h = k_h;
+    q.actuation.b_a = b_a;
+    let r = limit_cycle::flat_foot(&q, guess);
+    match (r.converged, r.metrics) {
+        (true, Some(Metrics::FlatFoot(m))) => Some((
+            [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ],
+            m,
+        )),
+        _ => None,
+    }
+}
+
+fn residuals(u: &[f64; 3], m: &GaitMetrics) -> Vec<f64> {
+    REFERENCE_TARGETS
+        .iter()
+        .filter(|t| t.fitted)
+        .map(|t| (value_of(t.name, u, m) - t.thesis) / t.thesis.abs())
+        .collect()
+}
+
+/// Runs the calibration of `K_h` and `B_a` for problem `p`; `command` is recorded.
+pub fn calibrate(p: &FlatFootProblem, command: &str) -> Result<Calibration, CalibrationError> {
+    let guess0 = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let cost_at = |kh: f64, ba: f64| {
+        solve_at(p, kh, ba, guess0)
+            .map(|(u, m)| 0.5 * residuals(&u, &m).iter().map(|r| r * r).sum::<f64>())
+    };
+    let mut start = [p.actuation.k_h, p.actuation.b_a];
+    if p.actuation.k_h <= 0.0 || p.actuation.b_a <= 0.0 || cost_at(start[0], start[1]).is_none() {
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for kh in [2.0, 4.0, 8.0, 12.0, 16.0, 24.0, 32.0] {
+            for ba in [0.001, 0.003, 0.01, 0.03] {
+                if let Some(c) = cost_at(kh, ba) {
+                    if best.is_none_or(|(b, _)| c < b) {
+                        best = Some((c, [kh, ba]));
+                    }
+                }
+            }
+        }
+        start = best.ok_or(CalibrationError::NoStart)?.1;
+    }
+    let warm = RefCell::new(guess0);
+    let fit = least_squares::levenberg_marquardt(
+        |x: &[f64]| {
+            let g = *warm.borrow();
+            let (u, m) = solve_at(p, x[0].exp(), x[1].exp(), g)
+                .or_else(|| solve_at(p, x[0].exp(), x[1].exp(), guess0))
+                .ok_or("no limit cycle")?;
+            *warm.borrow_mut() = u;
+            Ok::<_, &str>(residuals(&u, &m))
+        },
+        &[start[0].ln(), start[1].ln()],
+        &least_squares::Settings {
+            fd_step: 1e-4,
+            step_tol: 1e-7,
+            ..Default::default()
+        },
+    );
+    if let Status::Failed(msg) = &fit.status {
+        return Err(CalibrationError::Fit(msg.clone()));
+    }
+    let (k_h, b_a) = (fit.x[0].exp(), fit.x[1].exp());
+    let (u, m) = solve_at(p, k_h, b_a, *warm.borrow())
+        .ok_or_else(|| CalibrationError::Fit("no limit cycle at the optimum".into()))?;
+    let comparison: Vec<(String, f64, f64)> = REFERENCE_TARGETS
+        .iter()
+        .map(|t| (t.name.to_string(), t.thesis, value_of(t.name, &u, &m)))
+        .collect();
+    let record = CalibrationRecord {
+        method: format!(
+            "Levenberg-Marquardt on relative residuals of {} over (ln K_h, ln B_a), central-difference Jacobian (step 1e-4), each residual a Newton-Poincare solve (|du| < {:e}); start K_h = {}, B_a = {}; status {:?}",
+            REFERENCE_TARGETS.iter().filter(|t| t.fitted).map(|t| t.name).collect::<Vec<_>>().join(", "),
+            p.solver.newton_tol,
+            start[0],
+            start[1],
+            fit.status
+        ),
+        command: command.to_string(),
+        fitted: vec!["actuation.k_h".into(), "actuation.b_a".into()],
+        cost: fit.cost,
+        residuals: comparison
+            .iter()
+            .map(|(n, t, o)| (n.clone(), (o - t) / t.abs()))
+            .collect(),
+        iterations: fit.iterations,
+    };
+    Ok(Calibration {
+        k_h,
+        b_a,
+        fixed_point: u,
+        metrics: m,
+        comparison,
+        record,
+        start,
+    })
+}

@@ -29,8 +29,8 @@ pub struct LimitCycleReport {
     pub residual: f64,
     /// Residual and step norm per iteration.
     pub history: Vec<[f64; 2]>,
-    /// Independent section states (named).
-    pub fixed_point: BTreeMap<String, f64>,
+    /// Independent section states (named, in the model's order).
+    pub fixed_point: FixedPointValues,
     /// Full state at the section: `q`, `qdot`.
     pub state: BTreeMap<String, Vec<f64>>,
     /// Eigenvalues of the step-map Jacobian as `[re, im]`, by decreasing modulus.
@@ -52,6 +52,55 @@ pub struct LimitCycleReport {
     /// Event log of the converged step (flat-foot walker).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<EventRecord>,
+}
+
+/// Named independent section states, in order.
+#[derive(Clone, Debug, Default)]
+pub struct FixedPointValues(pub Vec<(String, f64)>);
+
+impl FixedPointValues {
+    /// Value by name (NaN if absent).
+    pub fn get(&self, name: &str) -> f64 {
+        self.0
+            .iter()
+            .find(|(k, _)| k == name)
+            .map_or(f64::NAN, |(_, v)| *v)
+    }
+    /// The values in order.
+    pub fn values(&self) -> Vec<f64> {
+        self.0.iter().map(|(_, v)| *v).collect()
+    }
+    fn new(names: &[&str], values: &[f64]) -> Self {
+        FixedPointValues(
+            names
+                .iter()
+                .zip(values)
+                .map(|(k, v)| (k.to_string(), *v))
+                .collect(),
+        )
+    }
+}
+
+impl std::ops::Index<&str> for FixedPointValues {
+    type Output = f64;
+    fn index(&self, name: &str) -> &f64 {
+        self.0
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v)
+            .unwrap_or(&f64::NAN)
+    }
+}
+
+impl Serialize for FixedPointValues {
+    fn serialize<Ser: serde::Serializer>(&self, s: Ser) -> Result<Ser::Ok, Ser::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
 }
 
 /// Gait metrics of either model.
@@ -194,10 +243,7 @@ pub fn flat_foot(p: &FlatFootProblem, guess: [f64; 3]) -> LimitCycleReport {
             .iter()
             .map(|h| [h.residual_norm, h.step_norm])
             .collect(),
-        fixed_point: [("theta1", u[0]), ("theta2", u[1]), ("dtheta1", u[2])]
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
-            .collect(),
+        fixed_point: FixedPointValues::new(&["theta1", "theta2", "dtheta1"], &u),
         state: BTreeMap::new(),
         floquet_multipliers: multipliers,
         spectral_radius: rho,
@@ -249,9 +295,7 @@ pub fn simplest(p: &SimplestProblem) -> LimitCycleReport {
     let u = [fp.u[0], fp.u[1]];
     let step = w.step(&u);
     let wall = start.elapsed().as_secs_f64();
-    let mut fixed = BTreeMap::new();
-    fixed.insert("theta".to_string(), u[0]);
-    fixed.insert("dtheta".to_string(), u[1]);
+    let fixed = FixedPointValues::new(&["theta", "dtheta"], &u);
     let mut state = BTreeMap::new();
     state.insert("q".to_string(), vec![u[0], 2.0 * u[0]]);
     state.insert(

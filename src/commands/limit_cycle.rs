@@ -1,0 +1,108 @@
+//! `stride limit-cycle [PROBLEM.toml] [--format text|json] [--out FILE]`.
+
+use super::{write_file, CommandError, Format};
+use crate::problem::Problem;
+use crate::studies::limit_cycle::{self, LimitCycleReport, Metrics};
+use std::fmt::Write;
+use std::path::Path;
+
+/// Finds the limit cycle of the problem (embedded reference gait when `problem` is `None`).
+pub fn run(
+    problem: Option<&Path>,
+    format: Format,
+    out: Option<&Path>,
+) -> Result<String, CommandError> {
+    let report = match Problem::load(problem)? {
+        Problem::FlatFoot(p) => {
+            let guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+            limit_cycle::flat_foot(&p, guess)
+        }
+        Problem::Simplest(p) => limit_cycle::simplest(&p),
+    };
+    let text = match format {
+        Format::Json => serde_json::to_string_pretty(&report).expect("report serializes") + "\n",
+        Format::Text => text_summary(&report),
+    };
+    if let Some(path) = out {
+        write_file(path, &text)?;
+    }
+    if report.converged {
+        Ok(text)
+    } else {
+        if out.is_none() {
+            print!("{text}");
+        }
+        Err(CommandError::Failed(format!(
+            "no limit cycle: {} after {} Newton iterations (last iterate {:?}, residual {:.3e})",
+            report.status, report.newton_iterations, report.fixed_point, report.residual
+        )))
+    }
+}
+
+/// Human-readable summary of a limit-cycle report.
+pub fn text_summary(r: &LimitCycleReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model            {}", r.model);
+    let _ = writeln!(
+        s,
+        "status           {} ({} Newton iterations, residual {:.2e}, {:.3} s)",
+        r.status, r.newton_iterations, r.residual, r.wall_time_s
+    );
+    let fp: Vec<String> = r
+        .fixed_point
+        .0
+        .iter()
+        .map(|(k, v)| format!("{k} = {v:.6}"))
+        .collect();
+    let _ = writeln!(s, "fixed point      {}", fp.join(", "));
+    let mult: Vec<String> = r
+        .floquet_multipliers
+        .iter()
+        .map(|[a, b]| {
+            if *b == 0.0 {
+                format!("{a:.4}")
+            } else {
+                format!("{a:.4}{b:+.4}i")
+            }
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "Floquet          [{}]  spectral radius {:.4} → {}",
+        mult.join(", "),
+        r.spectral_radius,
+        if r.stable { "stable" } else { "unstable" }
+    );
+    if !r.postures.is_empty() {
+        let _ = writeln!(s, "postures         {}", r.postures.join(" → "));
+        let _ = writeln!(
+            s,
+            "single-support heel-off: {}",
+            if r.heel_off { "yes" } else { "no" }
+        );
+    }
+    match &r.metrics {
+        Some(Metrics::FlatFoot(m)) => {
+            let _ = writeln!(
+                s,
+                "thesis convention  step length {:.4} (stride/l), step period {:.4} (T/√(l/g)), Froude {:.4}, W_act {:.4} J, CoT {:.4}",
+                m.step_length, m.step_period, m.froude, m.w_act, m.cot
+            );
+            let p = &m.plain;
+            let _ = writeln!(
+                s,
+                "plain convention   distance/step {:.4} m, period {:.4} s, speed {:.4} m/s, Froude {:.4}, CoT {:.4} (total weight)",
+                p.step_length_m, p.step_period_s, p.speed, p.froude, p.cot
+            );
+        }
+        Some(Metrics::Simplest(m)) => {
+            let _ = writeln!(
+                s,
+                "step length {:.4} l, step period {:.4} √(l/g), Froude {:.4}, CoT (gravity) {:.4}",
+                m.step_length, m.step_period, m.froude, m.cot
+            );
+        }
+        None => {}
+    }
+    s
+}
