@@ -874,12 +874,13 @@ pub fn vertical_force(
             "weight must be finite and positive, got {weight} N"
         )));
     }
-    // (index into `normal`, label, colour, thick?) in drawing order (heels below toes).
+    // (index into `normal`, label, colour, thick?) in drawing order: the thin dashed heel
+    // lines over the thick toe lines, so both stay visible where they coincide.
     let lines = [
-        (0usize, "heel 1", LEG1_LIGHT, false),
-        (2, "heel 2", LEG2_LIGHT, false),
-        (1, "toe 1", LEG1, true),
+        (1usize, "toe 1", LEG1, true),
         (3, "toe 2", LEG2, true),
+        (0, "heel 1", LEG1_LIGHT, false),
+        (2, "heel 2", LEG2_LIGHT, false),
     ];
     let curve = |k: usize| samples.iter().map(move |s| (s.t, s.normal[k] / weight));
     let finite = || {
@@ -908,20 +909,19 @@ pub fn vertical_force(
     render(path, (WIDTH, HEIGHT), |root| {
         let mut chart = chart_builder(root, title).build_cartesian_2d(xr, yr)?;
         // Shading first, so the grid and curves are drawn over it.
-        if !shaded.is_empty() {
-            let fill = DSP_SHADE.filled();
-            chart
-                .draw_series(
-                    shaded
-                        .iter()
-                        .map(|&(a, b)| Rectangle::new([(a, yhi), (b, ylo)], fill)),
-                )?
-                .label("double support")
-                .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 22, y + 7)], fill));
-        }
+        let fill = DSP_SHADE.filled();
+        chart.draw_series(
+            shaded
+                .iter()
+                .map(|&(a, b)| Rectangle::new([(a, yhi), (b, ylo)], fill)),
+        )?;
         draw_mesh(&mut chart, "time t [s]", "vertical ground force / weight")?;
+        let mut obstacles = Vec::new();
+        let mut labels = Vec::new();
         for (k, name, colour, thick) in lines {
             let runs = finite_runs(curve(k));
+            obstacles.extend(runs.iter().cloned());
+            labels.push(name);
             let anno = if thick {
                 let style = colour.stroke_width(3);
                 let anno =
@@ -941,7 +941,15 @@ pub fn vertical_force(
             };
             anno.label(name);
         }
-        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        if !shaded.is_empty() {
+            labels.push("double support");
+            chart
+                .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
+                .label("double support")
+                .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 22, y + 7)], fill));
+        }
+        let position = legend_position(&chart, &obstacles, &labels);
+        draw_legend(&mut chart, position)?;
         Ok(())
     })
 }
@@ -980,6 +988,14 @@ mod tests {
 
     fn count(text: &str, pattern: &str) -> usize {
         text.matches(pattern).count()
+    }
+
+    /// Number of polylines not drawn in black (axes and tick marks are black polylines).
+    fn coloured_polylines(svg: &str) -> usize {
+        svg.split("<polyline")
+            .skip(1)
+            .filter(|p| !p.contains("stroke=\"#000000\""))
+            .count()
     }
 
     /// Number of `<text>` elements whose content is exactly `label`.
@@ -1074,7 +1090,7 @@ mod tests {
         line_plot(&path, "test", "x [m]", "y [m]", &series).expect("line plot");
         let svg = read_svg(&path);
         // Two data polylines and two legend polylines.
-        assert_eq!(count(&svg, "<polyline"), 4);
+        assert_eq!(coloured_polylines(&svg), 4);
         for name in ["sin", "cos", "unstable", "failed"] {
             assert_eq!(count_text(&svg, name), 1, "legend label {name}");
         }
@@ -1101,7 +1117,7 @@ mod tests {
         )];
         line_plot(&path, "", "x", "y", &series).expect("constant y");
         let svg = read_svg(&path);
-        assert_eq!(count(&svg, "<polyline"), 2, "line broken at the NaN");
+        assert_eq!(coloured_polylines(&svg), 2, "line broken at the NaN");
         // One single point: both ranges degenerate.
         let single = vec![Series::new("p", vec![(0.0, 0.0)], SeriesStyle::Markers)];
         line_plot(&path, "single", "x", "y", &single).expect("single point");
@@ -1149,7 +1165,7 @@ mod tests {
             .windows(2)
             .filter(|w| w[0].posture != w[1].posture)
             .count();
-        assert_eq!(count(&svg, "<polyline"), stretches + distinct.len());
+        assert_eq!(coloured_polylines(&svg), stretches + distinct.len());
         assert_eq!(count_text(&svg, "θ1 [rad]"), 1);
         let _ = std::fs::remove_dir_all(dir);
     }
@@ -1188,7 +1204,7 @@ mod tests {
         stick_figures(&path, &samples, &geometry, frames, "stick figures").expect("sticks");
         let svg = read_svg(&path);
         // Per frame and leg: leg line + foot outline; plus ground and two legend lines.
-        assert_eq!(count(&svg, "<polyline"), 2 * 2 * frames + 1 + 2);
+        assert_eq!(coloured_polylines(&svg), 2 * 2 * frames + 1 + 2);
         // Per frame: hip + 2 leg masses + 2 foot masses.
         assert_eq!(count(&svg, "<circle"), 5 * frames);
         assert_eq!(count_text(&svg, "leg 1"), 1);
