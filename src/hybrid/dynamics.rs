@@ -82,7 +82,30 @@ fn gather<S: Real>(lambda: &[S; MAX_ROWS], at: &[Option<usize>; 4]) -> [S; 4] {
     std::array::from_fn(|i| at[i].map_or(S::from(0.0), |r| lambda[r]))
 }
 
-/// Constrained accelerations and contact forces of posture `set` at `(q, q̇)`.
+/// Accelerations, normal and tangential forces of posture `set` given the point states.
+#[allow(clippy::type_complexity)]
+fn solve_posture<S: Real>(
+    geo: &Geometry,
+    act: &Actuation<S>,
+    points: &PointStates<S, NQ, NP>,
+    q: &[S; NQ],
+    qdot: &[S; NQ],
+    set: ContactSet,
+    branches: [AnkleBranch; 2],
+) -> Result<([S; NQ], [S; 4], [S; 4]), SolveError> {
+    let free = free_dynamics(geo, points);
+    let forces = generalized_forces(act, q, qdot, branches, set.swing_leg());
+    let mut f = [S::from(0.0); NQ];
+    for i in 0..NQ {
+        f[i] = forces[i] - free.bias[i];
+    }
+    let (rows, nrow, trow) = contact_rows(points, set, false);
+    let (qddot, lambda) = solve_constrained(&free.mass, &f, &rows)?;
+    Ok((qddot, gather(&lambda, &nrow), gather(&lambda, &trow)))
+}
+
+/// Constrained accelerations and contact forces of posture `set` at `(q, q̇)`, with the point
+/// kinematics.
 pub fn evaluate<S: Real>(
     geo: &Geometry,
     act: &Actuation<S>,
@@ -92,20 +115,27 @@ pub fn evaluate<S: Real>(
     branches: [AnkleBranch; 2],
 ) -> Result<Evaluation<S>, SolveError> {
     let points = point_states(geo, q, qdot);
-    let free = free_dynamics(geo, &points);
-    let forces = generalized_forces(act, q, qdot, branches, set.swing_leg());
-    let mut f = [S::from(0.0); NQ];
-    for i in 0..NQ {
-        f[i] = forces[i] - free.bias[i];
-    }
-    let (rows, nrow, trow) = contact_rows(&points, set, false);
-    let (qddot, lambda) = solve_constrained(&free.mass, &f, &rows)?;
+    let (qddot, normal, tangential) = solve_posture(geo, act, &points, q, qdot, set, branches)?;
     Ok(Evaluation {
         points,
         qddot,
-        normal: gather(&lambda, &nrow),
-        tangential: gather(&lambda, &trow),
+        normal,
+        tangential,
     })
+}
+
+/// Constrained accelerations `q̈` and normal forces [N] only: the integrator's right-hand side.
+pub fn accelerations<S: Real>(
+    geo: &Geometry,
+    act: &Actuation<S>,
+    q: &[S; NQ],
+    qdot: &[S; NQ],
+    set: ContactSet,
+    branches: [AnkleBranch; 2],
+) -> Result<([S; NQ], [S; 4]), SolveError> {
+    let points = point_states(geo, q, qdot);
+    let (qddot, normal, _) = solve_posture(geo, act, &points, q, qdot, set, branches)?;
+    Ok((qddot, normal))
 }
 
 /// Outcome of a plastic impact.
@@ -179,21 +209,6 @@ pub fn impact<S: Real>(
             let vy: f64 = (0..NQ).map(|i| re(pts.jac[k][1][i]) * re(qdot[i])).sum();
             vy >= -1e-9
         });
-        if std::env::var("STRIDE_TRACE").is_ok() {
-            let vys: Vec<f64> = candidates
-                .points()
-                .map(|p| {
-                    let k = point_index(p);
-                    (0..NQ).map(|i| re(pts.jac[k][1][i]) * re(qdot[i])).sum()
-                })
-                .collect();
-            eprintln!(
-                "  impact subset {:?}: impulses {:?} vy {:?}",
-                set,
-                impulse.map(re),
-                vys
-            );
-        }
         if compressive && separating {
             return Ok(Impact {
                 contacts: set,

@@ -22,7 +22,7 @@
 //! Running (the vertical ground force vanishing, i.e. no contact left) is a failure too.
 
 use super::contact::{ContactPoint, ContactSet, PostureName};
-use super::dynamics::{consistent_contacts, evaluate, impact, point_index, ContactError};
+use super::dynamics::{accelerations, consistent_contacts, impact, point_index, ContactError};
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Actuation, AnkleBranch, Geometry, Leg, NQ, THETA, THETA_F};
 use serde::Serialize;
@@ -208,6 +208,10 @@ struct Phase<'a, S> {
     walker: &'a Walker<S>,
     mode: Mode,
     guards: Vec<(Guard, Direction)>,
+    /// Normal forces of the last right-hand-side evaluation and its state: the integrator
+    /// evaluates the guards at the end of each accepted step, where (FSAL) it has just
+    /// evaluated the dynamics.
+    last: Option<([S; NX], [S; 4])>,
 }
 
 impl<'a, S: Real> Phase<'a, S> {
@@ -244,6 +248,7 @@ impl<'a, S: Real> Phase<'a, S> {
             walker,
             mode,
             guards,
+            last: None,
         }
     }
 }
@@ -261,7 +266,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
     fn rhs(&mut self, _t: S, y: &[S; NX]) -> Result<[S; NX], ContactError> {
         let (q, qd) = split(y);
         let w = self.walker;
-        let ev = evaluate(
+        let (qddot, normal) = accelerations(
             &w.geometry,
             &w.actuation,
             &q,
@@ -269,9 +274,10 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
             self.mode.contacts,
             self.mode.branches,
         )?;
+        self.last = Some((*y, normal));
         let mut dx = [S::from(0.0); NX];
         dx[..NQ].copy_from_slice(&qd);
-        dx[NQ..2 * NQ].copy_from_slice(&ev.qddot);
+        dx[NQ..2 * NQ].copy_from_slice(&qddot);
         if let Some(sw) = self.mode.contacts.swing_leg() {
             let rel = qd[THETA + sw.index()] - qd[THETA + sw.other().index()];
             dx[WORK] = w.actuation.tau_hip * rel * self.mode.power_sign;
@@ -290,8 +296,14 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
             .guards
             .iter()
             .any(|(g, _)| matches!(g, Guard::LiftOff(_)));
-        let normal = if needs_forces {
-            evaluate(
+        let cached = match &self.last {
+            Some((ly, n)) if ly == y => Some(*n),
+            _ => None,
+        };
+        let normal = if let Some(n) = cached.filter(|_| needs_forces) {
+            n
+        } else if needs_forces {
+            accelerations(
                 &w.geometry,
                 &w.actuation,
                 &q,
@@ -299,7 +311,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
                 self.mode.contacts,
                 self.mode.branches,
             )?
-            .normal
+            .1
         } else {
             [S::from(0.0); 4]
         };
@@ -449,12 +461,6 @@ pub fn run_step<S: Real>(
             message: e.to_string(),
         };
         let mut record = |event, impact, mode: &Mode, imp: Option<([f64; 4], f64)>| {
-            if std::env::var("STRIDE_TRACE").is_ok() {
-                eprintln!(
-                    "{t:.5} {event:?} {impact:?} -> {}",
-                    mode.contacts.posture_name(stance)
-                );
-            }
             events.push(EventRecord {
                 t,
                 event,
@@ -485,14 +491,6 @@ pub fn run_step<S: Real>(
                 record(EventKind::LiftOff(p.name()), None, &state.mode, None);
             }
             Guard::Touchdown(p) => {
-                if std::env::var("STRIDE_TRACE").is_ok() {
-                    eprintln!(
-                        "touchdown {} q {:?} qd {:?}",
-                        p.name(),
-                        q.map(re),
-                        qd.map(re)
-                    );
-                }
                 let imp = impact(geo, &q, &qd, state.mode.contacts, p)
                     .map_err(|e| contact_failure(e, &state.mode))?;
                 let impact_name = imp.contacts.impact_name(p.leg(), stance);

@@ -55,27 +55,20 @@ pub fn solve_constrained<S: Real, const N: usize>(
     f: &[S; N],
     rows: &ConstraintRows<S, N>,
 ) -> Result<([S; N], [S; MAX_ROWS]), SolveError> {
-    assert!(N <= 12, "solve_constrained supports at most 12 coordinates");
-    let mut chol = Square::<S, 12>::zeros(N);
-    for i in 0..N {
-        chol.a[i][..N].copy_from_slice(&mass[i]);
-    }
+    let mut chol = Square { n: N, a: *mass };
     chol.cholesky_in_place()?;
-    let mut z = [S::from(0.0); 12];
-    z[..N].copy_from_slice(f);
+    let mut z = *f;
     chol.cholesky_solve(&mut z);
     let k = rows.len;
     let zero = S::from(0.0);
     let mut lambda = [zero; MAX_ROWS];
     if k == 0 {
-        let mut x = [zero; N];
-        x.copy_from_slice(&z[..N]);
-        return Ok((x, lambda));
+        return Ok((z, lambda));
     }
     // Y = M⁻¹ Aᵀ, column i stored as y[i].
-    let mut y = [[zero; 12]; MAX_ROWS];
+    let mut y = [[zero; N]; MAX_ROWS];
     for i in 0..k {
-        y[i][..N].copy_from_slice(&rows.a[i]);
+        y[i] = rows.a[i];
         chol.cholesky_solve(&mut y[i]);
     }
     let mut schur = Square::<S, MAX_ROWS>::zeros(k);

@@ -4,8 +4,8 @@
 //! contact points as functions of the generalized coordinates `q`, written once for any
 //! [`Real`] scalar. Everything else is derived here by automatic differentiation (num-dual):
 //!
-//! * point Jacobians `J_k = ∂p_k/∂q` from one pass on first-order dual vectors seeded with the
-//!   unit directions of `q`;
+//! * point Jacobians `J_k = ∂p_k/∂q` from first-order dual passes seeded with the unit
+//!   directions of `q`;
 //! * point velocities `J_k q̇` and the convective accelerations `J̇_k q̇ = q̇ᵀ ∇²p_k q̇` from one
 //!   pass on second-order duals along the direction `q̇` (`p(q + s q̇)`, second derivative in `s`);
 //! * the mass matrix `M(q) = Σ m_k J_kᵀ J_k`, the bias `h(q, q̇) = Σ m_k J_kᵀ J̇_k q̇ + ∂V/∂q`
@@ -17,9 +17,8 @@
 pub mod constrained;
 pub mod linalg;
 
-use nalgebra::{Const, U1};
-use num_dual::{Dual2, DualSVec};
-use stride_solvers::Real;
+use num_dual::{Dual, Dual2};
+use stride_solvers::{re, Real};
 
 pub use constrained::{solve_constrained, ConstraintRows};
 pub use linalg::{SolveError, Square};
@@ -55,12 +54,10 @@ pub fn point_states<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize
     q: &[S; N],
     qdot: &[S; N],
 ) -> PointStates<S, N, P> {
-    let seeded: [DualSVec<S, N>; N] =
-        std::array::from_fn(|i| DualSVec::<S, N>::from_re(q[i]).derivative(i));
-    let pj = model.points(&seeded);
-    let along: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], S::from(0.0)));
-    let pv = model.points(&along);
     let zero = S::from(0.0);
+    let one = S::from(1.0);
+    let along: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], zero));
+    let pv = model.points(&along);
     let mut out = PointStates {
         pos: [[zero; 2]; P],
         jac: [[[zero; N]; 2]; P],
@@ -72,9 +69,17 @@ pub fn point_states<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize
             out.pos[k][c] = pv[k][c].re;
             out.vel[k][c] = pv[k][c].v1;
             out.jdot_qdot[k][c] = pv[k][c].v2;
-            let d = pj[k][c].eps.unwrap_generic(Const::<N>, U1);
-            for i in 0..N {
-                out.jac[k][c][i] = d[i];
+        }
+    }
+    // One first-order pass per coordinate direction: cheaper than a vector dual here, because
+    // the scalar may itself be a dual number and `Dual<S>` is a flat pair.
+    for i in 0..N {
+        let seeded: [Dual<S>; N] =
+            std::array::from_fn(|j| Dual::new(q[j], if j == i { one } else { zero }));
+        let pj = model.points(&seeded);
+        for k in 0..P {
+            for c in 0..2 {
+                out.jac[k][c][i] = pj[k][c].eps;
             }
         }
     }
@@ -108,6 +113,10 @@ pub fn free_dynamics<S: Real, K: Kinematics<N, P>, const N: usize, const P: usiz
             let j = &pts.jac[k][c];
             let a = pts.jdot_qdot[k][c] * m + if c == 1 { S::from(m * g) } else { zero };
             for r in 0..N {
+                // Skip structural zeros (a point depends on few coordinates).
+                if re(j[r]) == 0.0 && j[r] == zero {
+                    continue;
+                }
                 let jr = j[r] * m;
                 bias[r] += j[r] * a;
                 for s in r..N {

@@ -209,14 +209,13 @@ impl Kinematics<NQ, NP> for Geometry {
     fn points<S: Real>(&self, q: &[S; NQ]) -> [[S; 2]; NP] {
         let (xh, yh) = (q[X_H], q[Y_H]);
         let cf = self.foot_mass_offset();
-        let leg = |i: usize, r: f64| {
-            let t = q[THETA + i];
-            [xh + t.sin() * r, yh - t.cos() * r]
-        };
+        let leg = [q[THETA].sin_cos(), q[THETA + 1].sin_cos()];
+        let foot = [q[THETA_F].sin_cos(), q[THETA_F + 1].sin_cos()];
+        let along_leg = |i: usize, r: f64| [xh + leg[i].0 * r, yh - leg[i].1 * r];
         // Point on the sole of foot i at distance `s` ahead of the ankle.
         let sole = |i: usize, s: f64| {
-            let a = leg(i, self.leg_length);
-            let (sf, cf_) = (q[THETA_F + i].sin(), q[THETA_F + i].cos());
+            let a = along_leg(i, self.leg_length);
+            let (sf, cf_) = foot[i];
             [
                 a[0] + sf * self.ankle_height + cf_ * s,
                 a[1] - cf_ * self.ankle_height + sf * s,
@@ -224,8 +223,8 @@ impl Kinematics<NQ, NP> for Geometry {
         };
         [
             [xh, yh],
-            leg(0, self.leg_com),
-            leg(1, self.leg_com),
+            along_leg(0, self.leg_com),
+            along_leg(1, self.leg_com),
             sole(0, cf),
             sole(1, cf),
             sole(0, -self.ankle_to_heel),

@@ -20,7 +20,6 @@
 
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Geometry, NQ, THETA};
-use plotters::chart::SeriesAnno;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
@@ -218,17 +217,50 @@ fn finite_runs(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f6
     runs
 }
 
-/// Renders into an SVG string of `size` px with `draw`, then writes it to `path`.
+/// Renders an SVG document of `size` px with `draw`; returns it with `draw`'s result.
+fn render_svg<F, R>(size: (u32, u32), draw: F) -> Result<(String, R), FigureError>
+where
+    F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<R, FigureError>,
+{
+    let mut svg = String::new();
+    let result = {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let result = draw(&root)?;
+        root.present()?;
+        result
+    };
+    Ok((svg, result))
+}
+
+/// Renders with `draw`, then writes the SVG to `path`.
 fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), FigureError>
 where
     F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), FigureError>,
 {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw(&root)?;
-        root.present()?;
+    let (svg, ()) = render_svg(size, draw)?;
+    write_file(path, &svg)
+}
+
+/// Where the legend box goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LegendPlacement {
+    /// Inside the plotting area, in the position hiding the least data.
+    Inside,
+    /// In a column right of the plotting area.
+    Outside,
+}
+
+/// Renders with `draw` (which returns how many data samples its legend hides) with the legend
+/// inside the plot; if that hides data, renders again with the legend outside. Writes the SVG
+/// to `path`.
+fn render_with_legend<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), FigureError>
+where
+    F: Fn(&DrawingArea<SVGBackend<'_>, Shift>, LegendPlacement) -> Result<usize, FigureError>,
+{
+    let (mut svg, hidden) = render_svg(size, |root| draw(root, LegendPlacement::Inside))?;
+    if hidden > 0 {
+        svg = render_svg(size, |root| draw(root, LegendPlacement::Outside))?.0;
     }
     write_file(path, &svg)
 }
@@ -246,19 +278,26 @@ fn write_file(path: &Path, contents: &str) -> Result<(), FigureError> {
     std::fs::write(path, contents).map_err(io_err)
 }
 
-/// A chart builder with the common caption, margins and label areas.
-fn chart_builder<'a, 'b, DB: DrawingBackend>(
-    root: &'a DrawingArea<DB, Shift>,
+/// Draws `title` (if not empty) centred at the top of `root`; returns the area below it.
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
     title: &str,
+) -> Result<DrawingArea<DB, Shift>, FigureError> {
+    if title.is_empty() {
+        return Ok(root.clone());
+    }
+    Ok(root.margin(10, 0, 0, 0).titled(title, (FONT, TITLE_SIZE))?)
+}
+
+/// A chart builder with the common margins and label areas.
+fn chart_builder<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
 ) -> ChartBuilder<'a, 'b, DB> {
-    let mut builder = ChartBuilder::on(root);
+    let mut builder = ChartBuilder::on(area);
     builder
         .margin(MARGIN)
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA);
-    if !title.is_empty() {
-        builder.caption(title, (FONT, TITLE_SIZE));
-    }
     builder
 }
 
@@ -324,8 +363,11 @@ fn draw_mesh<'a, DB: DrawingBackend + 'a>(
 /// 30 px glyph column; the text width depends on the viewer's font, so allow some slack).
 fn legend_box_px(labels: &[&str]) -> (f64, f64) {
     let em = LEGEND_SIZE / 1.24;
-    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
-    let width = longest * 0.62 * em + 30.0 + 2.0 * 10.0 + 10.0;
+    let chars = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+    // Plotters' own estimate (which sizes the box): 0.7 em' per byte, em' = size / 1.24².
+    let bytes = labels.iter().map(|l| l.len()).max().unwrap_or(0) as f64;
+    let text = (chars * 0.62 * em).max(bytes * 0.7 * em / 1.24);
+    let width = text + 30.0 + 2.0 * 10.0 + 10.0;
     let height = labels.len() as f64 * 1.3 * em + 2.0 * 10.0 + 6.0;
     (width, height)
 }
@@ -333,12 +375,13 @@ fn legend_box_px(labels: &[&str]) -> (f64, f64) {
 /// The legend position (a corner or the top/bottom middle of the plotting area) whose box
 /// covers the fewest points sampled along the `obstacles` (polylines in data coordinates;
 /// single points for markers). Ties go to the earlier position: upper right, upper left,
-/// lower right, lower left, upper middle, lower middle.
+/// lower right, lower left, upper middle, lower middle. Also returns the number of covered
+/// sample points.
 fn legend_position<'a, DB: DrawingBackend + 'a>(
     chart: &Chart2d<'a, DB>,
     obstacles: &[Vec<(f64, f64)>],
     labels: &[&str],
-) -> SeriesLabelPosition {
+) -> (SeriesLabelPosition, usize) {
     use SeriesLabelPosition as P;
     let (xr, yr) = (chart.x_range(), chart.y_range());
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
@@ -396,7 +439,121 @@ fn legend_position<'a, DB: DrawingBackend + 'a>(
         }
     }
     let best = (0..candidates.len()).min_by_key(|&i| hits[i]).unwrap_or(0);
-    candidates[best].0.clone()
+    (candidates[best].0.clone(), hits[best])
+}
+
+/// The glyph of one legend entry.
+#[derive(Clone, Copy, Debug)]
+enum Glyph {
+    /// A short solid line.
+    Line(ShapeStyle),
+    /// A short dashed line.
+    Dashed(ShapeStyle),
+    /// The glyph of a [`Series`] drawn in a style and colour.
+    Series(SeriesStyle, RGBColor),
+    /// A filled patch (for shaded areas).
+    Patch(RGBColor),
+}
+
+/// One legend entry: label and glyph.
+#[derive(Clone, Debug)]
+struct LegendEntry<'s> {
+    label: &'s str,
+    glyph: Glyph,
+}
+
+/// Registers `entry` with `chart` as an (empty) labelled series, so that plotters' legend
+/// lists it.
+fn add_legend_entry<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart2d<'a, DB>,
+    entry: &LegendEntry<'_>,
+) -> Result<(), FigureError> {
+    let anno = chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?;
+    anno.label(entry.label);
+    match entry.glyph {
+        Glyph::Line(style) => anno.legend(move |p| legend_line(p, style)),
+        Glyph::Dashed(style) => anno
+            .legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, style)),
+        Glyph::Patch(colour) => anno
+            .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 22, y + 7)], colour.filled())),
+        Glyph::Series(style, colour) => {
+            let line = colour.stroke_width(2);
+            match style {
+                SeriesStyle::Line => anno.legend(move |p| legend_line(p, line)),
+                SeriesStyle::LineAndMarkers => anno.legend(move |(x, y)| {
+                    EmptyElement::at((x + 11, y))
+                        + PathElement::new(vec![(-11, 0), (11, 0)], line)
+                        + Circle::new((0, 0), 4, colour.filled())
+                }),
+                SeriesStyle::Markers => {
+                    anno.legend(move |(x, y)| Circle::new((x + 11, y), 4, colour.filled()))
+                }
+                SeriesStyle::OpenMarkers => {
+                    anno.legend(move |(x, y)| Circle::new((x + 11, y), 5, line))
+                }
+                SeriesStyle::Crosses => anno.legend(move |(x, y)| Cross::new((x + 11, y), 5, line)),
+            }
+        }
+    };
+    Ok(())
+}
+
+/// Splits `root` for `placement`: the chart area and, for an outside legend, a column right
+/// of it wide enough for the legend of `entries`.
+fn split_for_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    placement: LegendPlacement,
+    entries: &[LegendEntry<'_>],
+) -> (DrawingArea<DB, Shift>, Option<DrawingArea<DB, Shift>>) {
+    if placement == LegendPlacement::Inside || entries.is_empty() {
+        return (root.clone(), None);
+    }
+    let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
+    let (width, _) = root.dim_in_pixel();
+    // Rounded up and at most half the canvas, so the casts are exact.
+    let column = (legend_box_px(&labels).0 + 15.0)
+        .ceil()
+        .min(f64::from(width / 2)) as i32;
+    let split = i32::try_from(width).unwrap_or(i32::MAX) - column;
+    let (main, side) = root.split_horizontally(split);
+    (main, Some(side))
+}
+
+/// Draws the legend of `entries` (nothing if there are none): inside `chart` where it hides
+/// the fewest points of `obstacles` if `side` is `None`, else at the top of the `side`
+/// column, level with the top of the plotting area. Returns the number of hidden sample
+/// points (0 outside).
+fn finish_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart2d<'a, DB>,
+    side: Option<&DrawingArea<DB, Shift>>,
+    entries: &[LegendEntry<'_>],
+    obstacles: &[Vec<(f64, f64)>],
+) -> Result<usize, FigureError> {
+    if entries.is_empty() {
+        return Ok(0);
+    }
+    match side {
+        None => {
+            let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
+            let (position, hidden) = legend_position(chart, obstacles, &labels);
+            for entry in entries {
+                add_legend_entry(chart, entry)?;
+            }
+            draw_legend(chart, position)?;
+            Ok(hidden)
+        }
+        Some(area) => {
+            let top = chart.plotting_area().get_base_pixel().1 - area.get_base_pixel().1 - 5;
+            let mut legend = ChartBuilder::on(area)
+                .margin_top(top.max(0))
+                .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+            for entry in entries {
+                add_legend_entry(&mut legend, entry)?;
+            }
+            draw_legend(&mut legend, SeriesLabelPosition::UpperLeft)?;
+            Ok(0)
+        }
+    }
 }
 
 /// Draws the legend box of all labelled series at `position`.
@@ -457,28 +614,6 @@ fn series_elements<DB: DrawingBackend>(
     elements
 }
 
-/// Attaches the legend glyph of a series style to a series annotation.
-fn set_series_legend<'a, DB: DrawingBackend + 'a>(
-    anno: &mut SeriesAnno<'a, DB>,
-    style: SeriesStyle,
-    colour: RGBColor,
-) {
-    let line = colour.stroke_width(2);
-    match style {
-        SeriesStyle::Line => anno.legend(move |p| legend_line(p, line)),
-        SeriesStyle::LineAndMarkers => anno.legend(move |(x, y)| {
-            EmptyElement::at((x + 11, y))
-                + PathElement::new(vec![(-11, 0), (11, 0)], line)
-                + Circle::new((0, 0), 4, colour.filled())
-        }),
-        SeriesStyle::Markers => {
-            anno.legend(move |(x, y)| Circle::new((x + 11, y), 4, colour.filled()))
-        }
-        SeriesStyle::OpenMarkers => anno.legend(move |(x, y)| Circle::new((x + 11, y), 5, line)),
-        SeriesStyle::Crosses => anno.legend(move |(x, y)| Cross::new((x + 11, y), 5, line)),
-    };
-}
-
 // ---------------------------------------------------------------------------------------------
 // Generic line plot.
 
@@ -516,36 +651,31 @@ pub fn line_plot(
         )));
     };
     let (xr, yr) = (padded(x0, x1, "x")?, padded(y0, y1, "y")?);
-    render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart = chart_builder(root, title).build_cartesian_2d(xr, yr)?;
+    let entries: Vec<LegendEntry<'_>> = series
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.name.is_empty())
+        .map(|(i, s)| LegendEntry {
+            label: &s.name,
+            glyph: Glyph::Series(s.style, palette(i)),
+        })
+        .collect();
+    let mut obstacles = Vec::new();
+    for s in series {
+        match s.style {
+            SeriesStyle::Line | SeriesStyle::LineAndMarkers => obstacles.push(s.points.clone()),
+            _ => obstacles.extend(s.points.iter().map(|&p| vec![p])),
+        }
+    }
+    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+        let body = titled(root, title)?;
+        let (main, side) = split_for_legend(&body, placement, &entries);
+        let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
         draw_mesh(&mut chart, x_label, y_label)?;
         for (i, s) in series.iter().enumerate() {
-            let colour = palette(i);
-            let style = s.style;
-            let anno = chart.draw_series(series_elements(&s.points, style, colour))?;
-            if !s.name.is_empty() {
-                set_series_legend(anno.label(s.name.as_str()), style, colour);
-            }
+            chart.draw_series(series_elements(&s.points, s.style, palette(i)))?;
         }
-        let labels: Vec<&str> = series
-            .iter()
-            .map(|s| s.name.as_str())
-            .filter(|n| !n.is_empty())
-            .collect();
-        if !labels.is_empty() {
-            let mut obstacles = Vec::new();
-            for s in series {
-                match s.style {
-                    SeriesStyle::Line | SeriesStyle::LineAndMarkers => {
-                        obstacles.push(s.points.clone());
-                    }
-                    _ => obstacles.extend(s.points.iter().map(|&p| vec![p])),
-                }
-            }
-            let position = legend_position(&chart, &obstacles, &labels);
-            draw_legend(&mut chart, position)?;
-        }
-        Ok(())
+        finish_legend(&mut chart, side.as_ref(), &entries, &obstacles)
     })
 }
 
@@ -604,34 +734,27 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
         }
     }
 
-    render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart = chart_builder(root, title).build_cartesian_2d(xr, yr)?;
+    let trajectory = vec![samples.iter().map(point).collect::<Vec<_>>()];
+    let entries: Vec<LegendEntry<'_>> = postures
+        .iter()
+        .enumerate()
+        .map(|(k, p)| LegendEntry {
+            label: if p.is_empty() { "(unnamed posture)" } else { p },
+            glyph: Glyph::Line(palette(k).stroke_width(2)),
+        })
+        .collect();
+
+    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+        let body = titled(root, title)?;
+        let (main, side) = split_for_legend(&body, placement, &entries);
+        let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
         draw_mesh(&mut chart, "θ1 [rad]", "dθ1/dt [rad/s]")?;
-        let mut has_legend = vec![false; postures.len()];
         for (k, range) in &stretches {
-            let colour = palette(*k);
-            let style = colour.stroke_width(2);
+            let style = palette(*k).stroke_width(2);
             let runs = finite_runs(samples[range.clone()].iter().map(point));
-            let anno =
-                chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, style)))?;
-            if !has_legend[*k] {
-                has_legend[*k] = true;
-                let name = if postures[*k].is_empty() {
-                    "(unnamed posture)"
-                } else {
-                    postures[*k]
-                };
-                anno.label(name).legend(move |p| legend_line(p, style));
-            }
+            chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, style)))?;
         }
-        let trajectory = vec![samples.iter().map(point).collect::<Vec<_>>()];
-        let labels: Vec<&str> = postures
-            .iter()
-            .map(|p| if p.is_empty() { "(unnamed posture)" } else { p })
-            .collect();
-        let position = legend_position(&chart, &trajectory, &labels);
-        draw_legend(&mut chart, position)?;
-        Ok(())
+        finish_legend(&mut chart, side.as_ref(), &entries, &trajectory)
     })
 }
 
@@ -693,6 +816,63 @@ fn frame_indices(samples: &[Sample], usable: &[bool], frames: usize) -> Vec<usiz
     chosen
 }
 
+/// Axis ranges and canvas height for an equal-aspect chart 800 px wide.
+#[derive(Clone, Debug, PartialEq)]
+struct EqualAspect {
+    /// x range [m].
+    x: Range<f64>,
+    /// y range [m].
+    y: Range<f64>,
+    /// Canvas height [px].
+    canvas_height: u32,
+    /// Size of the plotting area [px].
+    plot: (u32, u32),
+}
+
+/// Widens `xr` or `yr` (about their centres) and picks the canvas height so that a chart built
+/// by [`chart_builder`] below [`titled`] `title` on an 800 px wide canvas has the same metres per pixel on
+/// both axes, with `headroom` [px] added above `yr` and the plotting-area height kept within
+/// [`STICK_MIN_PLOT_H`, `STICK_MAX_PLOT_H`].
+fn equal_aspect_layout(
+    xr: Range<f64>,
+    mut yr: Range<f64>,
+    headroom: f64,
+    title: &str,
+) -> Result<EqualAspect, FigureError> {
+    // Plot-area overhead (caption, label areas, margins) is independent of the canvas size:
+    // measure it on a dry run.
+    let (plot_w, overhead_h) = {
+        let mut scratch = String::new();
+        let root = SVGBackend::with_string(&mut scratch, (WIDTH, HEIGHT)).into_drawing_area();
+        let body = titled(&root, title)?;
+        let chart = chart_builder(&body).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        (w, HEIGHT.saturating_sub(h))
+    };
+    if plot_w == 0 {
+        return Err(FigureError::Drawing("no room for the plotting area".into()));
+    }
+    let metres_per_px = (xr.end - xr.start) / f64::from(plot_w);
+    yr.end += headroom * metres_per_px;
+    let plot_h = ((yr.end - yr.start) / metres_per_px)
+        .clamp(STICK_MIN_PLOT_H, STICK_MAX_PLOT_H)
+        .round();
+    // Make both scales equal exactly, widening whichever range is short.
+    let scale = ((xr.end - xr.start) / f64::from(plot_w)).max((yr.end - yr.start) / plot_h);
+    let widen = |r: Range<f64>, span: f64| {
+        let mid = 0.5 * (r.start + r.end);
+        (mid - 0.5 * span)..(mid + 0.5 * span)
+    };
+    // `plot_h` is within [STICK_MIN_PLOT_H, STICK_MAX_PLOT_H], so the cast is exact.
+    let plot_h_px = plot_h as u32;
+    Ok(EqualAspect {
+        x: widen(xr, scale * f64::from(plot_w)),
+        y: widen(yr, scale * plot_h),
+        canvas_height: overhead_h + plot_h_px,
+        plot: (plot_w, plot_h_px),
+    })
+}
+
 /// Writes stick figures of the walker (Fig. 3.4 of the thesis) to `path`: `frames` snapshots
 /// at times evenly spaced over the trajectory (each the sample nearest to its target time;
 /// repeated picks are drawn once), each drawn at its true x position.
@@ -741,56 +921,33 @@ pub fn stick_figures(
             samples.len()
         )));
     };
-    let (mut xr, mut yr) = (padded(x0, x1, "x")?, padded(y0, y1, "y")?);
-    let labels = ["leg 1", "leg 2"];
+    let (xr, yr) = (padded(x0, x1, "x")?, padded(y0, y1, "y")?);
+    let entries = [
+        LegendEntry {
+            label: "leg 1",
+            glyph: Glyph::Line(LEG1.stroke_width(3)),
+        },
+        LegendEntry {
+            label: "leg 2",
+            glyph: Glyph::Line(LEG2.stroke_width(3)),
+        },
+    ];
 
-    // Plot-area overhead (caption, label areas, margins) is independent of the canvas size:
-    // measure it on a dry run.
-    let (plot_w, overhead_h) = {
-        let mut scratch = String::new();
-        let root = SVGBackend::with_string(&mut scratch, (WIDTH, HEIGHT)).into_drawing_area();
-        let chart = chart_builder(&root, title).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-        let (w, h) = chart.plotting_area().dim_in_pixel();
-        (w, HEIGHT.saturating_sub(h))
-    };
-    if plot_w == 0 {
-        return Err(FigureError::Drawing("no room for the plotting area".into()));
-    }
-    let metres_per_px = (xr.end - xr.start) / f64::from(plot_w);
     // Headroom above the figures for the legend box.
-    yr.end += (legend_box_px(&labels).1 + 10.0) * metres_per_px;
-    let plot_h = ((yr.end - yr.start) / metres_per_px)
-        .clamp(STICK_MIN_PLOT_H, STICK_MAX_PLOT_H)
-        .round();
-    // Make both scales equal exactly, widening whichever range is short.
-    let (x_span, y_span) = (xr.end - xr.start, yr.end - yr.start);
-    let scale = (x_span / f64::from(plot_w)).max(y_span / plot_h);
-    let widen = |r: &mut Range<f64>, span: f64| {
-        let mid = 0.5 * (r.start + r.end);
-        *r = (mid - 0.5 * span)..(mid + 0.5 * span);
-    };
-    widen(&mut xr, scale * f64::from(plot_w));
-    widen(&mut yr, scale * plot_h);
-    // `plot_h` is at most STICK_MAX_PLOT_H, so the cast cannot overflow.
-    let height = overhead_h + plot_h as u32;
+    let headroom = legend_box_px(&["leg 1", "leg 2"]).1 + 10.0;
+    let layout = equal_aspect_layout(xr, yr, headroom, title)?;
+    let (xr, yr, height) = (layout.x, layout.y, layout.canvas_height);
     let (gx0, gx1) = (xr.start, xr.end);
 
     render(path, (WIDTH, height), |root| {
-        let mut chart = chart_builder(root, title).build_cartesian_2d(xr, yr)?;
+        let body = titled(root, title)?;
+        let mut chart = chart_builder(&body).build_cartesian_2d(xr, yr)?;
         draw_mesh(&mut chart, "x [m]", "y [m]")?;
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(gx0, 0.0), (gx1, 0.0)],
             GROUND.stroke_width(3),
         )))?;
-        // Legend entries first (in leg order), then leg 2 below leg 1 (as if leg 1 were
-        // nearer to the viewer).
-        for (label, colour) in labels.into_iter().zip([LEG1, LEG2]) {
-            let style = colour.stroke_width(3);
-            chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-                .label(label)
-                .legend(move |p| legend_line(p, style));
-        }
+        // Leg 2 below leg 1 (as if leg 1 were nearer to the viewer).
         let mut obstacles = Vec::new();
         for (leg, colour) in [(1usize, LEG2), (0usize, LEG1)] {
             let leg_style = colour.stroke_width(3);
@@ -816,8 +973,7 @@ pub fn stick_figures(
                 .iter()
                 .map(|p| Circle::new((p.points[0][0], p.points[0][1]), 5, BLACK.filled())),
         )?;
-        let position = legend_position(&chart, &obstacles, &labels);
-        draw_legend(&mut chart, position)?;
+        finish_legend(&mut chart, None, &entries, &obstacles)?;
         Ok(())
     })
 }
@@ -906,8 +1062,29 @@ pub fn vertical_force(
         .map(|(a, b)| (a.max(xlo), b.min(xhi)))
         .collect();
 
-    render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart = chart_builder(root, title).build_cartesian_2d(xr, yr)?;
+    let mut entries: Vec<LegendEntry<'_>> = lines
+        .iter()
+        .map(|&(_, label, colour, thick)| LegendEntry {
+            label,
+            glyph: if thick {
+                Glyph::Line(colour.stroke_width(3))
+            } else {
+                Glyph::Dashed(colour.stroke_width(2))
+            },
+        })
+        .collect();
+    if !shaded.is_empty() {
+        entries.push(LegendEntry {
+            label: "double support",
+            glyph: Glyph::Patch(DSP_SHADE),
+        });
+    }
+    let obstacles: Vec<Vec<(f64, f64)>> = lines.iter().map(|l| curve(l.0).collect()).collect();
+
+    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+        let body = titled(root, title)?;
+        let (main, side) = split_for_legend(&body, placement, &entries);
+        let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
         // Shading first, so the grid and curves are drawn over it.
         let fill = DSP_SHADE.filled();
         chart.draw_series(
@@ -916,41 +1093,20 @@ pub fn vertical_force(
                 .map(|&(a, b)| Rectangle::new([(a, yhi), (b, ylo)], fill)),
         )?;
         draw_mesh(&mut chart, "time t [s]", "vertical ground force / weight")?;
-        let mut obstacles = Vec::new();
-        let mut labels = Vec::new();
-        for (k, name, colour, thick) in lines {
+        for (k, _, colour, thick) in lines {
             let runs = finite_runs(curve(k));
-            obstacles.extend(runs.iter().cloned());
-            labels.push(name);
-            let anno = if thick {
+            if thick {
                 let style = colour.stroke_width(3);
-                let anno =
-                    chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
-                anno.legend(move |p| legend_line(p, style));
-                anno
+                chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
             } else {
                 let style = colour.stroke_width(2);
-                let anno = chart.draw_series(
+                chart.draw_series(
                     runs.into_iter()
                         .map(|r| DashedPathElement::new(r, 6, 4, style)),
                 )?;
-                anno.legend(move |(x, y)| {
-                    DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, style)
-                });
-                anno
-            };
-            anno.label(name);
+            }
         }
-        if !shaded.is_empty() {
-            labels.push("double support");
-            chart
-                .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
-                .label("double support")
-                .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 22, y + 7)], fill));
-        }
-        let position = legend_position(&chart, &obstacles, &labels);
-        draw_legend(&mut chart, position)?;
-        Ok(())
+        finish_legend(&mut chart, side.as_ref(), &entries, &obstacles)
     })
 }
 
@@ -994,7 +1150,10 @@ mod tests {
     fn coloured_polylines(svg: &str) -> usize {
         svg.split("<polyline")
             .skip(1)
-            .filter(|p| !p.contains("stroke=\"#000000\""))
+            .filter(|p| {
+                let tag = p.split('>').next().unwrap_or_default();
+                !tag.contains("stroke=\"#000000\"")
+            })
             .count()
     }
 
@@ -1228,6 +1387,68 @@ mod tests {
         stick_figures(&path, &samples[..1], &geometry, 1, "").expect("one frame");
         let svg = read_svg(&path);
         assert_eq!(count(&svg, "<circle"), 5);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn equal_aspect_layout_matches_the_chart() {
+        for (xr, yr, title) in [
+            (-0.4..1.7, -0.05..1.05, "walk"),
+            (-0.3..0.3, -0.05..1.05, ""),
+            (0.0..30.0, -0.05..1.05, "long walk"),
+        ] {
+            let layout = equal_aspect_layout(xr, yr.clone(), 40.0, title).expect("layout");
+            let mut scratch = String::new();
+            let root = SVGBackend::with_string(&mut scratch, (WIDTH, layout.canvas_height))
+                .into_drawing_area();
+            let body = titled(&root, title).expect("title");
+            let chart = chart_builder(&body)
+                .build_cartesian_2d(layout.x.clone(), layout.y.clone())
+                .expect("chart");
+            let (pw, ph) = chart.plotting_area().dim_in_pixel();
+            assert_eq!((pw, ph), layout.plot);
+            let sx = (layout.x.end - layout.x.start) / f64::from(pw);
+            let sy = (layout.y.end - layout.y.start) / f64::from(ph);
+            assert!((sx / sy - 1.0).abs() < 1e-9, "{sx} vs {sy} m/px");
+            assert!(layout.y.start <= yr.start && layout.y.end >= yr.end);
+            assert!(f64::from(ph) >= STICK_MIN_PLOT_H && f64::from(ph) <= STICK_MAX_PLOT_H);
+        }
+    }
+
+    #[test]
+    fn tick_labels_are_short_and_never_negative_zero() {
+        let f = tick_formatter(&(-0.33..0.33));
+        assert_eq!(f(&-1e-17), "0");
+        assert_eq!(f(&-0.3), "-0.3");
+        assert_eq!(f(&0.25), "0.25");
+        let f = tick_formatter(&(0.0..1.6));
+        assert_eq!(f(&0.2), "0.2");
+        assert_eq!(f(&1.0), "1");
+        let f = tick_formatter(&(0.0..2.0e-4));
+        assert_eq!(f(&1.5e-4), "1.5e-4");
+        let f = tick_formatter(&(0.0..3.0e6));
+        assert_eq!(f(&2.5e6), "2.5e6");
+    }
+
+    #[test]
+    fn padded_ranges() {
+        assert_eq!(padded(0.0, 1.0, "x"), Ok(-0.05..1.05));
+        let r = padded(2.0, 2.0, "x").expect("degenerate");
+        assert!(r.start < 2.0 && r.end > 2.0);
+        let r = padded(0.0, 0.0, "x").expect("zero");
+        assert!(r.start < 0.0 && r.end > 0.0);
+        assert!(padded(-f64::MAX, f64::MAX, "x").is_err());
+    }
+
+    #[test]
+    fn outside_legend_has_a_visible_box() {
+        // The phase portrait of the synthetic walk fills every corner, so its legend goes
+        // into a column right of the plot.
+        let dir = temp_dir("legend");
+        let path = dir.join("phase.svg");
+        phase_portrait(&path, &synthetic_walk(), "legend").expect("phase portrait");
+        let svg = read_svg(&path);
+        assert!(!svg.contains("width=\"0\""), "collapsed legend box");
         let _ = std::fs::remove_dir_all(dir);
     }
 
