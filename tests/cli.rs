@@ -51,7 +51,14 @@ fn limit_cycle_json_has_the_documented_fields() {
     for key in ["theta1", "theta2", "dtheta1"] {
         assert!(v["fixed_point"][key].is_f64());
     }
-    for key in ["step_length", "step_period", "froude", "w_act", "cot", "plain"] {
+    for key in [
+        "step_length",
+        "step_period",
+        "froude",
+        "w_act",
+        "cot",
+        "plain",
+    ] {
         assert!(v["metrics"].get(key).is_some(), "metrics.{key}");
     }
     assert_eq!(v["state"]["q"].as_array().unwrap().len(), 6);
@@ -62,18 +69,45 @@ fn limit_cycle_json_has_the_documented_fields() {
 fn bad_problem_files_name_the_field_and_exit_2() {
     let base = reference_text();
     let cases = [
-        ("unknown.toml", base.replace("k_ft = 0.2", "k_ft = 0.2\nstiffness = 3"), "stiffness"),
-        ("negative.toml", base.replace("hip_mass = 1.0", "hip_mass = -1.0"), "geometry.hip_mass"),
-        ("nan.toml", base.replace("k_ft = 0.2", "k_ft = nan"), "actuation.k_ft"),
-        ("type.toml", base.replace("tau_hip = 0.5", "tau_hip = \"half\""), "tau_hip"),
-        ("model.toml", base.replace("model = \"flat_foot\"", "model = \"hexapod\""), "hexapod"),
-        ("syntax.toml", "model = \"flat_foot\"\n[actuation\n".to_string(), "actuation"),
+        (
+            "unknown.toml",
+            base.replace("k_ft = 0.2", "k_ft = 0.2\nstiffness = 3"),
+            "stiffness",
+        ),
+        (
+            "negative.toml",
+            base.replace("hip_mass = 1.0", "hip_mass = -1.0"),
+            "geometry.hip_mass",
+        ),
+        (
+            "nan.toml",
+            base.replace("k_ft = 0.2", "k_ft = nan"),
+            "actuation.k_ft",
+        ),
+        (
+            "type.toml",
+            base.replace("tau_hip = 0.5", "tau_hip = \"half\""),
+            "tau_hip",
+        ),
+        (
+            "model.toml",
+            base.replace("model = \"flat_foot\"", "model = \"hexapod\""),
+            "hexapod",
+        ),
+        (
+            "syntax.toml",
+            "model = \"flat_foot\"\n[actuation\n".to_string(),
+            "actuation",
+        ),
     ];
     for (name, text, needle) in cases {
         let path = temp_problem(name, &text);
         let (code, _, err) = stride(&["limit-cycle", path.to_str().unwrap()]);
         assert_eq!(code, 2, "{name}: {err}");
-        assert!(err.contains(needle), "{name}: message does not name `{needle}`: {err}");
+        assert!(
+            err.contains(needle),
+            "{name}: message does not name `{needle}`: {err}"
+        );
         assert!(!err.contains("panicked"), "{name}: {err}");
     }
     let (code, _, err) = stride(&["limit-cycle", "/nonexistent/problem.toml"]);

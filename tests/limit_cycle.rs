@@ -27,9 +27,16 @@ fn reference_gait_converges_and_is_stable() {
     assert!(r.residual < 1e-10);
     assert!(r.stable && r.spectral_radius < 1.0);
     // Calibrated to the thesis's fixed point: within 5 %.
-    for (name, thesis) in [("theta1", 0.1942), ("theta2", -0.2166), ("dtheta1", -0.7119)] {
+    for (name, thesis) in [
+        ("theta1", 0.1942),
+        ("theta2", -0.2166),
+        ("dtheta1", -0.7119),
+    ] {
         let ours = r.fixed_point[name];
-        assert!(((ours - thesis) / thesis).abs() < 0.05, "{name}: {ours} vs {thesis}");
+        assert!(
+            ((ours - thesis) / thesis).abs() < 0.05,
+            "{name}: {ours} vs {thesis}"
+        );
     }
     assert_eq!(
         r.postures,
@@ -90,7 +97,8 @@ fn dual_jacobian_matches_central_differences() {
 
 #[test]
 fn simplest_walker_matches_garcia_et_al() {
-    let Problem::Simplest(p) = Problem::load(Some("problems/simplest_walker.toml".as_ref())).unwrap()
+    let Problem::Simplest(p) =
+        Problem::load(Some("problems/simplest_walker.toml".as_ref())).unwrap()
     else {
         panic!("simplest_walker.toml must be a simplest_walker problem")
     };

@@ -2,8 +2,8 @@
 
 use super::{command_line, write_file, CommandError};
 use crate::hybrid::dynamics::evaluate;
-use crate::hybrid::simulate::{run_step, EventRecord, HybridState, Mode, NX};
-use crate::hybrid::step_map::{section_contacts, section_state};
+use crate::hybrid::simulate::{EventRecord, Mode, NX};
+use crate::hybrid::step_map::walk;
 use crate::models::flat_foot::{Leg, NQ};
 use crate::problem::Problem;
 use crate::report::figures::{self, Sample};
@@ -29,62 +29,42 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
     let w = walker(&p);
     let settings = sim_settings(&p.solver);
     let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-    let (q, qd) =
-        section_state(&w.geometry, &u).map_err(|e| CommandError::Failed(e.to_string()))?;
-    let mut x = [0.0; NX];
-    x[..NQ].copy_from_slice(&q);
-    x[NQ..2 * NQ].copy_from_slice(&qd);
-    let contacts = section_contacts();
-    let mut state = HybridState {
-        t: 0.0,
-        x,
-        mode: crate::hybrid::simulate::initial_mode(&w.geometry, contacts, &q, &qd),
-    };
     let mut samples: Vec<Sample> = Vec::new();
-    let mut log: Vec<(usize, EventRecord)> = Vec::new();
-    let mut stance = Leg::One;
-    let mut failure = None;
-    let mut done = 0;
-    for k in 0..steps {
-        let mut next_t = samples.last().map_or(0.0, |s| s.t + DT);
-        let mut observe = |seg: &Segment<f64, NX>, mode: &Mode| {
-            while next_t <= seg.t1() {
-                let y = seg.eval(next_t);
-                let qq: [f64; NQ] = std::array::from_fn(|i| y[i]);
-                let qqd: [f64; NQ] = std::array::from_fn(|i| y[NQ + i]);
-                let normal = evaluate(
-                    &w.geometry,
-                    &w.actuation,
-                    &qq,
-                    &qqd,
-                    mode.contacts,
-                    mode.branches,
-                )
-                .map(|e| e.normal)
-                .unwrap_or([f64::NAN; 4]);
-                samples.push(Sample {
-                    t: next_t,
-                    q: qq,
-                    qdot: qqd,
-                    posture: mode.contacts.posture_name(stance).0,
-                    normal,
-                });
-                next_t += DT;
-            }
-        };
-        match run_step(&w, state, stance, &settings, Some(&mut observe)) {
-            Ok(run) => {
-                log.extend(run.events.into_iter().map(|e| (k + 1, e)));
-                state = run.end;
-                stance = stance.other();
-                done += 1;
-            }
-            Err(e) => {
-                failure = Some(e);
-                break;
-            }
+    let mut next_t = 0.0;
+    let mut observe = |seg: &Segment<f64, NX>, mode: &Mode, stance: Leg| {
+        while next_t <= seg.t1() {
+            let y = seg.eval(next_t);
+            let qq: [f64; NQ] = std::array::from_fn(|i| y[i]);
+            let qqd: [f64; NQ] = std::array::from_fn(|i| y[NQ + i]);
+            let normal = evaluate(
+                &w.geometry,
+                &w.actuation,
+                &qq,
+                &qqd,
+                mode.contacts,
+                mode.branches,
+            )
+            .map(|e| e.normal)
+            .unwrap_or([f64::NAN; 4]);
+            samples.push(Sample {
+                t: next_t,
+                q: qq,
+                qdot: qqd,
+                posture: mode.contacts.posture_name(stance).0,
+                normal,
+            });
+            next_t += DT;
         }
-    }
+    };
+    let result = walk(&w, &u, steps, &settings, Some(&mut observe));
+    let done = result.steps.len();
+    let log: Vec<(usize, &EventRecord)> = result
+        .steps
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| s.events.iter().map(move |e| (k + 1, e)))
+        .collect();
+    let failure = result.failure.clone();
     std::fs::create_dir_all(out).map_err(|e| CommandError::Output {
         path: out.display().to_string(),
         message: e.to_string(),

@@ -11,13 +11,13 @@
 use super::contact::{ContactPoint, ContactSet, FootStatus, PostureName};
 use super::dynamics::{consistent_contacts, point_index};
 use super::simulate::{
-    initial_mode, run_step, EventRecord, Failure, HybridState, SegmentObserver, SimSettings,
+    initial_mode, run_step, EventRecord, Failure, HybridState, Mode, SegmentObserver, SimSettings,
     Walker, NX, WORK,
 };
 use super::ReturnMap;
 use crate::mechanics::{point_states, Kinematics, Square};
 use crate::models::flat_foot::{Geometry, Leg, NQ, THETA, THETA_F, X_H, Y_H};
-use stride_solvers::{re, Real};
+use stride_solvers::{ode, re, Real};
 
 /// Contact set at the section: heel 1, toe 1, toe 2.
 pub fn section_contacts() -> ContactSet {
@@ -104,9 +104,14 @@ pub struct Step<S> {
     pub postures: Vec<PostureName>,
 }
 
-/// Postures and impacts in order, from the start posture and the event log.
-pub fn posture_sequence(start: ContactSet, events: &[EventRecord]) -> Vec<PostureName> {
-    let mut seq = vec![start.posture_name(Leg::One)];
+/// Postures and impacts in order, from the start posture and the event log; `stance` is the
+/// step frame's leg 1.
+pub fn posture_sequence(
+    start: ContactSet,
+    stance: Leg,
+    events: &[EventRecord],
+) -> Vec<PostureName> {
+    let mut seq = vec![start.posture_name(stance)];
     for e in events {
         if let Some(imp) = &e.impact {
             seq.push(imp.clone());
@@ -168,7 +173,7 @@ pub fn step<S: Real>(
     };
     let run = run_step(walker, start, Leg::One, settings, observer)?;
     let end = run.end;
-    let postures = posture_sequence(contacts, &run.events);
+    let postures = posture_sequence(contacts, Leg::One, &run.events);
     if end.mode.contacts.foot(Leg::One) != FootStatus::HeelOff {
         return Err(Failure::Contact {
             t: re(end.t),
@@ -214,4 +219,86 @@ impl ReturnMap<3> for FlatFootMap<'_> {
         };
         step(&w, &u, self.settings, None).map(|s| s.u_next)
     }
+}
+
+/// One step of a multi-step walk, in physical leg numbering.
+#[derive(Clone, Debug)]
+pub struct WalkStep {
+    /// The step frame's leg 1 (stance at the step's start).
+    pub stance: Leg,
+    /// Postures and impacts of the step (step-frame names).
+    pub postures: Vec<PostureName>,
+    /// Event log.
+    pub events: Vec<EventRecord>,
+}
+
+/// Result of [`walk`]: the completed steps and, if the walk ended early, why.
+#[derive(Clone, Debug)]
+pub struct Walk {
+    /// Completed steps in order.
+    pub steps: Vec<WalkStep>,
+    /// The failure that ended the walk, if any (completed steps are kept).
+    pub failure: Option<Failure>,
+}
+
+/// Observer of a walk: `(segment, mode, stance leg of the current step)`.
+pub type WalkObserver<'o> = &'o mut dyn FnMut(&ode::Segment<f64, NX>, &Mode, Leg);
+
+/// Walks up to `steps` steps from the section state `u` without relabelling legs, so that
+/// trajectories stay in physical coordinates; stops at the first failure.
+pub fn walk(
+    walker: &Walker<f64>,
+    u: &[f64; 3],
+    steps: usize,
+    settings: &SimSettings,
+    mut observer: Option<WalkObserver<'_>>,
+) -> Walk {
+    let mut out = Walk {
+        steps: Vec::new(),
+        failure: None,
+    };
+    let geo = &walker.geometry;
+    let (q, qd) = match section_state(geo, u) {
+        Ok(s) => s,
+        Err(e) => {
+            out.failure = Some(e);
+            return out;
+        }
+    };
+    let mut x = [0.0; NX];
+    x[..NQ].copy_from_slice(&q);
+    x[NQ..2 * NQ].copy_from_slice(&qd);
+    let contacts = section_contacts();
+    let mut state = HybridState {
+        t: 0.0,
+        x,
+        mode: initial_mode(geo, contacts, &q, &qd),
+    };
+    let mut stance = Leg::One;
+    for _ in 0..steps {
+        let start = state.mode.contacts;
+        let result = match observer.as_mut() {
+            Some(o) => {
+                let mut obs = |seg: &ode::Segment<f64, NX>, m: &Mode| o(seg, m, stance);
+                run_step(walker, state, stance, settings, Some(&mut obs))
+            }
+            None => run_step(walker, state, stance, settings, None),
+        };
+        match result {
+            Ok(run) => {
+                out.steps.push(WalkStep {
+                    stance,
+                    postures: posture_sequence(start, stance, &run.events),
+                    events: run.events,
+                });
+                state = run.end;
+                stance = stance.other();
+            }
+            Err(e) => {
+                out.failure = Some(e);
+                break;
+            }
+        }
+    }
+    out
 }

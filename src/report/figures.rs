@@ -17,6 +17,9 @@
 //!   widened so that the axis is still drawable.
 //! * Colours come from the colour-blind-safe Okabe–Ito palette. Canvases are 800 × 600 px,
 //!   except [`stick_figures`], whose height follows from the data for an equal aspect ratio.
+//! * Legends go into the corner (or top/bottom middle) of the plotting area where they hide
+//!   no data; if every such position would hide some, into a column right of the plot
+//!   ([`stick_figures`] instead reserves headroom above the walker).
 
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Geometry, NQ, THETA};
@@ -35,17 +38,17 @@ use std::path::{Path, PathBuf};
 /// swap between legs 1 and 2 rather than the indices being relabelled.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Generalized coordinates `[x_h, y_h, θ1, θ2, θf1, θf2]` ([m], [m], [rad] × 4), see
+    /// Generalized coordinates `[x_h, y_h, θ1, θ2, θf1, θf2]` (\[m\], \[m\], \[rad\] × 4), see
     /// [`crate::models::flat_foot`].
     pub q: [f64; NQ],
-    /// Generalized velocities `q̇` ([m/s], [m/s], [rad/s] × 4), same order as `q`.
+    /// Generalized velocities `q̇` (\[m/s\], \[m/s\], \[rad/s\] × 4), same order as `q`.
     pub qdot: [f64; NQ],
     /// Name of the posture (contact mode) the sample belongs to, e.g. `"SSP:L1F:L2S"`.
     /// Names starting with `"DSP"` are treated as double support by [`vertical_force`].
     pub posture: String,
-    /// Normal ground force [N] at heel 1, toe 1, heel 2, toe 2 (in this order); 0 when the
+    /// Normal ground force \[N\] at heel 1, toe 1, heel 2, toe 2 (in this order); 0 when the
     /// point is not in contact.
     pub normal: [f64; 4],
 }
@@ -119,9 +122,9 @@ pub enum SeriesStyle {
 // ---------------------------------------------------------------------------------------------
 // Style constants.
 
-/// Default canvas width [px].
+/// Default canvas width \[px\].
 const WIDTH: u32 = 800;
-/// Default canvas height [px].
+/// Default canvas height \[px\].
 const HEIGHT: u32 = 600;
 /// Font family of all text.
 const FONT: &str = "sans-serif";
@@ -130,11 +133,11 @@ const TITLE_SIZE: f64 = 30.0;
 const AXIS_DESC_SIZE: f64 = 24.0;
 const TICK_LABEL_SIZE: f64 = 20.0;
 const LEGEND_SIZE: f64 = 20.0;
-/// Outer margin [px].
+/// Outer margin \[px\].
 const MARGIN: u32 = 15;
-/// Height of the x tick-label + axis-description area [px].
+/// Height of the x tick-label + axis-description area \[px\].
 const X_LABEL_AREA: u32 = 60;
-/// Width of the y tick-label + axis-description area [px].
+/// Width of the y tick-label + axis-description area \[px\].
 const Y_LABEL_AREA: u32 = 85;
 
 /// Okabe–Ito colours, ordered for line plots (yellow last: weak contrast on white).
@@ -359,7 +362,7 @@ fn draw_mesh<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
-/// Rough size [px] of the legend box listing `labels` (plotters' layout: 10 px margins, a
+/// Rough size \[px\] of the legend box listing `labels` (plotters' layout: 10 px margins, a
 /// 30 px glyph column; the text width depends on the viewer's font, so allow some slack).
 fn legend_box_px(labels: &[&str]) -> (f64, f64) {
     let em = LEGEND_SIZE / 1.24;
@@ -621,9 +624,8 @@ fn series_elements<DB: DrawingBackend>(
 ///
 /// `x_label` and `y_label` are the axis descriptions (include the units, e.g. `"time t [s]"`).
 /// Series `i` gets Okabe–Ito colour `i` (cycling after 8). Series with a non-empty name get a
-/// legend entry, even if none of their points is finite; the legend goes into the corner of
-/// the plot (or the top/bottom middle) that hides the least data. The axis ranges cover all
-/// finite points of all series plus 5 %.
+/// legend entry, even if none of their points is finite (placed as described in the
+/// [module docs](self)). The axis ranges cover all finite points of all series plus 5 %.
 ///
 /// # Errors
 /// [`FigureError::NoData`] if `series` is empty or holds no finite point;
@@ -682,7 +684,7 @@ pub fn line_plot(
 // ---------------------------------------------------------------------------------------------
 // Phase portrait (Fig. 3.3).
 
-/// Writes an 800 × 600 px SVG phase portrait of leg 1, θ1 [rad] (x axis) versus θ̇1 [rad/s]
+/// Writes an 800 × 600 px SVG phase portrait of leg 1, θ1 \[rad\] (x axis) versus θ̇1 \[rad/s\]
 /// (y axis), to `path` (Fig. 3.3 of the thesis).
 ///
 /// The trajectory is cut into stretches of consecutive samples with the same
@@ -690,7 +692,7 @@ pub fn line_plot(
 /// order of first appearance, cycling after 8 distinct postures) and continues to the first
 /// sample of the next stretch, so the curve stays connected and a velocity jump at an impact
 /// appears as a segment in the colour of the pre-impact posture. The legend has one entry per
-/// distinct posture, placed where it hides the least of the curve. Samples with a non-finite
+/// distinct posture (placed as described in the [module docs](self)). Samples with a non-finite
 /// θ1 or θ̇1 are skipped (the curve is broken there).
 ///
 /// # Errors
@@ -761,15 +763,15 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
 // ---------------------------------------------------------------------------------------------
 // Stick figures (Fig. 3.4).
 
-/// Smallest and largest height [px] of the plotting area of [`stick_figures`].
+/// Smallest and largest height \[px\] of the plotting area of [`stick_figures`].
 const STICK_MIN_PLOT_H: f64 = 160.0;
 const STICK_MAX_PLOT_H: f64 = 1000.0;
 
 /// The positions needed to draw one snapshot.
 struct Pose {
-    /// [`Kinematics::points`] (hip, leg masses, foot masses, heel/toe 1, heel/toe 2) [m].
+    /// [`Kinematics::points`] (hip, leg masses, foot masses, heel/toe 1, heel/toe 2) \[m\].
     points: [[f64; 2]; 9],
-    /// Ankle 1 and ankle 2 [m].
+    /// Ankle 1 and ankle 2 \[m\].
     ankles: [[f64; 2]; 2],
 }
 
@@ -819,19 +821,19 @@ fn frame_indices(samples: &[Sample], usable: &[bool], frames: usize) -> Vec<usiz
 /// Axis ranges and canvas height for an equal-aspect chart 800 px wide.
 #[derive(Clone, Debug, PartialEq)]
 struct EqualAspect {
-    /// x range [m].
+    /// x range \[m\].
     x: Range<f64>,
-    /// y range [m].
+    /// y range \[m\].
     y: Range<f64>,
-    /// Canvas height [px].
+    /// Canvas height \[px\].
     canvas_height: u32,
-    /// Size of the plotting area [px].
+    /// Size of the plotting area \[px\].
     plot: (u32, u32),
 }
 
 /// Widens `xr` or `yr` (about their centres) and picks the canvas height so that a chart built
 /// by [`chart_builder`] below [`titled`] `title` on an 800 px wide canvas has the same metres per pixel on
-/// both axes, with `headroom` [px] added above `yr` and the plotting-area height kept within
+/// both axes, with `headroom` \[px\] added above `yr` and the plotting-area height kept within
 /// [`STICK_MIN_PLOT_H`, `STICK_MAX_PLOT_H`].
 fn equal_aspect_layout(
     xr: Range<f64>,
@@ -981,7 +983,7 @@ pub fn stick_figures(
 // ---------------------------------------------------------------------------------------------
 // Vertical ground force (Fig. 3.7).
 
-/// Time intervals [s] of consecutive samples whose posture starts with `"DSP"`; each interval
+/// Time intervals \[s\] of consecutive samples whose posture starts with `"DSP"`; each interval
 /// runs from the first such sample to the sample after the last one (the switching event).
 fn dsp_intervals(samples: &[Sample]) -> Vec<(f64, f64)> {
     let mut intervals = Vec::new();
@@ -1006,14 +1008,14 @@ fn dsp_intervals(samples: &[Sample]) -> Vec<(f64, f64)> {
 }
 
 /// Writes an 800 × 600 px SVG plot of the normal ground forces divided by `weight` versus
-/// time [s] to `path` (Fig. 3.7 of the thesis).
+/// time \[s\] to `path` (Fig. 3.7 of the thesis).
 ///
 /// Toe 1 and toe 2 are thick solid lines, heel 1 and heel 2 thin dashed lines in the lighter
 /// colour of the same leg (leg 1 blue / sky blue, leg 2 vermillion / orange). Time intervals
 /// whose posture starts with `"DSP"` are shaded light grey (legend entry "double support").
 /// The y axis is "vertical ground force / weight" (dimensionless) and always includes 0.
 ///
-/// `weight` [N] is normally the total weight `m g` of the walker.
+/// `weight` \[N\] is normally the total weight `m g` of the walker.
 ///
 /// # Errors
 /// [`FigureError::InvalidArgument`] if `weight` is not finite and positive;

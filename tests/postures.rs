@@ -1,0 +1,53 @@
+//! Every posture of Table 3.1 is reachable by the hybrid simulation.
+//!
+//! Each scenario is a walker (parameters) and a section state; together they visit all twelve
+//! postures within four steps. The scenarios were found by a census over stiffness, hip torque
+//! and initial speed; they are walks, not limit cycles (several end in a fall).
+
+use std::collections::BTreeSet;
+use stride::hybrid::contact::TABLE_3_1;
+use stride::hybrid::step_map::walk;
+use stride::problem::{FlatFootProblem, Problem};
+use stride::studies::limit_cycle;
+
+fn reference() -> FlatFootProblem {
+    match Problem::load(None).unwrap() {
+        Problem::FlatFoot(p) => p,
+        Problem::Simplest(_) => panic!("embedded problem must be the flat-foot walker"),
+    }
+}
+
+#[test]
+fn all_twelve_postures_of_table_3_1_are_reachable() {
+    // (K_h, K_ft, r, τ_hip, θ1, θ̇1 scale)
+    let scenarios = [
+        (2.0, 0.1, 1.0, 1.5, 0.1942, 1.4),
+        (2.0, 1.0, 1.0, 1.5, 0.1942, 1.0),
+        (2.0, 0.1, 60.0, 0.3, 0.1942, 1.0),
+        (2.0, 0.1, 1.0, 1.5, 0.1942, 1.8),
+        (15.9, 1.0, 100.0, 0.0, 0.08, 1.0),
+    ];
+    let mut seen = BTreeSet::new();
+    for (k_h, k_ft, ratio, tau, th1, scale) in scenarios {
+        let mut p = reference();
+        p.actuation.k_h = k_h;
+        p.actuation.k_ft = k_ft;
+        p.actuation.ratio = ratio;
+        p.actuation.tau_hip = tau;
+        let w = limit_cycle::walker(&p);
+        let s = limit_cycle::sim_settings(&p.solver);
+        let u = [th1, p.guess.theta2, p.guess.dtheta1 * scale];
+        for step in walk(&w, &u, 4, &s, None).steps {
+            seen.extend(step.postures.into_iter().map(|n| n.0));
+        }
+    }
+    let missing: Vec<&str> = TABLE_3_1
+        .iter()
+        .copied()
+        .filter(|n| !seen.contains(*n))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "not reached: {missing:?}; seen {seen:?}"
+    );
+}
