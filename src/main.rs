@@ -37,6 +37,24 @@ enum Command {
         #[arg(long, default_value = "simulation")]
         out: PathBuf,
     },
+    /// Run the parameter study of a problem's [sweep] table (Tables 3.3/3.4 for
+    /// problems/stiffness_ratio.toml): points.csv, points.json and figures.
+    Sweep {
+        /// Problem file (TOML) with a [sweep] table.
+        problem: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "sweep")]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output format of the summary.
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
+        /// Continue an interrupted run in the output folder.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Identify K_h and B_a from the reference gait (Section 3.5.1).
     Calibrate {
         /// Problem file (TOML).
@@ -63,6 +81,19 @@ fn main() {
             steps,
             out,
         } => commands::simulate::run(problem, *steps, out),
+        Command::Sweep {
+            problem,
+            out,
+            threads,
+            format,
+            resume,
+        } => commands::sweep::run(&commands::sweep::SweepOptions {
+            problem,
+            out,
+            threads: *threads,
+            format: *format,
+            resume: *resume,
+        }),
         Command::Calibrate {
             problem,
             write,

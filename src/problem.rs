@@ -161,6 +161,9 @@ pub struct FlatFootProblem {
     /// How the unknown parameters were identified, if they were.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationRecord>,
+    /// A parameter study (`stride sweep`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<crate::studies::sweep::SweepSpec>,
 }
 
 fn sixty() -> f64 {
@@ -295,6 +298,11 @@ impl Problem {
                 c.range("guess.theta1", p.guess.theta1, -1.5, 1.5);
                 c.range("guess.theta2", p.guess.theta2, -1.5, 1.5);
                 c.finite("guess.dtheta1", p.guess.dtheta1);
+                if let Some(spec) = &p.sweep {
+                    if let Err((field, message)) = crate::studies::sweep::Grid::new(spec) {
+                        c.fail(&field, message);
+                    }
+                }
             }
             Problem::Simplest(p) => {
                 c.range("slope", p.slope, 0.0, 0.1);

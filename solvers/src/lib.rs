@@ -2,8 +2,8 @@
 //!
 //! * [`scalar`]: the [`Real`] scalar abstraction (`f64` or a `num-dual` number over `f64`), so
 //!   that every routine can also propagate forward-mode sensitivities.
-//! * [`ode`]: Dormand–Prince 5(4) integration of fixed-size systems with dense output and exact,
-//!   sensitivity-aware event location.
+//! * [`ode`]: Dormand–Prince 8(5,3) (default) or 5(4) integration of fixed-size systems with
+//!   dense output and exact, sensitivity-aware event location.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //!
@@ -13,6 +13,7 @@
 
 #![warn(missing_docs)]
 
+mod dop853;
 pub mod least_squares;
 pub mod newton;
 pub mod ode;

@@ -1,5 +1,5 @@
-//! Dormand–Prince 5(4) integration with dense output and exact event location, generic over
-//! the scalar type.
+//! Embedded Runge–Kutta integration (Dormand–Prince 8(5,3) or 5(4)) with dense output and exact
+//! event location, generic over the scalar type.
 //!
 //! The state is a fixed-size array `[S; N]` with `S: Real` (`f64` or a dual number). Step-size
 //! control, the error norm, all accept/reject decisions and event root bracketing are performed
@@ -10,8 +10,12 @@
 //! arithmetic with the implicit function theorem, so event times and event states carry correct
 //! sensitivities as well.
 //!
+//! Two pairs are available through [`Settings::method`]: [`Method::Dop853`] (default; 8th order,
+//! the cheapest at tight tolerances) and [`Method::Dopri5`] (5th order).
+//!
 //! Time is in seconds (any consistent unit works); `t_end` is absolute, not a duration.
 
+use crate::dop853 as d8;
 use crate::scalar::{re, Real};
 use thiserror::Error;
 
@@ -56,8 +60,14 @@ const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
 const SAFETY: f64 = 0.9;
+/// DOPRI5 step-size factor bounds (`dopri5.f`: 0.2 and 10).
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
+/// DOP853 step-size factor bounds (`dop853.f`: 0.333 and 6).
+const FAC_MIN_853: f64 = 0.333;
+const FAC_MAX_853: f64 = 6.0;
+/// Step-size factor after a trial step with non-finite values (both methods).
+const FAC_NON_FINITE: f64 = 0.2;
 /// Maximum number of bracketing iterations when locating one event root.
 const ROOT_MAX_ITER: usize = 200;
 /// Half-width of the finite-difference stencil for the event slope, relative to the step size.
@@ -69,14 +79,33 @@ const SLOPE_STEP: f64 = 1e-2;
 /// has just handled (and restarted from) from re-firing immediately.
 pub const EVENT_ARM_THRESHOLD: f64 = 1e-14;
 
+/// Runge–Kutta pair used by [`integrate`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Dormand–Prince 5(4) (`dopri5`): 6 right-hand-side evaluations per attempted step (FSAL),
+    /// 4th-order dense output at no extra cost.
+    Dopri5,
+    /// Dormand–Prince 8(5,3) (`dop853`): 11 right-hand-side evaluations per attempted step plus
+    /// 1 per accepted step (FSAL), error estimate combining the 5th- and 3rd-order embedded
+    /// solutions. Its 7th-order dense output needs 3 more evaluations per step; they are spent
+    /// only on steps whose dense output is used (a step in which an armed event changes sign, and
+    /// every step when an observer is given).
+    #[default]
+    Dop853,
+}
+
 /// Integrator settings. Tolerances are applied to real parts only.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
+    /// Runge–Kutta pair.
+    pub method: Method,
     /// Relative tolerance (dimensionless), ≥ 0.
     pub rtol: f64,
     /// Absolute tolerance, in the units of the state components, ≥ 0 (`rtol` and `atol` not both 0).
     pub atol: f64,
-    /// Initial step size in seconds; `None` selects it automatically (Hairer's `hinit`).
+    /// Initial step size in seconds; `None` selects it automatically (Hairer's `hinit`, one extra
+    /// right-hand-side evaluation). When restarting after an event, [`Outcome::last_step`] of the
+    /// previous call is a good value.
     pub h_init: Option<f64>,
     /// Maximum step size in seconds (> 0, may be infinite).
     pub h_max: f64,
@@ -90,10 +119,11 @@ pub struct Settings {
 }
 
 impl Default for Settings {
-    /// rtol 1e-10, atol 1e-12, automatic initial step, unbounded step, h_min 1e-14 s,
+    /// DOP853, rtol 1e-10, atol 1e-12, automatic initial step, unbounded step, h_min 1e-14 s,
     /// 100 000 steps, event time tolerance 1e-14 s.
     fn default() -> Self {
         Self {
+            method: Method::Dop853,
             rtol: 1e-10,
             atol: 1e-12,
             h_init: None,
@@ -104,7 +134,6 @@ impl Default for Settings {
         }
     }
 }
-
 /// Direction in which an event function must cross zero to fire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Direction {
@@ -150,33 +179,39 @@ pub trait OdeSystem<S: Real, const N: usize> {
     fn direction(&self, index: usize) -> Direction;
 }
 
-/// One accepted step with its 4th-order DOPRI5 continuous extension.
+/// Maximum number of coefficient arrays of a [`Segment`] (8 for DOP853, 5 for DOPRI5).
+const MAX_COEF: usize = 8;
+
+/// One accepted step with its continuous extension: 7th order for [`Method::Dop853`], 4th order
+/// for [`Method::Dopri5`].
 ///
 /// The step starts at `t0()` and has real length `h` (seconds); `t1()` is its end, clipped to the
 /// event time for the final segment of an integration stopped by an event. Dual parts of `t0()`
 /// are those of the integration's start time.
+///
+/// Internally the interpolant is `c0 + θ(c1 + θ'(c2 + θ(c3 + θ'(c4 + θ(c5 + θ'(c6 + θ c7))))))`
+/// with `θ = (t − t0)/h`, `θ' = 1 − θ` (Hairer's form; DOPRI5 uses `c0…c4`).
 #[derive(Debug, Clone, Copy)]
 pub struct Segment<S, const N: usize> {
     t0: S,
     t1: S,
     h: f64,
-    coef: [[S; N]; 5],
+    /// Number of coefficient arrays in use (≤ `MAX_COEF`).
+    len: usize,
+    coef: [[S; N]; MAX_COEF],
 }
 
 impl<S: Real, const N: usize> Segment<S, N> {
-    fn new(t0: S, t1: S, h: f64, y0: &[S; N], y1: &[S; N], k: [&[S; N]; 7]) -> Self {
-        let [k1, _, k3, k4, k5, k6, k7] = k;
-        let c1: [S; N] = std::array::from_fn(|i| y1[i] - y0[i]);
-        let c2: [S; N] = std::array::from_fn(|i| k1[i] * h - c1[i]);
-        let c3: [S; N] = std::array::from_fn(|i| c1[i] - k7[i] * h - c2[i]);
-        let c4: [S; N] = std::array::from_fn(|i| {
-            (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6 + k7[i] * D7) * h
-        });
+    fn from_coef<const L: usize>(t0: S, t1: S, h: f64, c: [[S; N]; L]) -> Self {
+        let mut coef = [[S::from(0.0); N]; MAX_COEF];
+        let len = L.min(MAX_COEF);
+        coef[..len].copy_from_slice(&c[..len]);
         Self {
             t0,
             t1,
             h,
-            coef: [*y0, c1, c2, c3, c4],
+            len,
+            coef,
         }
     }
 
@@ -190,7 +225,8 @@ impl<S: Real, const N: usize> Segment<S, N> {
         self.t1
     }
 
-    /// State at time `t` (seconds) from the continuous extension (4th order in the step size).
+    /// State at time `t` (seconds) from the continuous extension (7th order in the step size for
+    /// DOP853, 4th order for DOPRI5).
     ///
     /// Valid on `[t0(), t1()]`; outside it the interpolating polynomial is extrapolated.
     /// `t` may carry dual parts: with `θ = (t − t0)/h` the result is the interpolant at `θ`, so
@@ -199,8 +235,22 @@ impl<S: Real, const N: usize> Segment<S, N> {
     pub fn eval(&self, t: S) -> [S; N] {
         let th = (t - self.t0) / self.h;
         let om = S::from(1.0) - th;
-        let [c0, c1, c2, c3, c4] = &self.coef;
-        std::array::from_fn(|i| c0[i] + th * (c1[i] + om * (c2[i] + th * (c3[i] + om * c4[i]))))
+        let c = &self.coef[..self.len.clamp(1, MAX_COEF)];
+        std::array::from_fn(|i| {
+            let Some((last, inner)) = c.split_last() else {
+                return S::from(0.0);
+            };
+            let mut acc = last[i];
+            // Multiplier between c_j and c_{j+1}: θ' for odd j, θ for even j.
+            for (j, cj) in inner.iter().enumerate().skip(1).rev() {
+                acc = cj[i] + if j % 2 == 1 { om * acc } else { th * acc };
+            }
+            if inner.is_empty() {
+                acc
+            } else {
+                inner[0][i] + th * acc
+            }
+        })
     }
 
     /// State at real offset `tau` (seconds) after `t0()`; same as `eval(t0() + tau)` but with
@@ -208,11 +258,23 @@ impl<S: Real, const N: usize> Segment<S, N> {
     fn eval_offset(&self, tau: f64) -> [S; N] {
         let th = tau / self.h;
         let om = 1.0 - th;
-        let [c0, c1, c2, c3, c4] = &self.coef;
-        std::array::from_fn(|i| c0[i] + (c1[i] + (c2[i] + (c3[i] + c4[i] * om) * th) * om) * th)
+        let c = &self.coef[..self.len.clamp(1, MAX_COEF)];
+        std::array::from_fn(|i| {
+            let Some((last, inner)) = c.split_last() else {
+                return S::from(0.0);
+            };
+            let mut acc = last[i];
+            for (j, cj) in inner.iter().enumerate().skip(1).rev() {
+                acc = cj[i] + acc * if j % 2 == 1 { om } else { th };
+            }
+            if inner.is_empty() {
+                acc
+            } else {
+                inner[0][i] + acc * th
+            }
+        })
     }
 }
-
 /// Callback receiving every accepted [`Segment`] of an [`integrate`] call, in time order.
 pub type Observer<'a, S, const N: usize> = dyn FnMut(&Segment<S, N>) + 'a;
 
@@ -254,8 +316,21 @@ pub struct Outcome<S, const N: usize> {
     pub stop: Stop,
     /// Work counters.
     pub stats: Stats,
+    /// Step size (seconds) the controller proposes after the last accepted step, ≤ `h_max`.
+    /// It refers to the whole last step, not to its part before an event: pass it as
+    /// [`Settings::h_init`] when restarting after an event (see [`Outcome::next_h_init`]) to skip
+    /// the initial-step probe. If the last step was shortened to land on `t_end`, the growth
+    /// limit of the controller is lifted up to the step that had been planned before shortening.
+    /// `0.0` if no step was taken and `h_init` was `None` (zero-length span).
+    pub last_step: f64,
 }
 
+impl<S, const N: usize> Outcome<S, N> {
+    /// `Some(last_step)` if it is a valid [`Settings::h_init`] (finite and positive).
+    pub fn next_h_init(&self) -> Option<f64> {
+        (self.last_step > 0.0 && self.last_step.is_finite()).then_some(self.last_step)
+    }
+}
 /// Integration failure. Times and step sizes are real parts, in seconds.
 #[derive(Debug, Error)]
 pub enum OdeError<E> {
@@ -340,13 +415,14 @@ fn validate(settings: &Settings, t0: f64, t_end: f64) -> Result<(), &'static str
     Ok(())
 }
 
-/// Hairer's automatic initial step (real parts only).
+/// Hairer's automatic initial step (real parts only); `expo` is `1/order` of the method.
 fn initial_step<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     sys: &mut Sys,
     t: S,
     y: &[S; N],
     f0: &[S; N],
     settings: &Settings,
+    expo: f64,
     stats: &mut Stats,
 ) -> f64 {
     let sk: [f64; N] = std::array::from_fn(|i| settings.atol + settings.rtol * re(y[i]).abs());
@@ -373,7 +449,7 @@ fn initial_step<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     let h1 = if der12 <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
     } else {
-        (0.01 / der12).powf(0.2)
+        (0.01 / der12).powf(expo)
     };
     (100.0 * h0).min(h1).min(settings.h_max)
 }
@@ -477,15 +553,503 @@ impl<S: Real, const N: usize, Sys: OdeSystem<S, N>> EventProbe<'_, S, N, Sys> {
     }
 }
 
+/// `h·Σ a_j k_j`.
+#[inline(always)]
+fn lin<S: Real, const N: usize, const M: usize>(h: f64, a: [f64; M], k: [&[S; N]; M]) -> [S; N] {
+    std::array::from_fn(|i| {
+        let mut acc = k[0][i] * a[0];
+        for (aj, kj) in a.iter().zip(k.iter()).skip(1) {
+            acc += kj[i] * *aj;
+        }
+        acc * h
+    })
+}
+
+/// Error scale `atol + rtol·max(|y0_i|, |y1_i|)` on real parts.
+#[inline(always)]
+fn err_scale<S: Real>(settings: &Settings, y0: S, y1: S) -> f64 {
+    settings.atol + settings.rtol * re(y0).abs().max(re(y1).abs())
+}
+
+/// Calls the right-hand side, mapping a model error.
+#[inline(always)]
+fn f<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
+    sys: &mut Sys,
+    t: S,
+    y: &[S; N],
+) -> Result<[S; N], OdeError<Sys::Error>> {
+    sys.rhs(t, y).map_err(OdeError::Model)
+}
+
+/// One trial step of an embedded Runge–Kutta pair: its stages, what it needs to finish an
+/// accepted step (FSAL derivative) and to build its dense output.
+trait Pair<S: Real, const N: usize>: Sized {
+    /// Exponent of the error norm in the step-size factor, `1/(q + 1)`.
+    const EXPO: f64;
+    /// Bounds of the step-size factor after an accepted step.
+    const FAC_MIN: f64;
+    const FAC_MAX: f64;
+    /// Exponent of the initial-step heuristic, `1/order`.
+    const HINIT_EXPO: f64;
+
+    /// Stages of the trial step of real size `hs` from `(t, y)` with `k1 = f(t, y)`; `t_new` is
+    /// the step end. Returns the stages, the new state and the real error norm (≤ 1: accept;
+    /// non-finite values are reported through a non-finite norm or state).
+    #[allow(clippy::too_many_arguments)]
+    fn trial<Sys: OdeSystem<S, N>>(
+        sys: &mut Sys,
+        t: S,
+        y: &[S; N],
+        k1: &[S; N],
+        hs: f64,
+        t_new: S,
+        settings: &Settings,
+        stats: &mut Stats,
+    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>>;
+
+    /// `f(t_new, y1)` for a step that passed the error test (the next step's first stage).
+    fn end_derivative<Sys: OdeSystem<S, N>>(
+        &mut self,
+        sys: &mut Sys,
+        t_new: S,
+        y1: &[S; N],
+        stats: &mut Stats,
+    ) -> Result<[S; N], OdeError<Sys::Error>>;
+
+    /// Dense output of the step (after [`Pair::end_derivative`]); `None` if extra stages were
+    /// not finite.
+    #[allow(clippy::too_many_arguments)]
+    fn segment<Sys: OdeSystem<S, N>>(
+        &self,
+        sys: &mut Sys,
+        t: S,
+        t_new: S,
+        hs: f64,
+        y: &[S; N],
+        y1: &[S; N],
+        k1: &[S; N],
+        stats: &mut Stats,
+    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>>;
+}
+
+/// Stages 3–7 of a DOPRI5 step (stage 7 is the FSAL derivative at the step end).
+struct Dopri5<S, const N: usize> {
+    k3: [S; N],
+    k4: [S; N],
+    k5: [S; N],
+    k6: [S; N],
+    k7: [S; N],
+}
+
+impl<S: Real, const N: usize> Pair<S, N> for Dopri5<S, N> {
+    const EXPO: f64 = 0.2;
+    const FAC_MIN: f64 = FAC_MIN;
+    const FAC_MAX: f64 = FAC_MAX;
+    const HINIT_EXPO: f64 = 0.2;
+
+    fn trial<Sys: OdeSystem<S, N>>(
+        sys: &mut Sys,
+        t: S,
+        y: &[S; N],
+        k1: &[S; N],
+        hs: f64,
+        t_new: S,
+        settings: &Settings,
+        stats: &mut Stats,
+    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>> {
+        let k2 = f(sys, t + C2 * hs, &combo(y, hs, [A21], [k1]))?;
+        let k3 = f(sys, t + C3 * hs, &combo(y, hs, [A31, A32], [k1, &k2]))?;
+        let k4 = f(
+            sys,
+            t + C4 * hs,
+            &combo(y, hs, [A41, A42, A43], [k1, &k2, &k3]),
+        )?;
+        let k5 = f(
+            sys,
+            t + C5 * hs,
+            &combo(y, hs, [A51, A52, A53, A54], [k1, &k2, &k3, &k4]),
+        )?;
+        let k6 = f(
+            sys,
+            t + hs,
+            &combo(y, hs, [A61, A62, A63, A64, A65], [k1, &k2, &k3, &k4, &k5]),
+        )?;
+        let y1 = combo(y, hs, [B1, B3, B4, B5, B6], [k1, &k3, &k4, &k5, &k6]);
+        let k7 = f(sys, t_new, &y1)?;
+        stats.rhs_evals += 6;
+
+        let mut err_sq = 0.0;
+        for i in 0..N {
+            let e = hs
+                * (E1 * re(k1[i])
+                    + E3 * re(k3[i])
+                    + E4 * re(k4[i])
+                    + E5 * re(k5[i])
+                    + E6 * re(k6[i])
+                    + E7 * re(k7[i]));
+            err_sq += (e / err_scale(settings, y[i], y1[i])).powi(2);
+        }
+        let mut err = (err_sq / N.max(1) as f64).sqrt();
+        if !all_finite(&k7) {
+            err = f64::NAN;
+        }
+        Ok((Self { k3, k4, k5, k6, k7 }, y1, err))
+    }
+
+    fn end_derivative<Sys: OdeSystem<S, N>>(
+        &mut self,
+        _sys: &mut Sys,
+        _t_new: S,
+        _y1: &[S; N],
+        _stats: &mut Stats,
+    ) -> Result<[S; N], OdeError<Sys::Error>> {
+        Ok(self.k7)
+    }
+
+    fn segment<Sys: OdeSystem<S, N>>(
+        &self,
+        _sys: &mut Sys,
+        t: S,
+        t_new: S,
+        hs: f64,
+        y: &[S; N],
+        y1: &[S; N],
+        k1: &[S; N],
+        _stats: &mut Stats,
+    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>> {
+        let Self { k3, k4, k5, k6, k7 } = self;
+        let h = hs;
+        let c1: [S; N] = std::array::from_fn(|i| y1[i] - y[i]);
+        let c2: [S; N] = std::array::from_fn(|i| k1[i] * h - c1[i]);
+        let c3: [S; N] = std::array::from_fn(|i| c1[i] - k7[i] * h - c2[i]);
+        let c4: [S; N] = std::array::from_fn(|i| {
+            (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6 + k7[i] * D7) * h
+        });
+        Ok(Some(Segment::from_coef(t, t_new, h, [*y, c1, c2, c3, c4])))
+    }
+}
+
+/// Stages 6–13 of a DOP853 step (stage 13 is the FSAL derivative at the step end, filled in by
+/// [`Pair::end_derivative`]); stages 2–5 are not needed after the trial.
+struct Dop853<S, const N: usize> {
+    k6: [S; N],
+    k7: [S; N],
+    k8: [S; N],
+    k9: [S; N],
+    k10: [S; N],
+    k11: [S; N],
+    k12: [S; N],
+    k13: [S; N],
+}
+
+impl<S: Real, const N: usize> Pair<S, N> for Dop853<S, N> {
+    const EXPO: f64 = 0.125;
+    const FAC_MIN: f64 = FAC_MIN_853;
+    const FAC_MAX: f64 = FAC_MAX_853;
+    const HINIT_EXPO: f64 = 0.125;
+
+    fn trial<Sys: OdeSystem<S, N>>(
+        sys: &mut Sys,
+        t: S,
+        y: &[S; N],
+        k1: &[S; N],
+        hs: f64,
+        _t_new: S,
+        settings: &Settings,
+        stats: &mut Stats,
+    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>> {
+        let h = hs;
+        let k2 = f(sys, t + d8::C2 * h, &combo(y, h, [d8::A21], [k1]))?;
+        let k3 = f(
+            sys,
+            t + d8::C3 * h,
+            &combo(y, h, [d8::A31, d8::A32], [k1, &k2]),
+        )?;
+        let k4 = f(
+            sys,
+            t + d8::C4 * h,
+            &combo(y, h, [d8::A41, d8::A43], [k1, &k3]),
+        )?;
+        let k5 = f(
+            sys,
+            t + d8::C5 * h,
+            &combo(y, h, [d8::A51, d8::A53, d8::A54], [k1, &k3, &k4]),
+        )?;
+        let k6 = f(
+            sys,
+            t + d8::C6 * h,
+            &combo(y, h, [d8::A61, d8::A64, d8::A65], [k1, &k4, &k5]),
+        )?;
+        let k7 = f(
+            sys,
+            t + d8::C7 * h,
+            &combo(
+                y,
+                h,
+                [d8::A71, d8::A74, d8::A75, d8::A76],
+                [k1, &k4, &k5, &k6],
+            ),
+        )?;
+        let k8 = f(
+            sys,
+            t + d8::C8 * h,
+            &combo(
+                y,
+                h,
+                [d8::A81, d8::A84, d8::A85, d8::A86, d8::A87],
+                [k1, &k4, &k5, &k6, &k7],
+            ),
+        )?;
+        let k9 = f(
+            sys,
+            t + d8::C9 * h,
+            &combo(
+                y,
+                h,
+                [d8::A91, d8::A94, d8::A95, d8::A96, d8::A97, d8::A98],
+                [k1, &k4, &k5, &k6, &k7, &k8],
+            ),
+        )?;
+        let k10 = f(
+            sys,
+            t + d8::C10 * h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A101,
+                    d8::A104,
+                    d8::A105,
+                    d8::A106,
+                    d8::A107,
+                    d8::A108,
+                    d8::A109,
+                ],
+                [k1, &k4, &k5, &k6, &k7, &k8, &k9],
+            ),
+        )?;
+        let k11 = f(
+            sys,
+            t + d8::C11 * h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A111,
+                    d8::A114,
+                    d8::A115,
+                    d8::A116,
+                    d8::A117,
+                    d8::A118,
+                    d8::A119,
+                    d8::A1110,
+                ],
+                [k1, &k4, &k5, &k6, &k7, &k8, &k9, &k10],
+            ),
+        )?;
+        let k12 = f(
+            sys,
+            t + h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A121,
+                    d8::A124,
+                    d8::A125,
+                    d8::A126,
+                    d8::A127,
+                    d8::A128,
+                    d8::A129,
+                    d8::A1210,
+                    d8::A1211,
+                ],
+                [k1, &k4, &k5, &k6, &k7, &k8, &k9, &k10, &k11],
+            ),
+        )?;
+        stats.rhs_evals += 11;
+        let y1 = combo(
+            y,
+            h,
+            [
+                d8::B1,
+                d8::B6,
+                d8::B7,
+                d8::B8,
+                d8::B9,
+                d8::B10,
+                d8::B11,
+                d8::B12,
+            ],
+            [k1, &k6, &k7, &k8, &k9, &k10, &k11, &k12],
+        );
+
+        // dop853.f: err = h·‖e5‖² / sqrt(N (‖e5‖² + 0.01‖e3‖²)), norms scaled by `err_scale`.
+        let (mut err5, mut err3) = (0.0, 0.0);
+        for i in 0..N {
+            let sk = err_scale(settings, y[i], y1[i]);
+            let (r1, r6, r7, r8) = (re(k1[i]), re(k6[i]), re(k7[i]), re(k8[i]));
+            let (r9, r10, r11, r12) = (re(k9[i]), re(k10[i]), re(k11[i]), re(k12[i]));
+            let bsum = d8::B1 * r1
+                + d8::B6 * r6
+                + d8::B7 * r7
+                + d8::B8 * r8
+                + d8::B9 * r9
+                + d8::B10 * r10
+                + d8::B11 * r11
+                + d8::B12 * r12;
+            let e3 = bsum - d8::BHH1 * r1 - d8::BHH2 * r9 - d8::BHH3 * r12;
+            let e5 = d8::ER1 * r1
+                + d8::ER6 * r6
+                + d8::ER7 * r7
+                + d8::ER8 * r8
+                + d8::ER9 * r9
+                + d8::ER10 * r10
+                + d8::ER11 * r11
+                + d8::ER12 * r12;
+            err3 += (e3 / sk).powi(2);
+            err5 += (e5 / sk).powi(2);
+        }
+        let mut deno = err5 + 0.01 * err3;
+        if deno <= 0.0 {
+            deno = 1.0;
+        }
+        let err = h * err5 / (N.max(1) as f64 * deno).sqrt();
+        let k13 = [S::from(0.0); N];
+        let stages = Self {
+            k6,
+            k7,
+            k8,
+            k9,
+            k10,
+            k11,
+            k12,
+            k13,
+        };
+        Ok((stages, y1, err))
+    }
+
+    fn end_derivative<Sys: OdeSystem<S, N>>(
+        &mut self,
+        sys: &mut Sys,
+        t_new: S,
+        y1: &[S; N],
+        stats: &mut Stats,
+    ) -> Result<[S; N], OdeError<Sys::Error>> {
+        self.k13 = f(sys, t_new, y1)?;
+        stats.rhs_evals += 1;
+        Ok(self.k13)
+    }
+
+    fn segment<Sys: OdeSystem<S, N>>(
+        &self,
+        sys: &mut Sys,
+        t: S,
+        t_new: S,
+        hs: f64,
+        y: &[S; N],
+        y1: &[S; N],
+        k1: &[S; N],
+        stats: &mut Stats,
+    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>> {
+        let h = hs;
+        let Self {
+            k6,
+            k7,
+            k8,
+            k9,
+            k10,
+            k11,
+            k12,
+            k13,
+        } = self;
+        let k14 = f(
+            sys,
+            t + d8::C14 * h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A141,
+                    d8::A147,
+                    d8::A148,
+                    d8::A149,
+                    d8::A1410,
+                    d8::A1411,
+                    d8::A1412,
+                    d8::A1413,
+                ],
+                [k1, k7, k8, k9, k10, k11, k12, k13],
+            ),
+        )?;
+        let k15 = f(
+            sys,
+            t + d8::C15 * h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A151,
+                    d8::A156,
+                    d8::A157,
+                    d8::A158,
+                    d8::A1511,
+                    d8::A1512,
+                    d8::A1513,
+                    d8::A1514,
+                ],
+                [k1, k6, k7, k8, k11, k12, k13, &k14],
+            ),
+        )?;
+        let k16 = f(
+            sys,
+            t + d8::C16 * h,
+            &combo(
+                y,
+                h,
+                [
+                    d8::A161,
+                    d8::A166,
+                    d8::A167,
+                    d8::A168,
+                    d8::A169,
+                    d8::A1613,
+                    d8::A1614,
+                    d8::A1615,
+                ],
+                [k1, k6, k7, k8, k9, k13, &k14, &k15],
+            ),
+        )?;
+        stats.rhs_evals += 3;
+        if !(all_finite(&k14) && all_finite(&k15) && all_finite(&k16)) {
+            return Ok(None);
+        }
+        let c1: [S; N] = std::array::from_fn(|i| y1[i] - y[i]);
+        let c2: [S; N] = std::array::from_fn(|i| k1[i] * h - c1[i]);
+        let c3: [S; N] = std::array::from_fn(|i| c1[i] - k13[i] * h - c2[i]);
+        let ks = [k1, k6, k7, k8, k9, k10, k11, k12, k13, &k14, &k15, &k16];
+        let [c4, c5, c6, c7] = d8::D.map(|d| lin(h, d, ks));
+        Ok(Some(Segment::from_coef(
+            t,
+            t_new,
+            h,
+            [*y, c1, c2, c3, c4, c5, c6, c7],
+        )))
+    }
+}
+
 /// Integrates `sys` from `(t0, y0)` until the real time reaches `t_end` (seconds, absolute,
 /// `≥ re(t0)`, may be `f64::INFINITY`) or an event fires.
 ///
-/// * Steps: DOPRI5 with FSAL, Hairer error norm `sqrt(mean((err_i/sc_i)²))`,
-///   `sc_i = atol + rtol·max(|y0_i|, |y1_i|)` on real parts, safety 0.9, step factor in
-///   [0.2, 10], no increase right after a rejection. The last step is clipped to land exactly on
-///   `t_end` (a step that would end within 1 % of `t_end` is stretched to it). Trial steps with
-///   non-finite values are rejected with factor 0.2; if that drives the step below `h_min` the
-///   result is [`OdeError::NonFinite`]. Dual parts are not checked for finiteness.
+/// * Steps: the pair of [`Settings::method`] with FSAL, Hairer error norm
+///   `sqrt(mean((err_i/sc_i)²))`, `sc_i = atol + rtol·max(|y0_i|, |y1_i|)` on real parts
+///   (DOP853: Hairer's combination of the 5th- and 3rd-order estimates), safety 0.9, step factor
+///   `0.9·err^(−1/5)` in [0.2, 10] (DOPRI5) or `0.9·err^(−1/8)` in [0.333, 6] (DOP853), no
+///   increase right after a rejection. The last step is clipped to land exactly on `t_end` (a
+///   step that would end within 1 % of `t_end` is stretched to it). Trial steps with non-finite
+///   values (including the extra DOP853 dense-output stages when they are needed) are rejected
+///   with factor 0.2; if that drives the step below `h_min` the result is
+///   [`OdeError::NonFinite`]. Dual parts are not checked for finiteness.
 /// * Events: evaluated at the end of each accepted step. Event i fires in a step when its real
 ///   part goes from a nonzero value at the step start to the other side of zero (or exactly zero)
 ///   at the step end in the allowed [`Direction`]. An event with `|re g| < EVENT_ARM_THRESHOLD`
@@ -497,9 +1061,26 @@ impl<S: Real, const N: usize, Sys: OdeSystem<S, N>> EventProbe<'_, S, N, Sys> {
 ///   higher derivatives), and the state is `seg.eval(t*)`. The real part of `t*` is the
 ///   bracketed root (on the post-crossing side).
 /// * `observer` is called with every accepted segment, the last one clipped at the event time.
+///   With DOP853 an observer costs 3 extra right-hand-side evaluations per step.
+/// * `Outcome::last_step` is the controller's proposal for a following step (see there).
 ///
 /// No heap allocation per step; event buffers are allocated once per call.
 pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
+    sys: &mut Sys,
+    t0: S,
+    y0: [S; N],
+    t_end: f64,
+    settings: &Settings,
+    observer: Option<&mut Observer<'_, S, N>>,
+) -> Result<Outcome<S, N>, OdeError<Sys::Error>> {
+    match settings.method {
+        Method::Dopri5 => run::<S, N, Sys, Dopri5<S, N>>(sys, t0, y0, t_end, settings, observer),
+        Method::Dop853 => run::<S, N, Sys, Dop853<S, N>>(sys, t0, y0, t_end, settings, observer),
+    }
+}
+
+/// [`integrate`] with the pair `M`.
+fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
     sys: &mut Sys,
     t0: S,
     y0: [S; N],
@@ -540,6 +1121,7 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
             y,
             stop: Stop::EndTime,
             stats,
+            last_step: settings.h_init.map_or(0.0, |h| h.min(settings.h_max)),
         });
     }
 
@@ -550,7 +1132,7 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     }
     let mut h = match settings.h_init {
         Some(h) => h.min(settings.h_max),
-        None => initial_step(sys, t, &y, &k1, settings, &mut stats),
+        None => initial_step(sys, t, &y, &k1, settings, M::HINIT_EXPO, &mut stats),
     };
     let mut last_rejected = false;
 
@@ -565,78 +1147,38 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
         if !hits_end && (h < settings.h_min || t_re + h == t_re) {
             return Err(OdeError::StepSizeTooSmall { t: t_re, h });
         }
-
-        let k2 = sys
-            .rhs(t + C2 * hs, &combo(&y, hs, [A21], [&k1]))
-            .map_err(OdeError::Model)?;
-        let k3 = sys
-            .rhs(t + C3 * hs, &combo(&y, hs, [A31, A32], [&k1, &k2]))
-            .map_err(OdeError::Model)?;
-        let k4 = sys
-            .rhs(
-                t + C4 * hs,
-                &combo(&y, hs, [A41, A42, A43], [&k1, &k2, &k3]),
-            )
-            .map_err(OdeError::Model)?;
-        let k5 = sys
-            .rhs(
-                t + C5 * hs,
-                &combo(&y, hs, [A51, A52, A53, A54], [&k1, &k2, &k3, &k4]),
-            )
-            .map_err(OdeError::Model)?;
-        let k6 = sys
-            .rhs(
-                t + hs,
-                &combo(&y, hs, [A61, A62, A63, A64, A65], [&k1, &k2, &k3, &k4, &k5]),
-            )
-            .map_err(OdeError::Model)?;
-        let y1 = combo(&y, hs, [B1, B3, B4, B5, B6], [&k1, &k3, &k4, &k5, &k6]);
         let t_new = if hits_end { t - t_re + t_end } else { t + hs };
-        let k7 = sys.rhs(t_new, &y1).map_err(OdeError::Model)?;
-        stats.rhs_evals += 6;
 
-        let mut err_sq = 0.0;
-        for i in 0..N {
-            let e = hs
-                * (E1 * re(k1[i])
-                    + E3 * re(k3[i])
-                    + E4 * re(k4[i])
-                    + E5 * re(k5[i])
-                    + E6 * re(k6[i])
-                    + E7 * re(k7[i]));
-            let sc = settings.atol + settings.rtol * re(y[i]).abs().max(re(y1[i]).abs());
-            err_sq += (e / sc).powi(2);
-        }
-        let err = (err_sq / N.max(1) as f64).sqrt();
-
-        if !(err.is_finite() && all_finite(&y1) && all_finite(&k7)) {
-            stats.rejected += 1;
-            last_rejected = true;
-            h = FAC_MIN * hs;
-            if h < settings.h_min {
-                return Err(OdeError::NonFinite { t: t_re });
-            }
-            continue;
+        // Rejects the trial step because of non-finite values.
+        macro_rules! reject_non_finite {
+            () => {{
+                stats.rejected += 1;
+                last_rejected = true;
+                h = FAC_NON_FINITE * hs;
+                if h < settings.h_min {
+                    return Err(OdeError::NonFinite { t: t_re });
+                }
+                continue;
+            }};
         }
 
+        let (mut stages, y1, err) = M::trial(sys, t, &y, &k1, hs, t_new, settings, &mut stats)?;
+        if !(err.is_finite() && all_finite(&y1)) {
+            reject_non_finite!();
+        }
         if err > 1.0 {
             stats.rejected += 1;
             last_rejected = true;
-            h = hs * (SAFETY * err.powf(-0.2)).clamp(FAC_MIN, 1.0);
+            h = hs * (SAFETY * err.powf(-M::EXPO)).clamp(M::FAC_MIN, 1.0);
             continue;
         }
-
-        // Accepted step.
-        stats.accepted += 1;
-        let mut fac = (SAFETY * err.powf(-0.2)).clamp(FAC_MIN, FAC_MAX);
-        if last_rejected {
-            fac = fac.min(1.0);
+        let k_end = stages.end_derivative(sys, t_new, &y1, &mut stats)?;
+        if !all_finite(&k_end) {
+            reject_non_finite!();
         }
-        last_rejected = false;
-        h = (hs * fac).min(settings.h_max);
 
-        let mut earliest: Option<(f64, usize)> = None;
-        let mut segment: Option<Segment<S, N>> = None;
+        // Events at the step end; the dense output is built only if it is used.
+        let mut crossing = false;
         if m > 0 {
             stats.event_evals += 1;
             sys.events(t_new, &y1, &mut g_buf)
@@ -644,12 +1186,40 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
             if !all_finite(&g_buf) {
                 return Err(OdeError::NonFinite { t: t_re });
             }
+            crossing = (0..m).any(|i| armed[i] && directions[i].crossed(g_prev[i], re(g_buf[i])));
+        }
+        let segment = if crossing || observer.is_some() {
+            match stages.segment(sys, t, t_new, hs, &y, &y1, &k1, &mut stats)? {
+                Some(seg) => Some(seg),
+                None => reject_non_finite!(),
+            }
+        } else {
+            None
+        };
+
+        // Accepted step.
+        stats.accepted += 1;
+        let fac_free = SAFETY * err.powf(-M::EXPO);
+        let mut fac = fac_free.clamp(M::FAC_MIN, M::FAC_MAX);
+        if last_rejected {
+            fac = fac.min(1.0);
+        }
+        last_rejected = false;
+        let h_planned = h;
+        h = (hs * fac).min(settings.h_max);
+        let last_step = if hits_end && hs < h_planned {
+            // The step was shortened to land on t_end: do not let the growth limit turn the short
+            // step into a small proposal.
+            h.max(h_planned.min(hs * fac_free)).min(settings.h_max)
+        } else {
+            h
+        };
+
+        let mut earliest: Option<(f64, usize)> = None;
+        if let (true, Some(seg)) = (crossing, segment.as_ref()) {
             for i in 0..m {
                 let gb = re(g_buf[i]);
                 if armed[i] && directions[i].crossed(g_prev[i], gb) {
-                    let seg = segment.get_or_insert_with(|| {
-                        Segment::new(t, t_new, hs, &y, &y1, [&k1, &k2, &k3, &k4, &k5, &k6, &k7])
-                    });
                     let tau = EventProbe {
                         sys: &mut *sys,
                         seg,
@@ -694,12 +1264,12 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
                 y: y_event,
                 stop: Stop::Event { index },
                 stats,
+                last_step,
             });
         }
 
-        if let Some(obs) = observer.as_mut() {
-            let seg = Segment::new(t, t_new, hs, &y, &y1, [&k1, &k2, &k3, &k4, &k5, &k6, &k7]);
-            obs(&seg);
+        if let (Some(obs), Some(seg)) = (observer.as_mut(), segment.as_ref()) {
+            obs(seg);
         }
         for i in 0..m {
             g_prev[i] = re(g_buf[i]);
@@ -709,13 +1279,14 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
         }
         t = t_new;
         y = y1;
-        k1 = k7;
+        k1 = k_end;
         if hits_end {
             return Ok(Outcome {
                 t,
                 y,
                 stop: Stop::EndTime,
                 stats,
+                last_step,
             });
         }
     }
@@ -726,6 +1297,8 @@ mod tests {
     use super::*;
     use num_dual::{Dual64, DualSVec64, HyperDual64};
     use std::f64::consts::{FRAC_PI_2, LN_2, PI};
+
+    const METHODS: [Method; 2] = [Method::Dopri5, Method::Dop853];
 
     /// y' = −k y with an optional falling event y − level.
     struct Decay<S> {
@@ -790,295 +1363,816 @@ mod tests {
         }
     }
 
-    fn tight() -> Settings {
+    /// Pendulum θ'' = −(g/l)·sin θ as [θ, ω], with an optional event θ (Either direction);
+    /// `g_over_l` may carry a dual part (parameter sensitivity).
+    struct Pendulum<S> {
+        g_over_l: S,
+        event: bool,
+    }
+
+    impl<S: Real> OdeSystem<S, 2> for Pendulum<S> {
+        type Error = String;
+        fn rhs(&mut self, _t: S, y: &[S; 2]) -> Result<[S; 2], String> {
+            Ok([y[1], -(self.g_over_l * y[0].sin())])
+        }
+        fn event_count(&self) -> usize {
+            usize::from(self.event)
+        }
+        fn events(&mut self, _t: S, y: &[S; 2], out: &mut [S]) -> Result<(), String> {
+            out[0] = y[0];
+            Ok(())
+        }
+        fn direction(&self, _index: usize) -> Direction {
+            Direction::Either
+        }
+    }
+
+    /// Kepler problem [x, y, vx, vy] with μ = 1.
+    struct Kepler;
+
+    impl OdeSystem<f64, 4> for Kepler {
+        type Error = String;
+        fn rhs(&mut self, _t: f64, y: &[f64; 4]) -> Result<[f64; 4], String> {
+            let r2 = y[0] * y[0] + y[1] * y[1];
+            let r3 = r2 * r2.sqrt();
+            Ok([y[2], y[3], -y[0] / r3, -y[1] / r3])
+        }
+        fn event_count(&self) -> usize {
+            0
+        }
+        fn events(&mut self, _: f64, _: &[f64; 4], _: &mut [f64]) -> Result<(), String> {
+            Ok(())
+        }
+        fn direction(&self, _: usize) -> Direction {
+            Direction::Either
+        }
+    }
+
+    /// Exact Kepler orbit with semi-major axis 1 and eccentricity `e`, at perihelion at t = 0
+    /// (period 2π).
+    fn kepler_exact(e: f64, t: f64) -> [f64; 4] {
+        let mut ea = t;
+        for _ in 0..50 {
+            ea -= (ea - e * ea.sin() - t) / (1.0 - e * ea.cos());
+        }
+        let (s, c) = ea.sin_cos();
+        let b = (1.0 - e * e).sqrt();
+        let d = 1.0 - e * c;
+        [c - e, b * s, -s / d, b * c / d]
+    }
+
+    /// Max-norm distance.
+    fn max_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    fn base(method: Method) -> Settings {
+        Settings {
+            method,
+            ..Settings::default()
+        }
+    }
+
+    fn tight(method: Method) -> Settings {
         Settings {
             rtol: 1e-12,
             atol: 1e-14,
-            ..Settings::default()
+            ..base(method)
+        }
+    }
+
+    /// Fixed steps `h` (h_init = h_max = h and tolerances that never reject).
+    fn fixed(method: Method, h: f64) -> Settings {
+        Settings {
+            rtol: 1.0,
+            atol: 1.0,
+            h_init: Some(h),
+            h_max: h,
+            ..base(method)
+        }
+    }
+
+    #[test]
+    fn default_method_is_dop853() {
+        assert_eq!(Settings::default().method, Method::Dop853);
+        assert_eq!(Method::default(), Method::Dop853);
+    }
+
+    #[test]
+    fn dop853_tableau_is_consistent() {
+        use crate::dop853 as d;
+        let rows: [(f64, &[f64]); 15] = [
+            (d::C2, &[d::A21]),
+            (d::C3, &[d::A31, d::A32]),
+            (d::C4, &[d::A41, d::A43]),
+            (d::C5, &[d::A51, d::A53, d::A54]),
+            (d::C6, &[d::A61, d::A64, d::A65]),
+            (d::C7, &[d::A71, d::A74, d::A75, d::A76]),
+            (d::C8, &[d::A81, d::A84, d::A85, d::A86, d::A87]),
+            (d::C9, &[d::A91, d::A94, d::A95, d::A96, d::A97, d::A98]),
+            (
+                d::C10,
+                &[
+                    d::A101,
+                    d::A104,
+                    d::A105,
+                    d::A106,
+                    d::A107,
+                    d::A108,
+                    d::A109,
+                ],
+            ),
+            (
+                d::C11,
+                &[
+                    d::A111,
+                    d::A114,
+                    d::A115,
+                    d::A116,
+                    d::A117,
+                    d::A118,
+                    d::A119,
+                    d::A1110,
+                ],
+            ),
+            (
+                1.0,
+                &[
+                    d::A121,
+                    d::A124,
+                    d::A125,
+                    d::A126,
+                    d::A127,
+                    d::A128,
+                    d::A129,
+                    d::A1210,
+                    d::A1211,
+                ],
+            ),
+            (
+                d::C14,
+                &[
+                    d::A141,
+                    d::A147,
+                    d::A148,
+                    d::A149,
+                    d::A1410,
+                    d::A1411,
+                    d::A1412,
+                    d::A1413,
+                ],
+            ),
+            (
+                d::C15,
+                &[
+                    d::A151,
+                    d::A156,
+                    d::A157,
+                    d::A158,
+                    d::A1511,
+                    d::A1512,
+                    d::A1513,
+                    d::A1514,
+                ],
+            ),
+            (
+                d::C16,
+                &[
+                    d::A161,
+                    d::A166,
+                    d::A167,
+                    d::A168,
+                    d::A169,
+                    d::A1613,
+                    d::A1614,
+                    d::A1615,
+                ],
+            ),
+            (
+                1.0,
+                &[d::B1, d::B6, d::B7, d::B8, d::B9, d::B10, d::B11, d::B12],
+            ),
+        ];
+        for (i, (c, a)) in rows.iter().enumerate() {
+            let sum: f64 = a.iter().sum();
+            assert!((sum - c).abs() < 1e-14, "row {i}: {sum} vs {c}");
+        }
+        // Quadrature conditions Σ b_j c_j^(k−1) = 1/k up to order 8.
+        let b = [
+            (d::B1, 0.0),
+            (d::B6, d::C6),
+            (d::B7, d::C7),
+            (d::B8, d::C8),
+            (d::B9, d::C9),
+            (d::B10, d::C10),
+            (d::B11, d::C11),
+            (d::B12, 1.0),
+        ];
+        for k in 1..=8 {
+            let q: f64 = b.iter().map(|(bj, cj)| bj * cj.powi(k - 1)).sum();
+            assert!((q - 1.0 / f64::from(k)).abs() < 1e-14, "order {k}: {q}");
+        }
+        let er = [
+            d::ER1,
+            d::ER6,
+            d::ER7,
+            d::ER8,
+            d::ER9,
+            d::ER10,
+            d::ER11,
+            d::ER12,
+        ];
+        // The embedded 5th-order weights b − er satisfy the quadrature conditions to order 5
+        // (and not 6); the 3rd-order weights on stages 1, 9, 12 to order 3.
+        for k in 1..=6 {
+            let q: f64 = er
+                .iter()
+                .zip(&b)
+                .map(|(e, (_, cj))| e * cj.powi(k - 1))
+                .sum();
+            if k <= 5 {
+                assert!(q.abs() < 1e-14, "er order {k}: {q}");
+            } else {
+                assert!(q.abs() > 1e-6, "er order {k}: {q}");
+            }
+        }
+        for k in 1..=3 {
+            let q = d::BHH1 * 0f64.powi(k - 1) + d::BHH2 * d::C9.powi(k - 1) + d::BHH3;
+            assert!((q - 1.0 / f64::from(k)).abs() < 1e-15, "bhh order {k}: {q}");
         }
     }
 
     #[test]
     fn exponential_decay_accuracy_and_fsal() {
-        let mut sys = Decay {
-            k: 1.0,
-            level: None,
-        };
-        let out = integrate(&mut sys, 0.0, [1.0], 5.0, &Settings::default(), None).unwrap();
-        assert_eq!(out.stop, Stop::EndTime);
-        assert_eq!(out.t, 5.0);
-        assert!((out.y[0] - (-5.0f64).exp()).abs() < 1e-8 * (-5.0f64).exp());
-        let s = out.stats;
-        assert!(s.accepted > 5 && s.accepted < 500, "{s:?}");
-        // One rhs at t0, one for the initial-step probe, six per attempted step (FSAL).
-        assert_eq!(s.rhs_evals, 2 + 6 * (s.accepted + s.rejected));
-        assert_eq!(s.event_evals, 0);
+        for m in METHODS {
+            let mut sys = Decay {
+                k: 1.0,
+                level: None,
+            };
+            let out = integrate(&mut sys, 0.0, [1.0], 5.0, &base(m), None).unwrap();
+            assert_eq!(out.stop, Stop::EndTime);
+            assert_eq!(out.t, 5.0);
+            let exact = (-5.0f64).exp();
+            assert!((out.y[0] - exact).abs() < 1e-8 * exact, "{m:?}");
+            let s = out.stats;
+            assert!(s.accepted > 5 && s.accepted < 500, "{m:?} {s:?}");
+            // One rhs at t0, one for the initial-step probe, then per attempted step (FSAL):
+            // DOPRI5 6; DOP853 11, plus 1 for the end derivative of an accepted step.
+            let per_step = match m {
+                Method::Dopri5 => 6 * (s.accepted + s.rejected),
+                Method::Dop853 => 11 * (s.accepted + s.rejected) + s.accepted,
+            };
+            assert_eq!(s.rhs_evals, 2 + per_step, "{m:?} {s:?}");
+            assert_eq!(s.event_evals, 0);
+            assert!(out.last_step > 0.0 && out.next_h_init() == Some(out.last_step));
+        }
     }
 
     #[test]
     fn harmonic_oscillator_ten_periods() {
         let t_end = 20.0 * PI;
-        let out = integrate(
-            &mut osc(None),
-            0.0,
-            [1.0, 0.0],
-            t_end,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        assert_eq!(out.t, t_end);
-        let [x, v] = out.y;
-        assert!(
-            (x - t_end.cos()).abs() < 1e-8,
-            "x error {}",
-            x - t_end.cos()
-        );
-        assert!(
-            (v + t_end.sin()).abs() < 1e-8,
-            "v error {}",
-            v + t_end.sin()
-        );
-        let energy_drift = (x * x + v * v - 1.0).abs();
-        assert!(energy_drift < 1e-8, "energy drift {energy_drift}");
+        for m in METHODS {
+            let out = integrate(&mut osc(None), 0.0, [1.0, 0.0], t_end, &base(m), None).unwrap();
+            assert_eq!(out.t, t_end);
+            let [x, v] = out.y;
+            assert!(
+                (x - t_end.cos()).abs() < 1e-8,
+                "{m:?} x error {}",
+                x - t_end.cos()
+            );
+            assert!(
+                (v + t_end.sin()).abs() < 1e-8,
+                "{m:?} v error {}",
+                v + t_end.sin()
+            );
+            let energy_drift = (x * x + v * v - 1.0).abs();
+            assert!(energy_drift < 1e-8, "{m:?} energy drift {energy_drift}");
+        }
     }
 
     #[test]
     fn dense_output_is_accurate_and_segments_are_contiguous() {
         let t_end = 4.0 * PI;
-        let mut segs: Vec<Segment<f64, 2>> = Vec::new();
-        let mut obs = |s: &Segment<f64, 2>| segs.push(*s);
+        for m in METHODS {
+            let mut segs: Vec<Segment<f64, 2>> = Vec::new();
+            let mut obs = |s: &Segment<f64, 2>| segs.push(*s);
+            let out = integrate(
+                &mut osc(None),
+                0.0,
+                [1.0, 0.0],
+                t_end,
+                &base(m),
+                Some(&mut obs),
+            )
+            .unwrap();
+            assert_eq!(segs.len(), out.stats.accepted);
+            assert_eq!(segs[0].t0(), 0.0);
+            assert_eq!(segs.last().unwrap().t1(), t_end);
+            let mut worst = 0.0f64;
+            for (i, s) in segs.iter().enumerate() {
+                if i > 0 {
+                    assert_eq!(s.t0(), segs[i - 1].t1());
+                }
+                // The interpolant reproduces the step end points.
+                let end = s.eval(s.t1());
+                let next = segs.get(i + 1).map_or(out.y, |n| n.eval(n.t0()));
+                assert!((end[0] - next[0]).abs() < 1e-15 && (end[1] - next[1]).abs() < 1e-15);
+                for th in [0.1, 0.3, 0.5, 0.77, 0.95] {
+                    let t = s.t0() + th * (s.t1() - s.t0());
+                    let [x, v] = s.eval(t);
+                    worst = worst.max((x - t.cos()).abs()).max((v + t.sin()).abs());
+                }
+            }
+            let bound = match m {
+                Method::Dopri5 => 1e-8,
+                Method::Dop853 => 1e-9,
+            };
+            assert!(worst < bound, "{m:?} dense output error {worst}");
+            assert!(worst > 0.0);
+        }
+    }
+
+    #[test]
+    fn dop853_dense_output_on_eccentric_kepler_orbit() {
+        // Nonlinear, strongly varying step sizes (e = 0.6), default tolerances, one period.
+        let e = 0.6;
+        let mut segs: Vec<Segment<f64, 4>> = Vec::new();
+        let mut obs = |s: &Segment<f64, 4>| segs.push(*s);
+        let y0 = kepler_exact(e, 0.0);
         let out = integrate(
-            &mut osc(None),
+            &mut Kepler,
             0.0,
-            [1.0, 0.0],
-            t_end,
-            &Settings::default(),
+            y0,
+            2.0 * PI,
+            &base(Method::Dop853),
             Some(&mut obs),
         )
         .unwrap();
         assert_eq!(segs.len(), out.stats.accepted);
-        assert_eq!(segs[0].t0(), 0.0);
-        assert_eq!(segs.last().unwrap().t1(), t_end);
-        let mut worst = 0.0f64;
-        for (i, s) in segs.iter().enumerate() {
-            if i > 0 {
-                assert_eq!(s.t0(), segs[i - 1].t1());
-            }
-            for th in [0.1, 0.3, 0.5, 0.77, 0.95] {
-                let t = s.t0() + th * (s.t1() - s.t0());
-                let [x, v] = s.eval(t);
-                worst = worst.max((x - t.cos()).abs()).max((v + t.sin()).abs());
+        let (mut global_dense, mut global_nodes, mut local) = (0.0f64, 0.0f64, 0.0f64);
+        let reference = Settings {
+            rtol: 1e-14,
+            atol: 1e-15,
+            ..base(Method::Dop853)
+        };
+        for s in &segs {
+            let (t0, t1) = (s.t0(), s.t1());
+            global_nodes = global_nodes.max(max_diff(&s.eval(t1), &kepler_exact(e, t1)));
+            for th in [0.13, 0.37, 0.5, 0.71, 0.93] {
+                let t = t0 + th * (t1 - t0);
+                let (y, ex) = (s.eval(t), kepler_exact(e, t));
+                // Interpolation error proper: against an accurate solution from the segment's
+                // start state (free of the global error accumulated before the segment).
+                let loc = integrate(&mut Kepler, t0, s.eval(t0), t, &reference, None).unwrap();
+                global_dense = global_dense.max(max_diff(&y, &ex));
+                local = local.max(max_diff(&y, &loc.y));
             }
         }
-        assert!(worst < 1e-8, "dense output error {worst}");
-        assert!(worst > 0.0);
-    }
-
-    #[test]
-    fn event_at_quarter_period() {
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            0.0,
-            [1.0, 0.0],
-            10.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
-        assert_eq!(out.stop, Stop::Event { index: 0 });
-        assert!(
-            (out.t - FRAC_PI_2).abs() < 1e-12,
-            "t error {}",
-            out.t - FRAC_PI_2
+        println!(
+            "Kepler e = {e}, {} steps: interpolation error {local:e}; global error {global_dense:e} \
+             (interior), {global_nodes:e} (nodes)",
+            segs.len()
         );
-        assert!(out.y[0].abs() < 1e-12);
-        assert!((out.y[1] + 1.0).abs() < 1e-12);
-        // Post-crossing side of the bracket.
-        assert!(out.y[0] <= 1e-15);
-    }
-
-    #[test]
-    fn event_at_quarter_period_default_settings() {
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            0.0,
-            [1.0, 0.0],
-            10.0,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
+        assert!(local < 1e-9, "interpolation error {local}");
+        // The interpolant adds nothing noticeable to the global error.
         assert!(
-            (out.t - FRAC_PI_2).abs() < 1e-10,
-            "t error {}",
-            out.t - FRAC_PI_2
+            global_dense < 1.2 * global_nodes + 1e-11,
+            "{global_dense} {global_nodes}"
         );
+        assert!(global_dense < 1e-8, "{global_dense}");
+    }
+
+    /// Observed orders `log2(e(h)/e(h/2))` for `n0`, 2`n0`, 4`n0` fixed steps on a Kepler orbit
+    /// (e = 0.3) over [0, 2.5]: (at the end point, worst interior dense-output point).
+    fn observed_orders(m: Method, n0: usize) -> Vec<(f64, f64)> {
+        let e = 0.3;
+        let errs: Vec<(f64, f64)> = [n0, 2 * n0, 4 * n0]
+            .iter()
+            .map(|&n| {
+                let t_end = 2.5;
+                let h = t_end / n as f64;
+                let mut dense = 0.0f64;
+                let mut obs = |s: &Segment<f64, 4>| {
+                    for th in [0.25, 0.5, 0.75] {
+                        let t = s.t0() + th * (s.t1() - s.t0());
+                        dense = dense.max(max_diff(&s.eval(t), &kepler_exact(e, t)));
+                    }
+                };
+                let out = integrate(
+                    &mut Kepler,
+                    0.0,
+                    kepler_exact(e, 0.0),
+                    t_end,
+                    &fixed(m, h),
+                    Some(&mut obs),
+                )
+                .unwrap();
+                assert_eq!(out.stats.rejected, 0);
+                assert_eq!(out.stats.accepted, n, "{m:?}");
+                let end = max_diff(&out.y, &kepler_exact(e, t_end));
+                (end, dense)
+            })
+            .collect();
+        errs.windows(2)
+            .map(|w| ((w[0].0 / w[1].0).log2(), (w[0].1 / w[1].1).log2()))
+            .collect()
     }
 
     #[test]
-    fn direction_handling() {
-        let run =
-            |dir| integrate(&mut osc(Some(dir)), 0.0, [1.0, 0.0], 10.0, &tight(), None).unwrap();
-        // x = cos t: falls through 0 at π/2, rises at 3π/2.
-        assert!((run(Direction::Falling).t - FRAC_PI_2).abs() < 1e-12);
-        assert!((run(Direction::Rising).t - 3.0 * FRAC_PI_2).abs() < 1e-12);
-        assert!((run(Direction::Either).t - FRAC_PI_2).abs() < 1e-12);
-        // Rising never happens before t_end = 4: the integration ends at t_end.
-        let out = integrate(
-            &mut osc(Some(Direction::Rising)),
-            0.0,
-            [1.0, 0.0],
-            4.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
+    fn fixed_step_convergence_orders() {
+        // DOP853: 8th order at the nodes; the 7th-order interpolant's local error O(h^8) keeps
+        // the dense output at the same order. DOPRI5: 5th order, dense output O(h^5) locally.
+        for (m, n0, order) in [(Method::Dop853, 10, 8.0), (Method::Dopri5, 40, 5.0)] {
+            for (end, dense) in observed_orders(m, n0) {
+                assert!((end - order).abs() < 0.6, "{m:?} end-point order {end}");
+                assert!(dense > order - 1.1, "{m:?} dense order {dense}");
+            }
+        }
+    }
+
+    #[test]
+    fn dop853_uses_fewer_rhs_evaluations_on_a_pendulum() {
+        // Amplitude 2 rad (strongly nonlinear), about 10 periods (T ≈ 8.35 s for g/l = 1).
+        let t_end = 83.5;
+        let count = |m: Method, rtol: f64| {
+            let s = Settings {
+                rtol,
+                atol: rtol * 1e-2,
+                ..base(m)
+            };
+            let mut sys = Pendulum {
+                g_over_l: 1.0_f64,
+                event: false,
+            };
+            let out = integrate(&mut sys, 0.0, [2.0, 0.0], t_end, &s, None).unwrap();
+            (out.stats, out.y)
+        };
+        for rtol in [1e-8, 1e-10, 1e-12] {
+            let (s5, y5) = count(Method::Dopri5, rtol);
+            let (s8, y8) = count(Method::Dop853, rtol);
+            println!(
+                "pendulum rtol {rtol:e}: DOPRI5 {} rhs ({} acc, {} rej), DOP853 {} rhs ({} acc, {} rej)",
+                s5.rhs_evals, s5.accepted, s5.rejected, s8.rhs_evals, s8.accepted, s8.rejected
+            );
+            // Both solve the same problem.
+            assert!((y5[0] - y8[0]).abs() < 2e3 * rtol, "{y5:?} {y8:?}");
+            if rtol <= 1e-10 {
+                assert!(
+                    (s8.rhs_evals as f64) < 0.6 * s5.rhs_evals as f64,
+                    "rtol {rtol}: DOP853 {} vs DOPRI5 {}",
+                    s8.rhs_evals,
+                    s5.rhs_evals
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn dense_stages_are_evaluated_lazily() {
+        let t_end = 20.0;
+        let s = base(Method::Dop853);
+        let formula = |st: Stats| 2 + 11 * (st.accepted + st.rejected) + st.accepted;
+        // No events, no observer: no dense stages.
+        let mut sys = Pendulum {
+            g_over_l: 1.0_f64,
+            event: false,
+        };
+        let plain = integrate(&mut sys, 0.0, [1.0, 0.0], t_end, &s, None).unwrap();
+        assert_eq!(plain.stats.rhs_evals, formula(plain.stats));
+        // An event that does not fire before t_end (θ stays positive on [0, 1]): none either.
+        let mut sys = Pendulum {
+            g_over_l: 1.0_f64,
+            event: true,
+        };
+        let out = integrate(&mut sys, 0.0, [1.0, 0.0], 1.0, &s, None).unwrap();
         assert_eq!(out.stop, Stop::EndTime);
-        assert_eq!(out.t, 4.0);
-    }
-
-    #[test]
-    fn earliest_of_several_events_wins() {
-        // Events: x (Rising) and v (Falling).
-        let mut sys = Oscillator {
-            dir: Some(Direction::Rising),
-            velocity_event: true,
+        assert_eq!(out.stats.rhs_evals, formula(out.stats));
+        // A firing event: 3 extra evaluations in the step that contains it.
+        let out = integrate(&mut sys, 0.0, [1.0, 0.0], t_end, &s, None).unwrap();
+        assert!(matches!(out.stop, Stop::Event { index: 0 }));
+        assert_eq!(out.stats.rhs_evals, formula(out.stats) + 3);
+        // An observer: 3 extra evaluations per step.
+        let mut n = 0;
+        let mut obs = |_: &Segment<f64, 2>| n += 1;
+        let mut sys = Pendulum {
+            g_over_l: 1.0_f64,
+            event: false,
         };
-        // From (1, 0): x = cos t rises at 3π/2; v = −sin t starts at 0 (disarmed), rises at π
-        // and falls only at 2π, so event 0 wins.
-        let out = integrate(&mut sys, 0.0, [1.0, 0.0], 10.0, &tight(), None).unwrap();
-        assert_eq!(out.stop, Stop::Event { index: 0 });
-        assert!((out.t - 3.0 * FRAC_PI_2).abs() < 1e-12);
-        // From (0, 1): x = sin t (disarmed at 0) rises at 2π; v = cos t falls at π/2.
-        let out = integrate(&mut sys, 0.0, [0.0, 1.0], 10.0, &tight(), None).unwrap();
-        assert_eq!(out.stop, Stop::Event { index: 1 });
-        assert!((out.t - FRAC_PI_2).abs() < 1e-12, "{}", out.t);
+        let out = integrate(&mut sys, 0.0, [1.0, 0.0], t_end, &s, Some(&mut obs)).unwrap();
+        assert_eq!(
+            out.stats.rhs_evals,
+            formula(out.stats) + 3 * out.stats.accepted
+        );
+        assert_eq!(
+            out.stats,
+            Stats {
+                rhs_evals: out.stats.rhs_evals,
+                ..plain.stats
+            }
+        );
+        assert_eq!(out.y, plain.y);
+        assert_eq!(n, out.stats.accepted);
     }
 
     #[test]
-    fn no_refire_at_start() {
-        // Start exactly on x = 0 moving down: Either would fire at t = 0⁺ without the rule; the
-        // event is disarmed until |x| grows, so the next crossing (rising, at t = π) fires.
-        let out = integrate(
-            &mut osc(Some(Direction::Either)),
-            0.0,
-            [0.0, -1.0],
-            10.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
-        assert!((out.t - PI).abs() < 1e-12, "{}", out.t);
-        // Just above zero (below the arm threshold) and falling: no immediate refire; the next
-        // falling crossing is one period later.
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            0.0,
-            [1e-16, -1.0],
-            10.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
-        assert!((out.t - 2.0 * PI).abs() < 1e-11, "{}", out.t);
-        // Above the threshold the event is armed from the start and fires at once.
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            0.0,
-            [1e-6, -1.0],
-            10.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
-        assert!((out.t - 1e-6f64.atan()).abs() < 1e-13, "{}", out.t);
-    }
-
-    #[test]
-    fn observer_sees_segment_clipped_at_event() {
-        let mut last: Option<Segment<f64, 2>> = None;
-        let mut count = 0;
-        let mut obs = |s: &Segment<f64, 2>| {
-            last = Some(*s);
-            count += 1;
-        };
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            0.0,
-            [1.0, 0.0],
-            10.0,
-            &tight(),
-            Some(&mut obs),
-        )
-        .unwrap();
-        let seg = last.unwrap();
-        assert_eq!(count, out.stats.accepted);
-        assert_eq!(seg.t1(), out.t);
-        assert!(seg.t0() < out.t);
-        assert_eq!(seg.eval(seg.t1()), out.y);
-    }
-
-    #[test]
-    fn end_time_is_hit_exactly() {
-        let t0 = 0.1;
-        let t_end = 1.234_567_890_123;
-        let out = integrate(
-            &mut Decay {
-                k: 2.0,
-                level: None,
-            },
-            t0,
-            [3.0],
-            t_end,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        assert_eq!(out.t, t_end);
-        assert!((out.y[0] - 3.0 * (-2.0 * (t_end - t0)).exp()).abs() < 1e-9);
-        // Degenerate span: immediate return.
-        let out = integrate(
-            &mut Decay {
-                k: 2.0,
-                level: None,
-            },
-            t0,
-            [3.0],
-            t0,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        assert_eq!((out.t, out.y, out.stop), (t0, [3.0], Stop::EndTime));
-        assert_eq!(out.stats.rhs_evals, 0);
-    }
-
-    #[test]
-    fn until_event_with_infinite_end_time_and_step_limits() {
-        let mut sys = Decay {
-            k: 1.0,
-            level: Some(0.25),
-        };
+    fn last_step_restarts_without_probe() {
+        for m in METHODS {
+            // Pendulum with θ = 0 events: integrate event to event, restarting from the event
+            // state (the event is disarmed at the restart) with and without h_init.
+            let run = |reuse: bool| {
+                let mut sys = Pendulum {
+                    g_over_l: 1.0_f64,
+                    event: true,
+                };
+                let (mut t, mut y) = (0.0_f64, [1.0_f64, 0.0]);
+                let mut s = base(m);
+                let (mut rhs, mut times) = (0, Vec::new());
+                for _ in 0..6 {
+                    let out = integrate(&mut sys, t, y, 100.0, &s, None).unwrap();
+                    assert!(matches!(out.stop, Stop::Event { index: 0 }));
+                    assert!(out.last_step > 0.0 && out.last_step <= s.h_max);
+                    rhs += out.stats.rhs_evals;
+                    (t, y) = (out.t, out.y);
+                    times.push(t);
+                    if reuse {
+                        s.h_init = out.next_h_init();
+                    }
+                }
+                (rhs, times)
+            };
+            let (rhs_probe, t_probe) = run(false);
+            let (rhs_reuse, t_reuse) = run(true);
+            // Zeros of θ at T/4, 3T/4, …: T = 4 K(sin(θ0/2)), K(k) = π / (2 AGM(1, √(1 − k²))).
+            let (mut a, mut b) = (1.0f64, (1.0 - 0.5f64.sin().powi(2)).sqrt());
+            for _ in 0..10 {
+                (a, b) = (0.5 * (a + b), (a * b).sqrt());
+            }
+            let period = 4.0 * PI / (2.0 * a);
+            for (i, t) in t_reuse.iter().enumerate() {
+                let exact = (0.25 + 0.5 * i as f64) * period;
+                assert!((t - exact).abs() < 1e-8, "{m:?} {i}: {t} vs {exact}");
+            }
+            for (a, b) in t_probe.iter().zip(&t_reuse) {
+                assert!((a - b).abs() < 1e-9, "{m:?}");
+            }
+            assert!(rhs_reuse < rhs_probe, "{m:?} {rhs_reuse} {rhs_probe}");
+            println!("{m:?}: 6 event-separated segments, {rhs_probe} rhs with probe, {rhs_reuse} with h_init = last_step");
+        }
+        // h_max bounds last_step; a zero-length span takes no step.
         let s = Settings {
-            h_max: 0.01,
-            ..Settings::default()
-        };
-        let out = integrate(&mut sys, 0.0, [1.0], f64::INFINITY, &s, None).unwrap();
-        assert!((out.t - 4.0f64.ln()).abs() < 1e-10);
-        assert!(out.stats.accepted >= 138, "{:?}", out.stats);
-        let s = Settings {
-            max_steps: 5,
+            h_max: 0.05,
             ..Settings::default()
         };
         let mut sys = Decay {
             k: 1.0,
             level: None,
         };
-        assert!(matches!(
-            integrate(&mut sys, 0.0, [1.0], f64::INFINITY, &s, None),
-            Err(OdeError::MaxSteps { .. })
-        ));
+        let out = integrate(&mut sys, 0.0, [1.0], 1.0, &s, None).unwrap();
+        assert!(out.last_step > 0.0 && out.last_step <= 0.05);
+        let out = integrate(&mut sys, 1.0, [1.0], 1.0, &s, None).unwrap();
+        assert_eq!((out.last_step, out.next_h_init()), (0.0, None));
+    }
+
+    #[test]
+    fn last_step_is_not_spoiled_by_landing_on_t_end() {
+        // Stop a hair after a step end: the shortened last step must not shrink the proposal.
+        let mut sys = Decay {
+            k: 1.0,
+            level: None,
+        };
+        let s = base(Method::Dop853);
+        let long = integrate(&mut sys, 0.0, [1.0], 3.0, &s, None).unwrap();
+        let h = long.last_step;
+        let short = integrate(&mut sys, 0.0, [1.0], 3.0 + 1e-9, &s, None).unwrap();
+        assert!(short.last_step > 0.1 * h, "{} vs {h}", short.last_step);
+    }
+
+    #[test]
+    fn event_at_quarter_period() {
+        for m in METHODS {
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                0.0,
+                [1.0, 0.0],
+                10.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            assert_eq!(out.stop, Stop::Event { index: 0 });
+            assert!(
+                (out.t - FRAC_PI_2).abs() < 1e-12,
+                "{m:?} t error {}",
+                out.t - FRAC_PI_2
+            );
+            assert!(out.y[0].abs() < 1e-12);
+            assert!((out.y[1] + 1.0).abs() < 1e-12);
+            // Post-crossing side of the bracket.
+            assert!(out.y[0] <= 1e-15);
+        }
+    }
+
+    #[test]
+    fn event_at_quarter_period_default_settings() {
+        for m in METHODS {
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                0.0,
+                [1.0, 0.0],
+                10.0,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            assert!(
+                (out.t - FRAC_PI_2).abs() < 1e-10,
+                "{m:?} t error {}",
+                out.t - FRAC_PI_2
+            );
+        }
+    }
+
+    #[test]
+    fn direction_handling() {
+        for m in METHODS {
+            let run = |dir| {
+                integrate(&mut osc(Some(dir)), 0.0, [1.0, 0.0], 10.0, &tight(m), None).unwrap()
+            };
+            // x = cos t: falls through 0 at π/2, rises at 3π/2.
+            assert!((run(Direction::Falling).t - FRAC_PI_2).abs() < 1e-12);
+            assert!((run(Direction::Rising).t - 3.0 * FRAC_PI_2).abs() < 1e-12);
+            assert!((run(Direction::Either).t - FRAC_PI_2).abs() < 1e-12);
+            // Rising never happens before t_end = 4: the integration ends at t_end.
+            let out = integrate(
+                &mut osc(Some(Direction::Rising)),
+                0.0,
+                [1.0, 0.0],
+                4.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            assert_eq!(out.stop, Stop::EndTime);
+            assert_eq!(out.t, 4.0);
+        }
+    }
+
+    #[test]
+    fn earliest_of_several_events_wins() {
+        for m in METHODS {
+            // Events: x (Rising) and v (Falling).
+            let mut sys = Oscillator {
+                dir: Some(Direction::Rising),
+                velocity_event: true,
+            };
+            // From (1, 0): x = cos t rises at 3π/2; v = −sin t starts at 0 (disarmed), rises at
+            // π and falls only at 2π, so event 0 wins.
+            let out = integrate(&mut sys, 0.0, [1.0, 0.0], 10.0, &tight(m), None).unwrap();
+            assert_eq!(out.stop, Stop::Event { index: 0 });
+            assert!((out.t - 3.0 * FRAC_PI_2).abs() < 1e-12);
+            // From (0, 1): x = sin t (disarmed at 0) rises at 2π; v = cos t falls at π/2.
+            let out = integrate(&mut sys, 0.0, [0.0, 1.0], 10.0, &tight(m), None).unwrap();
+            assert_eq!(out.stop, Stop::Event { index: 1 });
+            assert!((out.t - FRAC_PI_2).abs() < 1e-12, "{m:?} {}", out.t);
+        }
+    }
+
+    #[test]
+    fn no_refire_at_start() {
+        for m in METHODS {
+            // Start exactly on x = 0 moving down: Either would fire at t = 0⁺ without the rule;
+            // the event is disarmed until |x| grows, so the next crossing (rising, at t = π)
+            // fires.
+            let out = integrate(
+                &mut osc(Some(Direction::Either)),
+                0.0,
+                [0.0, -1.0],
+                10.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            assert!((out.t - PI).abs() < 1e-12, "{m:?} {}", out.t);
+            // Just above zero (below the arm threshold) and falling: no immediate refire; the
+            // next falling crossing is one period later.
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                0.0,
+                [1e-16, -1.0],
+                10.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            assert!((out.t - 2.0 * PI).abs() < 1e-11, "{m:?} {}", out.t);
+            // Above the threshold the event is armed from the start and fires at once.
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                0.0,
+                [1e-6, -1.0],
+                10.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            assert!((out.t - 1e-6f64.atan()).abs() < 1e-13, "{m:?} {}", out.t);
+        }
+    }
+
+    #[test]
+    fn observer_sees_segment_clipped_at_event() {
+        for m in METHODS {
+            let mut last: Option<Segment<f64, 2>> = None;
+            let mut count = 0;
+            let mut obs = |s: &Segment<f64, 2>| {
+                last = Some(*s);
+                count += 1;
+            };
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                0.0,
+                [1.0, 0.0],
+                10.0,
+                &tight(m),
+                Some(&mut obs),
+            )
+            .unwrap();
+            let seg = last.unwrap();
+            assert_eq!(count, out.stats.accepted);
+            assert_eq!(seg.t1(), out.t);
+            assert!(seg.t0() < out.t);
+            assert_eq!(seg.eval(seg.t1()), out.y);
+        }
+    }
+
+    #[test]
+    fn end_time_is_hit_exactly() {
+        for m in METHODS {
+            let t0 = 0.1;
+            let t_end = 1.234_567_890_123;
+            let out = integrate(
+                &mut Decay {
+                    k: 2.0,
+                    level: None,
+                },
+                t0,
+                [3.0],
+                t_end,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            assert_eq!(out.t, t_end);
+            assert!((out.y[0] - 3.0 * (-2.0 * (t_end - t0)).exp()).abs() < 1e-9);
+            // Degenerate span: immediate return.
+            let out = integrate(
+                &mut Decay {
+                    k: 2.0,
+                    level: None,
+                },
+                t0,
+                [3.0],
+                t0,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            assert_eq!((out.t, out.y, out.stop), (t0, [3.0], Stop::EndTime));
+            assert_eq!(out.stats.rhs_evals, 0);
+        }
+    }
+
+    #[test]
+    fn until_event_with_infinite_end_time_and_step_limits() {
+        for m in METHODS {
+            let mut sys = Decay {
+                k: 1.0,
+                level: Some(0.25),
+            };
+            let s = Settings {
+                h_max: 0.01,
+                ..base(m)
+            };
+            let out = integrate(&mut sys, 0.0, [1.0], f64::INFINITY, &s, None).unwrap();
+            assert!((out.t - 4.0f64.ln()).abs() < 1e-10);
+            assert!(out.stats.accepted >= 138, "{m:?} {:?}", out.stats);
+            assert!(out.last_step <= 0.01);
+            let s = Settings {
+                max_steps: 5,
+                ..base(m)
+            };
+            let mut sys = Decay {
+                k: 1.0,
+                level: None,
+            };
+            assert!(matches!(
+                integrate(&mut sys, 0.0, [1.0], f64::INFINITY, &s, None),
+                Err(OdeError::MaxSteps { .. })
+            ));
+        }
     }
 
     #[test]
@@ -1102,111 +2196,157 @@ mod tests {
                 Direction::Either
             }
         }
-        let s = Settings::default();
-        // y' = y², y(0) = 1 blows up at t = 1.
-        let r = integrate(&mut Blowup, 0.0, [1.0], 2.0, &s, None);
-        assert!(
-            matches!(
-                r,
-                Err(OdeError::StepSizeTooSmall { t, .. } | OdeError::NonFinite { t })
-                    if (t - 1.0).abs() < 1e-3
-            ),
-            "{r:?}"
-        );
-        // y' = y², y(0) = 0 stays at 0; the model fails beyond t = 5.
-        let r = integrate(&mut Blowup, 0.0, [0.0], 10.0, &s, None);
-        assert!(
-            matches!(r, Err(OdeError::Model(ref m)) if m.contains("out of domain")),
-            "{r:?}"
-        );
-        let r = integrate(&mut Blowup, 0.0, [f64::NAN], 1.0, &s, None);
-        assert!(matches!(r, Err(OdeError::NonFinite { .. })));
-        let r = integrate(&mut Blowup, 1.0, [0.0], 0.5, &s, None);
-        assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
-        let bad = Settings {
-            rtol: 0.0,
-            atol: 0.0,
-            ..s
-        };
-        let r = integrate(&mut Blowup, 0.0, [0.0], 0.5, &bad, None);
-        assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
-        assert!(r.unwrap_err().to_string().contains("both be zero"));
+        for m in METHODS {
+            let s = base(m);
+            // y' = y², y(0) = 1 blows up at t = 1.
+            let r = integrate(&mut Blowup, 0.0, [1.0], 2.0, &s, None);
+            assert!(
+                matches!(
+                    r,
+                    Err(OdeError::StepSizeTooSmall { t, .. } | OdeError::NonFinite { t })
+                        if (t - 1.0).abs() < 1e-3
+                ),
+                "{m:?} {r:?}"
+            );
+            // y' = y², y(0) = 0 stays at 0; the model fails beyond t = 5.
+            let r = integrate(&mut Blowup, 0.0, [0.0], 10.0, &s, None);
+            assert!(
+                matches!(r, Err(OdeError::Model(ref m)) if m.contains("out of domain")),
+                "{m:?} {r:?}"
+            );
+            let r = integrate(&mut Blowup, 0.0, [f64::NAN], 1.0, &s, None);
+            assert!(matches!(r, Err(OdeError::NonFinite { .. })));
+            let r = integrate(&mut Blowup, 1.0, [0.0], 0.5, &s, None);
+            assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
+            let bad = Settings {
+                rtol: 0.0,
+                atol: 0.0,
+                ..s
+            };
+            let r = integrate(&mut Blowup, 0.0, [0.0], 0.5, &bad, None);
+            assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
+            assert!(r.unwrap_err().to_string().contains("both be zero"));
+        }
+    }
+
+    #[test]
+    fn non_finite_values_only_in_part_of_the_domain_are_avoided() {
+        // y' = −y is only defined for y ≥ 0 (NaN below) but its solution stays positive: trial
+        // steps whose stages leave the domain (a huge initial step) are rejected, not fatal;
+        // with an observer too, whose dense stages are checked as well.
+        struct Sqrtish;
+        impl OdeSystem<f64, 1> for Sqrtish {
+            type Error = String;
+            fn rhs(&mut self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], String> {
+                Ok([if y[0] < 0.0 { f64::NAN } else { -y[0] }])
+            }
+            fn event_count(&self) -> usize {
+                0
+            }
+            fn events(&mut self, _: f64, _: &[f64; 1], _: &mut [f64]) -> Result<(), String> {
+                Ok(())
+            }
+            fn direction(&self, _: usize) -> Direction {
+                Direction::Either
+            }
+        }
+        for m in METHODS {
+            for with_obs in [false, true] {
+                let mut obs = |_: &Segment<f64, 1>| {};
+                let o: Option<&mut Observer<'_, f64, 1>> =
+                    if with_obs { Some(&mut obs) } else { None };
+                let s = Settings {
+                    h_init: Some(10.0),
+                    ..base(m)
+                };
+                let out = integrate(&mut Sqrtish, 0.0, [1.0], 10.0, &s, o).unwrap();
+                let exact = (-10.0f64).exp();
+                assert!((out.y[0] - exact).abs() < 1e-8 * exact, "{m:?} {:?}", out.y);
+                assert!(out.stats.rejected > 0);
+            }
+        }
     }
 
     #[test]
     fn sensitivity_to_initial_state() {
         let (k, y0, t_end) = (0.7, 2.0, 3.0);
-        let mut sys = Decay {
-            k: Dual64::from(k),
-            level: None,
-        };
-        let out = integrate(
-            &mut sys,
-            Dual64::from(0.0),
-            [Dual64::new(y0, 1.0)],
-            t_end,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        let exact = (-k * t_end).exp();
-        assert!((out.y[0].re - y0 * exact).abs() < 1e-9);
-        assert!(
-            (out.y[0].eps - exact).abs() < 1e-8 * exact,
-            "{}",
-            out.y[0].eps - exact
-        );
+        for m in METHODS {
+            let mut sys = Decay {
+                k: Dual64::from(k),
+                level: None,
+            };
+            let out = integrate(
+                &mut sys,
+                Dual64::from(0.0),
+                [Dual64::new(y0, 1.0)],
+                t_end,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            let exact = (-k * t_end).exp();
+            assert!((out.y[0].re - y0 * exact).abs() < 1e-9);
+            assert!(
+                (out.y[0].eps - exact).abs() < 1e-8 * exact,
+                "{m:?} {}",
+                out.y[0].eps - exact
+            );
+        }
     }
 
     #[test]
     fn sensitivity_to_parameter() {
         let (k, y0, t_end) = (0.7, 2.0, 3.0);
-        let mut sys = Decay {
-            k: Dual64::new(k, 1.0),
-            level: None,
-        };
-        let out = integrate(
-            &mut sys,
-            Dual64::from(0.0),
-            [Dual64::from(y0)],
-            t_end,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        let exact = -t_end * y0 * (-k * t_end).exp();
-        assert!((out.y[0].eps - exact).abs() < 1e-8 * exact.abs());
-        assert_eq!(out.t.eps, 0.0);
+        for m in METHODS {
+            let mut sys = Decay {
+                k: Dual64::new(k, 1.0),
+                level: None,
+            };
+            let out = integrate(
+                &mut sys,
+                Dual64::from(0.0),
+                [Dual64::from(y0)],
+                t_end,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            let exact = -t_end * y0 * (-k * t_end).exp();
+            assert!((out.y[0].eps - exact).abs() < 1e-8 * exact.abs(), "{m:?}");
+            assert_eq!(out.t.eps, 0.0);
+        }
     }
 
     #[test]
     fn event_time_sensitivity_to_parameter() {
         let (k, y0) = (0.7, 1.0);
-        let mut sys = Decay {
-            k: Dual64::new(k, 1.0),
-            level: Some(0.5),
-        };
-        let out = integrate(
-            &mut sys,
-            Dual64::from(0.0),
-            [Dual64::from(y0)],
-            f64::INFINITY,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        assert_eq!(out.stop, Stop::Event { index: 0 });
-        // t* = ln(2)/k, dt*/dk = −ln(2)/k² (= ln(0.5)/k²).
-        assert!((out.t.re - LN_2 / k).abs() < 1e-10);
-        let exact = -LN_2 / (k * k);
-        assert!(
-            (out.t.eps - exact).abs() < 1e-8 * exact.abs(),
-            "{}",
-            out.t.eps - exact
-        );
-        // y(t*) = 0.5 whatever k is.
-        assert!((out.y[0].re - 0.5).abs() < 1e-12);
-        assert!(out.y[0].eps.abs() < 1e-8, "{}", out.y[0].eps);
+        for m in METHODS {
+            let mut sys = Decay {
+                k: Dual64::new(k, 1.0),
+                level: Some(0.5),
+            };
+            let out = integrate(
+                &mut sys,
+                Dual64::from(0.0),
+                [Dual64::from(y0)],
+                f64::INFINITY,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            assert_eq!(out.stop, Stop::Event { index: 0 });
+            // t* = ln(2)/k, dt*/dk = −ln(2)/k² (= ln(0.5)/k²).
+            assert!((out.t.re - LN_2 / k).abs() < 1e-10);
+            let exact = -LN_2 / (k * k);
+            assert!(
+                (out.t.eps - exact).abs() < 1e-8 * exact.abs(),
+                "{m:?} {}",
+                out.t.eps - exact
+            );
+            // y(t*) = 0.5 whatever k is.
+            assert!((out.y[0].re - 0.5).abs() < 1e-12);
+            assert!(out.y[0].eps.abs() < 1e-8, "{m:?} {}", out.y[0].eps);
+        }
     }
 
     #[test]
@@ -1215,41 +2355,43 @@ mod tests {
         let dk = DualSVec64::<2>::from_re(k).derivative(1);
         let dy0 = DualSVec64::<2>::from_re(y0).derivative(0);
         let grad = |x: DualSVec64<2>| x.eps.unwrap_generic(nalgebra::Const::<2>, nalgebra::U1);
-        // Fixed end time.
-        let t_end = 1.5;
-        let out = integrate(
-            &mut Decay { k: dk, level: None },
-            DualSVec64::<2>::from(0.0),
-            [dy0],
-            t_end,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        let e = (-k * t_end).exp();
-        let g = grad(out.y[0]);
-        assert!((g[0] - e).abs() < 1e-8 * e);
-        assert!((g[1] + t_end * y0 * e).abs() < 1e-8 * t_end * y0 * e);
-        // Event y = level: t* = ln(y0/level)/k.
-        let out = integrate(
-            &mut Decay {
-                k: dk,
-                level: Some(level),
-            },
-            DualSVec64::<2>::from(0.0),
-            [dy0],
-            f64::INFINITY,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        let l = (y0 / level).ln();
-        let g = grad(out.t);
-        assert!((out.t.re - l / k).abs() < 1e-10);
-        assert!((g[0] - 1.0 / (k * y0)).abs() < 1e-8 / (k * y0), "{g}");
-        assert!((g[1] + l / (k * k)).abs() < 1e-8 * l / (k * k), "{g}");
-        let gy = grad(out.y[0]);
-        assert!(gy.amax() < 1e-8, "{gy}");
+        for m in METHODS {
+            // Fixed end time.
+            let t_end = 1.5;
+            let out = integrate(
+                &mut Decay { k: dk, level: None },
+                DualSVec64::<2>::from(0.0),
+                [dy0],
+                t_end,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            let e = (-k * t_end).exp();
+            let g = grad(out.y[0]);
+            assert!((g[0] - e).abs() < 1e-8 * e);
+            assert!((g[1] + t_end * y0 * e).abs() < 1e-8 * t_end * y0 * e);
+            // Event y = level: t* = ln(y0/level)/k.
+            let out = integrate(
+                &mut Decay {
+                    k: dk,
+                    level: Some(level),
+                },
+                DualSVec64::<2>::from(0.0),
+                [dy0],
+                f64::INFINITY,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            let l = (y0 / level).ln();
+            let g = grad(out.t);
+            assert!((out.t.re - l / k).abs() < 1e-10);
+            assert!((g[0] - 1.0 / (k * y0)).abs() < 1e-8 / (k * y0), "{m:?} {g}");
+            assert!((g[1] + l / (k * k)).abs() < 1e-8 * l / (k * k), "{m:?} {g}");
+            let gy = grad(out.y[0]);
+            assert!(gy.amax() < 1e-8, "{m:?} {gy}");
+        }
     }
 
     #[test]
@@ -1258,20 +2400,93 @@ mod tests {
         // v* = −x0 sin t* + v0 cos t*: dv*/dx0 = −1, dv*/dv0 = 0; x* ≡ 0.
         let x0 = DualSVec64::<2>::from_re(1.0).derivative(0);
         let v0 = DualSVec64::<2>::from_re(0.0).derivative(1);
-        let out = integrate(
-            &mut osc(Some(Direction::Falling)),
-            DualSVec64::<2>::from(0.0),
-            [x0, v0],
-            10.0,
-            &tight(),
-            None,
-        )
-        .unwrap();
         let grad = |x: DualSVec64<2>| x.eps.unwrap_generic(nalgebra::Const::<2>, nalgebra::U1);
-        let (gt, gx, gv) = (grad(out.t), grad(out.y[0]), grad(out.y[1]));
-        assert!((gt[0]).abs() < 1e-9 && (gt[1] - 1.0).abs() < 1e-9, "{gt}");
-        assert!(gx.amax() < 1e-9, "{gx}");
-        assert!((gv[0] + 1.0).abs() < 1e-9 && gv[1].abs() < 1e-9, "{gv}");
+        for m in METHODS {
+            let out = integrate(
+                &mut osc(Some(Direction::Falling)),
+                DualSVec64::<2>::from(0.0),
+                [x0, v0],
+                10.0,
+                &tight(m),
+                None,
+            )
+            .unwrap();
+            let (gt, gx, gv) = (grad(out.t), grad(out.y[0]), grad(out.y[1]));
+            assert!(
+                (gt[0]).abs() < 1e-9 && (gt[1] - 1.0).abs() < 1e-9,
+                "{m:?} {gt}"
+            );
+            assert!(gx.amax() < 1e-9, "{m:?} {gx}");
+            assert!(
+                (gv[0] + 1.0).abs() < 1e-9 && gv[1].abs() < 1e-9,
+                "{m:?} {gv}"
+            );
+        }
+    }
+
+    #[test]
+    fn pendulum_event_sensitivities_agree_between_methods() {
+        // Nonlinear, no closed form: seeds θ0 (0), ω0 (1), g/l (2). Event θ = 0 (first zero,
+        // a quarter period). Both methods must give the same time, state and derivatives, and
+        // the derivatives must match central differences of the real integration.
+        type D3 = DualSVec64<3>;
+        let grad = |x: D3| x.eps.unwrap_generic(nalgebra::Const::<3>, nalgebra::U1);
+        let run = |m: Method| {
+            let mut sys = Pendulum {
+                g_over_l: D3::from_re(1.3).derivative(2),
+                event: true,
+            };
+            let y0 = [
+                D3::from_re(1.2).derivative(0),
+                D3::from_re(0.3).derivative(1),
+            ];
+            integrate(&mut sys, D3::from(0.0), y0, 50.0, &tight(m), None).unwrap()
+        };
+        let real = |p: [f64; 3]| {
+            let mut sys = Pendulum {
+                g_over_l: p[2],
+                event: true,
+            };
+            let out = integrate(
+                &mut sys,
+                0.0,
+                [p[0], p[1]],
+                50.0,
+                &tight(Method::Dop853),
+                None,
+            )
+            .unwrap();
+            [out.t, out.y[0], out.y[1]]
+        };
+        let (a, b) = (run(Method::Dopri5), run(Method::Dop853));
+        assert_eq!(
+            (a.stop, b.stop),
+            (Stop::Event { index: 0 }, Stop::Event { index: 0 })
+        );
+        let p0 = [1.2, 0.3, 1.3];
+        let d = 1e-5;
+        for (q, (qa, qb)) in [(a.t, b.t), (a.y[0], b.y[0]), (a.y[1], b.y[1])]
+            .into_iter()
+            .enumerate()
+        {
+            assert!((qa.re - qb.re).abs() < 1e-11, "{q}: {} {}", qa.re, qb.re);
+            let (ga, gb) = (grad(qa), grad(qb));
+            for j in 0..3 {
+                let (mut pp, mut pm) = (p0, p0);
+                pp[j] += d;
+                pm[j] -= d;
+                let fd = (real(pp)[q] - real(pm)[q]) / (2.0 * d);
+                assert!(
+                    (ga[j] - gb[j]).abs() < 1e-9,
+                    "q{q} p{j}: {} {}",
+                    ga[j],
+                    gb[j]
+                );
+                assert!((gb[j] - fd).abs() < 1e-6, "q{q} p{j}: {} vs fd {fd}", gb[j]);
+            }
+        }
+        // θ* ≡ 0, so its derivatives vanish.
+        assert!(grad(b.y[0]).amax() < 1e-10);
     }
 
     #[test]
@@ -1279,77 +2494,85 @@ mod tests {
         // Autonomous decay started at a dual t0: the event time shifts one-to-one, the event
         // state does not move; at the end time the final time carries t0's dual part.
         let (k, t0) = (0.9, 0.3);
-        let mut sys = Decay {
-            k: Dual64::from(k),
-            level: Some(0.5),
-        };
-        let out = integrate(
-            &mut sys,
-            Dual64::new(t0, 1.0),
-            [Dual64::from(1.0)],
-            f64::INFINITY,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        assert!((out.t.eps - 1.0).abs() < 1e-9, "{}", out.t.eps);
-        assert!(out.y[0].eps.abs() < 1e-9);
+        for m in METHODS {
+            let mut sys = Decay {
+                k: Dual64::from(k),
+                level: Some(0.5),
+            };
+            let out = integrate(
+                &mut sys,
+                Dual64::new(t0, 1.0),
+                [Dual64::from(1.0)],
+                f64::INFINITY,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            assert!((out.t.eps - 1.0).abs() < 1e-9, "{m:?} {}", out.t.eps);
+            assert!(out.y[0].eps.abs() < 1e-9);
 
-        let t_end = 2.0;
-        let mut last = None;
-        let mut obs = |s: &Segment<Dual64, 1>| last = Some(*s);
-        let mut sys = Decay {
-            k: Dual64::from(k),
-            level: None,
-        };
-        let out = integrate(
-            &mut sys,
-            Dual64::new(t0, 1.0),
-            [Dual64::from(1.0)],
-            t_end,
-            &Settings::default(),
-            Some(&mut obs),
-        )
-        .unwrap();
-        assert_eq!(out.t.re, t_end);
-        assert_eq!(out.t.eps, 1.0);
-        assert!(out.y[0].eps.abs() < 1e-9);
-        // At the fixed absolute time t_end: y = exp(−k (t_end − t0)), dy/dt0 = k y.
-        let y_fixed = last.unwrap().eval(Dual64::from(t_end));
-        let y = (-k * (t_end - t0)).exp();
-        assert!((y_fixed[0].re - y).abs() < 1e-9);
-        assert!(
-            (y_fixed[0].eps - k * y).abs() < 1e-8,
-            "{}",
-            y_fixed[0].eps - k * y
-        );
+            let t_end = 2.0;
+            let mut last = None;
+            let mut obs = |s: &Segment<Dual64, 1>| last = Some(*s);
+            let mut sys = Decay {
+                k: Dual64::from(k),
+                level: None,
+            };
+            let out = integrate(
+                &mut sys,
+                Dual64::new(t0, 1.0),
+                [Dual64::from(1.0)],
+                t_end,
+                &base(m),
+                Some(&mut obs),
+            )
+            .unwrap();
+            assert_eq!(out.t.re, t_end);
+            assert_eq!(out.t.eps, 1.0);
+            assert!(out.y[0].eps.abs() < 1e-9);
+            // At the fixed absolute time t_end: y = exp(−k (t_end − t0)), dy/dt0 = k y.
+            let y_fixed = last.unwrap().eval(Dual64::from(t_end));
+            let y = (-k * (t_end - t0)).exp();
+            assert!((y_fixed[0].re - y).abs() < 1e-9);
+            assert!(
+                (y_fixed[0].eps - k * y).abs() < 1e-8,
+                "{m:?} {}",
+                y_fixed[0].eps - k * y
+            );
+        }
     }
 
     #[test]
     fn second_order_event_sensitivity_with_hyperdual() {
         // t* = L/k with L = ln(y0/level): d²t*/dk² = 2L/k³.
         let (k, y0, level) = (0.8, 1.0, 0.5);
-        let mut sys = Decay {
-            k: HyperDual64::new(k, 1.0, 1.0, 0.0),
-            level: Some(level),
-        };
-        let out = integrate(
-            &mut sys,
-            HyperDual64::from(0.0),
-            [HyperDual64::from(y0)],
-            f64::INFINITY,
-            &Settings::default(),
-            None,
-        )
-        .unwrap();
-        let l = (y0 / level).ln();
-        assert!((out.t.eps1 + l / (k * k)).abs() < 1e-8);
-        let d2 = 2.0 * l / (k * k * k);
-        assert!(
-            (out.t.eps1eps2 - d2).abs() < 1e-6 * d2,
-            "{}",
-            out.t.eps1eps2 - d2
-        );
-        assert!(out.y[0].eps1eps2.abs() < 1e-6, "{}", out.y[0].eps1eps2);
+        for m in METHODS {
+            let mut sys = Decay {
+                k: HyperDual64::new(k, 1.0, 1.0, 0.0),
+                level: Some(level),
+            };
+            let out = integrate(
+                &mut sys,
+                HyperDual64::from(0.0),
+                [HyperDual64::from(y0)],
+                f64::INFINITY,
+                &base(m),
+                None,
+            )
+            .unwrap();
+            let l = (y0 / level).ln();
+            assert!((out.t.eps1 + l / (k * k)).abs() < 1e-8);
+            let d2 = 2.0 * l / (k * k * k);
+            assert!(
+                (out.t.eps1eps2 - d2).abs() < 1e-6 * d2,
+                "{m:?} {}",
+                out.t.eps1eps2 - d2
+            );
+            assert!(
+                out.y[0].eps1eps2.abs() < 1e-6,
+                "{m:?} {}",
+                out.y[0].eps1eps2
+            );
+        }
     }
 }

@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod limit_cycle;
 pub mod simulate;
+pub mod sweep;
 
 use std::path::Path;
 

@@ -11,7 +11,7 @@
 //! **Plain convention**: distance per step `d` (hip travel per step), the total weight
 //! `M g` with the feet, speed `d/T`.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Inputs of the metrics, all SI.
 #[derive(Clone, Copy, Debug)]
@@ -38,7 +38,7 @@ pub struct Normalization {
 }
 
 /// Metrics in the plain convention.
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PlainMetrics {
     /// Distance per step `d` [m].
     pub step_length_m: f64,
@@ -57,7 +57,7 @@ pub struct PlainMetrics {
 }
 
 /// Metrics in the thesis convention plus the plain ones.
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct GaitMetrics {
     /// Normalized step length `2d/l` (a stride; thesis convention).
     pub step_length: f64,

@@ -1,4 +1,5 @@
-//! Studies built on the models: limit cycles, calibration.
+//! Studies built on the models: limit cycles, calibration, parameter sweeps.
 
 pub mod calibrate;
 pub mod limit_cycle;
+pub mod sweep;

@@ -1,0 +1,375 @@
+//! `stride sweep PROBLEM.toml [--out DIR] [--threads N] [--format text|json] [--resume]`.
+//!
+//! Runs the `[sweep]` study of a problem file. Points are appended to `points.jsonl` (a journal,
+//! one JSON object per line) and `points.csv` as they finish, so an interrupted run loses
+//! nothing; `--resume` reads the journal and computes only the missing points. At the end the
+//! files are rewritten in grid order (`points.csv`, `points.json`), so they are identical for any
+//! number of threads and for resumed runs, and the figures are drawn.
+
+use super::{write_file, CommandError, Format};
+use crate::problem::{FlatFootProblem, Problem};
+use crate::report::figures::{self, Series, SeriesStyle};
+use crate::studies::sweep::{run_branch, Grid, PointResult};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Options of the sweep command.
+pub struct SweepOptions<'a> {
+    /// Problem file.
+    pub problem: &'a Path,
+    /// Output folder.
+    pub out: &'a Path,
+    /// Worker threads (None: rayon's default).
+    pub threads: Option<usize>,
+    /// Output format of the summary.
+    pub format: Format,
+    /// Continue an interrupted run in `out`.
+    pub resume: bool,
+}
+
+const CSV_HEADER: &str = "branch,index,parameters,converged,status,period,theta1,theta2,dtheta1,spectral_radius,stable,heel_off,postures,step_length,step_period,froude,w_act,cot,plain_step_length_m,plain_step_period_s,plain_froude,plain_cot,newton_iterations";
+
+fn csv_row(p: &PointResult) -> String {
+    let params: Vec<String> = p.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    let m = p.metrics.as_ref();
+    let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.8}"));
+    format!(
+        "{},{},{},{},\"{}\",{},{:.10},{:.10},{:.10},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        p.branch,
+        p.index,
+        params.join(";"),
+        p.converged,
+        p.status.replace('"', "'"),
+        p.period,
+        p.fixed_point[0],
+        p.fixed_point[1],
+        p.fixed_point[2],
+        p.spectral_radius,
+        p.stable,
+        p.heel_off,
+        p.postures.join(">"),
+        f(m.map(|m| m.step_length)),
+        f(m.map(|m| m.step_period)),
+        f(m.map(|m| m.froude)),
+        f(m.map(|m| m.w_act)),
+        f(m.map(|m| m.cot)),
+        f(m.map(|m| m.plain.step_length_m)),
+        f(m.map(|m| m.plain.step_period_s)),
+        f(m.map(|m| m.plain.froude)),
+        f(m.map(|m| m.plain.cot)),
+        p.newton_iterations
+    )
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> CommandError + '_ {
+    move |e| CommandError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Loads a sweep problem and its grid.
+pub fn load(problem: &Path) -> Result<(FlatFootProblem, Grid), CommandError> {
+    let Problem::FlatFoot(p) = Problem::load(Some(problem))? else {
+        return Err(CommandError::Input(format!(
+            "{}: sweep needs a flat_foot problem",
+            problem.display()
+        )));
+    };
+    let Some(spec) = &p.sweep else {
+        return Err(CommandError::Input(format!(
+            "{}: no [sweep] table (axes and continuation parameter)",
+            problem.display()
+        )));
+    };
+    let grid = Grid::new(spec).map_err(|(field, msg)| {
+        CommandError::Input(format!("{}: {field} {msg}", problem.display()))
+    })?;
+    Ok((p, grid))
+}
+
+/// Runs the sweep.
+pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
+    let (p, grid) = load(o.problem)?;
+    let start = Instant::now();
+    std::fs::create_dir_all(o.out).map_err(io_err(o.out))?;
+    let journal = o.out.join("points.jsonl");
+    let csv_path = o.out.join("points.csv");
+    let mut previous: BTreeMap<(usize, usize), PointResult> = BTreeMap::new();
+    if o.resume && journal.exists() {
+        let text = std::fs::read_to_string(&journal).map_err(io_err(&journal))?;
+        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            match serde_json::from_str::<PointResult>(line) {
+                Ok(r) => {
+                    previous.insert((r.branch, r.index), r);
+                }
+                // A line cut by the interruption is recomputed.
+                Err(e) if n + 1 == text.lines().count() => {
+                    eprintln!("note: ignoring an incomplete last journal line ({e})")
+                }
+                Err(e) => {
+                    return Err(CommandError::Input(format!(
+                        "{}: line {}: {e}",
+                        journal.display(),
+                        n + 1
+                    )))
+                }
+            }
+        }
+    } else {
+        std::fs::write(&journal, "").map_err(io_err(&journal))?;
+        std::fs::write(&csv_path, format!("{CSV_HEADER}\n")).map_err(io_err(&csv_path))?;
+    }
+    let total = grid.len();
+    let progress = Progress::new(total, previous.len());
+    let sink = Mutex::new(Sink {
+        journal: std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(&journal)
+            .map_err(io_err(&journal))?,
+        csv: std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(&csv_path)
+            .map_err(io_err(&csv_path))?,
+        results: BTreeMap::new(),
+        error: None,
+    });
+    let branches = grid.branches();
+    let work = || {
+        branches.par_iter().enumerate().for_each(|(b, fixed)| {
+            let done = |i: usize| previous.get(&(b, i)).cloned();
+            let emit = |r: PointResult| {
+                let resumed = previous.get(&(r.branch, r.index)) == Some(&r);
+                let mut s = sink.lock().expect("sink lock");
+                if !resumed {
+                    let line = serde_json::to_string(&r).expect("point serializes");
+                    let res = writeln!(s.journal, "{line}")
+                        .and_then(|_| writeln!(s.csv, "{}", csv_row(&r)))
+                        .and_then(|_| s.journal.flush())
+                        .and_then(|_| s.csv.flush());
+                    if let Err(e) = res {
+                        s.error.get_or_insert(e.to_string());
+                    }
+                    progress.point(&r);
+                }
+                s.results.insert((r.branch, r.index), r);
+            };
+            run_branch(&p, &grid, b, fixed, &done, &emit);
+        })
+    };
+    match o.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| CommandError::Failed(e.to_string()))?
+            .install(work),
+        None => work(),
+    }
+    progress.finish();
+    let sink = sink.into_inner().expect("sink lock");
+    if let Some(e) = sink.error {
+        return Err(CommandError::Output {
+            path: journal.display().to_string(),
+            message: e,
+        });
+    }
+    let results: Vec<PointResult> = sink.results.into_values().collect();
+    let stamp = format!("# generated by `{}`", stamp_command(o));
+    let mut csv = format!("{stamp}\n{CSV_HEADER}\n");
+    for r in &results {
+        let _ = writeln!(csv, "{}", csv_row(r));
+    }
+    write_file(&csv_path, &csv)?;
+    let json = serde_json::json!({
+        "generated_by": stamp_command(o),
+        "stride_version": env!("CARGO_PKG_VERSION"),
+        "problem": p,
+        "grid": { "names": grid.names, "values": grid.values },
+        "points": results,
+    });
+    write_file(
+        &o.out.join("points.json"),
+        &(serde_json::to_string_pretty(&json).expect("serializes") + "\n"),
+    )?;
+    draw_figures(o.out, &grid, &results, &stamp_command(o))?;
+    let wall = start.elapsed().as_secs_f64();
+    let failed = results.iter().filter(|r| !r.converged).count();
+    Ok(match o.format {
+        Format::Json => serde_json::to_string_pretty(&serde_json::json!({
+            "points": results.len(),
+            "failed": failed,
+            "wall_time_s": wall,
+            "out": o.out.display().to_string(),
+        }))
+        .expect("serializes")
+            + "\n",
+        Format::Text => format!(
+            "{} points ({} failed) in {:.2} s; wrote points.csv, points.json and figures to {}\n",
+            results.len(),
+            failed,
+            wall,
+            o.out.display()
+        ),
+    })
+}
+
+/// The regenerating command without `--resume` and `--threads` (which do not change results).
+fn stamp_command(o: &SweepOptions<'_>) -> String {
+    format!("stride sweep {} --out {}", o.problem.display(), o.out.display())
+}
+
+struct Sink {
+    journal: std::fs::File,
+    csv: std::fs::File,
+    results: BTreeMap<(usize, usize), PointResult>,
+    error: Option<String>,
+}
+
+/// Progress: an indicatif bar on a terminal, plain lines otherwise.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: usize,
+    done: std::sync::atomic::AtomicUsize,
+    failed: std::sync::atomic::AtomicUsize,
+}
+
+impl Progress {
+    fn new(total: usize, already: usize) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(total as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} points, {msg} [{elapsed_precise} elapsed, ETA {eta}]",
+                )
+                .expect("valid template"),
+            );
+            b.set_position(already as u64);
+            b.set_message("0 failed");
+            b
+        });
+        Progress {
+            bar,
+            total,
+            done: already.into(),
+            failed: 0.into(),
+        }
+    }
+
+    fn point(&self, r: &PointResult) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let done = self.done.fetch_add(1, Relaxed) + 1;
+        let failed = self.failed.fetch_add(usize::from(!r.converged), Relaxed)
+            + usize::from(!r.converged);
+        match &self.bar {
+            Some(b) => {
+                b.set_position(done as u64);
+                b.set_message(format!("{failed} failed"));
+            }
+            None => {
+                let params: Vec<String> =
+                    r.parameters.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                eprintln!(
+                    "[{done}/{}] {}: {}",
+                    self.total,
+                    params.join(", "),
+                    if r.converged { "converged" } else { r.status.as_str() }
+                );
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+/// Figures of Figs. 3.5 a–c and 3.6 a–b: metrics versus the continuation parameter, one series
+/// per branch; heel-off points as filled markers, unstable as open markers, failed points as
+/// crosses at the branch's last value.
+fn draw_figures(
+    out: &Path,
+    grid: &Grid,
+    results: &[PointResult],
+    command: &str,
+) -> Result<(), CommandError> {
+    let x_name = grid.names.last().cloned().unwrap_or_default();
+    let branch_label = |r: &PointResult| -> String {
+        r.parameters[..r.parameters.len() - 1]
+            .iter()
+            .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let quantities: [(&str, &str, fn(&crate::gait::GaitMetrics) -> f64); 5] = [
+        ("step_length", "normalized step length (stride / l)", |m| m.step_length),
+        ("step_period", "normalized step period T / √(l/g)", |m| m.step_period),
+        ("froude", "Froude number", |m| m.froude),
+        ("w_act", "active work per step W_act [J]", |m| m.w_act),
+        ("cot", "active cost of transport", |m| m.cot),
+    ];
+    for (name, label, get) in quantities {
+        let mut series = Vec::new();
+        let mut by_branch: BTreeMap<usize, Vec<&PointResult>> = BTreeMap::new();
+        for r in results {
+            by_branch.entry(r.branch).or_default().push(r);
+        }
+        for pts in by_branch.values() {
+            let mut pts = pts.clone();
+            pts.sort_by(|a, b| {
+                let xa = a.parameters.last().map_or(0.0, |p| p.1);
+                let xb = b.parameters.last().map_or(0.0, |p| p.1);
+                xa.total_cmp(&xb)
+            });
+            let label = branch_label(pts[0]);
+            let xy = |r: &PointResult| -> Option<(f64, f64)> {
+                Some((r.parameters.last()?.1, get(r.metrics.as_ref()?)))
+            };
+            let line: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|r| if r.converged { xy(r).unwrap_or((f64::NAN, f64::NAN)) } else { (f64::NAN, f64::NAN) })
+                .collect();
+            series.push(Series::new(label.clone(), line, SeriesStyle::LineAndMarkers));
+            let heel: Vec<(f64, f64)> = pts.iter().filter(|r| r.converged && r.heel_off).filter_map(|r| xy(r)).collect();
+            if !heel.is_empty() {
+                series.push(Series::new(format!("{label}: heel-off"), heel, SeriesStyle::Markers));
+            }
+            let unstable: Vec<(f64, f64)> = pts.iter().filter(|r| r.converged && !r.stable).filter_map(|r| xy(r)).collect();
+            if !unstable.is_empty() {
+                series.push(Series::new(format!("{label}: unstable"), unstable, SeriesStyle::OpenMarkers));
+            }
+            let mut last = None;
+            let mut failed = Vec::new();
+            for r in &pts {
+                if r.converged {
+                    last = xy(r).map(|p| p.1);
+                } else if let (Some(y), Some(x)) = (last, r.parameters.last()) {
+                    failed.push((x.1, y));
+                }
+            }
+            if !failed.is_empty() {
+                series.push(Series::new(format!("{label}: no cycle"), failed, SeriesStyle::Crosses));
+            }
+        }
+        let path = out.join(format!("{name}.svg"));
+        figures::line_plot(&path, &format!("{label} versus {x_name}"), &x_name, label, &series)
+            .map_err(|e| CommandError::Output {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+    }
+    write_file(
+        &out.join("README.md"),
+        &format!(
+            "Generated by `{command}`.\n\nFigures: step_length.svg, step_period.svg, froude.svg (Fig. 3.5 a–c), w_act.svg, cot.svg (Fig. 3.6 a–b). Data: points.csv, points.json.\n"
+        ),
+    )
+}

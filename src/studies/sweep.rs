@@ -1,0 +1,683 @@
+//! Parameter studies: a grid over model parameters, solved by continuation along one axis.
+//!
+//! The grid is the product of the axes of a problem's `[sweep]` table. The axis named by
+//! `sweep.continuation` is swept sequentially: every other combination of values is a *branch*,
+//! and along a branch each limit cycle seeds the next (natural-parameter continuation with step
+//! halving where Newton fails, down to `min_step_fraction` of the grid spacing). A branch starts
+//! at the grid value nearest the problem's own value of the continuation parameter and is
+//! reached from the problem's base point by a homotopy in all swept parameters; it then runs up
+//! and down from there. Branches are independent and run in parallel (rayon); each is
+//! sequential, so results do not depend on the number of threads.
+//!
+//! Where Newton fails, the point is classified: a Floquet multiplier of the last converged point
+//! near −1 triggers a search for a period-two cycle (a fixed point of the two-step map); a
+//! multiplier near +1 signals a fold; a change of the posture sequence between the last good
+//! point and the failure is reported as such.
+
+use crate::gait::GaitMetrics;
+use crate::hybrid::simulate::{SimSettings, Walker};
+use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
+use crate::hybrid::ReturnMap;
+use crate::problem::FlatFootProblem;
+use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
+use serde::{Deserialize, Serialize};
+use stride_solvers::newton::{self, Status};
+use stride_solvers::Real;
+
+/// One axis of a sweep: either `from`/`to`/`step` or an explicit list of `values`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    /// Dotted parameter name, e.g. `actuation.k_ft` (see [`PARAMETERS`]).
+    pub parameter: String,
+    /// First value of a range.
+    pub from: Option<f64>,
+    /// Last value of a range (inclusive, up to rounding).
+    pub to: Option<f64>,
+    /// Spacing of a range.
+    pub step: Option<f64>,
+    /// Explicit values (instead of a range).
+    pub values: Option<Vec<f64>>,
+}
+
+/// The `[sweep]` table of a problem file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The parameter swept by continuation (one of the axes).
+    pub continuation: String,
+    /// The grid axes.
+    pub axes: Vec<AxisSpec>,
+    /// Smallest continuation step, as a fraction of the grid spacing, before a point is given
+    /// up (default 1/16).
+    #[serde(default = "default_min_fraction")]
+    pub min_step_fraction: f64,
+}
+
+fn default_min_fraction() -> f64 {
+    1.0 / 16.0
+}
+
+/// Parameters a sweep may vary.
+pub const PARAMETERS: [&str; 9] = [
+    "actuation.k_ft",
+    "actuation.ratio",
+    "actuation.k_h",
+    "actuation.b_a",
+    "actuation.tau_hip",
+    "geometry.ankle_to_toe",
+    "geometry.ankle_to_heel",
+    "geometry.foot_mass",
+    "geometry.hip_mass",
+];
+
+/// Reads a parameter of a problem by its dotted name.
+pub fn get_parameter(p: &FlatFootProblem, name: &str) -> Option<f64> {
+    Some(match name {
+        "actuation.k_ft" => p.actuation.k_ft,
+        "actuation.ratio" => p.actuation.ratio,
+        "actuation.k_h" => p.actuation.k_h,
+        "actuation.b_a" => p.actuation.b_a,
+        "actuation.tau_hip" => p.actuation.tau_hip,
+        "geometry.ankle_to_toe" => p.geometry.ankle_to_toe,
+        "geometry.ankle_to_heel" => p.geometry.ankle_to_heel,
+        "geometry.foot_mass" => p.geometry.foot_mass,
+        "geometry.hip_mass" => p.geometry.hip_mass,
+        _ => return None,
+    })
+}
+
+/// Sets a parameter of a problem by its dotted name.
+pub fn set_parameter(p: &mut FlatFootProblem, name: &str, v: f64) -> Result<(), String> {
+    let slot = match name {
+        "actuation.k_ft" => &mut p.actuation.k_ft,
+        "actuation.ratio" => &mut p.actuation.ratio,
+        "actuation.k_h" => &mut p.actuation.k_h,
+        "actuation.b_a" => &mut p.actuation.b_a,
+        "actuation.tau_hip" => &mut p.actuation.tau_hip,
+        "geometry.ankle_to_toe" => &mut p.geometry.ankle_to_toe,
+        "geometry.ankle_to_heel" => &mut p.geometry.ankle_to_heel,
+        "geometry.foot_mass" => &mut p.geometry.foot_mass,
+        "geometry.hip_mass" => &mut p.geometry.hip_mass,
+        other => {
+            return Err(format!(
+                "unknown parameter `{other}` (known: {})",
+                PARAMETERS.join(", ")
+            ))
+        }
+    };
+    *slot = v;
+    Ok(())
+}
+
+/// A validated grid.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    /// Axis names, continuation axis last.
+    pub names: Vec<String>,
+    /// Values per axis, in the same order.
+    pub values: Vec<Vec<f64>>,
+    /// Smallest continuation step fraction.
+    pub min_step_fraction: f64,
+}
+
+impl Grid {
+    /// Validates a sweep table against the known parameters; errors name the field.
+    pub fn new(spec: &SweepSpec) -> Result<Grid, (String, String)> {
+        if spec.axes.is_empty() {
+            return Err(("sweep.axes".into(), "must list at least one axis".into()));
+        }
+        let mut names = Vec::new();
+        let mut values = Vec::new();
+        for (i, a) in spec.axes.iter().enumerate() {
+            let field = format!("sweep.axes[{i}]");
+            if !PARAMETERS.contains(&a.parameter.as_str()) {
+                return Err((
+                    format!("{field}.parameter"),
+                    format!(
+                        "unknown parameter `{}` (known: {})",
+                        a.parameter,
+                        PARAMETERS.join(", ")
+                    ),
+                ));
+            }
+            if names.contains(&a.parameter) {
+                return Err((format!("{field}.parameter"), format!("`{}` appears twice", a.parameter)));
+            }
+            let vals = match (&a.values, a.from, a.to, a.step) {
+                (Some(v), None, None, None) => v.clone(),
+                (None, Some(from), Some(to), Some(step)) => {
+                    if !(step.is_finite() && step > 0.0) {
+                        return Err((format!("{field}.step"), format!("must be > 0, got {step}")));
+                    }
+                    if !(from.is_finite() && to.is_finite()) || to < from {
+                        return Err((
+                            format!("{field}.to"),
+                            format!("empty range from {from} to {to}"),
+                        ));
+                    }
+                    let n = ((to - from) / step + 1e-9).floor() as usize;
+                    (0..=n).map(|k| round12(from + k as f64 * step)).collect()
+                }
+                _ => {
+                    return Err((
+                        field,
+                        "give either `values` or all of `from`, `to`, `step`".into(),
+                    ))
+                }
+            };
+            if vals.is_empty() {
+                return Err((format!("{field}.values"), "empty list of values".into()));
+            }
+            if let Some(v) = vals.iter().find(|v| !v.is_finite() || **v < 0.0) {
+                return Err((format!("{field}.values"), format!("values must be finite and ≥ 0, got {v}")));
+            }
+            names.push(a.parameter.clone());
+            values.push(vals);
+        }
+        let Some(ci) = names.iter().position(|n| *n == spec.continuation) else {
+            return Err((
+                "sweep.continuation".into(),
+                format!("`{}` is not one of the axes {:?}", spec.continuation, names),
+            ));
+        };
+        let c = names.remove(ci);
+        let cv = values.remove(ci);
+        names.push(c);
+        values.push(cv);
+        if !(spec.min_step_fraction > 0.0 && spec.min_step_fraction <= 1.0) {
+            return Err((
+                "sweep.min_step_fraction".into(),
+                format!("must lie in (0, 1], got {}", spec.min_step_fraction),
+            ));
+        }
+        Ok(Grid {
+            names,
+            values,
+            min_step_fraction: spec.min_step_fraction,
+        })
+    }
+
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.values.iter().map(Vec::len).product()
+    }
+
+    /// Whether the grid has no point.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The branches: every combination of the non-continuation axes.
+    pub fn branches(&self) -> Vec<Vec<f64>> {
+        let fixed = &self.values[..self.values.len() - 1];
+        let mut out = vec![Vec::new()];
+        for axis in fixed {
+            out = out
+                .into_iter()
+                .flat_map(|prefix| {
+                    axis.iter().map(move |v| {
+                        let mut p = prefix.clone();
+                        p.push(*v);
+                        p
+                    })
+                })
+                .collect();
+        }
+        out
+    }
+
+    /// Values of the continuation axis.
+    pub fn continuation_values(&self) -> &[f64] {
+        self.values.last().map(Vec::as_slice).unwrap_or(&[])
+    }
+}
+
+fn round12(x: f64) -> f64 {
+    (x * 1e12).round() / 1e12
+}
+
+/// Result at one grid point.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PointResult {
+    /// Branch number (order of [`Grid::branches`]).
+    pub branch: usize,
+    /// Index along the continuation axis.
+    pub index: usize,
+    /// Parameter values (grid axes, in grid order).
+    pub parameters: Vec<(String, f64)>,
+    /// A limit cycle was found (of period `period`).
+    pub converged: bool,
+    /// `converged`, or why not (fold, posture-sequence change, fall, …).
+    pub status: String,
+    /// 1 for a period-one gait, 2 for a period-two (asymmetric) gait.
+    pub period: usize,
+    /// Section states `(θ1, θ2, θ̇1)` (of the first step for period two).
+    pub fixed_point: [f64; 3],
+    /// Floquet multipliers `[re, im]` (of the `period`-step map).
+    pub floquet_multipliers: Vec<[f64; 2]>,
+    /// Largest Floquet modulus.
+    pub spectral_radius: f64,
+    /// Spectral radius below 1.
+    pub stable: bool,
+    /// Posture sequence of one step.
+    pub postures: Vec<String>,
+    /// Single-support heel-off occurs.
+    pub heel_off: bool,
+    /// Metrics (thesis and plain conventions; averaged over the steps of a period-two gait).
+    pub metrics: Option<GaitMetrics>,
+    /// Newton iterations at this point (summed over continuation sub-steps).
+    pub newton_iterations: usize,
+}
+
+/// A converged point of a branch, used to seed the next.
+#[derive(Clone, Debug)]
+struct Anchor {
+    params: Vec<f64>,
+    u: [f64; 3],
+    rho: f64,
+    multipliers: Vec<[f64; 2]>,
+    postures: Vec<String>,
+}
+
+fn problem_at(base: &FlatFootProblem, names: &[String], values: &[f64]) -> FlatFootProblem {
+    let mut p = base.clone();
+    for (n, v) in names.iter().zip(values) {
+        set_parameter(&mut p, n, *v).expect("grid names are validated");
+    }
+    p
+}
+
+struct Solved {
+    u: [f64; 3],
+    rho: f64,
+    multipliers: Vec<[f64; 2]>,
+    iterations: usize,
+}
+
+fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
+    let w = walker(p);
+    let s = sim_settings(&p.solver);
+    let map = FlatFootMap {
+        walker: &w,
+        settings: &s,
+    };
+    let fp = limit_cycle::solve(&map, guess, &p.solver);
+    match fp.status {
+        Status::Converged => {
+            let h = fp.jacobian.as_ref();
+            let multipliers: Vec<[f64; 2]> = h
+                .map(|h| {
+                    newton::floquet_multipliers(h)
+                        .into_iter()
+                        .map(|(a, b)| [a, b])
+                        .collect()
+                })
+                .unwrap_or_default();
+            Ok(Solved {
+                u: [fp.u[0], fp.u[1], fp.u[2]],
+                rho: h.map_or(f64::NAN, newton::spectral_radius),
+                multipliers,
+                iterations: fp.iterations,
+            })
+        }
+        Status::ModelFailure(m) => Err(m),
+        other => Err(format!("{other:?}")),
+    }
+}
+
+/// Continues from `from` (converged at `from.params`) to `target` along the straight line in
+/// parameter space, halving the step when Newton fails. Returns the solution and the Newton
+/// iterations spent, or the last good anchor and the failure message.
+fn continue_to(
+    base: &FlatFootProblem,
+    names: &[String],
+    from: &Anchor,
+    target: &[f64],
+    min_fraction: f64,
+) -> Result<(Anchor, usize), (Anchor, String)> {
+    let mut anchor = from.clone();
+    let mut s = 0.0_f64;
+    let mut ds = 1.0_f64;
+    let mut iterations = 0;
+    while s < 1.0 - 1e-12 {
+        let s_next = (s + ds).min(1.0);
+        let params: Vec<f64> = from
+            .params
+            .iter()
+            .zip(target)
+            .map(|(a, b)| a + s_next * (b - a))
+            .collect();
+        let p = problem_at(base, names, &params);
+        match newton_at(&p, anchor.u) {
+            Ok(sol) => {
+                iterations += sol.iterations;
+                anchor = Anchor {
+                    params,
+                    u: sol.u,
+                    rho: sol.rho,
+                    multipliers: sol.multipliers,
+                    postures: from.postures.clone(),
+                };
+                s = s_next;
+                ds = (ds * 2.0).min(1.0 - s).max(min_fraction);
+            }
+            Err(e) => {
+                if ds <= min_fraction + 1e-12 {
+                    return Err((anchor, e));
+                }
+                ds = (ds / 2.0).max(min_fraction);
+            }
+        }
+    }
+    Ok((anchor, iterations))
+}
+
+fn postures_at(p: &FlatFootProblem, u: &[f64; 3]) -> Vec<String> {
+    let w = walker(p);
+    step_map::step(&w, u, &sim_settings(&p.solver), None)
+        .map(|s| s.postures.into_iter().map(|n| n.0).collect())
+        .unwrap_or_default()
+}
+
+/// The two-step map, for period-two gaits.
+struct TwoStep<'a> {
+    walker: &'a Walker<f64>,
+    settings: &'a SimSettings,
+}
+
+impl ReturnMap<3> for TwoStep<'_> {
+    type Failure = crate::hybrid::simulate::Failure;
+    fn apply<S: Real>(&self, u: [S; 3]) -> Result<[S; 3], Self::Failure> {
+        let one = FlatFootMap {
+            walker: self.walker,
+            settings: self.settings,
+        };
+        let v = one.apply(u)?;
+        one.apply(v)
+    }
+}
+
+/// Full record of a converged point (metrics, postures, heel-off) of period `period`.
+fn record(
+    p: &FlatFootProblem,
+    branch: usize,
+    index: usize,
+    params: Vec<(String, f64)>,
+    sol: &Solved,
+    period: usize,
+    iterations: usize,
+) -> PointResult {
+    let w = walker(p);
+    let s = sim_settings(&p.solver);
+    let mut u = sol.u;
+    let mut postures = Vec::new();
+    let mut sum: Option<GaitMetrics> = None;
+    let mut status = "converged".to_string();
+    for _ in 0..period {
+        match step_map::step(&w, &u, &s, None) {
+            Ok(st) => {
+                if postures.is_empty() {
+                    postures = st.postures.iter().map(|n| n.0.clone()).collect();
+                }
+                let m = step_metrics(&p.geometry, &st);
+                sum = Some(match sum {
+                    None => m,
+                    Some(a) => average(&a, &m),
+                });
+                u = st.u_next;
+            }
+            Err(e) => {
+                status = format!("model_failure: {e}");
+                sum = None;
+                break;
+            }
+        }
+    }
+    let names: Vec<crate::hybrid::contact::PostureName> = postures
+        .iter()
+        .map(|n| crate::hybrid::contact::PostureName(n.clone()))
+        .collect();
+    PointResult {
+        branch,
+        index,
+        parameters: params,
+        converged: sum.is_some(),
+        status,
+        period,
+        fixed_point: sol.u,
+        floquet_multipliers: sol.multipliers.clone(),
+        spectral_radius: sol.rho,
+        stable: sol.rho < 1.0,
+        heel_off: has_heel_off(&names),
+        postures,
+        metrics: sum,
+        newton_iterations: iterations,
+    }
+}
+
+fn average(a: &GaitMetrics, b: &GaitMetrics) -> GaitMetrics {
+    let m = |x: f64, y: f64| 0.5 * (x + y);
+    GaitMetrics {
+        step_length: m(a.step_length, b.step_length),
+        step_period: m(a.step_period, b.step_period),
+        froude: m(a.froude, b.froude),
+        w_act: m(a.w_act, b.w_act),
+        cot: m(a.cot, b.cot),
+        plain: crate::gait::PlainMetrics {
+            step_length_m: m(a.plain.step_length_m, b.plain.step_length_m),
+            step_length: m(a.plain.step_length, b.plain.step_length),
+            step_period_s: m(a.plain.step_period_s, b.plain.step_period_s),
+            step_period: m(a.plain.step_period, b.plain.step_period),
+            speed: m(a.plain.speed, b.plain.speed),
+            froude: m(a.plain.froude, b.plain.froude),
+            cot: m(a.plain.cot, b.plain.cot),
+        },
+    }
+}
+
+fn failed_point(
+    branch: usize,
+    index: usize,
+    params: Vec<(String, f64)>,
+    status: String,
+    last: &Anchor,
+) -> PointResult {
+    PointResult {
+        branch,
+        index,
+        parameters: params,
+        converged: false,
+        status,
+        period: 0,
+        fixed_point: last.u,
+        floquet_multipliers: Vec::new(),
+        spectral_radius: f64::NAN,
+        stable: false,
+        postures: Vec::new(),
+        heel_off: false,
+        metrics: None,
+        newton_iterations: 0,
+    }
+}
+
+/// Explains a continuation failure from the last converged point.
+fn classify(last: &Anchor, target_postures: &[String], message: &str) -> String {
+    let near = |target: f64| {
+        last.multipliers
+            .iter()
+            .any(|[a, b]| b.abs() < 1e-6 && (a - target).abs() < 0.15)
+    };
+    let why = if near(1.0) {
+        format!("fold: a Floquet multiplier of the last converged point is near +1 (ρ = {:.3})", last.rho)
+    } else if near(-1.0) {
+        "flip: a Floquet multiplier near −1 (period doubling)".to_string()
+    } else if !target_postures.is_empty() && target_postures != last.postures.as_slice() {
+        format!(
+            "posture sequence changed from {} to {}",
+            last.postures.join("→"),
+            target_postures.join("→")
+        )
+    } else {
+        "no limit cycle".to_string()
+    };
+    format!("{why}; Newton: {message}")
+}
+
+/// Runs one branch; `emit` receives each finished point (in the order they finish).
+pub fn run_branch(
+    base: &FlatFootProblem,
+    grid: &Grid,
+    branch: usize,
+    fixed: &[f64],
+    done: &dyn Fn(usize) -> Option<PointResult>,
+    emit: &(dyn Fn(PointResult) + Sync),
+) {
+    let names = &grid.names;
+    let cvals = grid.continuation_values();
+    let cname = names.last().expect("grid has a continuation axis");
+    let base_c = get_parameter(base, cname).unwrap_or(cvals[0]);
+    let start = (0..cvals.len())
+        .min_by(|&a, &b| (cvals[a] - base_c).abs().total_cmp(&(cvals[b] - base_c).abs()))
+        .unwrap_or(0);
+    let params_of = |i: usize| -> Vec<f64> {
+        let mut v = fixed.to_vec();
+        v.push(cvals[i]);
+        v
+    };
+    let named = |v: &[f64]| -> Vec<(String, f64)> { names.iter().cloned().zip(v.iter().copied()).collect() };
+    // Seed: the base problem's own limit cycle, then a homotopy to the branch's start point.
+    let base_params: Vec<f64> = names
+        .iter()
+        .map(|n| get_parameter(base, n).expect("validated"))
+        .collect();
+    let seed = match newton_at(base, [base.guess.theta1, base.guess.theta2, base.guess.dtheta1]) {
+        Ok(sol) => Anchor {
+            params: base_params.clone(),
+            u: sol.u,
+            rho: sol.rho,
+            multipliers: sol.multipliers,
+            postures: postures_at(base, &sol.u),
+        },
+        Err(e) => {
+            for i in 0..cvals.len() {
+                let v = params_of(i);
+                emit(failed_point(
+                    branch,
+                    i,
+                    named(&v),
+                    format!("no limit cycle at the problem's base parameters: {e}"),
+                    &Anchor {
+                        params: v.clone(),
+                        u: [base.guess.theta1, base.guess.theta2, base.guess.dtheta1],
+                        rho: f64::NAN,
+                        multipliers: Vec::new(),
+                        postures: Vec::new(),
+                    },
+                ));
+            }
+            return;
+        }
+    };
+    let solve_point = |from: &Anchor, i: usize| -> Result<Anchor, Anchor> {
+        let target = params_of(i);
+        if let Some(prev) = done(i) {
+            // Resumed: reuse the stored result as the anchor.
+            emit(prev.clone());
+            return if prev.converged && prev.period == 1 {
+                Ok(Anchor {
+                    params: target,
+                    u: prev.fixed_point,
+                    rho: prev.spectral_radius,
+                    multipliers: prev.floquet_multipliers.clone(),
+                    postures: prev.postures.clone(),
+                })
+            } else {
+                Err(from.clone())
+            };
+        }
+        let p = problem_at(base, names, &target);
+        match continue_to(base, names, from, &target, grid.min_step_fraction) {
+            Ok((a, it)) => {
+                let sol = Solved {
+                    u: a.u,
+                    rho: a.rho,
+                    multipliers: a.multipliers.clone(),
+                    iterations: it,
+                };
+                let r = record(&p, branch, i, named(&target), &sol, 1, it);
+                let postures = r.postures.clone();
+                emit(r);
+                Ok(Anchor { postures, ..a })
+            }
+            Err((last, msg)) => {
+                // Period two?
+                let w = walker(&p);
+                let s = sim_settings(&p.solver);
+                let two = TwoStep {
+                    walker: &w,
+                    settings: &s,
+                };
+                let fp = limit_cycle::solve(&two, last.u, &p.solver);
+                if fp.status == Status::Converged {
+                    let u = [fp.u[0], fp.u[1], fp.u[2]];
+                    let period_one = FlatFootMap {
+                        walker: &w,
+                        settings: &s,
+                    }
+                    .apply(u)
+                    .map(|v| (0..3).all(|k| (v[k] - u[k]).abs() < 1e-6))
+                    .unwrap_or(false);
+                    if !period_one {
+                        let h = fp.jacobian.as_ref();
+                        let sol = Solved {
+                            u,
+                            rho: h.map_or(f64::NAN, newton::spectral_radius),
+                            multipliers: h
+                                .map(|h| {
+                                    newton::floquet_multipliers(h)
+                                        .into_iter()
+                                        .map(|(a, b)| [a, b])
+                                        .collect()
+                                })
+                                .unwrap_or_default(),
+                            iterations: fp.iterations,
+                        };
+                        emit(record(&p, branch, i, named(&target), &sol, 2, fp.iterations));
+                        return Err(last);
+                    }
+                }
+                let target_postures = postures_at(&p, &last.u);
+                emit(failed_point(
+                    branch,
+                    i,
+                    named(&target),
+                    classify(&last, &target_postures, &msg),
+                    &last,
+                ));
+                Err(last)
+            }
+        }
+    };
+    // Up from the start (including it), then down.
+    let mut anchor = seed.clone();
+    let mut start_anchor = None;
+    for i in start..cvals.len() {
+        match solve_point(&anchor, i) {
+            Ok(a) => {
+                if i == start {
+                    start_anchor = Some(a.clone());
+                }
+                anchor = a;
+            }
+            Err(last) => anchor = last,
+        }
+    }
+    let mut anchor = start_anchor.unwrap_or(seed);
+    for i in (0..start).rev() {
+        match solve_point(&anchor, i) {
+            Ok(a) => anchor = a,
+            Err(last) => anchor = last,
+        }
+    }
+}
