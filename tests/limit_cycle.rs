@@ -57,11 +57,12 @@ fn reference_gait_converges_and_is_stable() {
     // Conventions: thesis step length is twice the plain distance per step.
     assert!((m.step_length - 2.0 * m.plain.step_length).abs() < 1e-12);
     assert!((m.cot / m.plain.cot - 1.8 / (2.0 * 1.6)).abs() < 1e-12);
-    // Newton converges quadratically near the solution.
+    // Newton (with Broyden-updated chord steps) converges superlinearly near the solution.
     let h = &r.history;
     let n = h.len();
     assert!(n >= 3);
-    assert!(h[n - 1][0] < 1e-3 * h[n - 2][0]);
+    assert!(h[n - 1][0] < 0.1 * h[n - 2][0], "{h:?}");
+    assert!(h[n - 2][0] < 0.3 * h[n - 3][0], "{h:?}");
 }
 
 #[test]

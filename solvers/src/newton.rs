@@ -16,15 +16,23 @@ pub struct Settings {
     /// Maximum number of step halvings per update when `f` fails at the trial point or the
     /// residual grows by more than 2× (and above 1e-6). Default 8.
     pub max_halvings: usize,
+    /// Quasi-Newton updates: while each update shrinks the residual at least this much (ratio
+    /// of successive residual norms), the next iterate evaluates only the map and the last
+    /// Jacobian is corrected by Broyden's rank-one update; a fresh Jacobian is asked for when
+    /// convergence slows or a trial fails. `0.0` evaluates the Jacobian at every iterate (pure
+    /// Newton). The Jacobian returned with a converged point is always evaluated there.
+    /// Default 0.3.
+    pub chord_contraction: f64,
 }
 
 impl Default for Settings {
-    /// step_tol 1e-10, 30 iterations, 8 halvings.
+    /// step_tol 1e-10, 30 iterations, 8 halvings, chord contraction 0.3.
     fn default() -> Self {
         Self {
             step_tol: 1e-10,
             max_iterations: 30,
             max_halvings: 8,
+            chord_contraction: 0.3,
         }
     }
 }
@@ -77,19 +85,31 @@ fn max_norm(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
-/// A successful evaluation of the map: value, Jacobian and residual norm.
+/// A successful evaluation of the map: the Jacobian in use, whether it was evaluated at this
+/// point, the residual and its norm.
 struct Eval {
     h: DMatrix<f64>,
+    fresh: bool,
     r: DVector<f64>,
     rn: f64,
 }
 
+/// What the map returns: `f(u)` and, when asked for, `H = ∂f/∂u`.
+pub type MapValue = (DVector<f64>, Option<DMatrix<f64>>);
+
 fn evaluate<E: std::fmt::Display>(
-    f: &mut impl FnMut(&DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), E>,
+    f: &mut impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E>,
     u: &DVector<f64>,
+    jacobian: Option<&DMatrix<f64>>,
 ) -> Result<Eval, String> {
-    let (fu, h) = f(u).map_err(|e| e.to_string())?;
+    let (fu, h) = f(u, jacobian.is_none()).map_err(|e| e.to_string())?;
     let n = u.len();
+    let fresh = h.is_some();
+    let h = match (h, jacobian) {
+        (Some(h), _) => h,
+        (None, Some(old)) => old.clone(),
+        (None, None) => return Err("map returned no Jacobian when one was requested".into()),
+    };
     if fu.len() != n || h.nrows() != n || h.ncols() != n {
         return Err(format!(
             "map returned value of length {} and Jacobian {}x{} for input of length {n}",
@@ -103,24 +123,28 @@ fn evaluate<E: std::fmt::Display>(
     }
     let r = fu - u;
     let rn = max_norm(&r);
-    Ok(Eval { h, r, rn })
+    Ok(Eval { h, fresh, r, rn })
 }
 
 /// Solves `u = f(u)` by Newton's method, `Δu = (I − H)⁻¹ (f(u) − u)` with `H = ∂f/∂u`.
 ///
-/// `f` returns `(f(u), H)`. Each update is halved (up to `max_halvings` times) while `f` fails at
-/// the trial point or the residual max-norm grows by more than 2× and exceeds 1e-6. Converged
-/// when an undamped update has max-norm below `step_tol` (a tiny *damped* step is not taken as
-/// convergence); `residual` and `jacobian` are then at
-/// the returned point. On any failure the last good iterate is returned. Never panics.
+/// `f(u, with_jacobian)` returns `f(u)` and, when `with_jacobian` is true, `H` (it may return it
+/// anyway). With `chord_contraction > 0` the last Jacobian is reused while the residual keeps
+/// shrinking by that factor per update (chord steps, which matter when the Jacobian costs
+/// several map evaluations); the converged point's Jacobian is always evaluated there. Each
+/// update is halved (up to `max_halvings` times) while `f` fails at the trial point or the
+/// residual max-norm grows by more than 2× and exceeds 1e-6. Converged when an undamped update
+/// has max-norm below `step_tol` (a tiny *damped* step is not taken as convergence); `residual`
+/// and `jacobian` are then at the returned point. On any failure the last good iterate is
+/// returned. Never panics.
 pub fn solve_fixed_point<E: std::fmt::Display>(
-    mut f: impl FnMut(&DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), E>,
+    mut f: impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E>,
     u0: DVector<f64>,
     settings: &Settings,
 ) -> FixedPoint {
     let mut history = Vec::new();
     let mut u = u0;
-    let mut cur = match evaluate(&mut f, &u) {
+    let mut cur = match evaluate(&mut f, &u, None) {
         Ok(e) => e,
         Err(msg) => {
             return FixedPoint {
@@ -142,6 +166,8 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
         history,
         jacobian: Some(cur.h),
     };
+    // Reuse the Jacobian at the next trial point?
+    let mut reuse = settings.chord_contraction > 0.0;
 
     for _ in 0..settings.max_iterations {
         let a = DMatrix::<f64>::identity(n, n) - &cur.h;
@@ -156,7 +182,8 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
         let mut last_model_error = None;
         for _ in 0..=settings.max_halvings {
             let trial = &u + &step * damping;
-            match evaluate(&mut f, &trial) {
+            let old = reuse.then_some(&cur.h);
+            match evaluate(&mut f, &trial, old) {
                 Ok(e) if !(e.rn > 2.0 * cur.rn && e.rn > 1e-6) => {
                     accepted = Some((trial, e));
                     break;
@@ -164,6 +191,8 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
                 Ok(_) => last_model_error = None,
                 Err(msg) => last_model_error = Some(msg),
             }
+            // A failed or poor trial: fresh Jacobians from now on.
+            reuse = false;
             damping *= 0.5;
         }
         let Some((trial, next)) = accepted else {
@@ -180,9 +209,29 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
             step_norm,
             damping,
         });
+        let contraction = if cur.rn > 0.0 { next.rn / cur.rn } else { 0.0 };
+        reuse = settings.chord_contraction > 0.0 && contraction <= settings.chord_contraction;
+        let mut next = next;
+        if !next.fresh {
+            // Broyden's rank-one update of the reused Jacobian from the secant
+            // f(u₊) − f(u) = (r₊ + u₊) − (r + u).
+            let du = &trial - &u;
+            let df = (&next.r + &trial) - (&cur.r + &u);
+            let dd = du.dot(&du);
+            if dd > 0.0 {
+                let corr = (df - &next.h * &du) / dd;
+                next.h += corr * du.transpose();
+            }
+        }
         u = trial;
         cur = next;
         if damping == 1.0 && step_norm < settings.step_tol {
+            if !cur.fresh {
+                match evaluate(&mut f, &u, None) {
+                    Ok(e) => cur = e,
+                    Err(msg) => return finish(Status::ModelFailure(msg), u, cur, history),
+                }
+            }
             return finish(Status::Converged, u, cur, history);
         }
     }
@@ -232,6 +281,20 @@ mod tests {
     use super::*;
     use nalgebra::{dmatrix, dvector};
 
+    /// Adapts a map that always returns its Jacobian.
+    fn full<E>(
+        mut f: impl FnMut(&DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), E>,
+    ) -> impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E> {
+        move |u, _| f(u).map(|(v, h)| (v, Some(h)))
+    }
+
+    fn pure_newton() -> Settings {
+        Settings {
+            chord_contraction: 0.0,
+            ..Settings::default()
+        }
+    }
+
     /// A nonlinear 2-D map with fixed point (1, 2) and its exact Jacobian.
     fn map(u: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let (a, b) = (u[0] - 1.0, u[1] - 2.0);
@@ -248,7 +311,7 @@ mod tests {
 
     #[test]
     fn converges_quadratically() {
-        let r = solve_fixed_point(map, dvector![1.4, 1.7], &Settings::default());
+        let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &pure_newton());
         assert_eq!(r.status, Status::Converged);
         assert!(
             (r.u[0] - 1.0).abs() < 1e-13 && (r.u[1] - 2.0).abs() < 1e-13,
@@ -272,19 +335,37 @@ mod tests {
     }
 
     #[test]
+    fn chord_steps_save_jacobians_and_report_the_exact_one() {
+        let mut jacobians = 0;
+        let f = |u: &DVector<f64>, with_jacobian: bool| -> Result<MapValue, String> {
+            let (v, h) = map(u)?;
+            if with_jacobian {
+                jacobians += 1;
+            }
+            Ok((v, with_jacobian.then_some(h)))
+        };
+        let r = solve_fixed_point(f, dvector![1.04, 1.97], &Settings::default());
+        assert_eq!(r.status, Status::Converged);
+        assert!((r.u[0] - 1.0).abs() < 1e-12 && (r.u[1] - 2.0).abs() < 1e-12);
+        assert!(jacobians < r.iterations + 1, "{jacobians} Jacobians for {} iterations", r.iterations);
+        let h = r.jacobian.unwrap();
+        assert!((h - dmatrix![0.5, 0.0; 0.0, 0.3]).amax() < 1e-12);
+    }
+
+    #[test]
     fn singular_jacobian_is_reported() {
         // f(u) = u + c has no fixed point; I − H = 0.
         let f = |u: &DVector<f64>| -> Result<_, String> {
             Ok((u + dvector![1.0, -1.0], DMatrix::identity(2, 2)))
         };
-        let r = solve_fixed_point(f, dvector![0.0, 0.0], &Settings::default());
+        let r = solve_fixed_point(full(f), dvector![0.0, 0.0], &Settings::default());
         assert_eq!(r.status, Status::SingularJacobian);
         assert_eq!(r.u, dvector![0.0, 0.0]);
         assert_eq!(r.residual, 1.0);
         assert_eq!(r.iterations, 0);
         // Non-finite Jacobian.
         let f = |u: &DVector<f64>| -> Result<_, String> { Ok((u * 0.5, dmatrix![f64::NAN])) };
-        let r = solve_fixed_point(f, dvector![1.0], &Settings::default());
+        let r = solve_fixed_point(full(f), dvector![1.0], &Settings::default());
         assert_eq!(r.status, Status::SingularJacobian);
     }
 
@@ -293,7 +374,7 @@ mod tests {
         let f = |_: &DVector<f64>| -> Result<(DVector<f64>, DMatrix<f64>), String> {
             Err("singular mass matrix".to_string())
         };
-        let r = solve_fixed_point(f, dvector![0.0], &Settings::default());
+        let r = solve_fixed_point(full(f), dvector![0.0], &Settings::default());
         assert_eq!(
             r.status,
             Status::ModelFailure("singular mass matrix".into())
@@ -310,7 +391,7 @@ mod tests {
                 Ok((u * 0.5 + dvector![0.25], dmatrix![0.5]))
             }
         };
-        let r = solve_fixed_point(f, dvector![0.0], &Settings::default());
+        let r = solve_fixed_point(full(f), dvector![0.0], &Settings::default());
         assert!(matches!(r.status, Status::ModelFailure(ref m) if m.contains("no ground")));
         assert!(r.u[0] <= 0.3 && r.u[0] > 0.29, "{}", r.u);
         assert!((r.residual - (0.25 - 0.5 * r.u[0])).abs() < 1e-15);
@@ -318,7 +399,7 @@ mod tests {
 
         // Wrong dimensions are a model failure too.
         let f = |_: &DVector<f64>| -> Result<_, String> { Ok((dvector![1.0], dmatrix![0.0])) };
-        let r = solve_fixed_point(f, dvector![0.0, 0.0], &Settings::default());
+        let r = solve_fixed_point(full(f), dvector![0.0, 0.0], &Settings::default());
         assert!(matches!(r.status, Status::ModelFailure(_)));
     }
 
@@ -331,7 +412,7 @@ mod tests {
             max_halvings: 0,
             ..Settings::default()
         };
-        let r = solve_fixed_point(f, dvector![1.0], &s);
+        let r = solve_fixed_point(full(f), dvector![1.0], &s);
         assert_eq!(r.status, Status::LineSearchFailed);
         assert_eq!(r.u, dvector![1.0]);
         assert_eq!(r.residual, 0.5);
@@ -339,7 +420,7 @@ mod tests {
             max_iterations: 1,
             ..Settings::default()
         };
-        let r = solve_fixed_point(map, dvector![1.4, 1.7], &s);
+        let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &s);
         assert_eq!(r.status, Status::MaxIterations);
         assert_eq!(r.iterations, 1);
     }

@@ -422,6 +422,8 @@ pub fn run_step<S: Real>(
     let mut events = Vec::new();
     let t_start = re(start.t);
     let name = |m: &Mode| m.contacts.posture_name(stance).0;
+    // Each segment starts with the step size the previous one proposed.
+    let mut ode_settings = settings.ode;
     for _ in 0..settings.max_events {
         let mut phase = Phase::new(walker, state.mode);
         let t_end = t_start + settings.max_step_time;
@@ -434,13 +436,14 @@ pub fn run_step<S: Real>(
             }
             None => None,
         };
-        let out = ode::integrate(&mut phase, state.t, state.x, t_end, &settings.ode, obs).map_err(
+        let out = ode::integrate(&mut phase, state.t, state.x, t_end, &ode_settings, obs).map_err(
             |e| Failure::Integration {
                 t: re(state.t),
                 posture: name(&state.mode),
                 message: e.to_string(),
             },
         )?;
+        ode_settings.h_init = out.next_h_init().or(settings.ode.h_init);
         let index = match out.stop {
             ode::Stop::EndTime => {
                 return Err(Failure::NoSection {

@@ -33,6 +33,12 @@ pub trait Kinematics<const N: usize, const P: usize> {
     fn gravity(&self) -> f64;
     /// Positions `[x, y]` in m of all points at configuration `q`.
     fn points<S: Real>(&self, q: &[S; N]) -> [[S; 2]; P];
+    /// Indices `[i_x, i_y]` of a floating base: coordinates that translate *every* point
+    /// rigidly (`∂p_k/∂q_{i_x} = (1, 0)`, `∂p_k/∂q_{i_y} = (0, 1)`), whose Jacobian columns need
+    /// no differentiation pass. `None` (the default) differentiates all coordinates.
+    fn base_translation(&self) -> Option<[usize; 2]> {
+        None
+    }
 }
 
 /// Positions, Jacobians, velocities and convective accelerations of every point of a model.
@@ -73,7 +79,14 @@ pub fn point_states<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize
     }
     // One first-order pass per coordinate direction: cheaper than a vector dual here, because
     // the scalar may itself be a dual number and `Dual<S>` is a flat pair.
-    for i in 0..N {
+    let base = model.base_translation();
+    if let Some([ix, iy]) = base {
+        for k in 0..P {
+            out.jac[k][0][ix] = one;
+            out.jac[k][1][iy] = one;
+        }
+    }
+    for i in (0..N).filter(|i| base.is_none_or(|b| !b.contains(i))) {
         let seeded: [Dual<S>; N] =
             std::array::from_fn(|j| Dual::new(q[j], if j == i { one } else { zero }));
         let pj = model.points(&seeded);

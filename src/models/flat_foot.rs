@@ -206,6 +206,10 @@ impl Kinematics<NQ, NP> for Geometry {
         self.gravity
     }
 
+    fn base_translation(&self) -> Option<[usize; 2]> {
+        Some([X_H, Y_H])
+    }
+
     fn points<S: Real>(&self, q: &[S; NQ]) -> [[S; 2]; NP] {
         let (xh, yh) = (q[X_H], q[Y_H]);
         let cf = self.foot_mass_offset();

@@ -158,7 +158,15 @@ pub fn solve<M: ReturnMap<D>, const D: usize>(
     settings: &SolverSpec,
 ) -> FixedPoint {
     newton::solve_fixed_point(
-        |u: &DVector<f64>| value_and_jacobian(map, u),
+        |u: &DVector<f64>, with_jacobian: bool| {
+            if with_jacobian {
+                value_and_jacobian(map, u).map(|(v, h)| (v, Some(h)))
+            } else {
+                let x: [f64; D] = std::array::from_fn(|i| u[i]);
+                map.apply(x)
+                    .map(|y| (DVector::from_column_slice(&y), None))
+            }
+        },
         DVector::from_column_slice(&guess),
         &newton_settings(settings),
     )
