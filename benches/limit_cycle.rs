@@ -11,7 +11,7 @@ use stride::studies::limit_cycle;
 
 fn reference() -> stride::problem::FlatFootProblem {
     match Problem::load(None).expect("embedded problem") {
-        Problem::FlatFoot(p) => p,
+        Problem::FlatFoot(p) => *p,
         Problem::Simplest(_) => unreachable!("the embedded problem is the flat-foot walker"),
     }
 }

@@ -8,6 +8,9 @@
 //! by automatic differentiation) → [`models`] → [`hybrid`] (contact sets, events, impacts, step
 //! maps) → [`gait`] (metrics) → [`studies`] (limit cycles, calibration) → [`commands`] (CLI).
 
+// Index loops are the clearest form for small dense matrix kernels.
+#![allow(clippy::needless_range_loop)]
+
 pub mod commands;
 pub mod gait;
 pub mod hybrid;

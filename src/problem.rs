@@ -202,7 +202,7 @@ pub struct SimplestProblem {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Problem {
     /// Chapter 3 walker.
-    FlatFoot(FlatFootProblem),
+    FlatFoot(Box<FlatFootProblem>),
     /// Garcia's simplest walker.
     Simplest(SimplestProblem),
 }
@@ -225,9 +225,9 @@ impl Problem {
             }
         };
         let problem = match model.as_str() {
-            "flat_foot" => {
-                Problem::FlatFoot(toml::from_str(text).map_err(|e| parse(e.to_string()))?)
-            }
+            "flat_foot" => Problem::FlatFoot(Box::new(
+                toml::from_str(text).map_err(|e| parse(e.to_string()))?,
+            )),
             "simplest_walker" => {
                 Problem::Simplest(toml::from_str(text).map_err(|e| parse(e.to_string()))?)
             }

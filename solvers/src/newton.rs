@@ -347,7 +347,11 @@ mod tests {
         let r = solve_fixed_point(f, dvector![1.04, 1.97], &Settings::default());
         assert_eq!(r.status, Status::Converged);
         assert!((r.u[0] - 1.0).abs() < 1e-12 && (r.u[1] - 2.0).abs() < 1e-12);
-        assert!(jacobians < r.iterations + 1, "{jacobians} Jacobians for {} iterations", r.iterations);
+        assert!(
+            jacobians < r.iterations + 1,
+            "{jacobians} Jacobians for {} iterations",
+            r.iterations
+        );
         let h = r.jacobian.unwrap();
         assert!((h - dmatrix![0.5, 0.0; 0.0, 0.3]).amax() < 1e-12);
     }

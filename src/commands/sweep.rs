@@ -35,7 +35,11 @@ pub struct SweepOptions<'a> {
 const CSV_HEADER: &str = "branch,index,parameters,converged,status,period,theta1,theta2,dtheta1,spectral_radius,stable,heel_off,postures,step_length,step_period,froude,w_act,cot,plain_step_length_m,plain_step_period_s,plain_froude,plain_cot,newton_iterations";
 
 fn csv_row(p: &PointResult) -> String {
-    let params: Vec<String> = p.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    let params: Vec<String> = p
+        .parameters
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
     let m = p.metrics.as_ref();
     let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.8}"));
     format!(
@@ -90,7 +94,7 @@ pub fn load(problem: &Path) -> Result<(FlatFootProblem, Grid), CommandError> {
     let grid = Grid::new(spec).map_err(|(field, msg)| {
         CommandError::Input(format!("{}: {field} {msg}", problem.display()))
     })?;
-    Ok((p, grid))
+    Ok((*p, grid))
 }
 
 /// Runs the sweep.
@@ -103,7 +107,11 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
     let mut previous: BTreeMap<(usize, usize), PointResult> = BTreeMap::new();
     if o.resume && journal.exists() {
         let text = std::fs::read_to_string(&journal).map_err(io_err(&journal))?;
-        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        for (n, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
             match serde_json::from_str::<PointResult>(line) {
                 Ok(r) => {
                     previous.insert((r.branch, r.index), r);
@@ -202,14 +210,16 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
     let wall = start.elapsed().as_secs_f64();
     let failed = results.iter().filter(|r| !r.converged).count();
     Ok(match o.format {
-        Format::Json => serde_json::to_string_pretty(&serde_json::json!({
-            "points": results.len(),
-            "failed": failed,
-            "wall_time_s": wall,
-            "out": o.out.display().to_string(),
-        }))
-        .expect("serializes")
-            + "\n",
+        Format::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "points": results.len(),
+                "failed": failed,
+                "wall_time_s": wall,
+                "out": o.out.display().to_string(),
+            }))
+            .expect("serializes")
+                + "\n"
+        }
         Format::Text => format!(
             "{} points ({} failed) in {:.2} s; wrote points.csv, points.json and figures to {}\n",
             results.len(),
@@ -222,7 +232,11 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
 
 /// The regenerating command without `--resume` and `--threads` (which do not change results).
 fn stamp_command(o: &SweepOptions<'_>) -> String {
-    format!("stride sweep {} --out {}", o.problem.display(), o.out.display())
+    format!(
+        "stride sweep {} --out {}",
+        o.problem.display(),
+        o.out.display()
+    )
 }
 
 struct Sink {
@@ -265,21 +279,28 @@ impl Progress {
     fn point(&self, r: &PointResult) {
         use std::sync::atomic::Ordering::Relaxed;
         let done = self.done.fetch_add(1, Relaxed) + 1;
-        let failed = self.failed.fetch_add(usize::from(!r.converged), Relaxed)
-            + usize::from(!r.converged);
+        let failed =
+            self.failed.fetch_add(usize::from(!r.converged), Relaxed) + usize::from(!r.converged);
         match &self.bar {
             Some(b) => {
                 b.set_position(done as u64);
                 b.set_message(format!("{failed} failed"));
             }
             None => {
-                let params: Vec<String> =
-                    r.parameters.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                let params: Vec<String> = r
+                    .parameters
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect();
                 eprintln!(
                     "[{done}/{}] {}: {}",
                     self.total,
                     params.join(", "),
-                    if r.converged { "converged" } else { r.status.as_str() }
+                    if r.converged {
+                        "converged"
+                    } else {
+                        r.status.as_str()
+                    }
                 );
             }
         }
@@ -309,9 +330,18 @@ fn draw_figures(
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let quantities: [(&str, &str, fn(&crate::gait::GaitMetrics) -> f64); 5] = [
-        ("step_length", "normalized step length (stride / l)", |m| m.step_length),
-        ("step_period", "normalized step period T / √(l/g)", |m| m.step_period),
+    type Quantity = (
+        &'static str,
+        &'static str,
+        fn(&crate::gait::GaitMetrics) -> f64,
+    );
+    let quantities: [Quantity; 5] = [
+        ("step_length", "normalized step length (stride / l)", |m| {
+            m.step_length
+        }),
+        ("step_period", "normalized step period T / √(l/g)", |m| {
+            m.step_period
+        }),
         ("froude", "Froude number", |m| m.froude),
         ("w_act", "active work per step W_act [J]", |m| m.w_act),
         ("cot", "active cost of transport", |m| m.cot),
@@ -335,16 +365,42 @@ fn draw_figures(
             };
             let line: Vec<(f64, f64)> = pts
                 .iter()
-                .map(|r| if r.converged { xy(r).unwrap_or((f64::NAN, f64::NAN)) } else { (f64::NAN, f64::NAN) })
+                .map(|r| {
+                    if r.converged {
+                        xy(r).unwrap_or((f64::NAN, f64::NAN))
+                    } else {
+                        (f64::NAN, f64::NAN)
+                    }
+                })
                 .collect();
-            series.push(Series::new(label.clone(), line, SeriesStyle::LineAndMarkers));
-            let heel: Vec<(f64, f64)> = pts.iter().filter(|r| r.converged && r.heel_off).filter_map(|r| xy(r)).collect();
+            series.push(Series::new(
+                label.clone(),
+                line,
+                SeriesStyle::LineAndMarkers,
+            ));
+            let heel: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|r| r.converged && r.heel_off)
+                .filter_map(|r| xy(r))
+                .collect();
             if !heel.is_empty() {
-                series.push(Series::new(format!("{label}: heel-off"), heel, SeriesStyle::Markers));
+                series.push(Series::new(
+                    format!("{label}: heel-off"),
+                    heel,
+                    SeriesStyle::Markers,
+                ));
             }
-            let unstable: Vec<(f64, f64)> = pts.iter().filter(|r| r.converged && !r.stable).filter_map(|r| xy(r)).collect();
+            let unstable: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|r| r.converged && !r.stable)
+                .filter_map(|r| xy(r))
+                .collect();
             if !unstable.is_empty() {
-                series.push(Series::new(format!("{label}: unstable"), unstable, SeriesStyle::OpenMarkers));
+                series.push(Series::new(
+                    format!("{label}: unstable"),
+                    unstable,
+                    SeriesStyle::OpenMarkers,
+                ));
             }
             let mut last = None;
             let mut failed = Vec::new();
@@ -356,15 +412,25 @@ fn draw_figures(
                 }
             }
             if !failed.is_empty() {
-                series.push(Series::new(format!("{label}: no cycle"), failed, SeriesStyle::Crosses));
+                series.push(Series::new(
+                    format!("{label}: no cycle"),
+                    failed,
+                    SeriesStyle::Crosses,
+                ));
             }
         }
         let path = out.join(format!("{name}.svg"));
-        figures::line_plot(&path, &format!("{label} versus {x_name}"), &x_name, label, &series)
-            .map_err(|e| CommandError::Output {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            })?;
+        figures::line_plot(
+            &path,
+            &format!("{label} versus {x_name}"),
+            &x_name,
+            label,
+            &series,
+        )
+        .map_err(|e| CommandError::Output {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
     }
     write_file(
         &out.join("README.md"),

@@ -428,7 +428,7 @@ pub fn run_step<S: Real>(
         let mut phase = Phase::new(walker, state.mode);
         let t_end = t_start + settings.max_step_time;
         let mut wrapped;
-        let obs: Option<&mut dyn FnMut(&ode::Segment<S, NX>)> = match observer.as_mut() {
+        let obs: Option<&mut ode::Observer<'_, S, NX>> = match observer.as_mut() {
             Some(o) => {
                 let mode = state.mode;
                 wrapped = move |seg: &ode::Segment<S, NX>| o(seg, &mode);

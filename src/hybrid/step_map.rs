@@ -40,7 +40,7 @@ pub fn section_state<S: Real>(geo: &Geometry, u: &[S; 3]) -> Result<([S; NQ], [S
     let rhs = t2.cos() * geo.leg_length - yh;
     let radius = geo.ankle_to_toe.hypot(geo.ankle_height);
     let ratio = rhs / radius;
-    if !(re(ratio).abs() < 1.0) {
+    if re(ratio).abs() >= 1.0 || re(ratio).is_nan() {
         return Err(fail(format!(
             "toe 2 cannot reach the ground with θ1 = {:.4}, θ2 = {:.4}",
             re(t1),

@@ -49,7 +49,7 @@ impl<S: Real, const D: usize> Square<S, D> {
                 d -= self.a[j][k] * self.a[j][k];
             }
             let dr = re(d);
-            if !(dr > 0.0) || !dr.is_finite() {
+            if dr <= 0.0 || !dr.is_finite() {
                 return Err(SolveError::Singular {
                     column: j,
                     pivot: dr,
@@ -102,7 +102,7 @@ impl<S: Real, const D: usize> Square<S, D> {
                 .max_by(|&i, &j| re(self.a[i][c]).abs().total_cmp(&re(self.a[j][c]).abs()))
                 .unwrap_or(c);
             let piv = re(self.a[p][c]).abs();
-            if !(piv > 1e-14 * scale) || !piv.is_finite() {
+            if piv <= 1e-14 * scale || !piv.is_finite() {
                 return Err(SolveError::Singular {
                     column: c,
                     pivot: piv,

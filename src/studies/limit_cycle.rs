@@ -163,8 +163,7 @@ pub fn solve<M: ReturnMap<D>, const D: usize>(
                 value_and_jacobian(map, u).map(|(v, h)| (v, Some(h)))
             } else {
                 let x: [f64; D] = std::array::from_fn(|i| u[i]);
-                map.apply(x)
-                    .map(|y| (DVector::from_column_slice(&y), None))
+                map.apply(x).map(|y| (DVector::from_column_slice(&y), None))
             }
         },
         DVector::from_column_slice(&guess),

@@ -142,7 +142,10 @@ impl Grid {
                 ));
             }
             if names.contains(&a.parameter) {
-                return Err((format!("{field}.parameter"), format!("`{}` appears twice", a.parameter)));
+                return Err((
+                    format!("{field}.parameter"),
+                    format!("`{}` appears twice", a.parameter),
+                ));
             }
             let vals = match (&a.values, a.from, a.to, a.step) {
                 (Some(v), None, None, None) => v.clone(),
@@ -170,7 +173,10 @@ impl Grid {
                 return Err((format!("{field}.values"), "empty list of values".into()));
             }
             if let Some(v) = vals.iter().find(|v| !v.is_finite() || **v < 0.0) {
-                return Err((format!("{field}.values"), format!("values must be finite and ≥ 0, got {v}")));
+                return Err((
+                    format!("{field}.values"),
+                    format!("values must be finite and ≥ 0, got {v}"),
+                ));
             }
             names.push(a.parameter.clone());
             values.push(vals);
@@ -335,7 +341,7 @@ fn continue_to(
     from: &Anchor,
     target: &[f64],
     min_fraction: f64,
-) -> Result<(Anchor, usize), (Anchor, String)> {
+) -> Result<(Anchor, usize), Box<(Anchor, String)>> {
     let mut anchor = from.clone();
     let mut s = 0.0_f64;
     let mut ds = 1.0_f64;
@@ -364,7 +370,7 @@ fn continue_to(
             }
             Err(e) => {
                 if ds <= min_fraction + 1e-12 {
-                    return Err((anchor, e));
+                    return Err(Box::new((anchor, e)));
                 }
                 ds = (ds / 2.0).max(min_fraction);
             }
@@ -509,7 +515,10 @@ fn classify(last: &Anchor, target_postures: &[String], message: &str) -> String 
             .any(|[a, b]| b.abs() < 1e-6 && (a - target).abs() < 0.15)
     };
     let why = if near(1.0) {
-        format!("fold: a Floquet multiplier of the last converged point is near +1 (ρ = {:.3})", last.rho)
+        format!(
+            "fold: a Floquet multiplier of the last converged point is near +1 (ρ = {:.3})",
+            last.rho
+        )
     } else if near(-1.0) {
         "flip: a Floquet multiplier near −1 (period doubling)".to_string()
     } else if !target_postures.is_empty() && target_postures != last.postures.as_slice() {
@@ -538,20 +547,29 @@ pub fn run_branch(
     let cname = names.last().expect("grid has a continuation axis");
     let base_c = get_parameter(base, cname).unwrap_or(cvals[0]);
     let start = (0..cvals.len())
-        .min_by(|&a, &b| (cvals[a] - base_c).abs().total_cmp(&(cvals[b] - base_c).abs()))
+        .min_by(|&a, &b| {
+            (cvals[a] - base_c)
+                .abs()
+                .total_cmp(&(cvals[b] - base_c).abs())
+        })
         .unwrap_or(0);
     let params_of = |i: usize| -> Vec<f64> {
         let mut v = fixed.to_vec();
         v.push(cvals[i]);
         v
     };
-    let named = |v: &[f64]| -> Vec<(String, f64)> { names.iter().cloned().zip(v.iter().copied()).collect() };
+    let named = |v: &[f64]| -> Vec<(String, f64)> {
+        names.iter().cloned().zip(v.iter().copied()).collect()
+    };
     // Seed: the base problem's own limit cycle, then a homotopy to the branch's start point.
     let base_params: Vec<f64> = names
         .iter()
         .map(|n| get_parameter(base, n).expect("validated"))
         .collect();
-    let seed = match newton_at(base, [base.guess.theta1, base.guess.theta2, base.guess.dtheta1]) {
+    let seed = match newton_at(
+        base,
+        [base.guess.theta1, base.guess.theta2, base.guess.dtheta1],
+    ) {
         Ok(sol) => Anchor {
             params: base_params.clone(),
             u: sol.u,
@@ -610,7 +628,8 @@ pub fn run_branch(
                 emit(r);
                 Ok(Anchor { postures, ..a })
             }
-            Err((last, msg)) => {
+            Err(failure) => {
+                let (last, msg) = *failure;
                 // Period two?
                 let w = walker(&p);
                 let s = sim_settings(&p.solver);
@@ -643,7 +662,15 @@ pub fn run_branch(
                                 .unwrap_or_default(),
                             iterations: fp.iterations,
                         };
-                        emit(record(&p, branch, i, named(&target), &sol, 2, fp.iterations));
+                        emit(record(
+                            &p,
+                            branch,
+                            i,
+                            named(&target),
+                            &sol,
+                            2,
+                            fp.iterations,
+                        ));
                         return Err(last);
                     }
                 }
