@@ -207,6 +207,12 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         &(serde_json::to_string_pretty(&json).expect("serializes") + "\n"),
     )?;
     draw_figures(o.out, &grid, &results, &stamp_command(o))?;
+    if grid.compare.is_some() {
+        let md = crate::studies::thesis_tables::comparison(&results, &stamp_command(o))
+            + "\n"
+            + &crate::studies::thesis_tables::conclusions(&results);
+        write_file(&o.out.join("comparison.md"), &md)?;
+    }
     let wall = start.elapsed().as_secs_f64();
     let failed = results.iter().filter(|r| !r.converged).count();
     Ok(match o.format {

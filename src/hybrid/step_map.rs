@@ -1,7 +1,8 @@
 //! The step (stride) map of the flat-foot walker and its Poincaré section (Section 3.4.1).
 //!
-//! The section is right after foot-strike, at the start of `DSP:L1F:L2HO`: foot 1 flat, foot 2
-//! on its toe. Its independent states are `u = (θ1, θ2, θ̇1)`; the rest follow from the five
+//! The section is right after foot-strike: foot 1 flat and at rest, foot 2 on its toe (the
+//! thesis's `DSP:L1F:L2HO`; the contact forces may release foot 1's heel or toe at once, and the
+//! step then starts in that posture). Its independent states are `u = (θ1, θ2, θ̇1)`; the rest follow from the five
 //! contact constraints (Eq. 3.21): `θf1 = 0`, `y_h = l cos θ1 + h_a` (flat foot 1), `θf2` from toe
 //! 2 on the ground (`l_f sin θf2 − h_a cos θf2 = l cos θ2 − y_h`, the root with |θf2| < π/2), and
 //! the velocities from `A(q) q̇ = 0` given θ̇1. The hip starts above the origin (`x_h = 0`).
@@ -153,12 +154,17 @@ pub fn step<S: Real>(
         posture: "DSP:L1F:L2HO".into(),
         message: e.to_string(),
     })?;
-    if set != contacts {
+    // The section is "right after foot strike": foot 1 flat and at rest on the ground, foot 2 on
+    // its toe. The contact forces then decide the posture the step starts in: DSP:L1F:L2HO in
+    // the thesis's gaits, or a subset (e.g. DSP:L1TD:L2HO when the rear ankle's torque tips the
+    // new stance foot onto its heel). The rear toe must stay on the ground, since θf2 is
+    // reconstructed from it.
+    if !set.contains(ContactPoint::toe(Leg::Two)) || !set.touches(Leg::One) {
         return Err(Failure::Contact {
             t: 0.0,
             posture: "DSP:L1F:L2HO".into(),
             message: format!(
-                "section state is not consistent: the contact forces release it to {}",
+                "the section state is not consistent: right after foot strike the contact forces release it to {}",
                 set.posture_name(Leg::One)
             ),
         });
@@ -169,17 +175,17 @@ pub fn step<S: Real>(
     let start = HybridState {
         t: S::from(0.0),
         x,
-        mode: initial_mode(geo, contacts, &q, &qd),
+        mode: initial_mode(geo, set, &q, &qd),
     };
     let run = run_step(walker, start, Leg::One, settings, observer)?;
     let end = run.end;
-    let postures = posture_sequence(contacts, Leg::One, &run.events);
+    let postures = posture_sequence(set, Leg::One, &run.events);
     if end.mode.contacts.foot(Leg::One) != FootStatus::HeelOff {
         return Err(Failure::Contact {
             t: re(end.t),
             posture: end.mode.contacts.posture_name(Leg::One).0,
             message: format!(
-                "step ended in {} instead of DSP:L1HO:L2F: the section posture is not reached",
+                "step ended in {}: the rear foot is not on its toe at foot strike, so the section (θ1, θ2, θ̇1) is not reached",
                 end.mode.contacts.posture_name(Leg::One)
             ),
         });
@@ -301,4 +307,61 @@ pub fn walk(
         }
     }
     out
+}
+
+/// How close single support comes to lifting the stance heel.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HeelMargin {
+    /// Smallest normal force at the stance heel during `SSP:L1F:L2S`, divided by the total
+    /// weight (0 at single-support heel-off).
+    pub min_force_ratio: f64,
+    /// Stance-leg angle θ1 [rad] where it occurs.
+    pub theta1: f64,
+    /// Stance ankle spring torque `K (θ1 − θf1)` [N·m] there.
+    pub ankle_torque: f64,
+}
+
+/// Samples the stance heel force along single support of one step (40 points per integration
+/// segment) and returns its minimum; `None` if the step has no `SSP:L1F:L2S` or fails.
+pub fn heel_margin(
+    walker: &Walker<f64>,
+    u: &[f64; 3],
+    settings: &SimSettings,
+) -> Option<HeelMargin> {
+    use super::dynamics::evaluate;
+    use crate::models::flat_foot::AnkleBranch;
+    let geo = &walker.geometry;
+    let act = &walker.actuation;
+    let weight = geo.total_mass() * geo.gravity;
+    let single_flat = section_contacts().without(ContactPoint::toe(Leg::Two));
+    let mut best: Option<HeelMargin> = None;
+    let mut observe = |seg: &ode::Segment<f64, NX>, mode: &Mode| {
+        if mode.contacts != single_flat {
+            return;
+        }
+        for k in 0..=40 {
+            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 40.0;
+            let y = seg.eval(t);
+            let q: [f64; NQ] = std::array::from_fn(|i| y[i]);
+            let qd: [f64; NQ] = std::array::from_fn(|i| y[NQ + i]);
+            let Ok(ev) = evaluate(geo, act, &q, &qd, mode.contacts, mode.branches) else {
+                continue;
+            };
+            let ratio = ev.normal[ContactPoint::heel(Leg::One).index()] / weight;
+            if best.is_none_or(|b| ratio < b.min_force_ratio) {
+                let d = q[THETA] - q[THETA_F];
+                let k = match mode.branches[0] {
+                    AnkleBranch::Front => act.k_ft,
+                    AnkleBranch::Back => act.k_ft * act.ratio,
+                };
+                best = Some(HeelMargin {
+                    min_force_ratio: ratio,
+                    theta1: q[THETA],
+                    ankle_torque: k * d,
+                });
+            }
+        }
+    };
+    step(walker, u, settings, Some(&mut observe)).ok()?;
+    best
 }

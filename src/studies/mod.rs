@@ -3,3 +3,4 @@
 pub mod calibrate;
 pub mod limit_cycle;
 pub mod sweep;
+pub mod thesis_tables;

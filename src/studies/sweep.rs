@@ -2,8 +2,9 @@
 //!
 //! The grid is the product of the axes of a problem's `[sweep]` table. The axis named by
 //! `sweep.continuation` is swept sequentially: every other combination of values is a *branch*,
-//! and along a branch each limit cycle seeds the next (natural-parameter continuation with step
-//! halving where Newton fails, down to `min_step_fraction` of the grid spacing). A branch starts
+//! and along a branch each limit cycle seeds the next (natural-parameter continuation with a
+//! secant predictor and step halving where Newton fails, down to `min_step_fraction` of the grid
+//! spacing). A branch starts
 //! at the grid value nearest the problem's own value of the continuation parameter and is
 //! reached from the problem's base point by a homotopy in all swept parameters; it then runs up
 //! and down from there. Branches are independent and run in parallel (rayon); each is
@@ -49,13 +50,17 @@ pub struct SweepSpec {
     /// The grid axes.
     pub axes: Vec<AxisSpec>,
     /// Smallest continuation step, as a fraction of the grid spacing, before a point is given
-    /// up (default 1/16).
+    /// up (default 1/4: two halvings).
     #[serde(default = "default_min_fraction")]
     pub min_step_fraction: f64,
+    /// Also write `comparison.md` against published data: `"tables_3_3_3_4"` (needs axes
+    /// `actuation.ratio` and `actuation.k_ft`).
+    #[serde(default)]
+    pub compare: Option<String>,
 }
 
 fn default_min_fraction() -> f64 {
-    1.0 / 16.0
+    0.25
 }
 
 /// Parameters a sweep may vary.
@@ -119,6 +124,8 @@ pub struct Grid {
     pub values: Vec<Vec<f64>>,
     /// Smallest continuation step fraction.
     pub min_step_fraction: f64,
+    /// Published data to compare with, if any.
+    pub compare: Option<String>,
 }
 
 impl Grid {
@@ -197,10 +204,26 @@ impl Grid {
                 format!("must lie in (0, 1], got {}", spec.min_step_fraction),
             ));
         }
+        if let Some(c) = &spec.compare {
+            let has = |n: &str| names.iter().any(|x| x == n);
+            if c != "tables_3_3_3_4" {
+                return Err((
+                    "sweep.compare".into(),
+                    format!("unknown reference `{c}` (known: \"tables_3_3_3_4\")"),
+                ));
+            }
+            if !(has("actuation.ratio") && has("actuation.k_ft")) {
+                return Err((
+                    "sweep.compare".into(),
+                    "tables_3_3_3_4 needs the axes actuation.ratio and actuation.k_ft".into(),
+                ));
+            }
+        }
         Ok(Grid {
             names,
             values,
             min_step_fraction: spec.min_step_fraction,
+            compare: spec.compare.clone(),
         })
     }
 
@@ -274,6 +297,8 @@ pub struct PointResult {
     pub metrics: Option<GaitMetrics>,
     /// Newton iterations at this point (summed over continuation sub-steps).
     pub newton_iterations: usize,
+    /// Smallest stance-heel force in flat-foot single support (period-one gaits).
+    pub heel_margin: Option<step_map::HeelMargin>,
 }
 
 /// A converged point of a branch, used to seed the next.
@@ -281,6 +306,9 @@ pub struct PointResult {
 struct Anchor {
     params: Vec<f64>,
     u: [f64; 3],
+    /// Secant `du/dσ` per unit parameter distance σ, and the unit direction in parameter space it
+    /// was taken along (for the predictor).
+    secant: Option<([f64; 3], Vec<f64>)>,
     rho: f64,
     multipliers: Vec<[f64; 2]>,
     postures: Vec<String>,
@@ -301,6 +329,10 @@ struct Solved {
     iterations: usize,
 }
 
+/// Newton iterations allowed per continuation sub-step: from a neighbouring limit cycle Newton
+/// converges in a handful; more means the step was too long.
+const CONTINUATION_ITERATIONS: usize = 12;
+
 fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
     let w = walker(p);
     let s = sim_settings(&p.solver);
@@ -308,7 +340,9 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
         walker: &w,
         settings: &s,
     };
-    let fp = limit_cycle::solve(&map, guess, &p.solver);
+    let mut solver = p.solver.clone();
+    solver.max_iterations = solver.max_iterations.min(CONTINUATION_ITERATIONS);
+    let fp = limit_cycle::solve(&map, guess, &solver);
     match fp.status {
         Status::Converged => {
             let h = fp.jacobian.as_ref();
@@ -346,6 +380,13 @@ fn continue_to(
     let mut s = 0.0_f64;
     let mut ds = 1.0_f64;
     let mut iterations = 0;
+    let distance = |a: &[f64], b: &[f64]| -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    };
     while s < 1.0 - 1e-12 {
         let s_next = (s + ds).min(1.0);
         let params: Vec<f64> = from
@@ -355,12 +396,31 @@ fn continue_to(
             .map(|(a, b)| a + s_next * (b - a))
             .collect();
         let p = problem_at(base, names, &params);
-        match newton_at(&p, anchor.u) {
+        // Secant predictor along the previous direction (none when turning back).
+        let d = distance(&params, &anchor.params);
+        let dir: Vec<f64> = params
+            .iter()
+            .zip(&anchor.params)
+            .map(|(a, b)| (a - b) / d.max(1e-300))
+            .collect();
+        let mut guess = anchor.u;
+        if let Some((du, old_dir)) = &anchor.secant {
+            let cos: f64 = dir.iter().zip(old_dir).map(|(a, b)| a * b).sum();
+            if cos > 0.0 {
+                for k in 0..3 {
+                    guess[k] += du[k] * d * cos;
+                }
+            }
+        }
+        match newton_at(&p, guess) {
             Ok(sol) => {
                 iterations += sol.iterations;
+                let secant: [f64; 3] =
+                    std::array::from_fn(|k| (sol.u[k] - anchor.u[k]) / d.max(1e-300));
                 anchor = Anchor {
                     params,
                     u: sol.u,
+                    secant: Some((secant, dir)),
                     rho: sol.rho,
                     multipliers: sol.multipliers,
                     postures: from.postures.clone(),
@@ -459,6 +519,11 @@ fn record(
         postures,
         metrics: sum,
         newton_iterations: iterations,
+        heel_margin: if period == 1 {
+            step_map::heel_margin(&w, &sol.u, &s)
+        } else {
+            None
+        },
     }
 }
 
@@ -504,6 +569,7 @@ fn failed_point(
         heel_off: false,
         metrics: None,
         newton_iterations: 0,
+        heel_margin: None,
     }
 }
 
@@ -573,6 +639,7 @@ pub fn run_branch(
         Ok(sol) => Anchor {
             params: base_params.clone(),
             u: sol.u,
+            secant: None,
             rho: sol.rho,
             multipliers: sol.multipliers,
             postures: postures_at(base, &sol.u),
@@ -588,6 +655,7 @@ pub fn run_branch(
                     &Anchor {
                         params: v.clone(),
                         u: [base.guess.theta1, base.guess.theta2, base.guess.dtheta1],
+                        secant: None,
                         rho: f64::NAN,
                         multipliers: Vec::new(),
                         postures: Vec::new(),
@@ -606,6 +674,7 @@ pub fn run_branch(
                 Ok(Anchor {
                     params: target,
                     u: prev.fixed_point,
+                    secant: None,
                     rho: prev.spectral_radius,
                     multipliers: prev.floquet_multipliers.clone(),
                     postures: prev.postures.clone(),
@@ -630,7 +699,22 @@ pub fn run_branch(
             }
             Err(failure) => {
                 let (last, msg) = *failure;
-                // Period two?
+                let flip = last
+                    .multipliers
+                    .iter()
+                    .any(|[a, b]| b.abs() < 1e-9 && *a < -0.7);
+                if !flip {
+                    let target_postures = postures_at(&p, &last.u);
+                    emit(failed_point(
+                        branch,
+                        i,
+                        named(&target),
+                        classify(&last, &target_postures, &msg),
+                        &last,
+                    ));
+                    return Err(last);
+                }
+                // Period two: a multiplier approached −1 along the branch.
                 let w = walker(&p);
                 let s = sim_settings(&p.solver);
                 let two = TwoStep {

@@ -1,0 +1,182 @@
+//! `stride sweep`: agreement with single limit-cycle solves, thread-count independence,
+//! resumption after an interruption, and clear errors for bad grids.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use stride::problem::Problem;
+use stride::studies::limit_cycle::{self, Metrics};
+use stride::studies::sweep::{set_parameter, PointResult};
+
+fn stride(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(args)
+        .output()
+        .expect("run stride");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("stride-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A six-point study: K_ft ∈ {0.19, 0.20, 0.21} × r ∈ {1, 2.5}.
+fn small_problem(d: &Path) -> PathBuf {
+    let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
+        .unwrap()
+        .replace(
+            "from = 0.10\nto = 0.30\nstep = 0.01",
+            "from = 0.19\nto = 0.21\nstep = 0.01",
+        )
+        .replace("values = [1.0, 2.5, 5.0, 7.5, 10.0]", "values = [1.0, 2.5]");
+    let path = d.join("small.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn points(d: &Path) -> Vec<PointResult> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("points.json")).unwrap()).unwrap();
+    serde_json::from_value(v["points"].clone()).unwrap()
+}
+
+/// `points.csv` without its first line (which names the output folder).
+fn csv_body(d: &Path) -> String {
+    let text = std::fs::read_to_string(d.join("points.csv")).unwrap();
+    text.lines().skip(1).collect::<Vec<_>>().join("\n")
+}
+
+#[test]
+fn small_grid_matches_single_limit_cycles_and_threads_do_not_matter() {
+    let d1 = dir("t1");
+    let d2 = dir("t2");
+    let problem = small_problem(&d1);
+    for (d, threads) in [(&d1, "1"), (&d2, "2")] {
+        let (code, _, err) = stride(&[
+            "sweep",
+            problem.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+            "--threads",
+            threads,
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    assert_eq!(csv_body(&d1), csv_body(&d2));
+    assert_eq!(points(&d1), points(&d2));
+    let pts = points(&d1);
+    assert_eq!(pts.len(), 6);
+    let Problem::FlatFoot(base) = Problem::load(Some(&problem)).unwrap() else {
+        panic!("flat-foot problem expected")
+    };
+    for p in &pts {
+        assert!(p.converged, "{:?}: {}", p.parameters, p.status);
+        let mut q = (*base).clone();
+        for (k, v) in &p.parameters {
+            set_parameter(&mut q, k, *v).unwrap();
+        }
+        // The full engine from the thesis's guess finds the same cycle and metrics.
+        let r = limit_cycle::flat_foot(&q, [q.guess.theta1, q.guess.theta2, q.guess.dtheta1]);
+        assert!(r.converged, "{}", r.status);
+        for (i, name) in ["theta1", "theta2", "dtheta1"].iter().enumerate() {
+            assert!(
+                (r.fixed_point[name] - p.fixed_point[i]).abs() < 1e-8,
+                "{name} at {:?}",
+                p.parameters
+            );
+        }
+        assert!((r.spectral_radius - p.spectral_radius).abs() < 1e-6);
+        assert_eq!(r.postures, p.postures);
+        let (Some(Metrics::FlatFoot(a)), Some(b)) = (&r.metrics, &p.metrics) else {
+            panic!("metrics missing")
+        };
+        assert!((a.cot - b.cot).abs() < 1e-9 && (a.froude - b.froude).abs() < 1e-9);
+    }
+    for f in [
+        "step_length.svg",
+        "step_period.svg",
+        "froude.svg",
+        "w_act.svg",
+        "cot.svg",
+        "comparison.md",
+    ] {
+        assert!(d1.join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn resuming_an_interrupted_run_gives_the_same_files() {
+    let full = dir("full");
+    let cut = dir("cut");
+    let problem = small_problem(&full);
+    let p = problem.to_str().unwrap();
+    assert_eq!(stride(&["sweep", p, "--out", full.to_str().unwrap()]).0, 0);
+    assert_eq!(stride(&["sweep", p, "--out", cut.to_str().unwrap()]).0, 0);
+    // Interrupt: keep the first two journal lines and half of a third, drop the final files.
+    let journal = std::fs::read_to_string(cut.join("points.jsonl")).unwrap();
+    let lines: Vec<&str> = journal.lines().collect();
+    let partial = format!(
+        "{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        &lines[2][..lines[2].len() / 2]
+    );
+    std::fs::write(cut.join("points.jsonl"), partial).unwrap();
+    std::fs::remove_file(cut.join("points.json")).unwrap();
+    let (code, _, err) = stride(&["sweep", p, "--out", cut.to_str().unwrap(), "--resume"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(points(&full), points(&cut));
+    assert_eq!(csv_body(&full), csv_body(&cut));
+}
+
+#[test]
+fn bad_grids_are_named_and_exit_2() {
+    let d = dir("bad");
+    let base = std::fs::read_to_string("problems/stiffness_ratio.toml").unwrap();
+    let cases = [
+        (
+            "unknown.toml",
+            base.replace(
+                "parameter = \"actuation.ratio\"",
+                "parameter = \"actuation.stiffness\"",
+            ),
+            "actuation.stiffness",
+        ),
+        (
+            "empty.toml",
+            base.replace("from = 0.10\nto = 0.30", "from = 0.30\nto = 0.10"),
+            "empty range",
+        ),
+        (
+            "novalues.toml",
+            base.replace("values = [1.0, 2.5, 5.0, 7.5, 10.0]", "values = []"),
+            "empty list",
+        ),
+        (
+            "continuation.toml",
+            base.replace(
+                "continuation = \"actuation.k_ft\"",
+                "continuation = \"actuation.k_h\"",
+            ),
+            "sweep.continuation",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let path = d.join(name);
+        std::fs::write(&path, text).unwrap();
+        let (code, _, err) = stride(&[
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}
