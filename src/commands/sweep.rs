@@ -319,9 +319,9 @@ impl Progress {
     }
 }
 
-/// Figures of Figs. 3.5 a–c and 3.6 a–b: metrics versus the continuation parameter, one series
-/// per branch; heel-off points as filled markers, unstable as open markers, failed points as
-/// crosses at the branch's last value.
+/// Figures of Figs. 3.5 a–c and 3.6 a–b: metrics versus the continuation parameter, one line
+/// per branch; heel-off points, unstable points and failed points (at the branch's last value)
+/// as three marker series shared by all branches.
 fn draw_figures(
     out: &Path,
     grid: &Grid,
@@ -358,6 +358,10 @@ fn draw_figures(
         for r in results {
             by_branch.entry(r.branch).or_default().push(r);
         }
+        let xy = |r: &PointResult| -> Option<(f64, f64)> {
+            Some((r.parameters.last()?.1, get(r.metrics.as_ref()?)))
+        };
+        let (mut heel, mut unstable, mut failed) = (Vec::new(), Vec::new(), Vec::new());
         for pts in by_branch.values() {
             let mut pts = pts.clone();
             pts.sort_by(|a, b| {
@@ -365,64 +369,40 @@ fn draw_figures(
                 let xb = b.parameters.last().map_or(0.0, |p| p.1);
                 xa.total_cmp(&xb)
             });
-            let label = branch_label(pts[0]);
-            let xy = |r: &PointResult| -> Option<(f64, f64)> {
-                Some((r.parameters.last()?.1, get(r.metrics.as_ref()?)))
-            };
             let line: Vec<(f64, f64)> = pts
                 .iter()
                 .map(|r| {
-                    if r.converged {
-                        xy(r).unwrap_or((f64::NAN, f64::NAN))
-                    } else {
-                        (f64::NAN, f64::NAN)
-                    }
+                    r.converged
+                        .then(|| xy(r))
+                        .flatten()
+                        .unwrap_or((f64::NAN, f64::NAN))
                 })
                 .collect();
-            series.push(Series::new(
-                label.clone(),
-                line,
-                SeriesStyle::LineAndMarkers,
-            ));
-            let heel: Vec<(f64, f64)> = pts
-                .iter()
-                .filter(|r| r.converged && r.heel_off)
-                .filter_map(|r| xy(r))
-                .collect();
-            if !heel.is_empty() {
-                series.push(Series::new(
-                    format!("{label}: heel-off"),
-                    heel,
-                    SeriesStyle::Markers,
-                ));
-            }
-            let unstable: Vec<(f64, f64)> = pts
-                .iter()
-                .filter(|r| r.converged && !r.stable)
-                .filter_map(|r| xy(r))
-                .collect();
-            if !unstable.is_empty() {
-                series.push(Series::new(
-                    format!("{label}: unstable"),
-                    unstable,
-                    SeriesStyle::OpenMarkers,
-                ));
-            }
+            series.push(Series::new(branch_label(pts[0]), line, SeriesStyle::LineAndMarkers));
             let mut last = None;
-            let mut failed = Vec::new();
             for r in &pts {
                 if r.converged {
                     last = xy(r).map(|p| p.1);
+                    if let Some(p) = xy(r) {
+                        if r.heel_off {
+                            heel.push(p);
+                        }
+                        if !r.stable {
+                            unstable.push(p);
+                        }
+                    }
                 } else if let (Some(y), Some(x)) = (last, r.parameters.last()) {
                     failed.push((x.1, y));
                 }
             }
-            if !failed.is_empty() {
-                series.push(Series::new(
-                    format!("{label}: no cycle"),
-                    failed,
-                    SeriesStyle::Crosses,
-                ));
+        }
+        for (label, pts, style) in [
+            ("single-support heel-off", heel, SeriesStyle::Markers),
+            ("unstable", unstable, SeriesStyle::OpenMarkers),
+            ("no limit cycle (at the branch's last value)", failed, SeriesStyle::Crosses),
+        ] {
+            if !pts.is_empty() {
+                series.push(Series::new(label, pts, style));
             }
         }
         let path = out.join(format!("{name}.svg"));

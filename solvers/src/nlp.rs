@@ -1,0 +1,228 @@
+//! The model-agnostic nonlinear program interface used by [`crate::sqp`].
+//!
+//! A problem implementing [`Nlp`] has the form
+//!
+//! ```text
+//!     min  f(x)        over x ∈ ℝⁿ
+//!     s.t. lo_i ≤ c_i(x) ≤ hi_i      for every constraint row i = 0 … m−1,
+//!          x_l ≤ x ≤ x_u,
+//! ```
+//!
+//! where a row with `lo_i == hi_i` is an equality, a row with one infinite side is a one-sided
+//! inequality and a row with both sides infinite is ignored. Infinite bounds are given as
+//! `f64::INFINITY` / `f64::NEG_INFINITY`; any bound of magnitude `≥ 1e20` is treated as infinite
+//! too (the convention of most NLP codes).
+//!
+//! Derivatives are supplied in sparse triplet form with a pattern that is fixed for the whole
+//! solve: the structure functions are called once, the value functions fill their output slices
+//! in the same order at every call. Duplicate triplets are allowed and are summed.
+//!
+//! Sign conventions: the Lagrangian is `L(x, λ, z) = f(x) − λᵀc(x) − zᵀx`, so at a KKT point
+//! `∇f − Jᵀλ − z = 0`, `λ_i ≥ 0` when row `i` sits on its lower side, `λ_i ≤ 0` on its upper
+//! side (free for equalities), and likewise `z_j ≥ 0` on a lower bound, `z_j ≤ 0` on an upper
+//! bound. [`Nlp::hessian_values`] itself is sign-neutral: it returns the weighted sum
+//! `σ ∇²f + Σ_i w_i ∇²c_i`, and the solver passes `σ = 1`, `w = −λ` to get `∇²ₓₓL`.
+
+/// Magnitude from which a bound counts as infinite.
+pub const INFINITE_BOUND: f64 = 1e20;
+
+/// A smooth nonlinear program `min f(x) s.t. lo ≤ c(x) ≤ hi, x_l ≤ x ≤ x_u` (see the
+/// [module documentation](self) for the conventions).
+///
+/// The number of constraint rows `m` is the length of the vectors returned by
+/// [`constraint_bounds`](Nlp::constraint_bounds); all slices passed to the value functions have
+/// the lengths implied by `n`, `m` and the structure vectors. Evaluation failures should be
+/// signalled by writing non-finite values (NaN), which the solver treats as "reject this point".
+pub trait Nlp {
+    /// Number of variables `n`.
+    fn n(&self) -> usize;
+
+    /// Variable bounds `(x_l, x_u)`, each of length `n`; `±INFINITY` for absent bounds.
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>);
+
+    /// Constraint bounds `(lo, hi)`, each of length `m`: row `i` requires
+    /// `lo_i ≤ c_i(x) ≤ hi_i`, an equality when `lo_i == hi_i`.
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>);
+
+    /// Objective value `f(x)`.
+    fn objective(&self, x: &[f64]) -> f64;
+
+    /// Objective gradient `∇f(x)` written into `g` (length `n`).
+    fn gradient(&self, x: &[f64], g: &mut [f64]);
+
+    /// Constraint values `c(x)` written into `c` (length `m`).
+    fn constraints(&self, x: &[f64], c: &mut [f64]);
+
+    /// Sparsity pattern of the constraint Jacobian `∂c/∂x` as `(row, column)` triplets; fixed
+    /// for the whole solve. Entries that happen to be zero at some points must still be listed.
+    fn jacobian_structure(&self) -> Vec<(usize, usize)>;
+
+    /// Jacobian values at `x`, in the order of [`jacobian_structure`](Nlp::jacobian_structure).
+    fn jacobian_values(&self, x: &[f64], vals: &mut [f64]);
+
+    /// Sparsity pattern of the Lagrangian Hessian, lower triangle (`row ≥ column`) as
+    /// `(row, column)` triplets; fixed for the whole solve. An entry given with `row < column` is
+    /// read as its mirror image, so each off-diagonal pair must appear only once. Never called
+    /// when [`has_exact_hessian`](Nlp::has_exact_hessian) is `false` (return an empty vector).
+    fn hessian_structure(&self) -> Vec<(usize, usize)>;
+
+    /// Values of `obj_factor · ∇²f(x) + Σ_i weights_i ∇²c_i(x)` in the order of
+    /// [`hessian_structure`](Nlp::hessian_structure); `weights` has length `m`. Never called
+    /// when [`has_exact_hessian`](Nlp::has_exact_hessian) is `false`.
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, weights: &[f64], vals: &mut [f64]);
+
+    /// Whether [`hessian_values`](Nlp::hessian_values) is implemented. When `false` the SQP
+    /// solver uses a damped BFGS approximation instead (dense `n × n`, see [`crate::sqp`]).
+    fn has_exact_hessian(&self) -> bool {
+        true
+    }
+}
+
+/// Result of [`check_derivatives`]: the worst mismatch between the analytic derivatives and
+/// central differences, each measured entrywise as `|analytic − fd| / max(1, |fd|)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DerivativeCheck {
+    /// Worst gradient entry error.
+    pub max_gradient_error: f64,
+    /// Worst Jacobian entry error, over the dense matrix (entries missing from the pattern
+    /// count with analytic value 0).
+    pub max_jacobian_error: f64,
+    /// Worst Lagrangian-Hessian entry error over the dense symmetric matrix; `0` when the
+    /// problem has no exact Hessian.
+    pub max_hessian_error: f64,
+    /// Description of an invalid derivative structure (an index out of range or value slices
+    /// of the wrong length); the error fields are then `INFINITY`.
+    pub structure_error: Option<String>,
+}
+
+/// Compares the analytic derivatives of `nlp` at `x` with central differences of step `h`.
+///
+/// The Hessian is checked for the weighted sum `∇²f + Σ_i w_i ∇²c_i` with fixed weights
+/// `w_i = (−1)^i (1 + i/(m+1))` against central differences of `∇f + Jᵀw`, so an error in any
+/// constraint Hessian shows up unless it cancels by accident. Costs `2n` objective, constraint,
+/// gradient and Jacobian evaluations; intended for tests on small and medium problems (the
+/// Jacobian and Hessian are formed densely). A good `h` is about `1e-6·max(1, |x|)`; expect
+/// errors of order `h²·|third derivative|` plus round-off `ε/h`.
+pub fn check_derivatives<P: Nlp + ?Sized>(nlp: &P, x: &[f64], h: f64) -> DerivativeCheck {
+    let fail = |msg: String| DerivativeCheck {
+        max_gradient_error: f64::INFINITY,
+        max_jacobian_error: f64::INFINITY,
+        max_hessian_error: f64::INFINITY,
+        structure_error: Some(msg),
+    };
+    let n = nlp.n();
+    let m = nlp.constraint_bounds().0.len();
+    if x.len() != n {
+        return fail(format!("x has length {} but n = {n}", x.len()));
+    }
+    if !(h.is_finite() && h > 0.0) {
+        return fail(format!("finite-difference step {h} is not positive"));
+    }
+    let jac_structure = nlp.jacobian_structure();
+    if let Some(&(r, c)) = jac_structure.iter().find(|&&(r, c)| r >= m || c >= n) {
+        return fail(format!("Jacobian entry ({r}, {c}) outside {m} x {n}"));
+    }
+    let exact = nlp.has_exact_hessian();
+    let hess_structure = if exact {
+        nlp.hessian_structure()
+    } else {
+        Vec::new()
+    };
+    if let Some(&(r, c)) = hess_structure.iter().find(|&&(r, c)| r >= n || c >= n) {
+        return fail(format!("Hessian entry ({r}, {c}) outside {n} x {n}"));
+    }
+
+    let rel = |a: f64, b: f64| {
+        let e = (a - b).abs() / b.abs().max(1.0);
+        if e.is_nan() {
+            f64::INFINITY
+        } else {
+            e
+        }
+    };
+    let weights: Vec<f64> = (0..m)
+        .map(|i| {
+            let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+            s * (1.0 + i as f64 / (m as f64 + 1.0))
+        })
+        .collect();
+
+    // Analytic quantities at x.
+    let mut g = vec![0.0; n];
+    nlp.gradient(x, &mut g);
+    let dense_jac = |xp: &[f64]| {
+        let mut vals = vec![0.0; jac_structure.len()];
+        nlp.jacobian_values(xp, &mut vals);
+        let mut jac = vec![0.0; m * n];
+        for (&(r, c), v) in jac_structure.iter().zip(&vals) {
+            jac[r * n + c] += v;
+        }
+        jac
+    };
+    let jac = dense_jac(x);
+    let lagrangian_gradient = |xp: &[f64]| {
+        let mut gl = vec![0.0; n];
+        nlp.gradient(xp, &mut gl);
+        let jp = dense_jac(xp);
+        for (i, w) in weights.iter().enumerate() {
+            for (j, gj) in gl.iter_mut().enumerate() {
+                *gj += w * jp[i * n + j];
+            }
+        }
+        gl
+    };
+    let mut hess = vec![0.0; n * n];
+    if exact {
+        let mut vals = vec![0.0; hess_structure.len()];
+        nlp.hessian_values(x, 1.0, &weights, &mut vals);
+        for (&(r, c), v) in hess_structure.iter().zip(&vals) {
+            hess[r * n + c] += v;
+            if r != c {
+                hess[c * n + r] += v;
+            }
+        }
+    }
+
+    let mut out = DerivativeCheck {
+        max_gradient_error: 0.0,
+        max_jacobian_error: 0.0,
+        max_hessian_error: 0.0,
+        structure_error: None,
+    };
+    let mut xp = x.to_vec();
+    let mut cp = vec![0.0; m];
+    let mut cm = vec![0.0; m];
+    for j in 0..n {
+        xp[j] = x[j] + h;
+        let fp = nlp.objective(&xp);
+        nlp.constraints(&xp, &mut cp);
+        let glp = if exact {
+            lagrangian_gradient(&xp)
+        } else {
+            Vec::new()
+        };
+        xp[j] = x[j] - h;
+        let fm = nlp.objective(&xp);
+        nlp.constraints(&xp, &mut cm);
+        let glm = if exact {
+            lagrangian_gradient(&xp)
+        } else {
+            Vec::new()
+        };
+        xp[j] = x[j];
+
+        let fd = (fp - fm) / (2.0 * h);
+        out.max_gradient_error = out.max_gradient_error.max(rel(g[j], fd));
+        for i in 0..m {
+            let fd = (cp[i] - cm[i]) / (2.0 * h);
+            out.max_jacobian_error = out.max_jacobian_error.max(rel(jac[i * n + j], fd));
+        }
+        if exact {
+            for i in 0..n {
+                let fd = (glp[i] - glm[i]) / (2.0 * h);
+                out.max_hessian_error = out.max_hessian_error.max(rel(hess[i * n + j], fd));
+            }
+        }
+    }
+    out
+}
