@@ -7,8 +7,8 @@ use stride::problem::Problem;
 use stride::studies::sweep::{run_branch, AxisSpec, Grid, PointResult, SweepSpec};
 
 fn benches(c: &mut Criterion) {
-    let Problem::FlatFoot(p) = Problem::load(Some("problems/stiffness_ratio.toml".as_ref()))
-        .expect("study problem")
+    let Problem::FlatFoot(p) =
+        Problem::load(Some("problems/stiffness_ratio.toml".as_ref())).expect("study problem")
     else {
         unreachable!("the study is a flat-foot problem")
     };

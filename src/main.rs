@@ -55,6 +55,24 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Co-optimise ankle and hip stiffness (default: the embedded reference walker) for cost of
+    /// transport, speed or stability, subject to a stable limit cycle.
+    Optimise {
+        /// Problem file (TOML); omit for the embedded reference walker.
+        problem: Option<PathBuf>,
+        /// Objective (default: the problem's, else cot).
+        #[arg(long, value_enum)]
+        objective: Option<stride::studies::optimise::Objective>,
+        /// Output folder (optimum.json, figures).
+        #[arg(long, default_value = "optimise")]
+        out: PathBuf,
+        /// Summary format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
+        /// Also write a Markdown comparison with the thesis's gaits.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Identify K_h and B_a from the reference gait (Section 3.5.1).
     Calibrate {
         /// Problem file (TOML).
@@ -93,6 +111,19 @@ fn main() {
             threads: *threads,
             format: *format,
             resume: *resume,
+        }),
+        Command::Optimise {
+            problem,
+            objective,
+            out,
+            format,
+            report,
+        } => commands::optimise::run(&commands::optimise::OptimiseOptions {
+            problem: problem.as_deref(),
+            objective: *objective,
+            out,
+            format: *format,
+            report: report.as_deref(),
         }),
         Command::Calibrate {
             problem,

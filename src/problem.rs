@@ -164,6 +164,9 @@ pub struct FlatFootProblem {
     /// A parameter study (`stride sweep`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<crate::studies::sweep::SweepSpec>,
+    /// A design optimisation (`stride optimise`); defaults apply without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimise: Option<crate::studies::optimise::OptimiseSpec>,
 }
 
 fn sixty() -> f64 {
@@ -298,6 +301,11 @@ impl Problem {
                 c.range("guess.theta1", p.guess.theta1, -1.5, 1.5);
                 c.range("guess.theta2", p.guess.theta2, -1.5, 1.5);
                 c.finite("guess.dtheta1", p.guess.dtheta1);
+                if let Some(spec) = &p.optimise {
+                    if let Err((field, message)) = spec.validate() {
+                        c.fail(&field, message);
+                    }
+                }
                 if let Some(spec) = &p.sweep {
                     if let Err((field, message)) = crate::studies::sweep::Grid::new(spec) {
                         c.fail(&field, message);

@@ -6,6 +6,9 @@
 //!   dense output and exact, sensitivity-aware event location.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
+//! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
+//! * [`sqp`]: line-search SQP with ℓ1 merit, QP subproblems solved by Clarabel.
+//! * [`collocation`]: trapezoidal and Hermite–Simpson transcription of `ẋ = f(x, u, p)`.
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
 //! consistently); tolerances are absolute in that unit unless stated otherwise; all decisions
@@ -13,10 +16,13 @@
 
 #![warn(missing_docs)]
 
+pub mod collocation;
 mod dop853;
 pub mod least_squares;
 pub mod newton;
+pub mod nlp;
 pub mod ode;
 pub mod scalar;
+pub mod sqp;
 
 pub use scalar::{re, Real};

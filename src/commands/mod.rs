@@ -4,6 +4,7 @@
 
 pub mod calibrate;
 pub mod limit_cycle;
+pub mod optimise;
 pub mod simulate;
 pub mod sweep;
 

@@ -2,8 +2,8 @@
 
 use super::{command_line, write_file, CommandError};
 use crate::hybrid::dynamics::evaluate;
-use crate::hybrid::simulate::{EventRecord, Mode, NX};
-use crate::hybrid::step_map::walk;
+use crate::hybrid::simulate::{EventRecord, Mode, SimSettings, Walker, NX};
+use crate::hybrid::step_map::{walk, Walk};
 use crate::models::flat_foot::{Leg, NQ};
 use crate::problem::Problem;
 use crate::report::figures::{self, Sample};
@@ -15,20 +15,14 @@ use stride_solvers::ode::Segment;
 /// Output sampling interval [s].
 const DT: f64 = 0.002;
 
-/// Simulates `steps` steps from the problem's guess (the section state of Eq. 3.21).
-pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandError> {
-    let Problem::FlatFoot(p) = Problem::load(Some(problem))? else {
-        return Err(CommandError::Input(format!(
-            "{}: simulate supports flat_foot problems",
-            problem.display()
-        )));
-    };
-    if steps == 0 {
-        return Err(CommandError::Input("--steps must be at least 1".into()));
-    }
-    let w = walker(&p);
-    let settings = sim_settings(&p.solver);
-    let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+/// Walks `steps` steps from section state `u`, sampling the trajectory every [`DT`] seconds
+/// (with the contact forces) for CSV output and figures.
+pub fn sampled_walk(
+    w: &Walker<f64>,
+    u: &[f64; 3],
+    steps: usize,
+    settings: &SimSettings,
+) -> (Vec<Sample>, Walk) {
     let mut samples: Vec<Sample> = Vec::new();
     let mut next_t = 0.0;
     let mut observe = |seg: &Segment<f64, NX>, mode: &Mode, stance: Leg| {
@@ -56,7 +50,25 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
             next_t += DT;
         }
     };
-    let result = walk(&w, &u, steps, &settings, Some(&mut observe));
+    let result = walk(w, u, steps, settings, Some(&mut observe));
+    (samples, result)
+}
+
+/// Simulates `steps` steps from the problem's guess (the section state of Eq. 3.21).
+pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandError> {
+    let Problem::FlatFoot(p) = Problem::load(Some(problem))? else {
+        return Err(CommandError::Input(format!(
+            "{}: simulate supports flat_foot problems",
+            problem.display()
+        )));
+    };
+    if steps == 0 {
+        return Err(CommandError::Input("--steps must be at least 1".into()));
+    }
+    let w = walker(&p);
+    let settings = sim_settings(&p.solver);
+    let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let (samples, result) = sampled_walk(&w, &u, steps, &settings);
     let done = result.steps.len();
     let log: Vec<(usize, &EventRecord)> = result
         .steps

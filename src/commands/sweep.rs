@@ -378,7 +378,11 @@ fn draw_figures(
                         .unwrap_or((f64::NAN, f64::NAN))
                 })
                 .collect();
-            series.push(Series::new(branch_label(pts[0]), line, SeriesStyle::LineAndMarkers));
+            series.push(Series::new(
+                branch_label(pts[0]),
+                line,
+                SeriesStyle::LineAndMarkers,
+            ));
             let mut last = None;
             for r in &pts {
                 if r.converged {
@@ -399,7 +403,11 @@ fn draw_figures(
         for (label, pts, style) in [
             ("single-support heel-off", heel, SeriesStyle::Markers),
             ("unstable", unstable, SeriesStyle::OpenMarkers),
-            ("no limit cycle (at the branch's last value)", failed, SeriesStyle::Crosses),
+            (
+                "no limit cycle (at the branch's last value)",
+                failed,
+                SeriesStyle::Crosses,
+            ),
         ] {
             if !pts.is_empty() {
                 series.push(Series::new(label, pts, style));

@@ -2,5 +2,7 @@
 
 pub mod calibrate;
 pub mod limit_cycle;
+pub mod optimise;
+pub mod sensitivity;
 pub mod sweep;
 pub mod thesis_tables;

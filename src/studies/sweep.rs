@@ -303,9 +303,9 @@ pub struct PointResult {
 
 /// A converged point of a branch, used to seed the next.
 #[derive(Clone, Debug)]
-struct Anchor {
-    params: Vec<f64>,
-    u: [f64; 3],
+pub(crate) struct Anchor {
+    pub(crate) params: Vec<f64>,
+    pub(crate) u: [f64; 3],
     /// Secant `du/dσ` per unit parameter distance σ, and the unit direction in parameter space it
     /// was taken along (for the predictor).
     secant: Option<([f64; 3], Vec<f64>)>,
@@ -314,7 +314,25 @@ struct Anchor {
     postures: Vec<String>,
 }
 
-fn problem_at(base: &FlatFootProblem, names: &[String], values: &[f64]) -> FlatFootProblem {
+impl Anchor {
+    /// A converged point without history.
+    pub(crate) fn new(params: Vec<f64>, u: [f64; 3]) -> Self {
+        Anchor {
+            params,
+            u,
+            secant: None,
+            rho: f64::NAN,
+            multipliers: Vec::new(),
+            postures: Vec::new(),
+        }
+    }
+}
+
+pub(crate) fn problem_at(
+    base: &FlatFootProblem,
+    names: &[String],
+    values: &[f64],
+) -> FlatFootProblem {
     let mut p = base.clone();
     for (n, v) in names.iter().zip(values) {
         set_parameter(&mut p, n, *v).expect("grid names are validated");
@@ -369,7 +387,7 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
 /// Continues from `from` (converged at `from.params`) to `target` along the straight line in
 /// parameter space, halving the step when Newton fails. Returns the solution and the Newton
 /// iterations spent, or the last good anchor and the failure message.
-fn continue_to(
+pub(crate) fn continue_to(
     base: &FlatFootProblem,
     names: &[String],
     from: &Anchor,
@@ -665,7 +683,8 @@ pub fn run_branch(
             return;
         }
     };
-    let solve_point = |from: &Anchor, i: usize| -> Result<Anchor, Anchor> {
+    // Ok: the point converged; Err: it did not, with the anchor to continue from.
+    let solve_point = |from: &Anchor, i: usize| -> Result<Anchor, Box<Anchor>> {
         let target = params_of(i);
         if let Some(prev) = done(i) {
             // Resumed: reuse the stored result as the anchor.
@@ -680,7 +699,7 @@ pub fn run_branch(
                     postures: prev.postures.clone(),
                 })
             } else {
-                Err(from.clone())
+                Err(Box::new(from.clone()))
             };
         }
         let p = problem_at(base, names, &target);
@@ -712,7 +731,7 @@ pub fn run_branch(
                         classify(&last, &target_postures, &msg),
                         &last,
                     ));
-                    return Err(last);
+                    return Err(Box::new(last));
                 }
                 // Period two: a multiplier approached −1 along the branch.
                 let w = walker(&p);
@@ -755,7 +774,7 @@ pub fn run_branch(
                             2,
                             fp.iterations,
                         ));
-                        return Err(last);
+                        return Err(Box::new(last));
                     }
                 }
                 let target_postures = postures_at(&p, &last.u);
@@ -766,7 +785,7 @@ pub fn run_branch(
                     classify(&last, &target_postures, &msg),
                     &last,
                 ));
-                Err(last)
+                Err(Box::new(last))
             }
         }
     };
@@ -781,14 +800,14 @@ pub fn run_branch(
                 }
                 anchor = a;
             }
-            Err(last) => anchor = last,
+            Err(last) => anchor = *last,
         }
     }
     let mut anchor = start_anchor.unwrap_or(seed);
     for i in (0..start).rev() {
         match solve_point(&anchor, i) {
             Ok(a) => anchor = a,
-            Err(last) => anchor = last,
+            Err(last) => anchor = *last,
         }
     }
 }

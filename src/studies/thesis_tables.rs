@@ -104,7 +104,7 @@ fn param(p: &PointResult, name: &str) -> Option<f64> {
         .map(|(_, v)| *v)
 }
 
-fn at<'a>(points: &'a [PointResult], r: f64, k: f64) -> Option<&'a PointResult> {
+fn at(points: &[PointResult], r: f64, k: f64) -> Option<&PointResult> {
     points.iter().find(|p| {
         param(p, "actuation.ratio").is_some_and(|v| (v - r).abs() < 1e-9)
             && param(p, "actuation.k_ft").is_some_and(|v| (v - k).abs() < 1e-9)

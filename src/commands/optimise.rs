@@ -1,0 +1,322 @@
+//! `stride optimise [PROBLEM.toml] --objective cot|speed|stability [--out DIR] [--format text|json]
+//! [--report FILE]`.
+
+use super::simulate::sampled_walk;
+use super::{command_line, write_file, CommandError, Format};
+use crate::problem::{FlatFootProblem, Problem};
+use crate::report::figures::{self, Series, SeriesStyle};
+use crate::studies::limit_cycle::{self, sim_settings, walker, Metrics};
+use crate::studies::optimise::{apply, optimise, Objective, OptimiseSpec, Optimum};
+use crate::studies::sweep::PointResult;
+use std::fmt::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// Options of the optimise command.
+pub struct OptimiseOptions<'a> {
+    /// Problem file (None: the embedded reference walker).
+    pub problem: Option<&'a Path>,
+    /// Objective override.
+    pub objective: Option<Objective>,
+    /// Output folder for JSON, history and figures.
+    pub out: &'a Path,
+    /// Summary format.
+    pub format: Format,
+    /// Optional Markdown report comparing the optimum with the thesis's gaits.
+    pub report: Option<&'a Path>,
+}
+
+/// Runs the optimisation and writes its outputs.
+pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
+    let start = Instant::now();
+    let Problem::FlatFoot(p) = Problem::load(o.problem)? else {
+        return Err(CommandError::Input(
+            "optimise needs a flat_foot problem".into(),
+        ));
+    };
+    let spec = p.optimise.clone().unwrap_or_default();
+    let objective = o.objective.unwrap_or(spec.objective);
+    let opt = optimise(&p, &spec, objective).map_err(|e| CommandError::Failed(e.to_string()))?;
+    let wall = start.elapsed().as_secs_f64();
+    let mut best_problem = (*p).clone();
+    apply(&mut best_problem, &opt.names, &opt.best.values).map_err(CommandError::Input)?;
+    let design: serde_json::Map<String, serde_json::Value> = opt
+        .names
+        .iter()
+        .zip(&opt.best.values)
+        .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+        .collect();
+    let iterations: usize = opt.starts.iter().map(|s| s.iterations).sum();
+    let json = serde_json::json!({
+        "status": opt.status,
+        "objective_kind": objective,
+        "objective": opt.best.objective,
+        "design": design,
+        "fixed_point": { "theta1": opt.best.fixed_point[0], "theta2": opt.best.fixed_point[1], "dtheta1": opt.best.fixed_point[2] },
+        "metrics": opt.best.metrics,
+        "spectral_radius": opt.best.spectral_radius,
+        "floquet_multipliers": opt.best.floquet_multipliers,
+        "postures": opt.best.postures,
+        "heel_off": opt.best.heel_off,
+        "iterations": iterations,
+        "evaluations": opt.evaluations,
+        "starts": opt.starts,
+        "starts_agree": opt.starts_agree,
+        "constraints": { "max_spectral_radius": spec.max_spectral_radius, "min_froude": spec.min_froude, "heel_off": spec.heel_off },
+        "bounds": spec.variables,
+        "history": opt.history,
+        "generated_by": command_line(),
+        "wall_time_s": wall,
+    });
+    let text = serde_json::to_string_pretty(&json).expect("serializes") + "\n";
+    write_file(&o.out.join("optimum.json"), &text)?;
+    figures_of(o.out, &opt, &best_problem)?;
+    if let Some(path) = o.report {
+        write_file(path, &report(&p, &spec, &opt, &best_problem, wall))?;
+    }
+    let summary = match o.format {
+        Format::Json => text,
+        Format::Text => summary(&opt, objective, wall, o.out),
+    };
+    if opt.best.feasible {
+        Ok(summary)
+    } else {
+        print!("{summary}");
+        Err(CommandError::Failed(opt.status))
+    }
+}
+
+fn summary(opt: &Optimum, objective: Objective, wall: f64, out: &Path) -> String {
+    let mut s = String::new();
+    let b = &opt.best;
+    let _ = writeln!(
+        s,
+        "objective        {objective:?} → {:.6} ({})",
+        b.objective, opt.status
+    );
+    for (n, v) in opt.names.iter().zip(&b.values) {
+        let _ = writeln!(s, "  {n:<20} {v:.6}");
+    }
+    let m = &b.metrics;
+    let _ = writeln!(
+        s,
+        "gait             CoT {:.5}, Froude {:.4}, step length {:.4}, period {:.4}, W_act {:.4} J (thesis convention)",
+        m.cot, m.froude, m.step_length, m.step_period, m.w_act
+    );
+    let _ = writeln!(
+        s,
+        "stability        spectral radius {:.4}",
+        b.spectral_radius
+    );
+    let _ = writeln!(s, "postures         {}", b.postures.join(" → "));
+    let _ = writeln!(
+        s,
+        "heel-off         {}",
+        if b.heel_off { "yes" } else { "no" }
+    );
+    let _ = writeln!(
+        s,
+        "search           {} starts ({}), {} limit-cycle evaluations, {:.2} s",
+        opt.starts.len(),
+        if opt.starts_agree {
+            "all reach the same optimum"
+        } else {
+            "starts end at different designs"
+        },
+        opt.evaluations,
+        wall
+    );
+    let _ = writeln!(
+        s,
+        "outputs          {}/optimum.json, objective.svg, phase_portrait.svg, stick_figure.svg",
+        out.display()
+    );
+    s
+}
+
+fn figures_of(out: &Path, opt: &Optimum, best: &FlatFootProblem) -> Result<(), CommandError> {
+    let err = |e: figures::FigureError| CommandError::Output {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    };
+    let series: Vec<Series> = (0..opt.starts.len())
+        .map(|s| {
+            let pts = opt
+                .history
+                .iter()
+                .filter(|h| h.start == s)
+                .map(|h| (h.iteration as f64, h.objective))
+                .collect();
+            Series::new(format!("start {}", s + 1), pts, SeriesStyle::LineAndMarkers)
+        })
+        .collect();
+    figures::line_plot(
+        &out.join("objective.svg"),
+        "Objective versus iteration",
+        "iteration",
+        "objective",
+        &series,
+    )
+    .map_err(err)?;
+    let w = walker(best);
+    let (samples, _) = sampled_walk(&w, &opt.best.fixed_point, 2, &sim_settings(&best.solver));
+    if !samples.is_empty() {
+        figures::phase_portrait(
+            &out.join("phase_portrait.svg"),
+            &samples,
+            "Optimum: phase portrait θ1–θ̇1",
+        )
+        .map_err(err)?;
+        figures::stick_figures(
+            &out.join("stick_figure.svg"),
+            &samples,
+            &w.geometry,
+            12,
+            "Optimum: stick figure",
+        )
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The best converged, stable point of the committed stiffness-ratio study, if present.
+fn best_grid_point() -> Option<PointResult> {
+    let text = std::fs::read_to_string("results/stiffness_ratio/points.json").ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let pts: Vec<PointResult> = serde_json::from_value(v["points"].clone()).ok()?;
+    pts.into_iter()
+        .filter(|p| p.converged && p.stable && p.metrics.is_some())
+        .min_by(|a, b| {
+            let c = |p: &PointResult| p.metrics.as_ref().map_or(f64::INFINITY, |m| m.cot);
+            c(a).total_cmp(&c(b))
+        })
+}
+
+fn report(
+    p: &FlatFootProblem,
+    spec: &OptimiseSpec,
+    opt: &Optimum,
+    best: &FlatFootProblem,
+    wall: f64,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Co-optimised springs: `stride optimise --objective {:?}`\n",
+        opt.objective
+    );
+    let _ = writeln!(
+        s,
+        "Generated by `{}` (stride {}); {:.2} s wall.\n",
+        command_line(),
+        env!("CARGO_PKG_VERSION"),
+        wall
+    );
+    let _ = writeln!(s, "Design variables and bounds: {}. Constraints: spectral radius ≤ {}, Froude ≥ {}, heel-off {:?}. Everything else as the calibrated reference walker.\n",
+        spec.variables.iter().map(|v| format!("{} ∈ [{}, {}]", v.parameter, v.lower, v.upper)).collect::<Vec<_>>().join(", "),
+        spec.max_spectral_radius, spec.min_froude, spec.heel_off);
+    let reference = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let grid = best_grid_point();
+    let _ = writeln!(
+        s,
+        "| | reference gait (Section 3.5.1) | best point of the Table 3.3/3.4 grid | optimum |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|");
+    let param = |q: &FlatFootProblem, n: &str| {
+        crate::studies::sweep::get_parameter(q, n).unwrap_or(f64::NAN)
+    };
+    for n in &opt.names {
+        let g = grid
+            .as_ref()
+            .and_then(|g| g.parameters.iter().find(|(k, _)| k == n).map(|(_, v)| *v));
+        let _ = writeln!(
+            s,
+            "| {n} | {:.4} | {} | {:.4} |",
+            param(p, n),
+            g.map_or("(not swept: reference value)".to_string(), |v| format!(
+                "{v:.4}"
+            )),
+            param(best, n)
+        );
+    }
+    let rm = match &reference.metrics {
+        Some(Metrics::FlatFoot(m)) => Some(*m),
+        _ => None,
+    };
+    let gm = grid.as_ref().and_then(|g| g.metrics);
+    let om = opt.best.metrics;
+    type Get = fn(&crate::gait::GaitMetrics) -> f64;
+    let rows: [(&str, Get); 5] = [
+        ("cost of transport", |m| m.cot),
+        ("Froude number", |m| m.froude),
+        ("step length (stride/l)", |m| m.step_length),
+        ("step period (T/√(l/g))", |m| m.step_period),
+        ("W_act [J]", |m| m.w_act),
+    ];
+    for (name, get) in rows {
+        let f = |m: Option<crate::gait::GaitMetrics>| {
+            m.map_or("—".into(), |m| format!("{:.5}", get(&m)))
+        };
+        let _ = writeln!(s, "| {name} | {} | {} | {:.5} |", f(rm), f(gm), get(&om));
+    }
+    let _ = writeln!(
+        s,
+        "| spectral radius | {:.4} | {} | {:.4} |",
+        reference.spectral_radius,
+        grid.as_ref()
+            .map_or("—".into(), |g| format!("{:.4}", g.spectral_radius)),
+        opt.best.spectral_radius
+    );
+    let _ = writeln!(
+        s,
+        "| heel-off | {} | {} | {} |",
+        reference.heel_off,
+        grid.as_ref().map_or("—".into(), |g| g.heel_off.to_string()),
+        opt.best.heel_off
+    );
+    let _ = writeln!(
+        s,
+        "| postures | {} | {} | {} |\n",
+        reference.postures.join(" → "),
+        grid.as_ref().map_or("—".into(), |g| g.postures.join(" → ")),
+        opt.best.postures.join(" → ")
+    );
+    if let (Some(r), Some(g)) = (rm, gm) {
+        let _ = writeln!(s, "Gain in cost of transport: {:+.2} % against the reference gait, {:+.2} % against the best grid point.\n",
+            100.0 * (om.cot / r.cot - 1.0), 100.0 * (om.cot / g.cot - 1.0));
+    }
+    let _ = writeln!(s, "## Starts\n");
+    let _ = writeln!(
+        s,
+        "| start (from the coarse grid) | end | objective | method | iterations | status |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for st in &opt.starts {
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.6} | {} | {} | {} |",
+            fmt(&st.start),
+            fmt(&st.end.values),
+            st.end.objective,
+            st.method,
+            st.iterations,
+            st.status
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{}",
+        if opt.starts_agree {
+            "All starts reach the same optimum (within 1 % of each bound interval and 1e-4 relative in the objective).".to_string()
+        } else {
+            "The starts do **not** all reach the same design: the landscape has several local optima or flat directions (see the table).".to_string()
+        }
+    );
+    s
+}

@@ -1,0 +1,166 @@
+//! `stride optimise`: exact gradients against central differences, a one-parameter optimum
+//! against a fine scan, and bad input.
+
+use std::process::Command;
+use stride::problem::{FlatFootProblem, Problem};
+use stride::studies::limit_cycle::{self, sim_settings, Metrics};
+use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
+use stride::studies::sensitivity::sensitivities;
+use stride::studies::sweep::set_parameter;
+
+fn reference() -> FlatFootProblem {
+    match Problem::load(None).unwrap() {
+        Problem::FlatFoot(p) => *p,
+        Problem::Simplest(_) => panic!("embedded problem must be the flat-foot walker"),
+    }
+}
+
+/// (cot, froude) of the limit cycle with `name` set to `value`, Newton from `guess`.
+fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (f64, f64) {
+    let mut q = p.clone();
+    set_parameter(&mut q, name, value).unwrap();
+    let r = limit_cycle::flat_foot(&q, guess);
+    assert!(r.converged, "{}", r.status);
+    let Some(Metrics::FlatFoot(m)) = r.metrics else {
+        panic!("metrics missing")
+    };
+    (m.cot, m.froude)
+}
+
+#[test]
+fn exact_gradients_match_central_differences() {
+    let p = reference();
+    let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let u = [
+        r.fixed_point["theta1"],
+        r.fixed_point["theta2"],
+        r.fixed_point["dtheta1"],
+    ];
+    let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let s = sensitivities(
+        &p.geometry,
+        &p.actuation.actuation(),
+        p.fall_angle_deg.to_radians(),
+        &u,
+        &names,
+        &sim_settings(&p.solver),
+    )
+    .unwrap();
+    let base = [p.actuation.k_ft, p.actuation.ratio, p.actuation.k_h];
+    for (k, name) in names.iter().enumerate() {
+        // r = 1 sits on the branch switch of Eq. 3.1: differentiate r one-sidedly above it.
+        let h = 1e-5 * base[k].max(1.0);
+        let (lo, hi) = if name == "actuation.ratio" {
+            (base[k], base[k] + h)
+        } else {
+            (base[k] - h, base[k] + h)
+        };
+        let (cp, fp) = metrics_at(&p, name, hi, u);
+        let (cm, fm) = metrics_at(&p, name, lo, u);
+        let fd_cot = (cp - cm) / (hi - lo);
+        let fd_froude = (fp - fm) / (hi - lo);
+        let tol = |x: f64| 1e-3 * x.abs() + 1e-7;
+        assert!(
+            (s.cot.1[k] - fd_cot).abs() < tol(fd_cot),
+            "dcot/d{name}: {} vs {fd_cot}",
+            s.cot.1[k]
+        );
+        assert!(
+            (s.froude.1[k] - fd_froude).abs() < tol(fd_froude),
+            "dFr/d{name}: {} vs {fd_froude}",
+            s.froude.1[k]
+        );
+    }
+}
+
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn one_parameter_optimum_matches_a_fine_scan() {
+    let p = reference();
+    let spec = OptimiseSpec {
+        variables: vec![Variable {
+            parameter: "actuation.k_h".into(),
+            lower: 10.0,
+            upper: 22.0,
+        }],
+        max_spectral_radius: 1.0,
+        grid_points: 4,
+        starts: 1,
+        ..OptimiseSpec::default()
+    };
+    let opt = optimise(&p, &spec, Objective::Cot).unwrap();
+    // Fine scan by continuation in K_h.
+    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 0..=48 {
+        let kh = 16.0 + (22.0 - 16.0) * i as f64 / 48.0;
+        let mut q = p.clone();
+        q.actuation.k_h = kh;
+        let r = limit_cycle::flat_foot(&q, guess);
+        if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
+            guess = [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ];
+            if m.cot < best.0 {
+                best = (m.cot, kh);
+            }
+        }
+    }
+    assert!(
+        opt.best.objective <= best.0 + 1e-7,
+        "optimiser {} vs scan {}",
+        opt.best.objective,
+        best.0
+    );
+    assert!(
+        (opt.best.values[0] - best.1).abs() < 0.3,
+        "K_h {} vs scan {}",
+        opt.best.values[0],
+        best.1
+    );
+}
+
+#[test]
+fn bad_optimise_tables_are_named_and_exit_2() {
+    let base = std::fs::read_to_string("problems/reference_gait.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("stride-opt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = [
+        (
+            "bounds.toml",
+            "[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = 5.0\nupper = 1.0\n",
+            "optimise.variables[0].lower",
+        ),
+        (
+            "name.toml",
+            "[[optimise.variables]]\nparameter = \"actuation.spring\"\nlower = 1.0\nupper = 2.0\n",
+            "actuation.spring",
+        ),
+        (
+            "radius.toml",
+            "[optimise]\nmax_spectral_radius = 1.5\n",
+            "optimise.max_spectral_radius",
+        ),
+    ];
+    for (name, extra, needle) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args([
+                "optimise",
+                path.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}
