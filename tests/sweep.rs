@@ -40,6 +40,20 @@ fn small_problem(d: &Path) -> PathBuf {
     path
 }
 
+/// A three-point branch whose last point has no limit cycle (r = 5, K_ft = 0.14 → 0.12).
+fn branch_with_failure(d: &Path) -> PathBuf {
+    let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
+        .unwrap()
+        .replace(
+            "from = 0.10\nto = 0.30\nstep = 0.01",
+            "from = 0.12\nto = 0.14\nstep = 0.01",
+        )
+        .replace("values = [1.0, 2.5, 5.0, 7.5, 10.0]", "values = [5.0]");
+    let path = d.join("failing.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 fn points(d: &Path) -> Vec<PointResult> {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("points.json")).unwrap()).unwrap();
@@ -114,7 +128,7 @@ fn small_grid_matches_single_limit_cycles_and_threads_do_not_matter() {
 fn resuming_an_interrupted_run_gives_the_same_files() {
     let full = dir("full");
     let cut = dir("cut");
-    let problem = small_problem(&full);
+    let problem = branch_with_failure(&full);
     let p = problem.to_str().unwrap();
     assert_eq!(stride(&["sweep", p, "--out", full.to_str().unwrap()]).0, 0);
     assert_eq!(stride(&["sweep", p, "--out", cut.to_str().unwrap()]).0, 0);
@@ -131,8 +145,24 @@ fn resuming_an_interrupted_run_gives_the_same_files() {
     std::fs::remove_file(cut.join("points.json")).unwrap();
     let (code, _, err) = stride(&["sweep", p, "--out", cut.to_str().unwrap(), "--resume"]);
     assert_eq!(code, 0, "{err}");
-    assert_eq!(points(&full), points(&cut));
+    let json = |d: &Path| serde_json::to_string(&points(d)).unwrap();
+    assert_eq!(json(&full), json(&cut));
     assert_eq!(csv_body(&full), csv_body(&cut));
+    // The study has a failed point (NaN radius, written as null) and it survives the resume.
+    assert!(points(&cut).iter().any(|p| !p.converged));
+    // A resumed, completed run appends nothing to the journal.
+    let lines = |d: &Path| {
+        std::fs::read_to_string(d.join("points.jsonl"))
+            .unwrap()
+            .lines()
+            .count()
+    };
+    let before = lines(&cut);
+    assert_eq!(
+        stride(&["sweep", p, "--out", cut.to_str().unwrap(), "--resume"]).0,
+        0
+    );
+    assert_eq!(lines(&cut), before);
 }
 
 #[test]

@@ -202,8 +202,11 @@ fn report(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# Co-optimised springs: `stride optimise --objective {:?}`\n",
-        opt.objective
+        "# Co-optimised springs: `stride optimise --objective {}`\n",
+        serde_json::to_value(opt.objective)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_default()
     );
     let _ = writeln!(
         s,

@@ -107,6 +107,7 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
     let mut previous: BTreeMap<(usize, usize), PointResult> = BTreeMap::new();
     if o.resume && journal.exists() {
         let text = std::fs::read_to_string(&journal).map_err(io_err(&journal))?;
+        let mut kept = String::new();
         for (n, line) in text
             .lines()
             .enumerate()
@@ -115,6 +116,8 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
             match serde_json::from_str::<PointResult>(line) {
                 Ok(r) => {
                     previous.insert((r.branch, r.index), r);
+                    kept.push_str(line);
+                    kept.push('\n');
                 }
                 // A line cut by the interruption is recomputed.
                 Err(e) if n + 1 == text.lines().count() => {
@@ -129,6 +132,8 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
                 }
             }
         }
+        // Drop the cut line so that new points append after complete records.
+        std::fs::write(&journal, kept).map_err(io_err(&journal))?;
     } else {
         std::fs::write(&journal, "").map_err(io_err(&journal))?;
         std::fs::write(&csv_path, format!("{CSV_HEADER}\n")).map_err(io_err(&csv_path))?;
@@ -154,7 +159,10 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         branches.par_iter().enumerate().for_each(|(b, fixed)| {
             let done = |i: usize| previous.get(&(b, i)).cloned();
             let emit = |r: PointResult| {
-                let resumed = previous.get(&(r.branch, r.index)) == Some(&r);
+                // Compare serialized forms: NaN fields make `==` false for equal records.
+                let resumed = previous.get(&(r.branch, r.index)).is_some_and(|p| {
+                    serde_json::to_string(p).ok() == serde_json::to_string(&r).ok()
+                });
                 let mut s = sink.lock().expect("sink lock");
                 if !resumed {
                     let line = serde_json::to_string(&r).expect("point serializes");

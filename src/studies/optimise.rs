@@ -298,6 +298,8 @@ struct Evaluator<'a> {
     objective: Objective,
     solved: RefCell<Vec<(Vec<f64>, [f64; 3])>>,
     evaluations: RefCell<usize>,
+    /// Best feasible design evaluated anywhere (grid, line searches, simplex).
+    best: RefCell<Option<Design>>,
 }
 
 impl Evaluator<'_> {
@@ -322,7 +324,7 @@ impl Evaluator<'_> {
         let mut p = problem_at(self.base, &self.names, x);
         // From a neighbouring cycle Newton needs a handful of iterations; more means the design
         // is too far and continuation takes over.
-        p.solver.max_iterations = p.solver.max_iterations.min(12);
+        p.solver.max_iterations = p.solver.max_iterations.min(8);
         let nearest = {
             let solved = self.solved.borrow();
             solved
@@ -335,13 +337,15 @@ impl Evaluator<'_> {
         }?;
         *self.evaluations.borrow_mut() += 1;
         let mut r = limit_cycle::flat_foot(&p, nearest.1);
+        accept_noisy(&mut r);
         // Continuation only for designs far from every solved one (the start grid); a failing
         // neighbour of a solved design is simply infeasible for the line search.
         if !r.converged && dist(&self.scale(&nearest.0), &self.scale(x)) > 0.05 {
             let from = Anchor::new(nearest.0.clone(), nearest.1);
-            let (a, _) = continue_to(self.base, &self.names, &from, x, 0.25).ok()?;
+            let (a, _) = continue_to(self.base, &self.names, &from, x, 0.125).ok()?;
             *self.evaluations.borrow_mut() += 1;
             r = limit_cycle::flat_foot(&p, a.u);
+            accept_noisy(&mut r);
             if !r.converged {
                 return None;
             }
@@ -377,7 +381,7 @@ impl Evaluator<'_> {
         let obj = self.objective_of(&m, r.spectral_radius);
         let (pen_r, pen_v) = self.violations(&m, r.spectral_radius);
         let merit = obj + 100.0 * obj.abs().max(1e-3) * (pen_r * pen_r + pen_v * pen_v);
-        Some(Design {
+        let design = Design {
             values: x.to_vec(),
             objective: obj,
             merit,
@@ -388,7 +392,14 @@ impl Evaluator<'_> {
             postures: r.postures.clone(),
             heel_off: r.heel_off,
             feasible: pen_r <= 0.0 && pen_v <= 0.0,
-        })
+        };
+        if design.feasible {
+            let mut best = self.best.borrow_mut();
+            if best.as_ref().is_none_or(|b| design.merit < b.merit) {
+                *best = Some(design.clone());
+            }
+        }
+        Some(design)
     }
 
     /// Relative violations of the radius and Froude constraints (0 when met).
@@ -473,6 +484,23 @@ impl Evaluator<'_> {
             }
         }
         Some(g)
+    }
+}
+
+/// Residual below which a Newton run that hit its iteration limit still counts as a limit
+/// cycle here: near posture-sequence boundaries (events grazing) the step map is only piecewise
+/// smooth and its integration noise (rtol 1e-10 over ~10 events) keeps |Δu| from dropping
+/// below 1e-10, although the fixed point is found to ~1e-9.
+const NOISY_RESIDUAL: f64 = 1e-8;
+
+fn accept_noisy(r: &mut limit_cycle::LimitCycleReport) {
+    if !r.converged
+        && r.residual < NOISY_RESIDUAL
+        && r.status.starts_with("max_iterations")
+        && r.metrics.is_some()
+    {
+        r.converged = true;
+        r.status = format!("converged to residual {:.1e} (iteration limit)", r.residual);
     }
 }
 
@@ -666,6 +694,7 @@ pub fn optimise(
         objective,
         solved: RefCell::new(Vec::new()),
         evaluations: RefCell::new(0),
+        best: RefCell::new(None),
     };
     let base = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
     if !base.converged {
@@ -701,6 +730,10 @@ pub fn optimise(
     }
     let y_base = ev.scale(&ev.solved.borrow()[0].0);
     grid.sort_by(|a, b| dist(a, &y_base).total_cmp(&dist(b, &y_base)));
+    // The problem's own design is a candidate start too (when inside the box).
+    if y_base.iter().all(|v| (0.0..=1.0).contains(v)) {
+        grid.insert(0, y_base.clone());
+    }
     let mut candidates: Vec<Design> = grid
         .iter()
         .filter_map(|y| ev.design(&ev.unscale(y)))
@@ -738,16 +771,17 @@ pub fn optimise(
             status,
         });
     }
-    let best = starts
-        .iter()
-        .filter(|s| s.end.feasible)
-        .min_by(|a, b| a.end.merit.total_cmp(&b.end.merit))
+    // The best feasible design seen anywhere: at least as good as every start's end.
+    let best = ev
+        .best
+        .borrow()
+        .clone()
         .or_else(|| {
             starts
                 .iter()
                 .min_by(|a, b| a.end.merit.total_cmp(&b.end.merit))
+                .map(|s| s.end.clone())
         })
-        .map(|s| s.end.clone())
         .expect("at least one start");
     let yb = ev.scale(&best.values);
     let starts_agree = starts.iter().all(|s| {

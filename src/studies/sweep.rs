@@ -285,7 +285,8 @@ pub struct PointResult {
     pub fixed_point: [f64; 3],
     /// Floquet multipliers `[re, im]` (of the `period`-step map).
     pub floquet_multipliers: Vec<[f64; 2]>,
-    /// Largest Floquet modulus.
+    /// Largest Floquet modulus (NaN, written as `null`, when there is no cycle).
+    #[serde(deserialize_with = "null_as_nan")]
     pub spectral_radius: f64,
     /// Spectral radius below 1.
     pub stable: bool,
@@ -299,6 +300,32 @@ pub struct PointResult {
     pub newton_iterations: usize,
     /// Smallest stance-heel force in flat-foot single support (period-one gaits).
     pub heel_margin: Option<step_map::HeelMargin>,
+}
+
+/// Secant `(du/dσ, direction)` between two converged points (None if they coincide).
+fn secant_between(
+    p0: &[f64],
+    u0: &[f64; 3],
+    p1: &[f64],
+    u1: &[f64; 3],
+) -> Option<([f64; 3], Vec<f64>)> {
+    let d = p0
+        .iter()
+        .zip(p1)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    (d > 0.0).then(|| {
+        (
+            std::array::from_fn(|k| (u1[k] - u0[k]) / d),
+            p1.iter().zip(p0).map(|(a, b)| (a - b) / d).collect(),
+        )
+    })
+}
+
+/// JSON writes NaN as `null`; read it back as NaN.
+fn null_as_nan<'de, De: serde::Deserializer<'de>>(d: De) -> Result<f64, De::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// A converged point of a branch, used to seed the next.
@@ -433,12 +460,10 @@ pub(crate) fn continue_to(
         match newton_at(&p, guess) {
             Ok(sol) => {
                 iterations += sol.iterations;
-                let secant: [f64; 3] =
-                    std::array::from_fn(|k| (sol.u[k] - anchor.u[k]) / d.max(1e-300));
                 anchor = Anchor {
+                    secant: secant_between(&anchor.params, &anchor.u, &params, &sol.u),
                     params,
                     u: sol.u,
-                    secant: Some((secant, dir)),
                     rho: sol.rho,
                     multipliers: sol.multipliers,
                     postures: from.postures.clone(),
@@ -691,9 +716,9 @@ pub fn run_branch(
             emit(prev.clone());
             return if prev.converged && prev.period == 1 {
                 Ok(Anchor {
+                    secant: secant_between(&from.params, &from.u, &target, &prev.fixed_point),
                     params: target,
                     u: prev.fixed_point,
-                    secant: None,
                     rho: prev.spectral_radius,
                     multipliers: prev.floquet_multipliers.clone(),
                     postures: prev.postures.clone(),

@@ -1,0 +1,62 @@
+//! Optimisation hot path: one gradient evaluation, i.e. the limit cycle of a design warm-started
+//! from a neighbouring one plus the exact sensitivities of cost of transport and Froude number
+//! with respect to (K_ft, r, K_h).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use stride::problem::Problem;
+use stride::studies::limit_cycle::{self, sim_settings};
+use stride::studies::sensitivity::sensitivities;
+
+fn benches(c: &mut Criterion) {
+    let Problem::FlatFoot(p) = Problem::load(None).expect("embedded problem") else {
+        unreachable!("the embedded problem is the flat-foot walker")
+    };
+    let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let u = [
+        r.fixed_point["theta1"],
+        r.fixed_point["theta2"],
+        r.fixed_point["dtheta1"],
+    ];
+    let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut q = (*p).clone();
+    q.actuation.k_h += 0.05;
+    c.bench_function("optimise/gradient_evaluation", |b| {
+        b.iter(|| {
+            let r = limit_cycle::flat_foot(&q, u);
+            assert!(r.converged);
+            let v = [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ];
+            sensitivities(
+                &q.geometry,
+                &q.actuation.actuation(),
+                q.fall_angle_deg.to_radians(),
+                &v,
+                &names,
+                &sim_settings(&q.solver),
+            )
+            .expect("sensitivities")
+        })
+    });
+    c.bench_function("optimise/sensitivities_only", |b| {
+        b.iter(|| {
+            sensitivities(
+                &p.geometry,
+                &p.actuation.actuation(),
+                p.fall_angle_deg.to_radians(),
+                &u,
+                &names,
+                &sim_settings(&p.solver),
+            )
+            .expect("sensitivities")
+        })
+    });
+}
+
+criterion_group!(optimise_benches, benches);
+criterion_main!(optimise_benches);
