@@ -730,16 +730,19 @@ pub fn optimise(
     }
     let y_base = ev.scale(&ev.solved.borrow()[0].0);
     grid.sort_by(|a, b| dist(a, &y_base).total_cmp(&dist(b, &y_base)));
-    // The problem's own design is a candidate start too (when inside the box).
-    if y_base.iter().all(|v| (0.0..=1.0).contains(v)) {
-        grid.insert(0, y_base.clone());
-    }
     let mut candidates: Vec<Design> = grid
         .iter()
         .filter_map(|y| ev.design(&ev.unscale(y)))
         .filter(|d| d.feasible)
         .collect();
     candidates.sort_by(|a, b| a.merit.total_cmp(&b.merit));
+    // The problem's own design (inside the box and feasible) is always the first start: its
+    // limit cycle is known exactly, and the gradient there is the user's local answer.
+    if y_base.iter().all(|v| (0.0..=1.0).contains(v)) {
+        if let Some(d) = ev.design(&ev.unscale(&y_base)).filter(|d| d.feasible) {
+            candidates.insert(0, d);
+        }
+    }
     if candidates.is_empty() {
         return Err(OptimiseError::NoFeasibleStart(grid.len()));
     }
