@@ -1,18 +1,7 @@
 //! Command-line behaviour: exit statuses, JSON fields, bad input named by field, no panics.
 
-use std::process::Command;
-
-fn stride(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_stride"))
-        .args(args)
-        .output()
-        .expect("run stride");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::stride;
 
 fn temp_problem(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("stride-cli-{}", std::process::id()));

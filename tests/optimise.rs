@@ -1,7 +1,8 @@
 //! `stride optimise`: exact gradients against central differences, a one-parameter optimum
 //! against a fine scan, and bad input.
 
-use std::process::Command;
+mod common;
+use common::stride;
 use stride::problem::{FlatFootProblem, Problem};
 use stride::studies::limit_cycle::{self, sim_settings, Metrics};
 use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
@@ -150,17 +151,13 @@ fn bad_optimise_tables_are_named_and_exit_2() {
     for (name, extra, needle) in cases {
         let path = dir.join(name);
         std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_stride"))
-            .args([
-                "optimise",
-                path.to_str().unwrap(),
-                "--out",
-                dir.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        let (code, _, err) = stride(&[
+            "optimise",
+            path.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(needle), "{name}: {err}");
     }
 }

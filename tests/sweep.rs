@@ -2,22 +2,11 @@
 //! resumption after an interruption, and clear errors for bad grids.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::stride;
 use stride::problem::Problem;
 use stride::studies::limit_cycle::{self, Metrics};
 use stride::studies::sweep::{set_parameter, PointResult};
-
-fn stride(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_stride"))
-        .args(args)
-        .output()
-        .expect("run stride");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("stride-sweep-{}-{name}", std::process::id()));
