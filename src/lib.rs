@@ -16,6 +16,7 @@ pub mod gait;
 pub mod hybrid;
 pub mod mechanics;
 pub mod models;
+pub mod planning;
 pub mod problem;
 pub mod report;
 pub mod studies;

@@ -115,7 +115,9 @@ impl<S: Real, const D: usize> Square<S, D> {
             let inv = self.a[c][c].recip();
             for i in (c + 1)..n {
                 let f = self.a[i][c] * inv;
-                if re(f) == 0.0 && f == S::from(0.0) {
+                // Only plain numbers may skip a zero factor: num-dual compares real parts
+                // only, so a dual factor with zero real part can still carry derivatives.
+                if S::NDERIV == 0 && re(f) == 0.0 {
                     continue;
                 }
                 for j in (c + 1)..n {

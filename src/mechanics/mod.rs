@@ -13,6 +13,13 @@
 //!
 //! The equations of motion of the free system are `M q̈ + h = Q`. Positions are in metres, `x`
 //! forward and `y` up; gravity acts along `−y`.
+//!
+//! Models whose bodies also carry rotational inertia (rigid links rather than point masses)
+//! additionally implement [`Rotations`]: the absolute angles `φ_b(q)` of their bodies with the
+//! central moments of inertia `I_b`. The rotational kinetic energy `½ Σ I_b φ̇_b²` contributes
+//! `Σ I_b ∇φ_b ∇φ_bᵀ` to `M` and `Σ I_b ∇φ_b (q̇ᵀ ∇²φ_b q̇)` to `h`, derived by the same dual
+//! passes ([`angle_states`], [`add_rotational_dynamics`]). Angles are in radians; a positive
+//! angle turns `+y` towards `+x`.
 
 pub mod constrained;
 pub mod linalg;
@@ -126,8 +133,10 @@ pub fn free_dynamics<S: Real, K: Kinematics<N, P>, const N: usize, const P: usiz
             let j = &pts.jac[k][c];
             let a = pts.jdot_qdot[k][c] * m + if c == 1 { S::from(m * g) } else { zero };
             for r in 0..N {
-                // Skip structural zeros (a point depends on few coordinates).
-                if re(j[r]) == 0.0 && j[r] == zero {
+                // Skip zeros (a point depends on few coordinates) for plain numbers only:
+                // num-dual compares real parts only, so a dual entry with a zero real part
+                // (e.g. sin θ at θ = 0) may still carry derivative parts.
+                if S::NDERIV == 0 && re(j[r]) == 0.0 {
                     continue;
                 }
                 let jr = j[r] * m;
@@ -167,6 +176,126 @@ pub fn gravity_energy<S: Real, K: Kinematics<N, P>, const N: usize, const P: usi
     let mut e = S::from(0.0);
     for (k, &m) in model.masses().iter().enumerate() {
         e += pts.pos[k][1] * (m * g);
+    }
+    e
+}
+
+/// Rotating bodies of a planar model: absolute body angles as functions of `q` and their central
+/// moments of inertia. Combined with [`Kinematics`] (whose points carry the body masses at the
+/// centres of mass) this describes a system of rigid bodies.
+pub trait Rotations<const N: usize, const B: usize> {
+    /// Central moments of inertia `I_b` in kg·m² of the `B` bodies.
+    fn inertias(&self) -> [f64; B];
+    /// Absolute angles `φ_b(q)` in rad of the bodies at configuration `q`.
+    fn angles<S: Real>(&self, q: &[S; N]) -> [S; B];
+}
+
+/// Angles, angle Jacobians, angular velocities and convective angular accelerations of the
+/// bodies of a [`Rotations`] model.
+#[derive(Clone, Copy, Debug)]
+pub struct AngleStates<S, const N: usize, const B: usize> {
+    /// `φ_b` [rad].
+    pub angle: [S; B],
+    /// `∂φ_b/∂q`, indexed `[b][coordinate]`.
+    pub jac: [[S; N]; B],
+    /// `φ̇_b = ∇φ_b · q̇` [rad/s].
+    pub rate: [S; B],
+    /// `q̇ᵀ ∇²φ_b q̇` [rad/s²], the angular acceleration of body `b` when `q̈ = 0`.
+    pub jdot_qdot: [S; B],
+    /// `nonzero[b][i]`: whether `∂φ_b/∂q_i` may be nonzero (for dual scalars from a probe at a
+    /// shifted configuration: num-dual compares real parts only).
+    pub nonzero: [[bool; N]; B],
+}
+
+/// Evaluates [`AngleStates`] by automatic differentiation of [`Rotations::angles`]: one
+/// second-order pass along `q̇` and one first-order pass per coordinate.
+pub fn angle_states<S: Real, K: Rotations<N, B>, const N: usize, const B: usize>(
+    model: &K,
+    q: &[S; N],
+    qdot: &[S; N],
+) -> AngleStates<S, N, B> {
+    let zero = S::from(0.0);
+    let one = S::from(1.0);
+    let along: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], zero));
+    let av = model.angles(&along);
+    let mut out = AngleStates {
+        angle: [zero; B],
+        jac: [[zero; N]; B],
+        rate: [zero; B],
+        jdot_qdot: [zero; B],
+        nonzero: [[true; N]; B],
+    };
+    for b in 0..B {
+        out.angle[b] = av[b].re;
+        out.rate[b] = av[b].v1;
+        out.jdot_qdot[b] = av[b].v2;
+    }
+    for i in 0..N {
+        let seeded: [Dual<S>; N] =
+            std::array::from_fn(|j| Dual::new(q[j], if j == i { one } else { zero }));
+        let aj = model.angles(&seeded);
+        for b in 0..B {
+            out.jac[b][i] = aj[b].eps;
+        }
+    }
+    for i in 0..N {
+        if S::NDERIV == 0 {
+            for b in 0..B {
+                out.nonzero[b][i] = re(out.jac[b][i]) != 0.0;
+            }
+        } else {
+            let seeded: [Dual<f64>; N] = std::array::from_fn(|j| {
+                Dual::new(
+                    re(q[j]) + 0.371 + 0.113 * j as f64,
+                    if j == i { 1.0 } else { 0.0 },
+                )
+            });
+            let aj = model.angles(&seeded);
+            for b in 0..B {
+                out.nonzero[b][i] = aj[b].eps != 0.0;
+            }
+        }
+    }
+    out
+}
+
+/// Adds the rotational-inertia terms `Σ I_b ∇φ_b ∇φ_bᵀ` to the mass matrix and
+/// `Σ I_b ∇φ_b (q̇ᵀ ∇²φ_b q̇)` to the bias of `dynamics` (see the [module docs](self)).
+pub fn add_rotational_dynamics<S: Real, K: Rotations<N, B>, const N: usize, const B: usize>(
+    model: &K,
+    angles: &AngleStates<S, N, B>,
+    dynamics: &mut FreeDynamics<S, N>,
+) {
+    for (b, &inertia) in model.inertias().iter().enumerate() {
+        if inertia == 0.0 {
+            continue;
+        }
+        let j = &angles.jac[b];
+        let nz = &angles.nonzero[b];
+        let a = angles.jdot_qdot[b] * inertia;
+        for r in 0..N {
+            if !nz[r] {
+                continue;
+            }
+            let jr = j[r] * inertia;
+            dynamics.bias[r] += j[r] * a;
+            for s in 0..N {
+                if nz[s] {
+                    dynamics.mass[r][s] += jr * j[s];
+                }
+            }
+        }
+    }
+}
+
+/// Rotational kinetic energy `½ Σ I_b φ̇_b²` [J].
+pub fn rotational_energy<S: Real, K: Rotations<N, B>, const N: usize, const B: usize>(
+    model: &K,
+    angles: &AngleStates<S, N, B>,
+) -> S {
+    let mut e = S::from(0.0);
+    for (b, &inertia) in model.inertias().iter().enumerate() {
+        e += angles.rate[b] * angles.rate[b] * (0.5 * inertia);
     }
     e
 }

@@ -1,4 +1,5 @@
 //! Walking models: geometry, parameters and forces. Nothing here knows about a CLI.
 
+pub mod five_link;
 pub mod flat_foot;
 pub mod simplest;
