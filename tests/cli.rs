@@ -140,3 +140,22 @@ fn simulate_writes_trajectory_events_and_figures() {
     let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
     assert!(events.contains("DIP:L1HO:L2HS"));
 }
+
+#[test]
+fn bad_command_arguments_exit_2_with_a_reason() {
+    let (code, _, err) = stride(&["simulate", "problems/reference_gait.toml", "--steps", "0"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--steps"), "{err}");
+    // A sweep needs a [sweep] table; a simplest-walker problem cannot be calibrated.
+    let (code, _, err) = stride(&[
+        "sweep",
+        "problems/reference_gait.toml",
+        "--out",
+        std::env::temp_dir().to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("[sweep]"), "{err}");
+    let (code, _, err) = stride(&["calibrate", "problems/simplest_walker.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("flat_foot"), "{err}");
+}

@@ -181,7 +181,9 @@ fn status_text(s: &Status) -> String {
     }
 }
 
-fn floquet(fp: &FixedPoint) -> (Vec<[f64; 2]>, f64) {
+/// Floquet multipliers `[re, im]` and spectral radius of a Newton result (empty and NaN
+/// without a Jacobian).
+pub fn floquet(fp: &FixedPoint) -> (Vec<[f64; 2]>, f64) {
     match &fp.jacobian {
         Some(h) => (
             newton::floquet_multipliers(h)

@@ -22,7 +22,7 @@ use crate::hybrid::ReturnMap;
 use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
 use serde::{Deserialize, Serialize};
-use stride_solvers::newton::{self, Status};
+use stride_solvers::newton::Status;
 use stride_solvers::Real;
 
 /// One axis of a sweep: either `from`/`to`/`step` or an explicit list of `values`.
@@ -390,18 +390,10 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
     let fp = limit_cycle::solve(&map, guess, &solver);
     match fp.status {
         Status::Converged => {
-            let h = fp.jacobian.as_ref();
-            let multipliers: Vec<[f64; 2]> = h
-                .map(|h| {
-                    newton::floquet_multipliers(h)
-                        .into_iter()
-                        .map(|(a, b)| [a, b])
-                        .collect()
-                })
-                .unwrap_or_default();
+            let (multipliers, rho) = limit_cycle::floquet(&fp);
             Ok(Solved {
                 u: [fp.u[0], fp.u[1], fp.u[2]],
-                rho: h.map_or(f64::NAN, newton::spectral_radius),
+                rho,
                 multipliers,
                 iterations: fp.iterations,
             })
@@ -776,18 +768,11 @@ pub fn run_branch(
                     .map(|v| (0..3).all(|k| (v[k] - u[k]).abs() < 1e-6))
                     .unwrap_or(false);
                     if !period_one {
-                        let h = fp.jacobian.as_ref();
+                        let (multipliers, rho) = limit_cycle::floquet(&fp);
                         let sol = Solved {
                             u,
-                            rho: h.map_or(f64::NAN, newton::spectral_radius),
-                            multipliers: h
-                                .map(|h| {
-                                    newton::floquet_multipliers(h)
-                                        .into_iter()
-                                        .map(|(a, b)| [a, b])
-                                        .collect()
-                                })
-                                .unwrap_or_default(),
+                            rho,
+                            multipliers,
                             iterations: fp.iterations,
                         };
                         emit(record(
