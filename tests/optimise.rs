@@ -6,7 +6,7 @@ use common::stride;
 use stride::problem::{FlatFootProblem, Problem};
 use stride::studies::limit_cycle::{self, sim_settings, Metrics};
 use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
-use stride::studies::sensitivity::sensitivities;
+use stride::studies::sensitivity::{radius_gradient, sensitivities};
 use stride::studies::sweep::set_parameter;
 
 fn reference() -> FlatFootProblem {
@@ -16,8 +16,9 @@ fn reference() -> FlatFootProblem {
     }
 }
 
-/// (cot, froude) of the limit cycle with `name` set to `value`, Newton from `guess`.
-fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (f64, f64) {
+/// (cot, froude, spectral radius) of the limit cycle with `name` set to `value`, Newton from
+/// `guess`.
+fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (f64, f64, f64) {
     let mut q = p.clone();
     set_parameter(&mut q, name, value).unwrap();
     let r = limit_cycle::flat_foot(&q, guess);
@@ -25,7 +26,7 @@ fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (
     let Some(Metrics::FlatFoot(m)) = r.metrics else {
         panic!("metrics missing")
     };
-    (m.cot, m.froude)
+    (m.cot, m.froude, r.spectral_radius)
 }
 
 #[test]
@@ -50,6 +51,15 @@ fn exact_gradients_match_central_differences() {
         &sim_settings(&p.solver),
     )
     .unwrap();
+    let rho = radius_gradient(
+        &p.geometry,
+        &p.actuation.actuation(),
+        p.fall_angle_deg.to_radians(),
+        &u,
+        &s,
+        &sim_settings(&p.solver),
+    )
+    .unwrap();
     let base = [p.actuation.k_ft, p.actuation.ratio, p.actuation.k_h];
     for (k, name) in names.iter().enumerate() {
         // r = 1 sits on the branch switch of Eq. 3.1: differentiate r one-sidedly above it.
@@ -59,10 +69,11 @@ fn exact_gradients_match_central_differences() {
         } else {
             (base[k] - h, base[k] + h)
         };
-        let (cp, fp) = metrics_at(&p, name, hi, u);
-        let (cm, fm) = metrics_at(&p, name, lo, u);
+        let (cp, fp, rp) = metrics_at(&p, name, hi, u);
+        let (cm, fm, rm) = metrics_at(&p, name, lo, u);
         let fd_cot = (cp - cm) / (hi - lo);
         let fd_froude = (fp - fm) / (hi - lo);
+        let fd_rho = (rp - rm) / (hi - lo);
         let tol = |x: f64| 1e-3 * x.abs() + 1e-7;
         assert!(
             (s.cot.1[k] - fd_cot).abs() < tol(fd_cot),
@@ -74,7 +85,13 @@ fn exact_gradients_match_central_differences() {
             "dFr/d{name}: {} vs {fd_froude}",
             s.froude.1[k]
         );
+        assert!(
+            (rho.1[k] - fd_rho).abs() < 2e-3 * fd_rho.abs() + 1e-6,
+            "dρ/d{name}: {} vs {fd_rho}",
+            rho.1[k]
+        );
     }
+    assert!((rho.0 - r.spectral_radius).abs() < 1e-9);
 }
 
 #[test]

@@ -5,12 +5,22 @@
 //! partial derivatives of the step's period, work and advance. The implicit function theorem at
 //! the fixed point then gives `du*/dp = (I − H)⁻¹ ∂f/∂p` and the total derivative of every metric
 //! `dm/dp = ∂m/∂p + ∂m/∂u · du*/dp`.
+//!
+//! The spectral radius needs the derivative of `H` itself along the curve of fixed points,
+//! `dH/dp = ∂H/∂p + Σ_j ∂H/∂u_j du*_j/dp`: [`radius_gradient`] runs one more step map on
+//! hyper-dual numbers whose first part carries the 3 state directions and whose second part the
+//! total parameter directions `(du*/dp_k, e_k)` (three at a time), so the mixed part of each
+//! output is `dH/dp_k`. First-order eigenvalue perturbation, `dλ = wᵀ dH v / wᵀ v` with `v`, `w`
+//! the right and left eigenvectors of the dominant multiplier, then gives
+//! `dρ/dp = Re(λ̄ dλ) / |λ|`. It is exact except where two multipliers of different modulus
+//! cross (ρ has a kink there) or the dominant one is defective.
 
 use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map;
 use crate::models::flat_foot::{Actuation, Geometry};
+use nalgebra::{Complex, Vector3 as V3};
 use nalgebra::{Const, Matrix3, Vector3, U1};
-use num_dual::DualSVec64;
+use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
 use stride_solvers::Real;
 
 /// Dual directions: 3 states and up to 5 actuation parameters.
@@ -53,6 +63,10 @@ pub enum SensitivityError {
     /// `I − H` is singular (a Floquet multiplier equals 1).
     #[error("I − H is singular at the fixed point: the cycle is at a fold")]
     Singular,
+    /// The dominant multiplier is defective (its left and right eigenvectors are orthogonal),
+    /// so the spectral radius is not differentiable.
+    #[error("the dominant Floquet multiplier is defective: the spectral radius has no derivative")]
+    Defective,
 }
 
 fn grad(x: &D) -> [f64; DIRECTIONS] {
@@ -73,6 +87,29 @@ pub fn froude_of<S: Real>(g: &Geometry, period: S, advance: S) -> S {
     step_length / step_period
 }
 
+/// `actuation` lifted to scalar `S`, with parameter `names[k]` replaced by `seed(k, value)`.
+fn seeded<S: Real>(
+    actuation: &Actuation<f64>,
+    names: &[String],
+    seed: impl Fn(usize, f64) -> S,
+) -> Result<Actuation<S>, SensitivityError> {
+    let mut act: Actuation<S> = actuation.lift();
+    for (k, name) in names.iter().enumerate() {
+        if k >= DIRECTIONS - 3 {
+            return Err(SensitivityError::NotDifferentiable(name.clone()));
+        }
+        match name.as_str() {
+            "actuation.k_ft" => act.k_ft = seed(k, actuation.k_ft),
+            "actuation.ratio" => act.ratio = seed(k, actuation.ratio),
+            "actuation.k_h" => act.k_h = seed(k, actuation.k_h),
+            "actuation.b_a" => act.b_a = seed(k, actuation.b_a),
+            "actuation.tau_hip" => act.tau_hip = seed(k, actuation.tau_hip),
+            other => return Err(SensitivityError::NotDifferentiable(other.to_string())),
+        }
+    }
+    Ok(act)
+}
+
 /// Sensitivities at the fixed point `u` of a walker, for the named actuation parameters.
 pub fn sensitivities(
     geometry: &Geometry,
@@ -82,22 +119,7 @@ pub fn sensitivities(
     names: &[String],
     settings: &SimSettings,
 ) -> Result<Sensitivity, SensitivityError> {
-    let mut act: Actuation<D> = actuation.lift();
-    for (k, name) in names.iter().enumerate() {
-        let dir = 3 + k;
-        if k >= DIRECTIONS - 3 {
-            return Err(SensitivityError::NotDifferentiable(name.clone()));
-        }
-        let seed = |v: f64| D::from_re(v).derivative(dir);
-        match name.as_str() {
-            "actuation.k_ft" => act.k_ft = seed(actuation.k_ft),
-            "actuation.ratio" => act.ratio = seed(actuation.ratio),
-            "actuation.k_h" => act.k_h = seed(actuation.k_h),
-            "actuation.b_a" => act.b_a = seed(actuation.b_a),
-            "actuation.tau_hip" => act.tau_hip = seed(actuation.tau_hip),
-            other => return Err(SensitivityError::NotDifferentiable(other.to_string())),
-        }
-    }
+    let act = seeded(actuation, names, |k, v| D::from_re(v).derivative(3 + k))?;
     let walker = Walker {
         geometry: geometry.clone(),
         actuation: act,
@@ -136,4 +158,93 @@ pub fn sensitivities(
         du_dp: du.iter().map(|v| [v[0], v[1], v[2]]).collect(),
         h,
     })
+}
+
+/// Hyper-dual scalar of [`radius_gradient`]: 3 state directions × 3 total parameter directions.
+type Hd = HyperDualSVec64<3, 3>;
+
+/// Spectral radius of the step map at the fixed point and its total derivative with respect to
+/// the parameters of `s` (see the [module documentation](self)).
+pub fn radius_gradient(
+    geometry: &Geometry,
+    actuation: &Actuation<f64>,
+    fall_angle: f64,
+    u: &[f64; 3],
+    s: &Sensitivity,
+    settings: &SimSettings,
+) -> Result<(f64, Vec<f64>), SensitivityError> {
+    let n = s.names.len();
+    // dH/dp_k, three parameters per step map.
+    let mut dh = vec![Matrix3::<f64>::zeros(); n];
+    for chunk in (0..n).collect::<Vec<_>>().chunks(3) {
+        let names: Vec<String> = chunk.iter().map(|&k| s.names[k].clone()).collect();
+        let act = seeded(actuation, &names, |j, v| Hd::from_re(v).derivative2(j))?;
+        let walker = Walker {
+            geometry: geometry.clone(),
+            actuation: act,
+            fall_angle,
+        };
+        let us: [Hd; 3] = std::array::from_fn(|i| {
+            let mut along = nalgebra::RowSVector::<f64, 3>::zeros();
+            for (j, &k) in chunk.iter().enumerate() {
+                along[j] = s.du_dp[k][i];
+            }
+            Hd::new(
+                u[i],
+                Derivative::some(V3::ith(i, 1.0)),
+                Derivative::some(along),
+                Derivative::none(),
+            )
+        });
+        let st = step_map::step(&walker, &us, settings, None)?;
+        for (r, x) in st.u_next.iter().enumerate() {
+            let mixed = x.eps1eps2.unwrap_generic(Const::<3>, Const::<3>);
+            for (j, &k) in chunk.iter().enumerate() {
+                for c in 0..3 {
+                    dh[k][(r, c)] = mixed[(c, j)];
+                }
+            }
+        }
+    }
+    let (lambda, v, w) = dominant_eigenpair(&s.h).ok_or(SensitivityError::Defective)?;
+    let rho = lambda.norm();
+    let wv = w.dot(&v);
+    let grad = dh
+        .iter()
+        .map(|d| {
+            let dc = d.map(|x| Complex::new(x, 0.0));
+            let dl = w.dot(&(dc * v)) / wv;
+            (lambda.conj() * dl).re / rho
+        })
+        .collect();
+    Ok((rho, grad))
+}
+
+/// The multiplier of largest modulus (the one with non-negative imaginary part of a complex
+/// pair) with its right eigenvector `v` and left eigenvector `w` (`wᵀH = λwᵀ`), or `None`
+/// when `wᵀv` vanishes (defective) or `H` is not finite.
+fn dominant_eigenpair(
+    h: &Matrix3<f64>,
+) -> Option<(Complex<f64>, V3<Complex<f64>>, V3<Complex<f64>>)> {
+    let eig = h.complex_eigenvalues();
+    let lambda = eig
+        .iter()
+        .copied()
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)))?;
+    if !lambda.norm().is_finite() || lambda.norm() == 0.0 {
+        return None;
+    }
+    let a = h.map(|x| Complex::new(x, 0.0)) - Matrix3::from_diagonal_element(lambda);
+    // A rank-2 matrix's null vector is the cross product of two independent rows (right) or
+    // columns (left); take the best-conditioned pair.
+    let null = |vs: [V3<Complex<f64>>; 3]| {
+        [(0, 1), (0, 2), (1, 2)]
+            .iter()
+            .map(|&(i, j)| vs[i].cross(&vs[j]))
+            .max_by(|x, y| x.norm().total_cmp(&y.norm()))
+            .map(|x| x / Complex::new(x.norm(), 0.0))
+    };
+    let v = null(std::array::from_fn(|i| a.row(i).transpose()))?;
+    let w = null(std::array::from_fn(|i| a.column(i).into_owned()))?;
+    (w.dot(&v).norm() > 1e-8).then_some((lambda, v, w))
 }
