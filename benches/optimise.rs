@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use stride::problem::Problem;
 use stride::studies::limit_cycle::{self, sim_settings};
-use stride::studies::sensitivity::sensitivities;
+use stride::studies::sensitivity::{radius_gradient, sensitivities};
 
 fn benches(c: &mut Criterion) {
     let Problem::FlatFoot(p) = Problem::load(None).expect("embedded problem") else {
@@ -54,6 +54,35 @@ fn benches(c: &mut Criterion) {
                 &sim_settings(&p.solver),
             )
             .expect("sensitivities")
+        })
+    });
+    let s = sensitivities(
+        &p.geometry,
+        &p.actuation.actuation(),
+        p.fall_angle_deg.to_radians(),
+        &u,
+        &names,
+        &sim_settings(&p.solver),
+    )
+    .expect("sensitivities");
+    c.bench_function("optimise/radius_gradient", |b| {
+        b.iter(|| {
+            radius_gradient(
+                &p.geometry,
+                &p.actuation.actuation(),
+                p.fall_angle_deg.to_radians(),
+                &u,
+                &s,
+                &sim_settings(&p.solver),
+            )
+            .expect("radius gradient")
+        })
+    });
+    c.bench_function("optimise/warm_limit_cycle", |b| {
+        b.iter(|| {
+            let r = limit_cycle::flat_foot(&q, u);
+            assert!(r.converged);
+            r.spectral_radius
         })
     });
 }

@@ -9,6 +9,7 @@ use crate::studies::limit_cycle::{self, sim_settings, walker, Metrics};
 use crate::studies::optimise::{apply, optimise, Objective, OptimiseSpec, Optimum};
 use crate::studies::sweep::PointResult;
 use std::fmt::Write;
+use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
@@ -36,7 +37,24 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     };
     let spec = p.optimise.clone().unwrap_or_default();
     let objective = o.objective.unwrap_or(spec.objective);
-    let opt = optimise(&p, &spec, objective).map_err(|e| CommandError::Failed(e.to_string()))?;
+    let spinner = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed}] {msg}")
+                .expect("valid template"),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let progress = |msg: &str| match &spinner {
+        Some(b) => b.set_message(msg.to_string()),
+        None => eprintln!("optimise: {msg}"),
+    };
+    let result = optimise(&p, &spec, objective, &progress);
+    if let Some(b) = &spinner {
+        b.finish_and_clear();
+    }
+    let opt = result.map_err(|e| CommandError::Failed(e.to_string()))?;
     let wall = start.elapsed().as_secs_f64();
     let mut best_problem = (*p).clone();
     apply(&mut best_problem, &opt.names, &opt.best.values).map_err(CommandError::Input)?;

@@ -143,7 +143,8 @@ fn ode_settings(s: &SolverSpec) -> ode::Settings {
     }
 }
 
-fn newton_settings(s: &SolverSpec) -> newton::Settings {
+/// Newton settings of a problem's solver table (library defaults for what it does not set).
+pub fn newton_settings(s: &SolverSpec) -> newton::Settings {
     newton::Settings {
         step_tol: s.newton_tol,
         max_iterations: s.max_iterations,
@@ -157,6 +158,15 @@ pub fn solve<M: ReturnMap<D>, const D: usize>(
     guess: [f64; D],
     settings: &SolverSpec,
 ) -> FixedPoint {
+    solve_with(map, guess, &newton_settings(settings))
+}
+
+/// Newton–Poincaré on any return map with explicit Newton settings.
+pub fn solve_with<M: ReturnMap<D>, const D: usize>(
+    map: &M,
+    guess: [f64; D],
+    settings: &newton::Settings,
+) -> FixedPoint {
     newton::solve_fixed_point(
         |u: &DVector<f64>, with_jacobian: bool| {
             if with_jacobian {
@@ -167,7 +177,7 @@ pub fn solve<M: ReturnMap<D>, const D: usize>(
             }
         },
         DVector::from_column_slice(&guess),
-        &newton_settings(settings),
+        settings,
     )
 }
 
@@ -229,6 +239,16 @@ pub fn walker(p: &FlatFootProblem) -> Walker<f64> {
 
 /// Limit cycle of the flat-foot walker from `guess`.
 pub fn flat_foot(p: &FlatFootProblem, guess: [f64; 3]) -> LimitCycleReport {
+    flat_foot_with(p, guess, &newton_settings(&p.solver))
+}
+
+/// [`flat_foot`] with explicit Newton settings (the problem's solver table sets only the
+/// integration).
+pub fn flat_foot_with(
+    p: &FlatFootProblem,
+    guess: [f64; 3],
+    newton: &newton::Settings,
+) -> LimitCycleReport {
     let start = Instant::now();
     let w = walker(p);
     let settings = sim_settings(&p.solver);
@@ -236,7 +256,7 @@ pub fn flat_foot(p: &FlatFootProblem, guess: [f64; 3]) -> LimitCycleReport {
         walker: &w,
         settings: &settings,
     };
-    let fp = solve(&map, guess, &p.solver);
+    let fp = solve_with(&map, guess, newton);
     let (multipliers, rho) = floquet(&fp);
     let u = [fp.u[0], fp.u[1], fp.u[2]];
     let step = step_map::step(&w, &u, &settings, None);

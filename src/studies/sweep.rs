@@ -330,29 +330,15 @@ fn null_as_nan<'de, De: serde::Deserializer<'de>>(d: De) -> Result<f64, De::Erro
 
 /// A converged point of a branch, used to seed the next.
 #[derive(Clone, Debug)]
-pub(crate) struct Anchor {
-    pub(crate) params: Vec<f64>,
-    pub(crate) u: [f64; 3],
+struct Anchor {
+    params: Vec<f64>,
+    u: [f64; 3],
     /// Secant `du/dσ` per unit parameter distance σ, and the unit direction in parameter space it
     /// was taken along (for the predictor).
     secant: Option<([f64; 3], Vec<f64>)>,
     rho: f64,
     multipliers: Vec<[f64; 2]>,
     postures: Vec<String>,
-}
-
-impl Anchor {
-    /// A converged point without history.
-    pub(crate) fn new(params: Vec<f64>, u: [f64; 3]) -> Self {
-        Anchor {
-            params,
-            u,
-            secant: None,
-            rho: f64::NAN,
-            multipliers: Vec::new(),
-            postures: Vec::new(),
-        }
-    }
 }
 
 pub(crate) fn problem_at(
@@ -406,7 +392,7 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
 /// Continues from `from` (converged at `from.params`) to `target` along the straight line in
 /// parameter space, halving the step when Newton fails. Returns the solution and the Newton
 /// iterations spent, or the last good anchor and the failure message.
-pub(crate) fn continue_to(
+fn continue_to(
     base: &FlatFootProblem,
     names: &[String],
     from: &Anchor,

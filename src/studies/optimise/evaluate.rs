@@ -1,0 +1,406 @@
+//! Evaluation of designs: limit cycle, metrics, feasibility and gradients.
+//!
+//! Every design is solved by Newton–Poincaré from a *warm start*: a solved design nearby and,
+//! when known, its fixed-point sensitivity `du*/dp`, which gives the first-order predictor
+//! `u* + du*/dp · Δp`. If Newton fails from a warm start that is far away (more than 5 % of the
+//! box in the scaled variables) the design is reached by continuation instead. The evaluator is
+//! shared by the parallel starts: its counters are atomic and the best feasible design seen
+//! anywhere is kept behind a mutex.
+
+use super::{Design, HeelOff, Objective, OptimiseSpec};
+use crate::gait::GaitMetrics;
+use crate::problem::FlatFootProblem;
+use crate::studies::limit_cycle::{self, LimitCycleReport, Metrics};
+use crate::studies::sensitivity::{radius_gradient, sensitivities, DIFFERENTIABLE};
+use crate::studies::sweep::{problem_at, PointResult};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use stride_solvers::newton;
+
+/// Newton iterations allowed from a warm start: a neighbouring cycle converges in a handful.
+const WARM_ITERATIONS: usize = 8;
+
+/// Step halvings per Newton update from a warm start.
+const WARM_HALVINGS: usize = 2;
+
+/// Scaled distance beyond which a failed warm start is retried by continuation.
+const FAR: f64 = 0.05;
+
+/// Residual below which a Newton run that hit its iteration limit still counts as a limit
+/// cycle: near posture-sequence boundaries (events grazing) the step map is only piecewise
+/// smooth and its integration noise (rtol 1e-10 over ~10 events) keeps |Δu| from dropping
+/// below 1e-10, although the fixed point is found to ~1e-9.
+const NOISY_RESIDUAL: f64 = 1e-8;
+
+/// Central-difference step in the scaled variables for parameters without exact derivatives.
+const FD_STEP: f64 = 1e-4;
+
+/// Where Newton starts: a solved design and, when known, its fixed-point sensitivity.
+#[derive(Clone, Debug)]
+pub(super) struct Warm {
+    /// Design variables (unscaled).
+    pub x: Vec<f64>,
+    /// Its fixed point.
+    pub u: [f64; 3],
+    /// `du*/dx_k` per variable.
+    pub du_dx: Option<Vec<[f64; 3]>>,
+}
+
+impl Warm {
+    /// Warm start at a solved design, without sensitivities.
+    pub fn at(d: &Design) -> Self {
+        Warm {
+            x: d.values.clone(),
+            u: d.fixed_point,
+            du_dx: None,
+        }
+    }
+
+    /// First-order predictor of the fixed point at `x`.
+    fn predict(&self, x: &[f64]) -> [f64; 3] {
+        let mut u = self.u;
+        if let Some(du) = &self.du_dx {
+            for ((col, xi), x0) in du.iter().zip(x).zip(&self.x) {
+                for k in 0..3 {
+                    u[k] += col[k] * (xi - x0);
+                }
+            }
+        }
+        u
+    }
+}
+
+/// Derivatives of the objective and constraint functions with respect to the unscaled
+/// variables.
+#[derive(Clone, Debug)]
+pub(super) struct Gradients {
+    /// Objective (as minimised: −Froude for `speed`).
+    pub objective: Vec<f64>,
+    /// Spectral radius.
+    pub radius: Vec<f64>,
+    /// Froude number (thesis convention).
+    pub froude: Vec<f64>,
+    /// `du*/dx` (exact path only).
+    pub du_dx: Option<Vec<[f64; 3]>>,
+}
+
+/// Solves designs of one optimisation problem; shared by all starts.
+pub(super) struct Evaluator<'a> {
+    /// The problem whose parameters are varied.
+    pub base: &'a FlatFootProblem,
+    /// Design variable names.
+    pub names: Vec<String>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Constraints and settings.
+    pub spec: &'a OptimiseSpec,
+    /// What is minimised.
+    pub objective: Objective,
+    exact: bool,
+    evaluations: AtomicUsize,
+    best: Mutex<Option<Design>>,
+}
+
+impl<'a> Evaluator<'a> {
+    /// Evaluator of `spec`'s design variables of `base`.
+    pub fn new(base: &'a FlatFootProblem, spec: &'a OptimiseSpec, objective: Objective) -> Self {
+        let names: Vec<String> = spec.variables.iter().map(|v| v.parameter.clone()).collect();
+        Evaluator {
+            exact: names.len() <= 5 && names.iter().all(|n| DIFFERENTIABLE.contains(&n.as_str())),
+            names,
+            lower: spec.variables.iter().map(|v| v.lower).collect(),
+            upper: spec.variables.iter().map(|v| v.upper).collect(),
+            base,
+            spec,
+            objective,
+            evaluations: AtomicUsize::new(0),
+            best: Mutex::new(None),
+        }
+    }
+
+    /// Whether the gradients are exact (all variables are actuation parameters).
+    pub fn exact(&self) -> bool {
+        self.exact
+    }
+
+    /// Bound interval widths.
+    pub fn width(&self) -> Vec<f64> {
+        self.lower
+            .iter()
+            .zip(&self.upper)
+            .map(|(l, u)| u - l)
+            .collect()
+    }
+
+    /// Unscaled → scaled `[0, 1]ⁿ`.
+    pub fn scale(&self, x: &[f64]) -> Vec<f64> {
+        x.iter()
+            .zip(self.lower.iter().zip(&self.upper))
+            .map(|(v, (l, u))| (v - l) / (u - l))
+            .collect()
+    }
+
+    /// Scaled → unscaled, clamped to the box.
+    pub fn unscale(&self, y: &[f64]) -> Vec<f64> {
+        y.iter()
+            .zip(self.lower.iter().zip(&self.upper))
+            .map(|(v, (l, u))| l + v.clamp(0.0, 1.0) * (u - l))
+            .collect()
+    }
+
+    /// Limit-cycle solves so far.
+    pub fn evaluations(&self) -> usize {
+        self.evaluations.load(Ordering::Relaxed)
+    }
+
+    /// Best feasible design evaluated anywhere.
+    pub fn best(&self) -> Option<Design> {
+        self.best.lock().map(|b| b.clone()).unwrap_or(None)
+    }
+
+    /// The problem's own design, solved from its guess; `Err` with Newton's status otherwise.
+    pub fn base_design(&self) -> Result<Design, String> {
+        let p = self.base;
+        let r = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        if !r.converged {
+            return Err(r.status);
+        }
+        let x: Vec<f64> = self
+            .names
+            .iter()
+            .map(|n| crate::studies::sweep::get_parameter(p, n).unwrap_or(f64::NAN))
+            .collect();
+        self.from_report(&x, &r)
+            .ok_or_else(|| "the problem's own gait violates the heel-off requirement".into())
+    }
+
+    /// The design at `x` (unscaled), or `None` when it has no limit cycle reachable from `from`
+    /// or violates the heel-off requirement.
+    pub fn solve(&self, x: &[f64], from: &Warm) -> Option<Design> {
+        let (r, _) = self.newton(x, from.predict(x));
+        if r.converged {
+            return self.from_report(x, &r);
+        }
+        if dist(&self.scale(&from.x), &self.scale(x)) <= FAR {
+            return None;
+        }
+        // One continuation sub-step: the midpoint, then the target by secant extrapolation.
+        let mid: Vec<f64> = from.x.iter().zip(x).map(|(a, b)| 0.5 * (a + b)).collect();
+        let (rm, um) = self.newton(&mid, from.predict(&mid));
+        if !rm.converged {
+            return None;
+        }
+        let guess: [f64; 3] = std::array::from_fn(|k| 2.0 * um[k] - from.u[k]);
+        let (r, _) = self.newton(x, guess);
+        if r.converged {
+            self.from_report(x, &r)
+        } else {
+            None
+        }
+    }
+
+    /// Warm Newton solve at `x` from `guess`: few iterations and halvings, since a failure
+    /// here only means that the optimiser backtracks.
+    fn newton(&self, x: &[f64], guess: [f64; 3]) -> (LimitCycleReport, [f64; 3]) {
+        let p = problem_at(self.base, &self.names, x);
+        let settings = newton::Settings {
+            max_iterations: WARM_ITERATIONS,
+            max_halvings: WARM_HALVINGS,
+            ..limit_cycle::newton_settings(&p.solver)
+        };
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let mut r = limit_cycle::flat_foot_with(&p, guess, &settings);
+        accept_noisy(&mut r);
+        let u = [
+            r.fixed_point["theta1"],
+            r.fixed_point["theta2"],
+            r.fixed_point["dtheta1"],
+        ];
+        (r, u)
+    }
+
+    /// The design of a converged period-one grid point.
+    pub fn from_point(&self, pt: &PointResult) -> Option<Design> {
+        if !(pt.converged && pt.period == 1) {
+            return None;
+        }
+        let x: Vec<f64> = self
+            .names
+            .iter()
+            .map(|n| {
+                pt.parameters
+                    .iter()
+                    .find(|(k, _)| k == n)
+                    .map_or(f64::NAN, |(_, v)| *v)
+            })
+            .collect();
+        self.finish(Design {
+            values: x,
+            objective: f64::NAN,
+            merit: f64::NAN,
+            fixed_point: pt.fixed_point,
+            metrics: pt.metrics?,
+            spectral_radius: pt.spectral_radius,
+            floquet_multipliers: pt.floquet_multipliers.clone(),
+            postures: pt.postures.clone(),
+            heel_off: pt.heel_off,
+            feasible: false,
+        })
+    }
+
+    fn from_report(&self, x: &[f64], r: &LimitCycleReport) -> Option<Design> {
+        let Some(Metrics::FlatFoot(m)) = r.metrics else {
+            return None;
+        };
+        self.finish(Design {
+            values: x.to_vec(),
+            objective: f64::NAN,
+            merit: f64::NAN,
+            fixed_point: [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ],
+            metrics: m,
+            spectral_radius: r.spectral_radius,
+            floquet_multipliers: r.floquet_multipliers.clone(),
+            postures: r.postures.clone(),
+            heel_off: r.heel_off,
+            feasible: false,
+        })
+    }
+
+    /// Fills objective, merit and feasibility; rejects heel-off violations; records the best.
+    fn finish(&self, mut d: Design) -> Option<Design> {
+        match self.spec.heel_off {
+            HeelOff::Required if !d.heel_off => return None,
+            HeelOff::Forbidden if d.heel_off => return None,
+            _ => {}
+        }
+        d.objective = self.objective_of(&d.metrics, d.spectral_radius);
+        let (vr, vf) = self.violations(&d.metrics, d.spectral_radius);
+        d.merit = d.objective + 100.0 * d.objective.abs().max(1e-3) * (vr * vr + vf * vf);
+        d.feasible = vr <= 0.0 && vf <= 0.0;
+        if d.feasible {
+            if let Ok(mut best) = self.best.lock() {
+                if best.as_ref().is_none_or(|b| d.objective < b.objective) {
+                    *best = Some(d.clone());
+                }
+            }
+        }
+        Some(d)
+    }
+
+    fn objective_of(&self, m: &GaitMetrics, rho: f64) -> f64 {
+        match self.objective {
+            Objective::Cot => m.cot,
+            Objective::Speed => -m.froude,
+            Objective::Stability => rho,
+        }
+    }
+
+    /// Relative violations of the radius and Froude constraints (0 when met).
+    pub fn violations(&self, m: &GaitMetrics, rho: f64) -> (f64, f64) {
+        let r = if self.objective == Objective::Stability {
+            0.0
+        } else {
+            ((rho - self.spec.max_spectral_radius) / self.spec.max_spectral_radius).max(0.0)
+        };
+        let v = if self.spec.min_froude > 0.0 {
+            ((self.spec.min_froude - m.froude) / self.spec.min_froude).max(0.0)
+        } else {
+            0.0
+        };
+        (r, v)
+    }
+
+    /// Gradients at a solved design: exact when every variable is a differentiable actuation
+    /// parameter (central differences for the spectral radius only if its dominant multiplier
+    /// is defective), central differences of converged cycles otherwise.
+    pub fn gradients(&self, d: &Design) -> Option<Gradients> {
+        if !self.exact {
+            return self.central_differences(d, None);
+        }
+        let p = problem_at(self.base, &self.names, &d.values);
+        let act = p.actuation.actuation();
+        let fall = p.fall_angle_deg.to_radians();
+        let settings = limit_cycle::sim_settings(&p.solver);
+        let s = sensitivities(
+            &p.geometry,
+            &act,
+            fall,
+            &d.fixed_point,
+            &self.names,
+            &settings,
+        )
+        .ok()?;
+        let froude = s.froude.1.clone();
+        let du_dx = Some(s.du_dp.clone());
+        let radius = match radius_gradient(&p.geometry, &act, fall, &d.fixed_point, &s, &settings) {
+            Ok((_, g)) => g,
+            Err(_) => self.central_differences(d, du_dx.clone())?.radius,
+        };
+        let objective = match self.objective {
+            Objective::Cot => s.cot.1,
+            Objective::Speed => froude.iter().map(|v| -v).collect(),
+            Objective::Stability => radius.clone(),
+        };
+        Some(Gradients {
+            objective,
+            radius,
+            froude,
+            du_dx,
+        })
+    }
+
+    /// Central differences (step [`FD_STEP`] of the scaled variables, one-sided at a bound) of
+    /// the objective, spectral radius and Froude number of converged cycles near `d`.
+    fn central_differences(&self, d: &Design, du_dx: Option<Vec<[f64; 3]>>) -> Option<Gradients> {
+        let n = d.values.len();
+        let warm = Warm {
+            du_dx: du_dx.clone(),
+            ..Warm::at(d)
+        };
+        let (mut go, mut gr, mut gf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let width = self.width();
+        for k in 0..n {
+            let mut yp = self.scale(&d.values);
+            let mut ym = yp.clone();
+            yp[k] = (yp[k] + FD_STEP).min(1.0);
+            ym[k] = (ym[k] - FD_STEP).max(0.0);
+            let dp = self.solve(&self.unscale(&yp), &warm)?;
+            let dm = self.solve(&self.unscale(&ym), &warm)?;
+            let dx = (yp[k] - ym[k]) * width[k];
+            go[k] = (dp.objective - dm.objective) / dx;
+            gr[k] = (dp.spectral_radius - dm.spectral_radius) / dx;
+            gf[k] = (dp.metrics.froude - dm.metrics.froude) / dx;
+        }
+        Some(Gradients {
+            objective: go,
+            radius: gr,
+            froude: gf,
+            du_dx,
+        })
+    }
+}
+
+fn accept_noisy(r: &mut LimitCycleReport) {
+    if !r.converged
+        && r.residual < NOISY_RESIDUAL
+        && r.status.starts_with("max_iterations")
+        && r.metrics.is_some()
+    {
+        r.converged = true;
+        r.status = format!("converged to residual {:.1e} (iteration limit)", r.residual);
+    }
+}
+
+/// Euclidean distance.
+pub(super) fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}

@@ -1,0 +1,463 @@
+//! Co-optimisation of the walker's springs: the most efficient (or fastest, or most stable)
+//! stable limit cycle within bounds on the design variables.
+//!
+//! * **Evaluation** ([`evaluate`]): a design's limit cycle by Newton–Poincaré, warm-started by
+//!   the first-order predictor `u* + du*/dp Δp` from the current iterate and, failing that,
+//!   reached by continuation; then metrics, Floquet multipliers, posture sequence, heel-off.
+//! * **Gradients**: exact for the cost of transport, the Froude number *and the spectral radius*
+//!   with respect to actuation parameters (dual and hyper-dual step maps with the implicit
+//!   function theorem, see [`super::sensitivity`]); other parameters (geometry) by central
+//!   differences of converged cycles.
+//! * **Optimiser** ([`design_nlp`]): the design problem `min objective s.t. ρ ≤ ρ_max,
+//!   Froude ≥ v_min` on the box scaled to `[0, 1]ⁿ` is an [`Nlp`](stride_solvers::nlp::Nlp)
+//!   solved by the SQP of `stride_solvers::sqp` (Clarabel QPs, damped BFGS, ℓ1-merit line
+//!   search). A design whose cycle does not exist or violates the heel-off requirement evaluates
+//!   to NaN, which the line search rejects.
+//! * **Multi-start**: a coarse grid (`grid_points` per variable) is solved by continuation, one
+//!   branch per combination of the other variables, in parallel; the problem's own design and
+//!   the best feasible grid points start independent SQP runs, also in parallel. Where SQP stalls
+//!   (posture-sequence changes make the landscape piecewise smooth) a Nelder–Mead fallback on a
+//!   penalised merit continues from its last iterate ([`simplex`]).
+
+mod design_nlp;
+mod evaluate;
+mod simplex;
+
+use super::sweep::{run_branch, set_parameter, Grid, PointResult, PARAMETERS};
+use crate::gait::GaitMetrics;
+use crate::problem::FlatFootProblem;
+use evaluate::Evaluator;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Mutex;
+
+/// What to optimise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Minimise the active cost of transport (thesis convention).
+    Cot,
+    /// Maximise the Froude number (thesis convention).
+    Speed,
+    /// Minimise the spectral radius of the step map.
+    Stability,
+}
+
+/// Single-support heel-off requirement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HeelOff {
+    /// No requirement.
+    #[default]
+    Any,
+    /// The gait must have single-support heel-off.
+    Required,
+    /// The gait must not have it.
+    Forbidden,
+}
+
+/// A design variable and its bounds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variable {
+    /// Dotted parameter name (see [`PARAMETERS`]).
+    pub parameter: String,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// The `[optimise]` table of a problem file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimiseSpec {
+    /// Objective (the command line's `--objective` overrides it).
+    #[serde(default = "default_objective")]
+    pub objective: Objective,
+    /// Design variables (default: K_ft ∈ [0.1, 0.4], r ∈ [1, 20], K_h ∈ [5, 30]).
+    #[serde(default = "default_variables")]
+    pub variables: Vec<Variable>,
+    /// Largest admissible spectral radius (stability margin).
+    #[serde(default = "default_radius")]
+    pub max_spectral_radius: f64,
+    /// Smallest admissible Froude number (thesis convention), 0 for none.
+    #[serde(default)]
+    pub min_froude: f64,
+    /// Heel-off requirement.
+    #[serde(default)]
+    pub heel_off: HeelOff,
+    /// Grid points per variable for the multi-start.
+    #[serde(default = "default_grid")]
+    pub grid_points: usize,
+    /// Number of starts (best grid points).
+    #[serde(default = "default_starts")]
+    pub starts: usize,
+    /// Iterations per start.
+    #[serde(default = "default_iterations")]
+    pub max_iterations: usize,
+}
+
+fn default_objective() -> Objective {
+    Objective::Cot
+}
+fn default_radius() -> f64 {
+    0.9
+}
+fn default_grid() -> usize {
+    3
+}
+fn default_starts() -> usize {
+    3
+}
+fn default_iterations() -> usize {
+    25
+}
+fn default_variables() -> Vec<Variable> {
+    vec![
+        Variable {
+            parameter: "actuation.k_ft".into(),
+            lower: 0.1,
+            upper: 0.4,
+        },
+        Variable {
+            parameter: "actuation.ratio".into(),
+            lower: 1.0,
+            upper: 20.0,
+        },
+        Variable {
+            parameter: "actuation.k_h".into(),
+            lower: 5.0,
+            upper: 30.0,
+        },
+    ]
+}
+
+impl Default for OptimiseSpec {
+    fn default() -> Self {
+        Self {
+            objective: default_objective(),
+            variables: default_variables(),
+            max_spectral_radius: default_radius(),
+            min_froude: 0.0,
+            heel_off: HeelOff::Any,
+            grid_points: default_grid(),
+            starts: default_starts(),
+            max_iterations: default_iterations(),
+        }
+    }
+}
+
+impl OptimiseSpec {
+    /// Checks names and bounds; errors name the field.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if self.variables.is_empty() {
+            return Err((
+                "optimise.variables".into(),
+                "must list at least one variable".into(),
+            ));
+        }
+        for (i, v) in self.variables.iter().enumerate() {
+            let f = format!("optimise.variables[{i}]");
+            if !PARAMETERS.contains(&v.parameter.as_str()) {
+                return Err((
+                    format!("{f}.parameter"),
+                    format!(
+                        "unknown parameter `{}` (known: {})",
+                        v.parameter,
+                        PARAMETERS.join(", ")
+                    ),
+                ));
+            }
+            if !(v.lower.is_finite() && v.upper.is_finite()) || v.lower <= 0.0 || v.upper <= v.lower
+            {
+                return Err((
+                    format!("{f}.lower"),
+                    format!(
+                        "infeasible bounds [{}, {}] (need 0 < lower < upper, finite)",
+                        v.lower, v.upper
+                    ),
+                ));
+            }
+        }
+        if !(self.max_spectral_radius > 0.0 && self.max_spectral_radius <= 1.0) {
+            return Err((
+                "optimise.max_spectral_radius".into(),
+                format!("must lie in (0, 1], got {}", self.max_spectral_radius),
+            ));
+        }
+        if !(self.min_froude >= 0.0 && self.min_froude.is_finite()) {
+            return Err((
+                "optimise.min_froude".into(),
+                format!("must be ≥ 0, got {}", self.min_froude),
+            ));
+        }
+        if self.grid_points < 2 || self.starts == 0 || self.max_iterations == 0 {
+            return Err((
+                "optimise.grid_points".into(),
+                "need grid_points ≥ 2, starts ≥ 1, max_iterations ≥ 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A solved design.
+#[derive(Clone, Debug, Serialize)]
+pub struct Design {
+    /// Variable values.
+    pub values: Vec<f64>,
+    /// Objective value (lower is better; `speed` reports −Froude).
+    pub objective: f64,
+    /// Objective plus the penalty of the Nelder–Mead fallback (equal to it when feasible).
+    pub merit: f64,
+    /// Fixed point `(θ1, θ2, θ̇1)`.
+    pub fixed_point: [f64; 3],
+    /// Metrics.
+    pub metrics: GaitMetrics,
+    /// Spectral radius.
+    pub spectral_radius: f64,
+    /// Floquet multipliers `[re, im]`.
+    pub floquet_multipliers: Vec<[f64; 2]>,
+    /// Posture sequence.
+    pub postures: Vec<String>,
+    /// Single-support heel-off.
+    pub heel_off: bool,
+    /// All constraints met.
+    pub feasible: bool,
+}
+
+/// One optimiser iteration.
+#[derive(Clone, Debug, Serialize)]
+pub struct IterationRecord {
+    /// Start number (from 0).
+    pub start: usize,
+    /// Iteration within the start (SQP iterations first, then any Nelder–Mead ones).
+    pub iteration: usize,
+    /// `sqp` or `nelder_mead`.
+    pub method: String,
+    /// Objective.
+    pub objective: f64,
+    /// Largest relative constraint violation (0 when feasible).
+    pub constraint_violation: f64,
+    /// SQP stationarity `‖∇f − Jᵀλ − z‖∞` of the scaled problem (SQP iterations only).
+    pub stationarity: Option<f64>,
+    /// Design.
+    pub values: Vec<f64>,
+}
+
+/// Result of one start.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartResult {
+    /// Where it started.
+    pub start: Vec<f64>,
+    /// Where it ended.
+    pub end: Design,
+    /// Iterations (SQP plus Nelder–Mead).
+    pub iterations: usize,
+    /// `sqp`, or `sqp + nelder_mead` when the fallback improved on the SQP end.
+    pub method: String,
+    /// Why it stopped.
+    pub status: String,
+}
+
+/// Outcome of an optimisation.
+#[derive(Clone, Debug, Serialize)]
+pub struct Optimum {
+    /// `optimal`, or why not.
+    pub status: String,
+    /// Objective.
+    pub objective: Objective,
+    /// Variable names.
+    pub names: Vec<String>,
+    /// Best design (the best feasible design evaluated anywhere).
+    pub best: Design,
+    /// Every start.
+    pub starts: Vec<StartResult>,
+    /// Iteration history of all starts.
+    pub history: Vec<IterationRecord>,
+    /// Feasible designs of the coarse start grid.
+    pub grid: Vec<Design>,
+    /// Points of the coarse start grid.
+    pub grid_points: usize,
+    /// Limit-cycle solves.
+    pub evaluations: usize,
+    /// Gradients exact (dual numbers) rather than central differences.
+    pub exact_gradients: bool,
+    /// Whether all starts reached the best design (within 1 % of every bound interval and
+    /// 1e-4 relative in the objective).
+    pub starts_agree: bool,
+}
+
+/// Why an optimisation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum OptimiseError {
+    /// The problem has no limit cycle at its own parameters.
+    #[error("no limit cycle at the problem's own parameters: {0}")]
+    NoBase(String),
+    /// No design of the start grid has a feasible stable cycle.
+    #[error("no stable gait satisfying the constraints on the {0}-point start grid")]
+    NoFeasibleStart(usize),
+}
+
+/// Iterations of the Nelder–Mead fallback.
+const FALLBACK_ITERATIONS: usize = 30;
+
+/// The coarse start grid, solved by continuation: the last variable is the continuation axis,
+/// every combination of the others a branch; branches run in parallel.
+fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Design>, usize) {
+    let k = ev.spec.grid_points;
+    let grid = Grid {
+        names: ev.names.clone(),
+        values: ev
+            .spec
+            .variables
+            .iter()
+            .map(|v| {
+                (0..k)
+                    .map(|j| v.lower + (v.upper - v.lower) * j as f64 / (k - 1) as f64)
+                    .collect()
+            })
+            .collect(),
+        min_step_fraction: 0.125,
+        compare: None,
+    };
+    let total = grid.len();
+    let points = Mutex::new(Vec::new());
+    let emit = |r: PointResult| {
+        if let Ok(mut v) = points.lock() {
+            v.push(r);
+            progress(&format!("start grid: {}/{total} points", v.len()));
+        }
+    };
+    grid.branches()
+        .par_iter()
+        .enumerate()
+        .for_each(|(b, fixed)| run_branch(ev.base, &grid, b, fixed, &|_| None, &emit));
+    let designs = points
+        .into_inner()
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|pt| ev.from_point(pt))
+        .filter(|d| d.feasible)
+        .collect();
+    (designs, total)
+}
+
+/// One start: SQP, then the Nelder–Mead fallback if SQP stopped short of a KKT point.
+fn run_start(
+    ev: &Evaluator<'_>,
+    start_no: usize,
+    start: &Design,
+    progress: &(dyn Fn(&str) + Sync),
+) -> (StartResult, Vec<IterationRecord>) {
+    let run = design_nlp::sqp_from(ev, start, start_no, progress);
+    let mut history = run.history;
+    let mut end = run.end;
+    let mut iterations = run.iterations;
+    let mut status = run.status;
+    let mut method = "sqp".to_string();
+    if !run.converged {
+        let (d, its, h) =
+            simplex::nelder_mead(ev, &end, FALLBACK_ITERATIONS, start_no, history.len());
+        iterations += its;
+        history.extend(h);
+        if d.merit < end.merit {
+            end = d;
+            method = "sqp + nelder_mead".into();
+            status = format!("{status}; Nelder–Mead fallback improved it");
+        } else {
+            status = format!("{status}; Nelder–Mead fallback found nothing better");
+        }
+    }
+    progress(&format!(
+        "start {}: done, objective {:.6} ({status})",
+        start_no + 1,
+        end.objective
+    ));
+    (
+        StartResult {
+            start: start.values.clone(),
+            end,
+            iterations,
+            method,
+            status,
+        },
+        history,
+    )
+}
+
+/// Runs the optimisation of problem `p` (its own parameters seed the first limit cycle);
+/// `progress` receives one-line messages as the grid and the starts advance.
+pub fn optimise(
+    p: &FlatFootProblem,
+    spec: &OptimiseSpec,
+    objective: Objective,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Optimum, OptimiseError> {
+    let ev = Evaluator::new(p, spec, objective);
+    let base = ev.base_design().map_err(OptimiseError::NoBase)?;
+    let (grid, grid_points) = coarse_grid(&ev, progress);
+    let mut candidates = grid.clone();
+    candidates.sort_by(|a, b| a.merit.total_cmp(&b.merit));
+    // The problem's own design (inside the box and feasible) is always the first start: its
+    // limit cycle is known exactly, and the optimum from there is the user's local answer.
+    let inside = ev
+        .scale(&base.values)
+        .iter()
+        .all(|v| (0.0..=1.0).contains(v));
+    if inside && base.feasible {
+        candidates.retain(|c| c.values != base.values);
+        candidates.insert(0, base);
+    }
+    if candidates.is_empty() {
+        return Err(OptimiseError::NoFeasibleStart(grid_points));
+    }
+    let chosen = &candidates[..spec.starts.min(candidates.len())];
+    let results: Vec<(StartResult, Vec<IterationRecord>)> = chosen
+        .par_iter()
+        .enumerate()
+        .map(|(s, c)| run_start(&ev, s, c, progress))
+        .collect();
+    let (starts, histories): (Vec<_>, Vec<_>) = results.into_iter().unzip();
+    let history = histories.into_iter().flatten().collect();
+    let best = ev.best().unwrap_or_else(|| {
+        starts
+            .iter()
+            .map(|s| s.end.clone())
+            .min_by(|a, b| a.merit.total_cmp(&b.merit))
+            .expect("at least one start")
+    });
+    let yb = ev.scale(&best.values);
+    let starts_agree = starts.iter().all(|s| {
+        let ys = ev.scale(&s.end.values);
+        ys.iter().zip(&yb).all(|(a, b)| (a - b).abs() < 0.01)
+            && (s.end.objective - best.objective).abs() <= 1e-4 * best.objective.abs()
+    });
+    let status = if best.feasible {
+        "optimal".to_string()
+    } else {
+        "infeasible: constraints violated at the best design".to_string()
+    };
+    Ok(Optimum {
+        status,
+        objective,
+        names: ev.names.clone(),
+        best,
+        starts,
+        history,
+        grid,
+        grid_points,
+        evaluations: ev.evaluations(),
+        exact_gradients: ev.exact(),
+        starts_agree,
+    })
+}
+
+/// Checks that every named variable exists and sets it (used by tests and commands).
+pub fn apply(p: &mut FlatFootProblem, names: &[String], x: &[f64]) -> Result<(), String> {
+    for (n, v) in names.iter().zip(x) {
+        set_parameter(p, n, *v)?;
+    }
+    Ok(())
+}
