@@ -1,10 +1,12 @@
-//! Optimisation hot path: one gradient evaluation, i.e. the limit cycle of a design warm-started
-//! from a neighbouring one plus the exact sensitivities of cost of transport and Froude number
-//! with respect to (K_ft, r, K_h).
+//! Optimisation hot paths: the warm limit cycle of a design near a solved one, the exact
+//! sensitivities of cost of transport and Froude number (dual step map + IFT), the exact
+//! spectral-radius gradient (hyper-dual step map), one gradient evaluation (all three), and a
+//! whole one-parameter SQP optimisation with an active radius constraint.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stride::problem::Problem;
 use stride::studies::limit_cycle::{self, sim_settings};
+use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
 use stride::studies::sensitivity::{radius_gradient, sensitivities};
 
 fn benches(c: &mut Criterion) {
@@ -32,15 +34,14 @@ fn benches(c: &mut Criterion) {
                 r.fixed_point["theta2"],
                 r.fixed_point["dtheta1"],
             ];
-            sensitivities(
+            let (g, a, fall, st) = (
                 &q.geometry,
-                &q.actuation.actuation(),
+                q.actuation.actuation(),
                 q.fall_angle_deg.to_radians(),
-                &v,
-                &names,
-                &sim_settings(&q.solver),
-            )
-            .expect("sensitivities")
+                sim_settings(&q.solver),
+            );
+            let s = sensitivities(g, &a, fall, &v, &names, &st).expect("sensitivities");
+            radius_gradient(g, &a, fall, &v, &s, &st).expect("radius gradient")
         })
     });
     c.bench_function("optimise/sensitivities_only", |b| {
@@ -85,6 +86,30 @@ fn benches(c: &mut Criterion) {
             r.spectral_radius
         })
     });
+    let mut one = (*p).clone();
+    one.actuation.k_ft = 0.1;
+    let spec = OptimiseSpec {
+        variables: vec![Variable {
+            parameter: "actuation.k_h".into(),
+            lower: 14.0,
+            upper: 16.5,
+        }],
+        max_spectral_radius: 0.75,
+        grid_points: 3,
+        starts: 1,
+        ..OptimiseSpec::default()
+    };
+    let mut group = c.benchmark_group("optimise");
+    group.sample_size(10);
+    group.bench_function("sqp_one_parameter", |b| {
+        b.iter(|| {
+            optimise(&one, &spec, Objective::Cot, &|_| {})
+                .expect("optimum")
+                .best
+                .objective
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(optimise_benches, benches);

@@ -109,7 +109,7 @@ fn one_parameter_optimum_matches_a_fine_scan() {
         starts: 1,
         ..OptimiseSpec::default()
     };
-    let opt = optimise(&p, &spec, Objective::Cot).unwrap();
+    let opt = optimise(&p, &spec, Objective::Cot, &|_| {}).unwrap();
     // Fine scan by continuation in K_h.
     let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
     let mut best = (f64::INFINITY, 0.0);
@@ -176,5 +176,119 @@ fn bad_optimise_tables_are_named_and_exit_2() {
         ]);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(needle), "{name}: {err}");
+    }
+}
+
+/// K_h alone at K_ft = 0.1 with a radius margin that binds: the spectral radius grows towards
+/// the heel-tip boundary near K_h = 16.5 while the cost of transport still falls, so the
+/// optimum sits where ρ = ρ_max, which a fine scan locates independently.
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn active_radius_constraint_is_met_with_equality() {
+    let mut p = reference();
+    p.actuation.k_ft = 0.1;
+    let rho_max = 0.75;
+    let spec = OptimiseSpec {
+        variables: vec![Variable {
+            parameter: "actuation.k_h".into(),
+            lower: 14.0,
+            upper: 16.5,
+        }],
+        max_spectral_radius: rho_max,
+        grid_points: 3,
+        starts: 1,
+        ..OptimiseSpec::default()
+    };
+    let opt = optimise(&p, &spec, Objective::Cot, &|_| {}).unwrap();
+    assert!(opt.best.feasible, "{:?}", opt.status);
+    assert!(
+        (opt.best.spectral_radius - rho_max).abs() < 2e-3,
+        "ρ {} at K_h {}; {:?}",
+        opt.best.spectral_radius,
+        opt.best.values[0],
+        opt.starts.iter().map(|s| &s.status).collect::<Vec<_>>()
+    );
+    // Fine scan: the best feasible point may not beat the optimiser.
+    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let mut best = f64::INFINITY;
+    for i in 0..=50 {
+        let mut q = p.clone();
+        q.actuation.k_h = 15.0 + 1.5 * i as f64 / 50.0;
+        let r = limit_cycle::flat_foot(&q, guess);
+        if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
+            guess = [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ];
+            if r.spectral_radius <= rho_max {
+                best = best.min(m.cot);
+            }
+        }
+    }
+    assert!(best.is_finite());
+    assert!(
+        opt.best.objective <= best + 1e-7,
+        "optimiser {} vs scan {best}",
+        opt.best.objective
+    );
+}
+
+/// A box without any stable gait is a clear failure (exit 1), not a panic.
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn box_without_a_gait_is_reported() {
+    let base = std::fs::read_to_string("problems/reference_gait.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("stride-opt-none-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("none.toml");
+    let extra = "[optimise]\ngrid_points = 2\n\n[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = 5.0\nupper = 7.0\n";
+    std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
+    let (code, _, err) = stride(&[
+        "optimise",
+        path.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("no stable gait"), "{err}");
+}
+
+/// The JSON summary carries the fields the issue names.
+#[test]
+#[ignore = "about 7 s in release mode; run by .ci/run with --release -- --ignored"]
+fn default_optimisation_beats_the_grid_and_writes_its_fields() {
+    let dir = std::env::temp_dir().join(format!("stride-opt-json-{}", std::process::id()));
+    let (code, out, err) = stride(&[
+        "optimise",
+        "--objective",
+        "cot",
+        "--format",
+        "json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in [
+        "status",
+        "objective",
+        "design",
+        "metrics",
+        "spectral_radius",
+        "postures",
+        "heel_off",
+        "iterations",
+        "evaluations",
+        "wall_time_s",
+    ] {
+        assert!(v.get(key).is_some(), "missing `{key}`");
+    }
+    assert_eq!(v["status"], "optimal");
+    // The best point of the Table 3.3/3.4 grid (K_ft 0.1, r 1) has CoT 0.02838.
+    assert!(v["objective"].as_f64().unwrap() < 0.02838);
+    assert!(v["spectral_radius"].as_f64().unwrap() <= 0.9);
+    for f in ["objective.svg", "phase_portrait.svg", "stick_figure.svg"] {
+        assert!(dir.join(f).exists(), "{f}");
     }
 }

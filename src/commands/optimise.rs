@@ -305,26 +305,53 @@ fn report(
     if let (Some(r), Some(g)) = (rm, gm) {
         let _ = writeln!(s, "Gain in cost of transport: {:+.2} % against the reference gait, {:+.2} % against the best grid point.\n",
             100.0 * (om.cot / r.cot - 1.0), 100.0 * (om.cot / g.cot - 1.0));
+        let same = reference.postures == opt.best.postures;
+        let _ = writeln!(
+            s,
+            "What changed in the gait: the posture sequence is {}; heel-off {}; step length {:+.1} % and step period {:+.1} % against the reference gait (Froude number {:.3} → {:.3}), at {:+.1} % active work per step.\n",
+            if same { "the reference gait's" } else { "different from the reference gait's (see the table)" },
+            match (reference.heel_off, opt.best.heel_off) {
+                (false, false) => "in neither gait".to_string(),
+                (true, true) => "in both gaits".to_string(),
+                (a, b) => format!("{} → {}", a, b),
+            },
+            100.0 * (om.step_length / r.step_length - 1.0),
+            100.0 * (om.step_period / r.step_period - 1.0),
+            r.froude,
+            om.froude,
+            100.0 * (om.w_act / r.w_act - 1.0)
+        );
     }
+    let _ = writeln!(
+        s,
+        "Search: {}-point start grid by continuation ({} feasible), {} starts in parallel, {} limit-cycle solves, {} gradients.\n",
+        opt.grid_points,
+        opt.grid.len(),
+        opt.starts.len(),
+        opt.evaluations,
+        if opt.exact_gradients { "exact (dual and hyper-dual step maps)" } else { "by central differences" }
+    );
     let _ = writeln!(s, "## Starts\n");
     let _ = writeln!(
         s,
-        "| start (from the coarse grid) | end | objective | method | iterations | status |"
+        "| start | end | objective | spectral radius | postures at the end | method | iterations | status |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     for st in &opt.starts {
-        let fmt = |v: &[f64]| {
-            v.iter()
-                .map(|x| format!("{x:.4}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
         let _ = writeln!(
             s,
-            "| {} | {} | {:.6} | {} | {} | {} |",
+            "| {} | {} | {:.6} | {:.4} | {} | {} | {} | {} |",
             fmt(&st.start),
             fmt(&st.end.values),
             st.end.objective,
+            st.end.spectral_radius,
+            st.end.postures.join(" → "),
             st.method,
             st.iterations,
             st.status
@@ -336,7 +363,17 @@ fn report(
         if opt.starts_agree {
             "All starts reach the same optimum (within 1 % of each bound interval and 1e-4 relative in the objective).".to_string()
         } else {
-            "The starts do **not** all reach the same design: the landscape has several local optima or flat directions (see the table).".to_string()
+            let agree = opt
+                .starts
+                .iter()
+                .filter(|st| {
+                    (st.end.objective - opt.best.objective).abs() <= 1e-4 * opt.best.objective.abs()
+                })
+                .count();
+            format!(
+                "The starts do **not** all reach the same design: {agree} of {} end at the optimum, the others at different local optima (compare the posture sequences: the landscape is only piecewise smooth, each posture sequence its own smooth piece).",
+                opt.starts.len()
+            )
         }
     );
     s

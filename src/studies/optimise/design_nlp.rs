@@ -43,6 +43,7 @@ struct DesignNlp<'e, 'a> {
     iterates: RefCell<Vec<Design>>,
     progress: &'e (dyn Fn(&str) + Sync),
     start_no: usize,
+    first_iteration: usize,
 }
 
 impl DesignNlp<'_, '_> {
@@ -67,7 +68,7 @@ impl DesignNlp<'_, '_> {
                 u: d.fixed_point,
                 du_dx: g.du_dx.clone(),
             };
-            let it = self.iterates.borrow().len();
+            let it = self.first_iteration + self.iterates.borrow().len();
             (self.progress)(&format!(
                 "start {}: iteration {it}: objective {:.6}, spectral radius {:.4}",
                 self.start_no + 1,
@@ -177,11 +178,14 @@ pub(super) struct SqpRun {
     pub history: Vec<IterationRecord>,
 }
 
-/// Runs the SQP from the solved design `start` (start number `start_no`, for the history).
+/// Runs the SQP from the solved design `start` for at most `max_iterations` iterations (start
+/// number `start_no` and the number of its earlier iterations `first_iteration`, for the
+/// history).
 pub(super) fn sqp_from(
     ev: &Evaluator<'_>,
     start: &Design,
-    start_no: usize,
+    max_iterations: usize,
+    (start_no, first_iteration): (usize, usize),
     progress: &(dyn Fn(&str) + Sync),
 ) -> SqpRun {
     let y0: Vec<f64> = ev
@@ -217,6 +221,7 @@ pub(super) fn sqp_from(
         iterates: RefCell::new(Vec::new()),
         progress,
         start_no,
+        first_iteration,
     };
     if let Some(g) = g0 {
         nlp.gradients
@@ -229,7 +234,7 @@ pub(super) fn sqp_from(
         nlp.iterates.borrow_mut().push(start.clone());
     }
     let settings = sqp::Settings {
-        max_iterations: ev.spec.max_iterations,
+        max_iterations,
         tol_constraint: 1e-6,
         tol_stationarity: 1e-5,
         tol_complementarity: 1e-7,
@@ -247,7 +252,7 @@ pub(super) fn sqp_from(
             let (vr, vf) = ev.violations(&d.metrics, d.spectral_radius);
             IterationRecord {
                 start: start_no,
-                iteration: i,
+                iteration: first_iteration + i,
                 method: "sqp".into(),
                 objective: d.objective,
                 constraint_violation: vr.max(vf),

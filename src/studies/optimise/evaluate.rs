@@ -32,6 +32,11 @@ const FAR: f64 = 0.05;
 /// below 1e-10, although the fixed point is found to ~1e-9.
 const NOISY_RESIDUAL: f64 = 1e-8;
 
+/// Relative constraint violation still counted as feasible: the SQP meets constraints to an
+/// absolute 1e-6 (`tol_constraint`), i.e. to ≤ 1e-5 relative for any ρ_max ≥ 0.1 and
+/// Froude bounds ≥ 0.1.
+const FEASIBILITY: f64 = 1e-5;
+
 /// Central-difference step in the scaled variables for parameters without exact derivatives.
 const FD_STEP: f64 = 1e-4;
 
@@ -281,7 +286,7 @@ impl<'a> Evaluator<'a> {
         d.objective = self.objective_of(&d.metrics, d.spectral_radius);
         let (vr, vf) = self.violations(&d.metrics, d.spectral_radius);
         d.merit = d.objective + 100.0 * d.objective.abs().max(1e-3) * (vr * vr + vf * vf);
-        d.feasible = vr <= 0.0 && vf <= 0.0;
+        d.feasible = vr <= FEASIBILITY && vf <= FEASIBILITY;
         if d.feasible {
             if let Ok(mut best) = self.best.lock() {
                 if best.as_ref().is_none_or(|b| d.objective < b.objective) {

@@ -111,7 +111,7 @@ fn default_starts() -> usize {
     3
 }
 fn default_iterations() -> usize {
-    25
+    40
 }
 fn default_variables() -> Vec<Variable> {
     vec![
@@ -303,6 +303,12 @@ pub enum OptimiseError {
 /// Iterations of the Nelder–Mead fallback.
 const FALLBACK_ITERATIONS: usize = 30;
 
+/// SQP restarts per start.
+const RESTARTS: usize = 2;
+
+/// Iterations of one SQP run before it restarts from its last iterate with a fresh BFGS model.
+const RUN_ITERATIONS: usize = 20;
+
 /// The coarse start grid, solved by continuation: the last variable is the continuation axis,
 /// every combination of the others a branch; branches run in parallel.
 fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Design>, usize) {
@@ -344,20 +350,47 @@ fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Des
     (designs, total)
 }
 
-/// One start: SQP, then the Nelder–Mead fallback if SQP stopped short of a KKT point.
+/// One start: SQP; where it stops short of a KKT point (a kink of the landscape spoils the
+/// BFGS model or the line search) SQP restarts from its last iterate with a fresh model, up to
+/// [`RESTARTS`] times within the start's iteration budget (each run at most
+/// [`RUN_ITERATIONS`]), and then the Nelder–Mead fallback
+/// continues from the last iterate.
 fn run_start(
     ev: &Evaluator<'_>,
     start_no: usize,
     start: &Design,
     progress: &(dyn Fn(&str) + Sync),
 ) -> (StartResult, Vec<IterationRecord>) {
-    let run = design_nlp::sqp_from(ev, start, start_no, progress);
-    let mut history = run.history;
-    let mut end = run.end;
-    let mut iterations = run.iterations;
-    let mut status = run.status;
+    let budget = ev.spec.max_iterations;
+    let mut history = Vec::new();
+    let mut end = start.clone();
+    let mut iterations = 0;
+    let mut statuses = Vec::new();
+    let mut converged = false;
+    for _ in 0..=RESTARTS {
+        if iterations >= budget {
+            break;
+        }
+        let run = design_nlp::sqp_from(
+            ev,
+            &end,
+            (budget - iterations).min(RUN_ITERATIONS),
+            (start_no, history.len()),
+            progress,
+        );
+        history.extend(run.history);
+        iterations += run.iterations;
+        statuses.push(run.status);
+        let moved = run.end.values != end.values;
+        end = run.end;
+        converged = run.converged;
+        if converged || !moved {
+            break;
+        }
+    }
+    let mut status = statuses.join("; restarted: ");
     let mut method = "sqp".to_string();
-    if !run.converged {
+    if !converged {
         let (d, its, h) =
             simplex::nelder_mead(ev, &end, FALLBACK_ITERATIONS, start_no, history.len());
         iterations += its;
