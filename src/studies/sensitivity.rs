@@ -160,6 +160,9 @@ pub fn sensitivities(
     })
 }
 
+/// A complex 3-vector (eigenvectors of the step-map Jacobian).
+type CVector = V3<Complex<f64>>;
+
 /// Hyper-dual scalar of [`radius_gradient`]: 3 state directions × 3 total parameter directions.
 type Hd = HyperDualSVec64<3, 3>;
 
@@ -223,9 +226,7 @@ pub fn radius_gradient(
 /// The multiplier of largest modulus (the one with non-negative imaginary part of a complex
 /// pair) with its right eigenvector `v` and left eigenvector `w` (`wᵀH = λwᵀ`), or `None`
 /// when `wᵀv` vanishes (defective) or `H` is not finite.
-fn dominant_eigenpair(
-    h: &Matrix3<f64>,
-) -> Option<(Complex<f64>, V3<Complex<f64>>, V3<Complex<f64>>)> {
+fn dominant_eigenpair(h: &Matrix3<f64>) -> Option<(Complex<f64>, CVector, CVector)> {
     let eig = h.complex_eigenvalues();
     let lambda = eig
         .iter()
@@ -237,7 +238,7 @@ fn dominant_eigenpair(
     let a = h.map(|x| Complex::new(x, 0.0)) - Matrix3::from_diagonal_element(lambda);
     // A rank-2 matrix's null vector is the cross product of two independent rows (right) or
     // columns (left); take the best-conditioned pair.
-    let null = |vs: [V3<Complex<f64>>; 3]| {
+    let null = |vs: [CVector; 3]| {
         [(0, 1), (0, 2), (1, 2)]
             .iter()
             .map(|&(i, j)| vs[i].cross(&vs[j]))

@@ -176,7 +176,7 @@ impl<'a> Evaluator<'a> {
             .iter()
             .map(|n| crate::studies::sweep::get_parameter(p, n).unwrap_or(f64::NAN))
             .collect();
-        self.from_report(&x, &r)
+        self.design_of_report(&x, &r)
             .ok_or_else(|| "the problem's own gait violates the heel-off requirement".into())
     }
 
@@ -185,7 +185,7 @@ impl<'a> Evaluator<'a> {
     pub fn solve(&self, x: &[f64], from: &Warm) -> Option<Design> {
         let (r, _) = self.newton(x, from.predict(x));
         if r.converged {
-            return self.from_report(x, &r);
+            return self.design_of_report(x, &r);
         }
         if dist(&self.scale(&from.x), &self.scale(x)) <= FAR {
             return None;
@@ -199,7 +199,7 @@ impl<'a> Evaluator<'a> {
         let guess: [f64; 3] = std::array::from_fn(|k| 2.0 * um[k] - from.u[k]);
         let (r, _) = self.newton(x, guess);
         if r.converged {
-            self.from_report(x, &r)
+            self.design_of_report(x, &r)
         } else {
             None
         }
@@ -226,7 +226,7 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The design of a converged period-one grid point.
-    pub fn from_point(&self, pt: &PointResult) -> Option<Design> {
+    pub fn design_of_point(&self, pt: &PointResult) -> Option<Design> {
         if !(pt.converged && pt.period == 1) {
             return None;
         }
@@ -254,7 +254,7 @@ impl<'a> Evaluator<'a> {
         })
     }
 
-    fn from_report(&self, x: &[f64], r: &LimitCycleReport) -> Option<Design> {
+    fn design_of_report(&self, x: &[f64], r: &LimitCycleReport) -> Option<Design> {
         let Some(Metrics::FlatFoot(m)) = r.metrics else {
             return None;
         };

@@ -344,7 +344,7 @@ fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Des
         .into_inner()
         .unwrap_or_default()
         .iter()
-        .filter_map(|pt| ev.from_point(pt))
+        .filter_map(|pt| ev.design_of_point(pt))
         .filter(|d| d.feasible)
         .collect();
     (designs, total)
