@@ -5,9 +5,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stride::problem::Problem;
-use stride::studies::limit_cycle::{self, sim_settings};
+use stride::studies::limit_cycle;
 use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
-use stride::studies::sensitivity::{radius_gradient, sensitivities};
+use stride::studies::sensitivity::Sensitivity;
 
 fn benches(c: &mut Criterion) {
     let Problem::FlatFoot(p) = Problem::load(None).expect("embedded problem") else {
@@ -34,50 +34,16 @@ fn benches(c: &mut Criterion) {
                 r.fixed_point["theta2"],
                 r.fixed_point["dtheta1"],
             ];
-            let (g, a, fall, st) = (
-                &q.geometry,
-                q.actuation.actuation(),
-                q.fall_angle_deg.to_radians(),
-                sim_settings(&q.solver),
-            );
-            let s = sensitivities(g, &a, fall, &v, &names, &st).expect("sensitivities");
-            radius_gradient(g, &a, fall, &v, &s, &st).expect("radius gradient")
+            let s = Sensitivity::at(&q, &v, &names).expect("sensitivities");
+            s.radius(&q, &v).expect("radius gradient")
         })
     });
     c.bench_function("optimise/sensitivities_only", |b| {
-        b.iter(|| {
-            sensitivities(
-                &p.geometry,
-                &p.actuation.actuation(),
-                p.fall_angle_deg.to_radians(),
-                &u,
-                &names,
-                &sim_settings(&p.solver),
-            )
-            .expect("sensitivities")
-        })
+        b.iter(|| Sensitivity::at(&p, &u, &names).expect("sensitivities"))
     });
-    let s = sensitivities(
-        &p.geometry,
-        &p.actuation.actuation(),
-        p.fall_angle_deg.to_radians(),
-        &u,
-        &names,
-        &sim_settings(&p.solver),
-    )
-    .expect("sensitivities");
+    let s = Sensitivity::at(&p, &u, &names).expect("sensitivities");
     c.bench_function("optimise/radius_gradient", |b| {
-        b.iter(|| {
-            radius_gradient(
-                &p.geometry,
-                &p.actuation.actuation(),
-                p.fall_angle_deg.to_radians(),
-                &u,
-                &s,
-                &sim_settings(&p.solver),
-            )
-            .expect("radius gradient")
-        })
+        b.iter(|| s.radius(&p, &u).expect("radius gradient"))
     });
     c.bench_function("optimise/warm_limit_cycle", |b| {
         b.iter(|| {

@@ -4,9 +4,9 @@
 mod common;
 use common::stride;
 use stride::problem::{FlatFootProblem, Problem};
-use stride::studies::limit_cycle::{self, sim_settings, Metrics};
+use stride::studies::limit_cycle::{self, Metrics};
 use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
-use stride::studies::sensitivity::{radius_gradient, sensitivities};
+use stride::studies::sensitivity::Sensitivity;
 use stride::studies::sweep::set_parameter;
 
 fn reference() -> FlatFootProblem {
@@ -29,6 +29,27 @@ fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (
     (m.cot, m.froude, r.spectral_radius)
 }
 
+/// Fine scan in K_h by continuation: `(K_h, cot, spectral radius)` of every converged point of
+/// `n + 1` equally spaced values from `from` to `to`.
+fn scan_k_h(p: &FlatFootProblem, from: f64, to: f64, n: usize) -> Vec<(f64, f64, f64)> {
+    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let mut out = Vec::new();
+    for i in 0..=n {
+        let mut q = p.clone();
+        q.actuation.k_h = from + (to - from) * i as f64 / n as f64;
+        let r = limit_cycle::flat_foot(&q, guess);
+        if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
+            guess = [
+                r.fixed_point["theta1"],
+                r.fixed_point["theta2"],
+                r.fixed_point["dtheta1"],
+            ];
+            out.push((q.actuation.k_h, m.cot, r.spectral_radius));
+        }
+    }
+    out
+}
+
 #[test]
 fn exact_gradients_match_central_differences() {
     let p = reference();
@@ -42,24 +63,8 @@ fn exact_gradients_match_central_differences() {
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let s = sensitivities(
-        &p.geometry,
-        &p.actuation.actuation(),
-        p.fall_angle_deg.to_radians(),
-        &u,
-        &names,
-        &sim_settings(&p.solver),
-    )
-    .unwrap();
-    let rho = radius_gradient(
-        &p.geometry,
-        &p.actuation.actuation(),
-        p.fall_angle_deg.to_radians(),
-        &u,
-        &s,
-        &sim_settings(&p.solver),
-    )
-    .unwrap();
+    let s = Sensitivity::at(&p, &u, &names).unwrap();
+    let rho = s.radius(&p, &u).unwrap();
     let base = [p.actuation.k_ft, p.actuation.ratio, p.actuation.k_h];
     for (k, name) in names.iter().enumerate() {
         // r = 1 sits on the branch switch of Eq. 3.1: differentiate r one-sidedly above it.
@@ -110,25 +115,10 @@ fn one_parameter_optimum_matches_a_fine_scan() {
         ..OptimiseSpec::default()
     };
     let opt = optimise(&p, &spec, Objective::Cot, &|_| {}).unwrap();
-    // Fine scan by continuation in K_h.
-    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-    let mut best = (f64::INFINITY, 0.0);
-    for i in 0..=48 {
-        let kh = 16.0 + (22.0 - 16.0) * i as f64 / 48.0;
-        let mut q = p.clone();
-        q.actuation.k_h = kh;
-        let r = limit_cycle::flat_foot(&q, guess);
-        if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
-            guess = [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ];
-            if m.cot < best.0 {
-                best = (m.cot, kh);
-            }
-        }
-    }
+    let best = scan_k_h(&p, 16.0, 22.0, 48)
+        .into_iter()
+        .map(|(kh, cot, _)| (cot, kh))
+        .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
     assert!(
         opt.best.objective <= best.0 + 1e-7,
         "optimiser {} vs scan {}",
@@ -143,11 +133,25 @@ fn one_parameter_optimum_matches_a_fine_scan() {
     );
 }
 
+/// Runs `stride optimise` on the reference problem with `extra` appended (file `name`);
+/// returns the exit code and stderr.
+fn optimise_with(name: &str, extra: &str) -> (i32, String) {
+    let base = std::fs::read_to_string("problems/reference_gait.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("stride-opt-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
+    let (code, _, err) = stride(&[
+        "optimise",
+        path.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    (code, err)
+}
+
 #[test]
 fn bad_optimise_tables_are_named_and_exit_2() {
-    let base = std::fs::read_to_string("problems/reference_gait.toml").unwrap();
-    let dir = std::env::temp_dir().join(format!("stride-opt-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let cases = [
         (
             "bounds.toml",
@@ -166,14 +170,7 @@ fn bad_optimise_tables_are_named_and_exit_2() {
         ),
     ];
     for (name, extra, needle) in cases {
-        let path = dir.join(name);
-        std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
-        let (code, _, err) = stride(&[
-            "optimise",
-            path.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
+        let (code, err) = optimise_with(name, extra);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(needle), "{name}: {err}");
     }
@@ -209,23 +206,11 @@ fn active_radius_constraint_is_met_with_equality() {
         opt.starts.iter().map(|s| &s.status).collect::<Vec<_>>()
     );
     // Fine scan: the best feasible point may not beat the optimiser.
-    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-    let mut best = f64::INFINITY;
-    for i in 0..=50 {
-        let mut q = p.clone();
-        q.actuation.k_h = 15.0 + 1.5 * i as f64 / 50.0;
-        let r = limit_cycle::flat_foot(&q, guess);
-        if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
-            guess = [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ];
-            if r.spectral_radius <= rho_max {
-                best = best.min(m.cot);
-            }
-        }
-    }
+    let best = scan_k_h(&p, 15.0, 16.5, 50)
+        .into_iter()
+        .filter(|&(_, _, rho)| rho <= rho_max)
+        .map(|(_, cot, _)| cot)
+        .fold(f64::INFINITY, f64::min);
     assert!(best.is_finite());
     assert!(
         opt.best.objective <= best + 1e-7,
@@ -238,18 +223,8 @@ fn active_radius_constraint_is_met_with_equality() {
 #[test]
 #[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
 fn box_without_a_gait_is_reported() {
-    let base = std::fs::read_to_string("problems/reference_gait.toml").unwrap();
-    let dir = std::env::temp_dir().join(format!("stride-opt-none-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("none.toml");
     let extra = "[optimise]\ngrid_points = 2\n\n[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = 5.0\nupper = 7.0\n";
-    std::fs::write(&path, format!("{base}\n{extra}")).unwrap();
-    let (code, _, err) = stride(&[
-        "optimise",
-        path.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let (code, err) = optimise_with("none.toml", extra);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("no stable gait"), "{err}");
 }

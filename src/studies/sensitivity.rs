@@ -18,6 +18,8 @@
 use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map;
 use crate::models::flat_foot::{Actuation, Geometry};
+use crate::problem::FlatFootProblem;
+use crate::studies::limit_cycle::sim_settings;
 use nalgebra::{Complex, Vector3 as V3};
 use nalgebra::{Const, Matrix3, Vector3, U1};
 use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
@@ -85,6 +87,41 @@ pub fn froude_of<S: Real>(g: &Geometry, period: S, advance: S) -> S {
     let step_length = advance * (2.0 / l);
     let step_period = period / (l / g.gravity).sqrt();
     step_length / step_period
+}
+
+impl Sensitivity {
+    /// [`sensitivities`] of a problem's walker at its fixed point `u`.
+    pub fn at(
+        p: &FlatFootProblem,
+        u: &[f64; 3],
+        names: &[String],
+    ) -> Result<Self, SensitivityError> {
+        sensitivities(
+            &p.geometry,
+            &p.actuation.actuation(),
+            p.fall_angle_deg.to_radians(),
+            u,
+            names,
+            &sim_settings(&p.solver),
+        )
+    }
+
+    /// [`radius_gradient`] of a problem's walker at the fixed point `u` these sensitivities
+    /// were taken at.
+    pub fn radius(
+        &self,
+        p: &FlatFootProblem,
+        u: &[f64; 3],
+    ) -> Result<(f64, Vec<f64>), SensitivityError> {
+        radius_gradient(
+            &p.geometry,
+            &p.actuation.actuation(),
+            p.fall_angle_deg.to_radians(),
+            u,
+            self,
+            &sim_settings(&p.solver),
+        )
+    }
 }
 
 /// `actuation` lifted to scalar `S`, with parameter `names[k]` replaced by `seed(k, value)`.

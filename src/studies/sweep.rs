@@ -115,6 +115,20 @@ pub fn set_parameter(p: &mut FlatFootProblem, name: &str, v: f64) -> Result<(), 
     Ok(())
 }
 
+/// `Err((field, message))` unless `name` is one of [`PARAMETERS`].
+pub fn check_parameter(field: &str, name: &str) -> Result<(), (String, String)> {
+    if PARAMETERS.contains(&name) {
+        return Ok(());
+    }
+    Err((
+        field.to_string(),
+        format!(
+            "unknown parameter `{name}` (known: {})",
+            PARAMETERS.join(", ")
+        ),
+    ))
+}
+
 /// A validated grid.
 #[derive(Clone, Debug)]
 pub struct Grid {
@@ -138,16 +152,7 @@ impl Grid {
         let mut values = Vec::new();
         for (i, a) in spec.axes.iter().enumerate() {
             let field = format!("sweep.axes[{i}]");
-            if !PARAMETERS.contains(&a.parameter.as_str()) {
-                return Err((
-                    format!("{field}.parameter"),
-                    format!(
-                        "unknown parameter `{}` (known: {})",
-                        a.parameter,
-                        PARAMETERS.join(", ")
-                    ),
-                ));
-            }
+            check_parameter(&format!("{field}.parameter"), &a.parameter)?;
             if names.contains(&a.parameter) {
                 return Err((
                     format!("{field}.parameter"),

@@ -11,7 +11,7 @@ use super::{Design, HeelOff, Objective, OptimiseSpec};
 use crate::gait::GaitMetrics;
 use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::{self, LimitCycleReport, Metrics};
-use crate::studies::sensitivity::{radius_gradient, sensitivities, DIFFERENTIABLE};
+use crate::studies::sensitivity::{Sensitivity, DIFFERENTIABLE};
 use crate::studies::sweep::{problem_at, PointResult};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -328,21 +328,10 @@ impl<'a> Evaluator<'a> {
             return self.central_differences(d, None);
         }
         let p = problem_at(self.base, &self.names, &d.values);
-        let act = p.actuation.actuation();
-        let fall = p.fall_angle_deg.to_radians();
-        let settings = limit_cycle::sim_settings(&p.solver);
-        let s = sensitivities(
-            &p.geometry,
-            &act,
-            fall,
-            &d.fixed_point,
-            &self.names,
-            &settings,
-        )
-        .ok()?;
+        let s = Sensitivity::at(&p, &d.fixed_point, &self.names).ok()?;
         let froude = s.froude.1.clone();
         let du_dx = Some(s.du_dp.clone());
-        let radius = match radius_gradient(&p.geometry, &act, fall, &d.fixed_point, &s, &settings) {
+        let radius = match s.radius(&p, &d.fixed_point) {
             Ok((_, g)) => g,
             Err(_) => self.central_differences(d, du_dx.clone())?.radius,
         };

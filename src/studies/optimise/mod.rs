@@ -23,7 +23,7 @@ mod design_nlp;
 mod evaluate;
 mod simplex;
 
-use super::sweep::{run_branch, set_parameter, Grid, PointResult, PARAMETERS};
+use super::sweep::{check_parameter, run_branch, set_parameter, Grid, PointResult};
 use crate::gait::GaitMetrics;
 use crate::problem::FlatFootProblem;
 use evaluate::Evaluator;
@@ -60,7 +60,7 @@ pub enum HeelOff {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Variable {
-    /// Dotted parameter name (see [`PARAMETERS`]).
+    /// Dotted parameter name (see [`super::sweep::PARAMETERS`]).
     pub parameter: String,
     /// Lower bound.
     pub lower: f64,
@@ -159,16 +159,7 @@ impl OptimiseSpec {
         }
         for (i, v) in self.variables.iter().enumerate() {
             let f = format!("optimise.variables[{i}]");
-            if !PARAMETERS.contains(&v.parameter.as_str()) {
-                return Err((
-                    format!("{f}.parameter"),
-                    format!(
-                        "unknown parameter `{}` (known: {})",
-                        v.parameter,
-                        PARAMETERS.join(", ")
-                    ),
-                ));
-            }
+            check_parameter(&format!("{f}.parameter"), &v.parameter)?;
             if !(v.lower.is_finite() && v.upper.is_finite()) || v.lower <= 0.0 || v.upper <= v.lower
             {
                 return Err((
