@@ -2,6 +2,7 @@
 
 mod common;
 use common::stride;
+use stride::problem::Problem;
 
 fn temp_problem(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("stride-cli-{}", std::process::id()));
@@ -158,4 +159,17 @@ fn bad_command_arguments_exit_2_with_a_reason() {
     let (code, _, err) = stride(&["calibrate", "problems/simplest_walker.toml"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("flat_foot"), "{err}");
+}
+
+#[test]
+fn every_shipped_problem_file_validates() {
+    let mut n = 0;
+    for entry in std::fs::read_dir("problems").unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            Problem::load(Some(&path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "only {n} problem files found");
 }

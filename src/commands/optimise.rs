@@ -324,9 +324,10 @@ fn report(
     }
     let _ = writeln!(
         s,
-        "Search: {}-point start grid by continuation ({} feasible), {} starts in parallel, {} limit-cycle solves, {} gradients.\n",
+        "Search: {}-point start grid by continuation ({} with a limit cycle, {} feasible), {} starts in parallel, {} limit-cycle solves, {} gradients.\n",
         opt.grid_points,
         opt.grid.len(),
+        opt.grid.iter().filter(|d| d.feasible).count(),
         opt.starts.len(),
         opt.evaluations,
         if opt.exact_gradients { "exact (dual and hyper-dual step maps)" } else { "by central differences" }

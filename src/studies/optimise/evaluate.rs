@@ -163,8 +163,9 @@ impl<'a> Evaluator<'a> {
         self.best.lock().map(|b| b.clone()).unwrap_or(None)
     }
 
-    /// The problem's own design, solved from its guess; `Err` with Newton's status otherwise.
-    pub fn base_design(&self) -> Result<Design, String> {
+    /// The problem's own design, solved from its guess (`None` when it violates the heel-off
+    /// requirement); `Err` with Newton's status when it has no limit cycle.
+    pub fn base_design(&self) -> Result<Option<Design>, String> {
         let p = self.base;
         let r = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
         self.evaluations.fetch_add(1, Ordering::Relaxed);
@@ -176,8 +177,7 @@ impl<'a> Evaluator<'a> {
             .iter()
             .map(|n| crate::studies::sweep::get_parameter(p, n).unwrap_or(f64::NAN))
             .collect();
-        self.design_of_report(&x, &r)
-            .ok_or_else(|| "the problem's own gait violates the heel-off requirement".into())
+        Ok(self.design_of_report(&x, &r))
     }
 
     /// The design at `x` (unscaled), or `None` when it has no limit cycle reachable from `from`

@@ -267,7 +267,7 @@ pub struct Optimum {
     pub starts: Vec<StartResult>,
     /// Iteration history of all starts.
     pub history: Vec<IterationRecord>,
-    /// Feasible designs of the coarse start grid.
+    /// Designs of the coarse start grid that have a limit cycle (feasible or not).
     pub grid: Vec<Design>,
     /// Points of the coarse start grid.
     pub grid_points: usize,
@@ -286,8 +286,9 @@ pub enum OptimiseError {
     /// The problem has no limit cycle at its own parameters.
     #[error("no limit cycle at the problem's own parameters: {0}")]
     NoBase(String),
-    /// No design of the start grid has a feasible stable cycle.
-    #[error("no stable gait satisfying the constraints on the {0}-point start grid")]
+    /// No design of the start grid has a limit cycle (and the problem's own design is outside
+    /// the box or violates the heel-off requirement).
+    #[error("no stable gait satisfying the constraints on the {0}-point start grid (no limit cycle with the required heel-off at any grid point)")]
     NoFeasibleStart(usize),
 }
 
@@ -336,9 +337,30 @@ fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Des
         .unwrap_or_default()
         .iter()
         .filter_map(|pt| ev.design_of_point(pt))
-        .filter(|d| d.feasible)
         .collect();
     (designs, total)
+}
+
+/// The statuses of successive SQP runs, repeated ones counted: `a; restarted: b ×2`.
+fn condensed(statuses: &[String]) -> String {
+    let mut parts: Vec<(String, usize)> = Vec::new();
+    for st in statuses {
+        match parts.last_mut() {
+            Some((last, n)) if last == st => *n += 1,
+            _ => parts.push((st.clone(), 1)),
+        }
+    }
+    parts
+        .iter()
+        .map(|(st, n)| {
+            if *n > 1 {
+                format!("{st} ×{n}")
+            } else {
+                st.clone()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; restarted: ")
 }
 
 /// One start: SQP; where it stops short of a KKT point (a kink of the landscape spoils the
@@ -379,7 +401,7 @@ fn run_start(
             break;
         }
     }
-    let mut status = statuses.join("; restarted: ");
+    let mut status = condensed(&statuses);
     let mut method = "sqp".to_string();
     if !converged {
         let (d, its, h) =
@@ -422,15 +444,17 @@ pub fn optimise(
     let ev = Evaluator::new(p, spec, objective);
     let base = ev.base_design().map_err(OptimiseError::NoBase)?;
     let (grid, grid_points) = coarse_grid(&ev, progress);
-    let mut candidates = grid.clone();
-    candidates.sort_by(|a, b| a.merit.total_cmp(&b.merit));
-    // The problem's own design (inside the box and feasible) is always the first start: its
-    // limit cycle is known exactly, and the optimum from there is the user's local answer.
-    let inside = ev
-        .scale(&base.values)
-        .iter()
-        .all(|v| (0.0..=1.0).contains(v));
-    if inside && base.feasible {
+    // Starts: the problem's own design when it lies in the box (its limit cycle is known
+    // exactly, and the optimum from there is the user's local answer), then the feasible grid
+    // points by objective, then the infeasible ones by penalised merit (SQP can restore
+    // feasibility from them when no grid point is feasible or the feasible ones are few).
+    let mut candidates: Vec<Design> = grid.iter().filter(|d| d.feasible).cloned().collect();
+    candidates.sort_by(|a, b| a.objective.total_cmp(&b.objective));
+    let mut infeasible: Vec<Design> = grid.iter().filter(|d| !d.feasible).cloned().collect();
+    infeasible.sort_by(|a, b| a.merit.total_cmp(&b.merit));
+    candidates.extend(infeasible);
+    if let Some(base) = base.filter(|b| ev.scale(&b.values).iter().all(|v| (0.0..=1.0).contains(v)))
+    {
         candidates.retain(|c| c.values != base.values);
         candidates.insert(0, base);
     }
