@@ -219,6 +219,14 @@ fn active_radius_constraint_is_met_with_equality() {
     );
 }
 
+/// A model the objectives do not apply to is bad input, named.
+#[test]
+fn optimising_the_simplest_walker_is_refused() {
+    let (code, _, err) = stride(&["optimise", "problems/simplest_walker.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("flat_foot"), "{err}");
+}
+
 /// A box without any stable gait is a clear failure (exit 1), not a panic.
 #[test]
 #[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]

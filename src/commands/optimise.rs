@@ -32,7 +32,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     let start = Instant::now();
     let Problem::FlatFoot(p) = Problem::load(o.problem)? else {
         return Err(CommandError::Input(
-            "optimise needs a flat_foot problem".into(),
+            "optimise needs a flat_foot problem (model = \"flat_foot\"): the objectives and design variables are those of the Chapter 3 walker".into(),
         ));
     };
     let spec = p.optimise.clone().unwrap_or_default();
