@@ -271,7 +271,23 @@ fn default_optimisation_beats_the_grid_and_writes_its_fields() {
     // The best point of the Table 3.3/3.4 grid (K_ft 0.1, r 1) has CoT 0.02838.
     assert!(v["objective"].as_f64().unwrap() < 0.02838);
     assert!(v["spectral_radius"].as_f64().unwrap() <= 0.9);
-    for f in ["objective.svg", "phase_portrait.svg", "stick_figure.svg"] {
+    // Coordinate-wise optimality: no feasible point of the slices through the optimum is better.
+    let best = v["objective"].as_f64().unwrap();
+    let slices = v["slices"].as_array().unwrap();
+    assert_eq!(slices.len(), 3);
+    for sl in slices {
+        for p in sl["points"].as_array().unwrap() {
+            if p["feasible"].as_bool().unwrap() {
+                assert!(p["objective"].as_f64().unwrap() >= best - 1e-12, "{sl}");
+            }
+        }
+    }
+    for f in [
+        "objective.svg",
+        "slices.svg",
+        "phase_portrait.svg",
+        "stick_figure.svg",
+    ] {
         assert!(dir.join(f).exists(), "{f}");
     }
 }

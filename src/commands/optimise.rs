@@ -83,12 +83,13 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
         "constraints": { "max_spectral_radius": spec.max_spectral_radius, "min_froude": spec.min_froude, "heel_off": spec.heel_off },
         "bounds": spec.variables,
         "history": opt.history,
+        "slices": opt.slices,
         "generated_by": command_line(),
         "wall_time_s": wall,
     });
     let text = serde_json::to_string_pretty(&json).expect("serializes") + "\n";
     write_file(&o.out.join("optimum.json"), &text)?;
-    figures_of(o.out, &opt, &best_problem)?;
+    figures_of(o.out, &opt, &spec, &best_problem)?;
     if let Some(path) = o.report {
         write_file(path, &report(&p, &spec, &opt, &best_problem, wall))?;
     }
@@ -146,13 +147,18 @@ fn summary(opt: &Optimum, objective: Objective, wall: f64, out: &Path) -> String
     );
     let _ = writeln!(
         s,
-        "outputs          {}/optimum.json, objective.svg, phase_portrait.svg, stick_figure.svg",
+        "outputs          {}/optimum.json, objective.svg, slices.svg, phase_portrait.svg, stick_figure.svg",
         out.display()
     );
     s
 }
 
-fn figures_of(out: &Path, opt: &Optimum, best: &FlatFootProblem) -> Result<(), CommandError> {
+fn figures_of(
+    out: &Path,
+    opt: &Optimum,
+    spec: &OptimiseSpec,
+    best: &FlatFootProblem,
+) -> Result<(), CommandError> {
     let err = |e: figures::FigureError| CommandError::Output {
         path: out.display().to_string(),
         message: e.to_string(),
@@ -176,6 +182,7 @@ fn figures_of(out: &Path, opt: &Optimum, best: &FlatFootProblem) -> Result<(), C
         &series,
     )
     .map_err(err)?;
+    slice_figure(&out.join("slices.svg"), opt, spec).map_err(err)?;
     let w = walker(best);
     let (samples, _) = sampled_walk(&w, &opt.best.fixed_point, 2, &sim_settings(&best.solver));
     if !samples.is_empty() {
@@ -195,6 +202,54 @@ fn figures_of(out: &Path, opt: &Optimum, best: &FlatFootProblem) -> Result<(), C
         .map_err(err)?;
     }
     Ok(())
+}
+
+/// Objective along each design variable through the optimum, x scaled to the bound interval.
+fn slice_figure(
+    path: &Path,
+    opt: &Optimum,
+    spec: &OptimiseSpec,
+) -> Result<(), figures::FigureError> {
+    let mut series = Vec::new();
+    let mut violating = Vec::new();
+    for (sl, v) in opt.slices.iter().zip(&spec.variables) {
+        let scaled = |x: f64| (x - v.lower) / (v.upper - v.lower);
+        let pts = sl
+            .points
+            .iter()
+            .map(|p| (scaled(p.value), p.objective))
+            .collect();
+        series.push(Series::new(
+            format!("{} ∈ [{}, {}]", sl.variable, v.lower, v.upper),
+            pts,
+            SeriesStyle::LineAndMarkers,
+        ));
+        violating.extend(
+            sl.points
+                .iter()
+                .filter(|p| !p.feasible)
+                .map(|p| (scaled(p.value), p.objective)),
+        );
+    }
+    series.push(Series::new(
+        "constraint violated",
+        violating,
+        SeriesStyle::OpenMarkers,
+    ));
+    let at: Vec<(f64, f64)> = spec
+        .variables
+        .iter()
+        .zip(&opt.best.values)
+        .map(|(v, x)| ((x - v.lower) / (v.upper - v.lower), opt.best.objective))
+        .collect();
+    series.push(Series::new("optimum", at, SeriesStyle::Crosses));
+    figures::line_plot(
+        path,
+        "Slices through the optimum (other variables held at the optimum)",
+        "position within the bounds (0 = lower, 1 = upper)",
+        "objective",
+        &series,
+    )
 }
 
 /// The best converged, stable point of the committed stiffness-ratio study, if present.
@@ -356,6 +411,35 @@ fn report(
             st.method,
             st.iterations,
             st.status
+        );
+    }
+    let _ = writeln!(s, "\n## Slices through the optimum\n");
+    let _ = writeln!(s, "Each variable moved across its bounds ({} steps) with the others at the optimum, the cycle followed by continuation until lost (`slices.svg`).\n", 24);
+    let _ = writeln!(
+        s,
+        "| variable | range with a limit cycle | best feasible slice point | its objective | optimum's objective | verdict |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for sl in &opt.slices {
+        let lo = sl.points.first().map_or(f64::NAN, |p| p.value);
+        let hi = sl.points.last().map_or(f64::NAN, |p| p.value);
+        let (bv, bo) = sl
+            .best_feasible()
+            .map_or((f64::NAN, f64::NAN), |p| (p.value, p.objective));
+        let verdict = if bo < opt.best.objective - 1e-9 * opt.best.objective.abs() {
+            "a slice point is better: not optimal along this variable"
+        } else {
+            "no slice point is better"
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {lo:.4} – {hi:.4}{}{} | {bv:.4} | {bo:.6} | {:.6} | {verdict} |",
+            sl.variable,
+            sl.lost_below
+                .map_or(String::new(), |v| format!(" (lost below {v:.4})")),
+            sl.lost_above
+                .map_or(String::new(), |v| format!(" (lost above {v:.4})")),
+            opt.best.objective
         );
     }
     let _ = writeln!(

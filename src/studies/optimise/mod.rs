@@ -22,6 +22,9 @@
 mod design_nlp;
 mod evaluate;
 mod simplex;
+mod slices;
+
+pub use slices::{Slice, SlicePoint};
 
 use super::sweep::{check_parameter, run_branch, set_parameter, Grid, PointResult};
 use crate::gait::GaitMetrics;
@@ -278,6 +281,8 @@ pub struct Optimum {
     /// Whether all starts reached the best design (within 1 % of every bound interval and
     /// 1e-4 relative in the objective).
     pub starts_agree: bool,
+    /// Slices of the landscape through the best design along each variable.
+    pub slices: Vec<Slice>,
 }
 
 /// Why an optimisation could not run.
@@ -294,6 +299,9 @@ pub enum OptimiseError {
 
 /// Iterations of the Nelder–Mead fallback.
 const FALLBACK_ITERATIONS: usize = 30;
+
+/// Steps across each bound interval of the slices through the optimum.
+const SLICE_STEPS: usize = 24;
 
 /// SQP restarts per start.
 const RESTARTS: usize = 2;
@@ -469,13 +477,17 @@ pub fn optimise(
         .collect();
     let (starts, histories): (Vec<_>, Vec<_>) = results.into_iter().unzip();
     let history = histories.into_iter().flatten().collect();
-    let best = ev.best().unwrap_or_else(|| {
+    let end_best = ev.best().unwrap_or_else(|| {
         starts
             .iter()
             .map(|s| s.end.clone())
             .min_by(|a, b| a.merit.total_cmp(&b.merit))
             .expect("at least one start")
     });
+    progress("slices through the optimum");
+    let slices = slices::slices(&ev, &end_best, SLICE_STEPS);
+    // A feasible slice point better than the starts' best would have been recorded as best.
+    let best = ev.best().unwrap_or(end_best);
     let yb = ev.scale(&best.values);
     let starts_agree = starts.iter().all(|s| {
         let ys = ev.scale(&s.end.values);
@@ -499,6 +511,7 @@ pub fn optimise(
         evaluations: ev.evaluations(),
         exact_gradients: ev.exact(),
         starts_agree,
+        slices,
     })
 }
 
