@@ -246,7 +246,13 @@ pub fn radius_gradient(
             }
         }
     }
-    let (lambda, v, w) = dominant_eigenpair(&s.h).ok_or(SensitivityError::Defective)?;
+    radius_derivatives(&s.h, &dh).ok_or(SensitivityError::Defective)
+}
+
+/// Spectral radius of `h` and its derivatives along the perturbations `dh` (first-order
+/// perturbation of the dominant eigenvalue), or `None` when that eigenvalue is defective.
+fn radius_derivatives(h: &Matrix3<f64>, dh: &[Matrix3<f64>]) -> Option<(f64, Vec<f64>)> {
+    let (lambda, v, w) = dominant_eigenpair(h)?;
     let rho = lambda.norm();
     let wv = w.dot(&v);
     let grad = dh
@@ -257,7 +263,7 @@ pub fn radius_gradient(
             (lambda.conj() * dl).re / rho
         })
         .collect();
-    Ok((rho, grad))
+    Some((rho, grad))
 }
 
 /// The multiplier of largest modulus (the one with non-negative imaginary part of a complex
@@ -285,4 +291,60 @@ fn dominant_eigenpair(h: &Matrix3<f64>) -> Option<(Complex<f64>, CVector, CVecto
     let v = null(std::array::from_fn(|i| a.row(i).transpose()))?;
     let w = null(std::array::from_fn(|i| a.column(i).into_owned()))?;
     (w.dot(&v).norm() > 1e-8).then_some((lambda, v, w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// d ρ / dt of `h + t·d` by central differences of the spectral radius.
+    fn fd(h: &Matrix3<f64>, d: &Matrix3<f64>) -> f64 {
+        let rho = |t: f64| {
+            (h + d * t)
+                .complex_eigenvalues()
+                .iter()
+                .map(|l| l.norm())
+                .fold(0.0, f64::max)
+        };
+        let e = 1e-6;
+        (rho(e) - rho(-e)) / (2.0 * e)
+    }
+
+    #[test]
+    fn radius_derivative_of_a_complex_pair_matches_central_differences() {
+        // Rotation–scaling block (multipliers 0.6 ± 0.5i) coupled to a small real mode.
+        let h = Matrix3::new(0.6, -0.5, 0.1, 0.5, 0.6, 0.0, 0.2, 0.1, 0.05);
+        let dirs = [
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            Matrix3::new(0.0, 0.3, -0.2, 0.1, 0.0, 0.4, 0.0, -0.5, 1.0),
+        ];
+        let (rho, g) = radius_derivatives(&h, &dirs).unwrap();
+        let exact = h
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max);
+        assert!((rho - exact).abs() < 1e-12);
+        for (d, gi) in dirs.iter().zip(&g) {
+            let f = fd(&h, d);
+            assert!((gi - f).abs() < 1e-7, "{gi} vs {f}");
+            assert!(f.abs() > 1e-3, "direction must move ρ");
+        }
+    }
+
+    #[test]
+    fn radius_derivative_of_a_real_multiplier_matches_central_differences() {
+        let h = Matrix3::new(0.7, 0.2, 0.0, 0.1, -0.4, 0.3, 0.0, 0.2, 0.1);
+        let d = Matrix3::new(0.2, -1.0, 0.5, 0.3, 0.0, 0.1, -0.4, 0.2, 0.3);
+        let (_, g) = radius_derivatives(&h, std::slice::from_ref(&d)).unwrap();
+        let f = fd(&h, &d);
+        assert!((g[0] - f).abs() < 1e-7, "{} vs {f}", g[0]);
+    }
+
+    #[test]
+    fn a_defective_dominant_multiplier_has_no_derivative() {
+        // Jordan block: λ = 0.8 twice with one eigenvector.
+        let h = Matrix3::new(0.8, 1.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, 0.1);
+        assert!(radius_derivatives(&h, &[Matrix3::identity()]).is_none());
+    }
 }
