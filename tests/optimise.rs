@@ -168,6 +168,31 @@ fn bad_optimise_tables_are_named_and_exit_2() {
             "[optimise]\nmax_spectral_radius = 1.5\n",
             "optimise.max_spectral_radius",
         ),
+        (
+            "nan.toml",
+            "[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = nan\nupper = 2.0\n",
+            "optimise.variables[0].lower",
+        ),
+        (
+            "twice.toml",
+            "[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = 10.0\nupper = 20.0\n\n[[optimise.variables]]\nparameter = \"actuation.k_h\"\nlower = 12.0\nupper = 18.0\n",
+            "optimise.variables[1].parameter",
+        ),
+        (
+            "grid.toml",
+            "[optimise]\ngrid_points = 40\n",
+            "optimise.grid_points",
+        ),
+        (
+            "starts.toml",
+            "[optimise]\nstarts = 0\n",
+            "optimise.starts",
+        ),
+        (
+            "unknown.toml",
+            "[optimise]\nobjectiv = \"cot\"\n",
+            "objectiv",
+        ),
     ];
     for (name, extra, needle) in cases {
         let (code, err) = optimise_with(name, extra);

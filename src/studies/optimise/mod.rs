@@ -151,6 +151,12 @@ impl Default for OptimiseSpec {
     }
 }
 
+/// Largest coarse start grid (points in all).
+const MAX_GRID: usize = 4096;
+
+/// Largest number of starts.
+const MAX_STARTS: usize = 64;
+
 impl OptimiseSpec {
     /// Checks names and bounds; errors name the field.
     pub fn validate(&self) -> Result<(), (String, String)> {
@@ -162,6 +168,15 @@ impl OptimiseSpec {
         }
         for (i, v) in self.variables.iter().enumerate() {
             let f = format!("optimise.variables[{i}]");
+            if self.variables[..i]
+                .iter()
+                .any(|w| w.parameter == v.parameter)
+            {
+                return Err((
+                    format!("{f}.parameter"),
+                    format!("`{}` is listed twice", v.parameter),
+                ));
+            }
             check_parameter(&format!("{f}.parameter"), &v.parameter)?;
             if !(v.lower.is_finite() && v.upper.is_finite()) || v.lower <= 0.0 || v.upper <= v.lower
             {
@@ -186,10 +201,27 @@ impl OptimiseSpec {
                 format!("must be ≥ 0, got {}", self.min_froude),
             ));
         }
-        if self.grid_points < 2 || self.starts == 0 || self.max_iterations == 0 {
+        let grid_size = (self.grid_points as f64).powi(self.variables.len() as i32);
+        if self.grid_points < 2 || grid_size > MAX_GRID as f64 {
             return Err((
                 "optimise.grid_points".into(),
-                "need grid_points ≥ 2, starts ≥ 1, max_iterations ≥ 1".into(),
+                format!(
+                    "need grid_points ≥ 2 and at most {MAX_GRID} grid points in all ({} per variable, {} variables give {grid_size})",
+                    self.grid_points,
+                    self.variables.len()
+                ),
+            ));
+        }
+        if self.starts == 0 || self.starts > MAX_STARTS {
+            return Err((
+                "optimise.starts".into(),
+                format!("need 1 ≤ starts ≤ {MAX_STARTS}, got {}", self.starts),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err((
+                "optimise.max_iterations".into(),
+                "must be at least 1".into(),
             ));
         }
         Ok(())
