@@ -26,11 +26,7 @@ fn benches(c: &mut Criterion) {
         "reference gait must converge: {}",
         fixed.status
     );
-    let u = [
-        fixed.fixed_point["theta1"],
-        fixed.fixed_point["theta2"],
-        fixed.fixed_point["dtheta1"],
-    ];
+    let u = fixed.fixed_point.flat_foot_state();
     let mut g = c.benchmark_group("limit_cycle");
     g.bench_function("step_map_f64", |b| {
         b.iter(|| step_map::step(&w, black_box(&u), &settings, None).expect("step"))

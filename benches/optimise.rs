@@ -14,11 +14,7 @@ fn benches(c: &mut Criterion) {
         unreachable!("the embedded problem is the flat-foot walker")
     };
     let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
-    let u = [
-        r.fixed_point["theta1"],
-        r.fixed_point["theta2"],
-        r.fixed_point["dtheta1"],
-    ];
+    let u = r.fixed_point.flat_foot_state();
     let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
         .iter()
         .map(|s| s.to_string())
@@ -29,11 +25,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             let r = limit_cycle::flat_foot(&q, u);
             assert!(r.converged);
-            let v = [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ];
+            let v = r.fixed_point.flat_foot_state();
             let s = Sensitivity::at(&q, &v, &names).expect("sensitivities");
             s.radius(&q, &v).expect("radius gradient")
         })

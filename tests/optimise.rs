@@ -39,11 +39,7 @@ fn scan_k_h(p: &FlatFootProblem, from: f64, to: f64, n: usize) -> Vec<(f64, f64,
         q.actuation.k_h = from + (to - from) * i as f64 / n as f64;
         let r = limit_cycle::flat_foot(&q, guess);
         if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
-            guess = [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ];
+            guess = r.fixed_point.flat_foot_state();
             out.push((q.actuation.k_h, m.cot, r.spectral_radius));
         }
     }
@@ -54,11 +50,7 @@ fn scan_k_h(p: &FlatFootProblem, from: f64, to: f64, n: usize) -> Vec<(f64, f64,
 fn exact_gradients_match_central_differences() {
     let p = reference();
     let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
-    let u = [
-        r.fixed_point["theta1"],
-        r.fixed_point["theta2"],
-        r.fixed_point["dtheta1"],
-    ];
+    let u = r.fixed_point.flat_foot_state();
     let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
         .iter()
         .map(|s| s.to_string())

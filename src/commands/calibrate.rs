@@ -153,11 +153,7 @@ fn markdown(p: &FlatFootProblem, cal: &Calibration, cmd: &str) -> String {
     let _ = writeln!(s, "The prose measures l_fc = 0.04 m from the toe; Eq. 3.9 and Appendix C from the ankle (our default). With the fitted K_h, B_a the other reading gives:\n");
     match (r.converged, &r.metrics) {
         (true, Some(Metrics::FlatFoot(mt))) => {
-            let ut = [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ];
+            let ut = r.fixed_point.flat_foot_state();
             let _ = writeln!(
                 s,
                 "| quantity | ankle reading (default) | toe reading | change |"

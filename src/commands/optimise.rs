@@ -6,7 +6,7 @@ use super::{command_line, write_file, CommandError, Format};
 use crate::problem::{FlatFootProblem, Problem};
 use crate::report::figures::{self, Series, SeriesStyle};
 use crate::studies::limit_cycle::{self, sim_settings, walker, Metrics};
-use crate::studies::optimise::{apply, optimise, Objective, OptimiseSpec, Optimum};
+use crate::studies::optimise::{apply, optimise, Objective, OptimiseSpec, Optimum, SLICE_STEPS};
 use crate::studies::sweep::PointResult;
 use std::fmt::Write;
 use std::io::IsTerminal;
@@ -414,7 +414,7 @@ fn report(
         );
     }
     let _ = writeln!(s, "\n## Slices through the optimum\n");
-    let _ = writeln!(s, "Each variable moved across its bounds ({} steps) with the others at the optimum, the cycle followed by continuation until lost (`slices.svg`).\n", 24);
+    let _ = writeln!(s, "Each variable moved across its bounds ({} steps) with the others at the optimum, the cycle followed by continuation until lost (`slices.svg`).\n", SLICE_STEPS);
     let _ = writeln!(
         s,
         "| variable | range with a limit cycle | best feasible slice point | its objective | optimum's objective | verdict |"

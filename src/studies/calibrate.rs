@@ -129,14 +129,7 @@ fn solve_at(
     q.actuation.b_a = b_a;
     let r = limit_cycle::flat_foot(&q, guess);
     match (r.converged, r.metrics) {
-        (true, Some(Metrics::FlatFoot(m))) => Some((
-            [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ],
-            m,
-        )),
+        (true, Some(Metrics::FlatFoot(m))) => Some((r.fixed_point.flat_foot_state(), m)),
         _ => None,
     }
 }

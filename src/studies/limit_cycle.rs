@@ -66,6 +66,10 @@ impl FixedPointValues {
             .find(|(k, _)| k == name)
             .map_or(f64::NAN, |(_, v)| *v)
     }
+    /// The flat-foot walker's section state `(θ1, θ2, θ̇1)` [rad, rad, rad/s].
+    pub fn flat_foot_state(&self) -> [f64; 3] {
+        [self["theta1"], self["theta2"], self["dtheta1"]]
+    }
     /// The values in order.
     pub fn values(&self) -> Vec<f64> {
         self.0.iter().map(|(_, v)| *v).collect()

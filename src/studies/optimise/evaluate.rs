@@ -183,7 +183,7 @@ impl<'a> Evaluator<'a> {
     /// The design at `x` (unscaled), or `None` when it has no limit cycle reachable from `from`
     /// or violates the heel-off requirement.
     pub fn solve(&self, x: &[f64], from: &Warm) -> Option<Design> {
-        let (r, _) = self.newton(x, from.predict(x));
+        let r = self.newton(x, from.predict(x));
         if r.converged {
             return self.design_of_report(x, &r);
         }
@@ -192,12 +192,13 @@ impl<'a> Evaluator<'a> {
         }
         // One continuation sub-step: the midpoint, then the target by secant extrapolation.
         let mid: Vec<f64> = from.x.iter().zip(x).map(|(a, b)| 0.5 * (a + b)).collect();
-        let (rm, um) = self.newton(&mid, from.predict(&mid));
+        let rm = self.newton(&mid, from.predict(&mid));
         if !rm.converged {
             return None;
         }
+        let um = rm.fixed_point.flat_foot_state();
         let guess: [f64; 3] = std::array::from_fn(|k| 2.0 * um[k] - from.u[k]);
-        let (r, _) = self.newton(x, guess);
+        let r = self.newton(x, guess);
         if r.converged {
             self.design_of_report(x, &r)
         } else {
@@ -207,7 +208,7 @@ impl<'a> Evaluator<'a> {
 
     /// Warm Newton solve at `x` from `guess`: few iterations and halvings, since a failure
     /// here only means that the optimiser backtracks.
-    fn newton(&self, x: &[f64], guess: [f64; 3]) -> (LimitCycleReport, [f64; 3]) {
+    fn newton(&self, x: &[f64], guess: [f64; 3]) -> LimitCycleReport {
         let p = problem_at(self.base, &self.names, x);
         let settings = newton::Settings {
             max_iterations: WARM_ITERATIONS,
@@ -217,12 +218,7 @@ impl<'a> Evaluator<'a> {
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let mut r = limit_cycle::flat_foot_with(&p, guess, &settings);
         accept_noisy(&mut r);
-        let u = [
-            r.fixed_point["theta1"],
-            r.fixed_point["theta2"],
-            r.fixed_point["dtheta1"],
-        ];
-        (r, u)
+        r
     }
 
     /// The design of a converged period-one grid point.
@@ -262,11 +258,7 @@ impl<'a> Evaluator<'a> {
             values: x.to_vec(),
             objective: f64::NAN,
             merit: f64::NAN,
-            fixed_point: [
-                r.fixed_point["theta1"],
-                r.fixed_point["theta2"],
-                r.fixed_point["dtheta1"],
-            ],
+            fixed_point: r.fixed_point.flat_foot_state(),
             metrics: m,
             spectral_radius: r.spectral_radius,
             floquet_multipliers: r.floquet_multipliers.clone(),

@@ -333,7 +333,7 @@ pub enum OptimiseError {
 const FALLBACK_ITERATIONS: usize = 30;
 
 /// Steps across each bound interval of the slices through the optimum.
-const SLICE_STEPS: usize = 24;
+pub const SLICE_STEPS: usize = 24;
 
 /// SQP restarts per start.
 const RESTARTS: usize = 2;

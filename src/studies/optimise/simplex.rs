@@ -26,7 +26,8 @@ type Solved = Rc<RefCell<Vec<(Vec<f64>, Design)>>>;
 /// The penalised merit, with every design solved kept for the history.
 struct Merit<'e, 'a> {
     ev: &'e Evaluator<'a>,
-    warm: RefCell<Warm>,
+    /// Where Newton starts (the best design so far) and its merit.
+    warm: RefCell<(Warm, f64)>,
     solved: Solved,
 }
 
@@ -39,28 +40,16 @@ impl CostFunction for Merit<'_, '_> {
         let outside: f64 = y.iter().zip(&inside).map(|(a, b)| (a - b) * (a - b)).sum();
         let d = self
             .ev
-            .solve(&self.ev.unscale(&inside), &self.warm.borrow());
+            .solve(&self.ev.unscale(&inside), &self.warm.borrow().0);
         let Some(d) = d else {
             return Ok(f64::INFINITY);
         };
         let merit = d.merit + OUTSIDE * d.merit.abs() * outside;
-        if d.merit < self.warm_merit() {
-            *self.warm.borrow_mut() = Warm::at(&d);
+        if d.merit < self.warm.borrow().1 {
+            *self.warm.borrow_mut() = (Warm::at(&d), d.merit);
         }
         self.solved.borrow_mut().push((y.clone(), d));
         Ok(merit)
-    }
-}
-
-impl Merit<'_, '_> {
-    /// Merit of the design Newton currently starts from.
-    fn warm_merit(&self) -> f64 {
-        let w = self.warm.borrow();
-        self.solved
-            .borrow()
-            .iter()
-            .find(|(_, d)| d.values == w.x)
-            .map_or(f64::INFINITY, |(_, d)| d.merit)
     }
 }
 
@@ -102,7 +91,7 @@ pub(super) fn nelder_mead(
     let solved: Solved = Rc::new(RefCell::new(vec![(y0.clone(), start.clone())]));
     let merit = Merit {
         ev,
-        warm: RefCell::new(Warm::at(start)),
+        warm: RefCell::new((Warm::at(start), start.merit)),
         solved: solved.clone(),
     };
     let best_vertices = Arc::new(Mutex::new(Vec::new()));
