@@ -181,6 +181,26 @@ fn bad_optimise_tables_are_named_and_exit_2() {
             "optimise.starts",
         ),
         (
+            "froude.toml",
+            "[optimise]\nmin_froude = -0.5\n",
+            "optimise.min_froude",
+        ),
+        (
+            "heel.toml",
+            "[optimise]\nheel_off = \"sometimes\"\n",
+            "heel_off",
+        ),
+        (
+            "iterations.toml",
+            "[optimise]\nmax_iterations = 0\n",
+            "optimise.max_iterations",
+        ),
+        (
+            "objective.toml",
+            "[optimise]\nobjective = \"beauty\"\n",
+            "objective",
+        ),
+        (
             "unknown.toml",
             "[optimise]\nobjectiv = \"cot\"\n",
             "objectiv",
