@@ -1,0 +1,279 @@
+//! The local phase: Newton steps on the KKT system of the predicted active set (EQP).
+//!
+//! Near a solution the active set of the last QP is taken as the active set of the NLP: the
+//! equality rows, the inequality rows whose multiplier is nonzero (attached to the side its
+//! sign names) and the bounds whose multiplier is nonzero. With `F` the remaining (free)
+//! variables, `A` the active rows and `B` the active bounds (`d_B = bound − x_B`), one sparse
+//! `LDLᵀ` of the stabilised, symmetric quasi-definite KKT matrix gives the step:
+//!
+//! ```text
+//!     [ H_FF + δI   J_AFᵀ ] [ d_F ]   [ −(∇f − J_Aᵀλ_A)_F − H_FB d_B ]
+//!     [ J_AF        −μI   ] [  y  ] = [ −(c_A − side_A) − J_AB d_B   ],   Δλ_A = −y.
+//! ```
+//!
+//! The `−μI` block is the same dual regularisation as in the stabilised QP, so rank-deficient
+//! active rows (more active rows than the constraints' rank, as at a friction-cone vertex
+//! pinned by an equality) still give a unique step and the multiplier nearest to `λ_A`. The
+//! inertia `(|F|, |A|, 0)`, equivalent to `H_FF + δI + ρ J_AFᵀJ_AF ≻ 0`, is enforced by raising
+//! `δ`. The bound multipliers follow from the linearised stationarity,
+//! `z_B = (∇f − Jᵀλ⁺ + H d)_B`. The caller accepts the step only if the KKT residual at the
+//! new point falls by half (signs and bounds are checked here), otherwise it falls back to the
+//! stabilised QP, so the local phase can speed up but never derail the solve.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
+
+use super::problem::{all_finite, assemble, Problem, RowType};
+use super::settings::Settings;
+
+/// A Newton–KKT trial point.
+pub(super) struct NewtonStep {
+    /// `x + d` (within the bounds).
+    pub x: Vec<f64>,
+    /// Step `d`.
+    pub d: Vec<f64>,
+    /// New row multipliers (zero off the active set).
+    pub lambda: Vec<f64>,
+    /// New bound multipliers (zero off the active bounds).
+    pub z: Vec<f64>,
+    /// `δ` used.
+    pub delta: f64,
+}
+
+/// Inputs of [`newton_step`] at the current iterate.
+pub(super) struct NewtonInput<'a> {
+    pub x: &'a [f64],
+    pub g: &'a [f64],
+    pub c: &'a [f64],
+    pub jv: &'a [f64],
+    pub lambda: &'a [f64],
+    pub z: &'a [f64],
+    /// Upper-triangular `H` triplets.
+    pub hessian: &'a [(usize, usize, f64)],
+    pub mu: f64,
+}
+
+/// Where a variable goes in the KKT system.
+#[derive(Clone, Copy)]
+enum Var {
+    Free(usize),
+    /// At the given bound value.
+    Bound(f64),
+}
+
+/// Computes the Newton–KKT step on the active set predicted by `(λ, z)`; `None` when the
+/// active set is inconsistent (a multiplier changes sign, a free variable leaves its box) or
+/// the factorisation fails.
+pub(super) fn newton_step(
+    prob: &Problem,
+    inp: &NewtonInput,
+    settings: &Settings,
+) -> Option<NewtonStep> {
+    let n = prob.n;
+    let lmax = inp
+        .lambda
+        .iter()
+        .chain(inp.z)
+        .fold(1.0f64, |a, b| a.max(b.abs()));
+    let significant = |v: f64| v.abs() > 1e-9 * lmax;
+
+    // Active rows and their sides.
+    let mut active: Vec<(usize, f64)> = Vec::new();
+    for i in 0..prob.m {
+        let side = match prob.row_type[i] {
+            RowType::Free => continue,
+            RowType::Eq => prob.cl[i],
+            _ if significant(inp.lambda[i]) => prob.attached_side(i, inp.lambda[i])?,
+            _ => continue,
+        };
+        if !side.is_finite() {
+            return None;
+        }
+        active.push((i, side));
+    }
+    // Variables.
+    let mut vars = Vec::with_capacity(n);
+    let mut nf = 0;
+    for j in 0..n {
+        let zj = inp.z[j];
+        let bound = if prob.is_fixed(j) {
+            Some(prob.xl[j])
+        } else if significant(zj) {
+            Some(if zj > 0.0 { prob.xl[j] } else { prob.xu[j] })
+        } else {
+            None
+        };
+        match bound {
+            Some(b) if b.is_finite() => vars.push(Var::Bound(b)),
+            Some(_) => return None,
+            None => {
+                vars.push(Var::Free(nf));
+                nf += 1;
+            }
+        }
+    }
+    let na = active.len();
+    let dim = nf + na;
+    let d_b: Vec<f64> = (0..n)
+        .map(|j| match vars[j] {
+            Var::Bound(b) => b - inp.x[j],
+            Var::Free(_) => 0.0,
+        })
+        .collect();
+
+    // Right-hand side.
+    let mut lambda_bar = vec![0.0; prob.m];
+    for &(i, _) in &active {
+        lambda_bar[i] = inp.lambda[i];
+    }
+    let jtl = prob.jac_transpose_times(inp.jv, &lambda_bar);
+    let mut rhs = vec![0.0; dim];
+    for j in 0..n {
+        if let Var::Free(f) = vars[j] {
+            rhs[f] = -(inp.g[j] - jtl[j]);
+        }
+    }
+    let mut hd_b = vec![0.0; n];
+    for &(r, c, v) in inp.hessian {
+        hd_b[r] += v * d_b[c];
+        if r != c {
+            hd_b[c] += v * d_b[r];
+        }
+    }
+    for j in 0..n {
+        if let Var::Free(f) = vars[j] {
+            rhs[f] -= hd_b[j];
+        }
+    }
+    let jd_b = prob.jac_times(inp.jv, &d_b);
+    for (a, &(i, side)) in active.iter().enumerate() {
+        rhs[nf + a] = -(inp.c[i] - side) - jd_b[i];
+    }
+
+    // Matrix pattern (upper triangle): H_FF, diagonal, J_AFᵀ, −μI.
+    let mut entries: Vec<(usize, usize)> = Vec::new();
+    let mut values: Vec<f64> = Vec::new();
+    for &(r, c, v) in inp.hessian {
+        if let (Var::Free(fr), Var::Free(fc)) = (vars[r], vars[c]) {
+            entries.push((fr.min(fc), fr.max(fc)));
+            values.push(v);
+        }
+    }
+    let diag_start = entries.len();
+    for f in 0..nf {
+        entries.push((f, f));
+        values.push(0.0);
+    }
+    for (a, &(i, _)) in active.iter().enumerate() {
+        for &k in &prob.row_entries[i] {
+            if let Var::Free(f) = vars[prob.jac[k].1] {
+                entries.push((f, nf + a));
+                values.push(inp.jv[k]);
+            }
+        }
+        entries.push((nf + a, nf + a));
+        values.push(-inp.mu);
+    }
+    let (colptr, rowval, map) = assemble(dim, &entries);
+    let nnz = rowval.len();
+    let fill = |delta: f64| {
+        let mut vals = vec![0.0; nnz];
+        for (k, (&pos, &v)) in map.iter().zip(&values).enumerate() {
+            vals[pos] += v;
+            if k >= diag_start && k < diag_start + nf {
+                vals[pos] += delta;
+            }
+        }
+        vals
+    };
+    let opts = QDLDLSettings {
+        regularize_enable: false,
+        ..QDLDLSettings::default()
+    };
+    // Inertia correction: δ = 0, then from `regularization_min` up by ×10. A zero pivot (a
+    // singular matrix) counts as wrong inertia.
+    let mut delta = 0.0;
+    let mut ldl = loop {
+        let mat = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), fill(delta));
+        if let Ok(ldl) = QDLDLFactorisation::new(&mat, Some(opts.clone())) {
+            if ldl.positive_inertia() == nf && all_finite(&ldl.D) {
+                break ldl;
+            }
+        }
+        delta = if delta == 0.0 {
+            settings.regularization_min
+        } else {
+            delta * 10.0
+        };
+        if delta > settings.regularization_max {
+            return None;
+        }
+    };
+    let mut sol = rhs;
+    ldl.solve(&mut sol);
+    if !all_finite(&sol) {
+        return None;
+    }
+
+    // Step, multipliers and checks.
+    let mut d = d_b;
+    for j in 0..n {
+        if let Var::Free(f) = vars[j] {
+            d[j] = sol[f];
+        }
+    }
+    let mut lambda = vec![0.0; prob.m];
+    for (a, &(i, side)) in active.iter().enumerate() {
+        let l = inp.lambda[i] - sol[nf + a];
+        let wrong_sign = match prob.row_type[i] {
+            RowType::Eq => false,
+            _ if side == prob.cl[i] => l < 0.0,
+            _ => l > 0.0,
+        };
+        if wrong_sign && l.abs() > 1e-9 * lmax {
+            return None;
+        }
+        lambda[i] = l;
+    }
+    let jtl = prob.jac_transpose_times(inp.jv, &lambda);
+    let mut hd = vec![0.0; n];
+    for &(r, c, v) in inp.hessian {
+        hd[r] += v * d[c];
+        if r != c {
+            hd[c] += v * d[r];
+        }
+    }
+    let mut z = vec![0.0; n];
+    let mut x = vec![0.0; n];
+    let tol_box = 1e-12;
+    for j in 0..n {
+        let xj = inp.x[j] + d[j];
+        match vars[j] {
+            Var::Bound(b) => {
+                let zj = inp.g[j] - jtl[j] + hd[j];
+                let lower = b == prob.xl[j];
+                if !prob.is_fixed(j) && ((lower && zj < 0.0) || (!lower && zj > 0.0)) {
+                    if zj.abs() > 1e-9 * lmax {
+                        return None;
+                    }
+                }
+                z[j] = zj;
+                x[j] = b;
+            }
+            Var::Free(_) => {
+                let scale = 1.0 + xj.abs();
+                if xj < prob.xl[j] - tol_box * scale || xj > prob.xu[j] + tol_box * scale {
+                    return None;
+                }
+                x[j] = xj.clamp(prob.xl[j], prob.xu[j]);
+            }
+        }
+    }
+    Some(NewtonStep {
+        x,
+        d,
+        lambda,
+        z,
+        delta,
+    })
+}

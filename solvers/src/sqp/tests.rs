@@ -1,0 +1,663 @@
+//! Tests of the stabilised SQP: textbook problems with published optima and small problems with the degeneracies of contact-rich trajectory optimisation.
+
+use super::*;
+use crate::nlp::check_derivatives;
+
+const INF: f64 = f64::INFINITY;
+
+/// Hock–Schittkowski 71.
+struct Hs71;
+
+impl Nlp for Hs71 {
+    fn n(&self) -> usize {
+        4
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![1.0; 4], vec![5.0; 4])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![25.0, 40.0], vec![INF, 40.0])
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g[0] = x[3] * (2.0 * x[0] + x[1] + x[2]);
+        g[1] = x[0] * x[3];
+        g[2] = x[0] * x[3] + 1.0;
+        g[3] = x[0] * (x[0] + x[1] + x[2]);
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] * x[1] * x[2] * x[3];
+        c[1] = x.iter().map(|v| v * v).sum();
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        (0..2).flat_map(|i| (0..4).map(move |j| (i, j))).collect()
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        v[0] = x[1] * x[2] * x[3];
+        v[1] = x[0] * x[2] * x[3];
+        v[2] = x[0] * x[1] * x[3];
+        v[3] = x[0] * x[1] * x[2];
+        for j in 0..4 {
+            v[4 + j] = 2.0 * x[j];
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (0..4).flat_map(|i| (0..=i).map(move |j| (i, j))).collect()
+    }
+    fn hessian_values(&self, x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
+        // Order: (0,0) (1,0) (1,1) (2,0) (2,1) (2,2) (3,0) (3,1) (3,2) (3,3).
+        v[0] = s * 2.0 * x[3] + w[1] * 2.0;
+        v[1] = s * x[3] + w[0] * x[2] * x[3];
+        v[2] = w[1] * 2.0;
+        v[3] = s * x[3] + w[0] * x[1] * x[3];
+        v[4] = w[0] * x[0] * x[3];
+        v[5] = w[1] * 2.0;
+        v[6] = s * (2.0 * x[0] + x[1] + x[2]) + w[0] * x[1] * x[2];
+        v[7] = s * x[0] + w[0] * x[0] * x[2];
+        v[8] = s * x[0] + w[0] * x[0] * x[1];
+        v[9] = w[1] * 2.0;
+    }
+}
+
+/// Hock–Schittkowski 35 (inequality only).
+struct Hs35;
+
+impl Nlp for Hs35 {
+    fn n(&self) -> usize {
+        3
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0; 3], vec![INF; 3])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-INF], vec![3.0])
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
+            + 2.0 * x[0] * x[0]
+            + 2.0 * x[1] * x[1]
+            + x[2] * x[2]
+            + 2.0 * x[0] * x[1]
+            + 2.0 * x[0] * x[2]
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g[0] = -8.0 + 4.0 * x[0] + 2.0 * x[1] + 2.0 * x[2];
+        g[1] = -6.0 + 4.0 * x[1] + 2.0 * x[0];
+        g[2] = -4.0 + 2.0 * x[2] + 2.0 * x[0];
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] + x[1] + 2.0 * x[2];
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1), (0, 2)]
+    }
+    fn jacobian_values(&self, _x: &[f64], v: &mut [f64]) {
+        v.copy_from_slice(&[1.0, 1.0, 2.0]);
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 0), (1, 1), (2, 0), (2, 2)]
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, _w: &[f64], v: &mut [f64]) {
+        v.copy_from_slice(&[4.0 * s, 2.0 * s, 4.0 * s, 2.0 * s, 2.0 * s]);
+    }
+}
+
+/// `min ½‖x‖²  s.t.  x0 + x1 + x2 = 3,  x0 − x1 = 1`: x = (1.5, 0.5, 1), λ = (1, 0.5).
+struct EqQp;
+
+impl Nlp for EqQp {
+    fn n(&self) -> usize {
+        3
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-INF; 3], vec![INF; 3])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![3.0, 1.0], vec![3.0, 1.0])
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        0.5 * x.iter().map(|v| v * v).sum::<f64>()
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g.copy_from_slice(x);
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] + x[1] + x[2];
+        c[1] = x[0] - x[1];
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1), (0, 2), (1, 0), (1, 1)]
+    }
+    fn jacobian_values(&self, _x: &[f64], v: &mut [f64]) {
+        v.copy_from_slice(&[1.0, 1.0, 1.0, 1.0, -1.0]);
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1), (2, 2)]
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, _w: &[f64], v: &mut [f64]) {
+        v.fill(s);
+    }
+}
+
+/// Rosenbrock, unconstrained (no QP rows at all), exact Hessian indefinite at (−1.2, 1).
+struct Rosenbrock;
+
+impl Nlp for Rosenbrock {
+    fn n(&self) -> usize {
+        2
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-INF; 2], vec![INF; 2])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (Vec::new(), Vec::new())
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g[0] = -400.0 * x[0] * (x[1] - x[0] * x[0]) - 2.0 * (1.0 - x[0]);
+        g[1] = 200.0 * (x[1] - x[0] * x[0]);
+    }
+    fn constraints(&self, _x: &[f64], _c: &mut [f64]) {}
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+    fn jacobian_values(&self, _x: &[f64], _v: &mut [f64]) {}
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 0), (1, 1)]
+    }
+    fn hessian_values(&self, x: &[f64], s: f64, _w: &[f64], v: &mut [f64]) {
+        v[0] = s * (1200.0 * x[0] * x[0] - 400.0 * x[1] + 2.0);
+        v[1] = s * (-400.0 * x[0]);
+        v[2] = s * 200.0;
+    }
+}
+
+/// Infeasible: `x0 + x1 ≥ 3` and `x0 + x1 ≤ 1` (linear, inconsistent) when `linear`,
+/// else `x0² + x1² ≤ 1` and `x0 + x1 ≥ 3`.
+struct Infeasible {
+    linear: bool,
+}
+
+impl Nlp for Infeasible {
+    fn n(&self) -> usize {
+        2
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-10.0; 2], vec![10.0; 2])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![3.0, -INF], vec![INF, 1.0])
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        (x[0] - 0.3).powi(2) + (x[1] + 0.2).powi(2)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g[0] = 2.0 * (x[0] - 0.3);
+        g[1] = 2.0 * (x[1] + 0.2);
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] + x[1];
+        c[1] = if self.linear {
+            x[0] + x[1]
+        } else {
+            x[0] * x[0] + x[1] * x[1]
+        };
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1), (1, 0), (1, 1)]
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        if self.linear {
+            v.copy_from_slice(&[1.0, 1.0, 1.0, 1.0]);
+        } else {
+            v.copy_from_slice(&[1.0, 1.0, 2.0 * x[0], 2.0 * x[1]]);
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
+        let q = if self.linear { 0.0 } else { 2.0 * w[1] };
+        v[0] = 2.0 * s + q;
+        v[1] = 2.0 * s + q;
+    }
+}
+
+/// Wraps a problem and hides its Hessian.
+struct NoHessian<P>(P);
+
+impl<P: Nlp> Nlp for NoHessian<P> {
+    fn n(&self) -> usize {
+        self.0.n()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.0.bounds()
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.0.constraint_bounds()
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.0.objective(x)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        self.0.gradient(x, g)
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        self.0.constraints(x, c)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        self.0.jacobian_structure()
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        self.0.jacobian_values(x, v)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+    fn hessian_values(&self, _x: &[f64], _s: f64, _w: &[f64], _v: &mut [f64]) {}
+    fn has_exact_hessian(&self) -> bool {
+        false
+    }
+}
+
+const HS71_X: [f64; 4] = [1.0, 4.742_999_64, 3.821_149_98, 1.379_408_29];
+const HS71_F: f64 = 17.014_017_3;
+
+fn assert_hs71(sol: &Solution) {
+    assert_eq!(sol.status, Status::Converged, "{sol:#?}");
+    for (a, b) in sol.x.iter().zip(HS71_X) {
+        assert!((a - b).abs() < 1e-5, "x = {:?}", sol.x);
+    }
+    assert!(
+        (sol.objective - HS71_F).abs() < 1e-6,
+        "f = {}",
+        sol.objective
+    );
+    assert!(sol.constraint_violation <= 1e-8);
+    assert!(sol.stationarity <= 1e-6);
+    // Sign convention: the active `c_0 ≥ 25` has λ_0 > 0, the active `x_0 ≥ 1` has z_0 > 0.
+    assert!(
+        sol.lambda[0] > 0.0 && sol.z[0] > 0.0,
+        "λ = {:?}, z = {:?}",
+        sol.lambda,
+        sol.z
+    );
+    assert_eq!(sol.log.len(), sol.iterations);
+    for (k, e) in sol.log.iter().enumerate() {
+        assert_eq!(e.iteration, k);
+    }
+}
+
+fn print_log(name: &str, sol: &Solution) {
+    println!(
+        "{name}: {:?} after {} iterations",
+        sol.status, sol.iterations
+    );
+    for e in &sol.log {
+        println!(
+            "  {:3} f {:+.10e} viol {:.2e} stat {:.2e} comp {:.2e} |λ| {:.2e} |d| {:.2e} \
+             α {:.3} {:?} μ {:.1e} qp {:2} it {:.1e}s ({} solves, {} rebuilt) ν {:.2e} δ {:.1e}",
+            e.iteration,
+            e.objective,
+            e.constraint_violation,
+            e.stationarity,
+            e.complementarity,
+            e.multiplier_norm,
+            e.step_norm,
+            e.alpha,
+            e.kind,
+            e.stabilization,
+            e.qp_iterations,
+            e.qp_time_s,
+            e.qp_solves,
+            e.qp_rebuilds,
+            e.penalty,
+            e.regularization,
+        );
+    }
+}
+
+#[test]
+fn hs71_exact_hessian() {
+    let sol = solve(&Hs71, &[1.0, 5.0, 5.0, 1.0], &Settings::default());
+    print_log("HS71 exact", &sol);
+    println!(
+        "  x {:?} λ {:?} z {:?} stat {:.2e} viol {:.2e} comp {:.2e}",
+        sol.x,
+        sol.lambda,
+        sol.z,
+        sol.stationarity,
+        sol.constraint_violation,
+        sol.complementarity
+    );
+    assert_hs71(&sol);
+    // Newton-like: local convergence must not be slowed by the δI fallback.
+    assert!(sol.iterations <= 15, "{} iterations", sol.iterations);
+}
+
+#[test]
+fn hs71_bfgs() {
+    let settings = Settings {
+        force_bfgs: true,
+        ..Settings::default()
+    };
+    let sol = solve(&Hs71, &[1.0, 5.0, 5.0, 1.0], &settings);
+    print_log("HS71 BFGS", &sol);
+    assert_hs71(&sol);
+    // Same through `has_exact_hessian() == false`.
+    let sol2 = solve(
+        &NoHessian(Hs71),
+        &[1.0, 5.0, 5.0, 1.0],
+        &Settings::default(),
+    );
+    assert_hs71(&sol2);
+    assert_eq!(sol2.iterations, sol.iterations);
+}
+
+#[test]
+fn hs71_rebuild_matches_update() {
+    let rebuild = Settings {
+        reuse_qp: false,
+        ..Settings::default()
+    };
+    let a = solve(&Hs71, &[1.0, 5.0, 5.0, 1.0], &Settings::default());
+    let b = solve(&Hs71, &[1.0, 5.0, 5.0, 1.0], &rebuild);
+    assert_hs71(&a);
+    assert_hs71(&b);
+    let rebuilds = |s: &Solution| s.log.iter().map(|e| e.qp_rebuilds).sum::<usize>();
+    let solves = |s: &Solution| s.log.iter().map(|e| e.qp_solves).sum::<usize>();
+    assert_eq!(rebuilds(&b), solves(&b));
+    assert!(
+        rebuilds(&a) < solves(&a),
+        "in-place updates were never used"
+    );
+    println!(
+        "HS71 QP time: update {:.3e}s ({} solves, {} rebuilds), rebuild {:.3e}s ({} solves)",
+        a.qp_time_s,
+        solves(&a),
+        rebuilds(&a),
+        b.qp_time_s,
+        solves(&b)
+    );
+}
+
+#[test]
+fn hs71_derivatives() {
+    let chk = check_derivatives(&Hs71, &[1.3, 4.1, 3.7, 1.9], 1e-6);
+    assert!(chk.structure_error.is_none());
+    assert!(chk.max_gradient_error < 1e-7, "{chk:?}");
+    assert!(chk.max_jacobian_error < 1e-7, "{chk:?}");
+    assert!(chk.max_hessian_error < 1e-6, "{chk:?}");
+}
+
+#[test]
+fn derivative_check_detects_errors() {
+    /// HS71 with a wrong Hessian entry for the second constraint.
+    struct Broken;
+    impl Nlp for Broken {
+        fn n(&self) -> usize {
+            4
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            Hs71.bounds()
+        }
+        fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            Hs71.constraint_bounds()
+        }
+        fn objective(&self, x: &[f64]) -> f64 {
+            Hs71.objective(x)
+        }
+        fn gradient(&self, x: &[f64], g: &mut [f64]) {
+            Hs71.gradient(x, g)
+        }
+        fn constraints(&self, x: &[f64], c: &mut [f64]) {
+            Hs71.constraints(x, c)
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            Hs71.jacobian_structure()
+        }
+        fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+            Hs71.jacobian_values(x, v);
+            v[5] *= 1.01;
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            Hs71.hessian_structure()
+        }
+        fn hessian_values(&self, x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
+            Hs71.hessian_values(x, s, w, v);
+            v[9] += w[1];
+        }
+    }
+    let chk = check_derivatives(&Broken, &[1.3, 4.1, 3.7, 1.9], 1e-6);
+    assert!(chk.max_gradient_error < 1e-7, "{chk:?}");
+    assert!(chk.max_jacobian_error > 1e-3, "{chk:?}");
+    assert!(chk.max_hessian_error > 0.1, "{chk:?}");
+    let bad = check_derivatives(&Hs71, &[1.0, 2.0], 1e-6);
+    assert!(bad.structure_error.is_some());
+}
+
+#[test]
+fn hs35_inequality_only() {
+    let x_star = [4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0];
+    for bfgs in [false, true] {
+        let settings = Settings {
+            force_bfgs: bfgs,
+            ..Settings::default()
+        };
+        let sol = solve(&Hs35, &[0.5, 0.5, 0.5], &settings);
+        print_log(if bfgs { "HS35 BFGS" } else { "HS35 exact" }, &sol);
+        assert_eq!(sol.status, Status::Converged);
+        assert!(
+            (sol.objective - 1.0 / 9.0).abs() < 1e-8,
+            "{}",
+            sol.objective
+        );
+        for (a, b) in sol.x.iter().zip(x_star) {
+            assert!((a - b).abs() < 1e-6, "{:?}", sol.x);
+        }
+        // Upper-side active constraint: λ ≤ 0 by convention; here λ = −2/9.
+        assert!(
+            (sol.lambda[0] + 2.0 / 9.0).abs() < 1e-6,
+            "λ = {:?}",
+            sol.lambda
+        );
+        assert!(sol.z.iter().all(|z| z.abs() < 1e-6), "z = {:?}", sol.z);
+    }
+    let chk = check_derivatives(&Hs35, &[0.3, 0.7, 1.1], 1e-6);
+    assert!(chk.max_gradient_error.max(chk.max_jacobian_error) < 1e-7);
+    assert!(chk.max_hessian_error < 1e-6);
+}
+
+#[test]
+fn equality_quadratic_known_solution() {
+    let sol = solve(&EqQp, &[10.0, -3.0, 7.0], &Settings::default());
+    print_log("EqQp", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    for (a, b) in sol.x.iter().zip([1.5, 0.5, 1.0]) {
+        assert!((a - b).abs() < 1e-8, "{:?}", sol.x);
+    }
+    for (a, b) in sol.lambda.iter().zip([1.0, 0.5]) {
+        assert!((a - b).abs() < 1e-7, "λ = {:?}", sol.lambda);
+    }
+    // The stabilised first step is inexact (μ > 0); the Newton–KKT phase then converges
+    // quadratically: each Newton step squares the violation (up to a constant).
+    assert!(sol.iterations <= 6, "{} iterations", sol.iterations);
+    let newton: Vec<&IterationLog> = sol.log.iter().filter(|e| e.kind == StepKind::Newton).collect();
+    assert!(newton.len() >= 2);
+    for w in newton.windows(2) {
+        let (a, b) = (w[0].constraint_violation, w[1].constraint_violation);
+        assert!(b <= 10.0 * a * a, "violation {a:.2e} -> {b:.2e} is not quadratic");
+    }
+}
+
+#[test]
+fn rosenbrock_unconstrained() {
+    let sol = solve(&Rosenbrock, &[-1.2, 1.0], &Settings::default());
+    print_log("Rosenbrock exact", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    assert!((sol.x[0] - 1.0).abs() < 1e-6 && (sol.x[1] - 1.0).abs() < 1e-6);
+    // From (0.5, 1) the Hessian is indefinite (∂²f/∂x0² = −98): δI must kick in.
+    let sol = solve(&Rosenbrock, &[0.5, 1.0], &Settings::default());
+    print_log("Rosenbrock exact from (0.5, 1)", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    assert!((sol.x[0] - 1.0).abs() < 1e-6 && (sol.x[1] - 1.0).abs() < 1e-6);
+    assert!(sol.log[0].regularization > 0.0, "expected a δI fallback");
+    let bfgs = solve(
+        &Rosenbrock,
+        &[-1.2, 1.0],
+        &Settings {
+            force_bfgs: true,
+            ..Settings::default()
+        },
+    );
+    assert_eq!(bfgs.status, Status::Converged, "{:?}", bfgs.status);
+    assert!((bfgs.x[0] - 1.0).abs() < 1e-5 && (bfgs.x[1] - 1.0).abs() < 1e-5);
+}
+
+#[test]
+fn infeasible_problems_do_not_converge() {
+    let sol = solve(
+        &Infeasible { linear: true },
+        &[0.0, 0.0],
+        &Settings::default(),
+    );
+    print_log("Infeasible linear", &sol);
+    assert_eq!(sol.status, Status::Infeasible);
+    // The violation was minimised: x0 + x1 ∈ [1, 3] gives total violation 2 (max 2 or 1).
+    let s = sol.x[0] + sol.x[1];
+    assert!((1.0 - 1e-6..=3.0 + 1e-6).contains(&s), "x = {:?}", sol.x);
+    assert_eq!(sol.log.len(), sol.iterations);
+
+    for bfgs in [false, true] {
+        let settings = Settings {
+            force_bfgs: bfgs,
+            max_iterations: 60,
+            ..Settings::default()
+        };
+        let sol = solve(&Infeasible { linear: false }, &[0.1, -0.4], &settings);
+        print_log("Infeasible nonlinear", &sol);
+        assert_ne!(sol.status, Status::Converged);
+        assert!(sol.constraint_violation > 0.1);
+        assert_eq!(sol.log.len(), sol.iterations);
+    }
+}
+
+#[test]
+fn bad_input_is_reported() {
+    let s = Settings::default();
+    let sol = solve(&Hs71, &[1.0, 2.0], &s);
+    assert!(
+        matches!(sol.status, Status::InvalidInput(_)),
+        "{:?}",
+        sol.status
+    );
+    let sol = solve(&Hs71, &[1.0, f64::NAN, 1.0, 1.0], &s);
+    assert!(matches!(sol.status, Status::InvalidInput(_)));
+    let bad = Settings {
+        qp_direct_solve_method: "nonsense".into(),
+        ..Settings::default()
+    };
+    let sol = solve(&Hs71, &[1.0, 5.0, 5.0, 1.0], &bad);
+    assert!(
+        matches!(sol.status, Status::InvalidInput(_)),
+        "{:?}",
+        sol.status
+    );
+
+    /// Crossed bounds and an out-of-range Jacobian entry.
+    struct Crossed(bool);
+    impl Nlp for Crossed {
+        fn n(&self) -> usize {
+            1
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            if self.0 {
+                (vec![1.0], vec![0.0])
+            } else {
+                (vec![0.0], vec![1.0])
+            }
+        }
+        fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![0.0], vec![1.0])
+        }
+        fn objective(&self, x: &[f64]) -> f64 {
+            x[0]
+        }
+        fn gradient(&self, _x: &[f64], g: &mut [f64]) {
+            g[0] = 1.0;
+        }
+        fn constraints(&self, x: &[f64], c: &mut [f64]) {
+            c[0] = x[0];
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, if self.0 { 0 } else { 3 })]
+        }
+        fn jacobian_values(&self, _x: &[f64], v: &mut [f64]) {
+            v[0] = 1.0;
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            Vec::new()
+        }
+        fn hessian_values(&self, _x: &[f64], _s: f64, _w: &[f64], _v: &mut [f64]) {}
+    }
+    for crossed in [true, false] {
+        let sol = solve(&Crossed(crossed), &[0.5], &s);
+        assert!(
+            matches!(sol.status, Status::InvalidInput(_)),
+            "{:?}",
+            sol.status
+        );
+        assert_eq!(sol.iterations, 0);
+    }
+}
+
+#[test]
+fn non_finite_start_is_reported() {
+    /// `f = ln x`, evaluated at a point outside its domain.
+    struct Log;
+    impl Nlp for Log {
+        fn n(&self) -> usize {
+            1
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![-INF], vec![INF])
+        }
+        fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (Vec::new(), Vec::new())
+        }
+        fn objective(&self, x: &[f64]) -> f64 {
+            x[0].ln()
+        }
+        fn gradient(&self, x: &[f64], g: &mut [f64]) {
+            g[0] = 1.0 / x[0];
+        }
+        fn constraints(&self, _x: &[f64], _c: &mut [f64]) {}
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            Vec::new()
+        }
+        fn jacobian_values(&self, _x: &[f64], _v: &mut [f64]) {}
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0)]
+        }
+        fn hessian_values(&self, x: &[f64], s: f64, _w: &[f64], v: &mut [f64]) {
+            v[0] = -s / (x[0] * x[0]);
+        }
+    }
+    let sol = solve(&Log, &[-1.0], &Settings::default());
+    assert_eq!(sol.status, Status::NonFinite);
+    // Unbounded below from a valid start: must stop without panicking.
+    let sol = solve(
+        &Log,
+        &[2.0],
+        &Settings {
+            max_iterations: 30,
+            ..Settings::default()
+        },
+    );
+    assert_ne!(sol.status, Status::Converged);
+    assert_eq!(sol.log.len(), sol.iterations);
+}
