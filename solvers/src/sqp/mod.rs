@@ -376,8 +376,10 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                     merit = trial_merit;
                     break;
                 }
+                // (The violation must clearly exceed the tolerance: near a feasible point the
+                // stabilised QP may trade a tiny violation for multiplier accuracy.)
                 let no_reduction = model.viol1 - model.lin1 <= 1e-6 * model.viol1
-                    && kkt.violation > settings.tol_constraint;
+                    && kkt.violation > 1e3 * settings.tol_constraint;
                 if no_reduction && at_min {
                     // Even the plain SQP subproblem cannot reduce the linearised violation:
                     // x_k is a stationary point of the infeasibility.

@@ -661,3 +661,248 @@ fn non_finite_start_is_reported() {
     assert_ne!(sol.status, Status::Converged);
     assert_eq!(sol.log.len(), sol.iterations);
 }
+
+/// A small NLP given by closures over dense derivatives (tests only).
+struct Dense {
+    n: usize,
+    bounds: (Vec<f64>, Vec<f64>),
+    rows: (Vec<f64>, Vec<f64>),
+    f: fn(&[f64]) -> f64,
+    g: fn(&[f64], &mut [f64]),
+    c: fn(&[f64], &mut [f64]),
+    /// Dense row-major Jacobian.
+    j: fn(&[f64], &mut [f64]),
+    /// Dense lower-triangular Lagrangian Hessian `σ∇²f + Σ w_i ∇²c_i`, row-major over
+    /// `(r, c)` with `c ≤ r`.
+    h: fn(&[f64], f64, &[f64], &mut [f64]),
+}
+
+impl Nlp for Dense {
+    fn n(&self) -> usize {
+        self.n
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.bounds.clone()
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.rows.clone()
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        (self.f)(x)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        (self.g)(x, g)
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        (self.c)(x, c)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        let m = self.rows.0.len();
+        (0..m).flat_map(|i| (0..self.n).map(move |j| (i, j))).collect()
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        (self.j)(x, v)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (0..self.n).flat_map(|r| (0..=r).map(move |c| (r, c))).collect()
+    }
+    fn hessian_values(&self, x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
+        (self.h)(x, s, w, v)
+    }
+}
+
+fn max_multiplier(sol: &Solution) -> f64 {
+    sol.lambda
+        .iter()
+        .chain(&sol.z)
+        .fold(0.0f64, |a, b| a.max(b.abs()))
+}
+
+/// The touchdown-impulse block of the five-link benchmark in miniature: an equality row pins
+/// `Λ` to a line that meets the friction cone `|Λx| ≤ 0.7Λz` only at its vertex, so the feasible
+/// set in `Λ` is one point, the linearised constraints have no interior anywhere, and the
+/// multipliers form a ray. `f* = 5` at `Λ = 0`, `θ = 0`.
+fn impact_block() -> Dense {
+    Dense {
+        n: 3, // (Λx, Λz, θ)
+        bounds: (vec![-INF; 3], vec![INF; 3]),
+        rows: (vec![0.0, 0.0, 0.0, 0.0], vec![0.0, 0.0, INF, INF]),
+        f: |x| (x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2) + x[2] * x[2],
+        g: |x, g| {
+            g[0] = 2.0 * (x[0] - 1.0);
+            g[1] = 2.0 * (x[1] - 2.0);
+            g[2] = 2.0 * x[2];
+        },
+        c: |x, c| {
+            c[0] = x[2];
+            c[1] = (1.8 + x[2].sin()) * x[0] + 1.92 * x[1];
+            c[2] = 0.7 * x[1] - x[0];
+            c[3] = 0.7 * x[1] + x[0];
+        },
+        j: |x, v| {
+            v.fill(0.0);
+            v[2] = 1.0;
+            v[3] = 1.8 + x[2].sin();
+            v[4] = 1.92;
+            v[5] = x[0] * x[2].cos();
+            v[6] = -1.0;
+            v[7] = 0.7;
+            v[9] = 1.0;
+            v[10] = 0.7;
+        },
+        h: |x, s, w, v| {
+            // Lower triangle (0,0) (1,0) (1,1) (2,0) (2,1) (2,2).
+            v.fill(0.0);
+            v[0] = 2.0 * s;
+            v[2] = 2.0 * s;
+            v[3] = w[1] * x[2].cos();
+            v[5] = 2.0 * s - w[1] * x[0] * x[2].sin();
+        },
+    }
+}
+
+#[test]
+fn impact_block_converges_with_bounded_multipliers() {
+    let nlp = impact_block();
+    let chk = check_derivatives(&nlp, &[0.3, 0.8, 0.2], 1e-6);
+    assert!(chk.max_jacobian_error.max(chk.max_hessian_error) < 1e-6, "{chk:?}");
+    for x0 in [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [-0.4, 1.5, -0.3]] {
+        let sol = solve(&nlp, &x0, &Settings::default());
+        print_log("impact block", &sol);
+        assert_eq!(sol.status, Status::Converged, "from {x0:?}");
+        // |f − f*| ≤ |λ|·violation + O(violation²) with violation ≤ 1e-8.
+        assert!((sol.objective - 5.0).abs() < 1e-7, "f = {}", sol.objective);
+        assert!(sol.x.iter().all(|v| v.abs() < 1e-6), "x = {:?}", sol.x);
+        assert!(sol.stationarity <= 1e-6 && sol.constraint_violation <= 1e-8);
+        // The multipliers lie on a ray; the stabilised QP must pick a bounded point of it.
+        assert!(max_multiplier(&sol) < 20.0, "λ = {:?}", sol.lambda);
+    }
+}
+
+#[test]
+fn complementarity_corner_converges() {
+    // min (x−1)² + (y−1)² s.t. x, y ≥ 0, x·y ≤ 0: at (1, 0) the active bound y ≥ 0 and the
+    // row x·y ≤ 0 have parallel gradients (MFCQ fails); f* = 1.
+    let nlp = Dense {
+        n: 2,
+        bounds: (vec![0.0, 0.0], vec![INF, INF]),
+        rows: (vec![-INF], vec![0.0]),
+        f: |x| (x[0] - 1.0).powi(2) + (x[1] - 1.0).powi(2),
+        g: |x, g| {
+            g[0] = 2.0 * (x[0] - 1.0);
+            g[1] = 2.0 * (x[1] - 1.0);
+        },
+        c: |x, c| c[0] = x[0] * x[1],
+        j: |x, v| {
+            v[0] = x[1];
+            v[1] = x[0];
+        },
+        h: |_x, s, w, v| {
+            v[0] = 2.0 * s;
+            v[1] = w[0];
+            v[2] = 2.0 * s;
+        },
+    };
+    let sol = solve(&nlp, &[0.8, 0.3], &Settings::default());
+    print_log("complementarity corner", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    assert!((sol.objective - 1.0).abs() < 1e-7, "f = {}", sol.objective);
+    assert!((sol.x[0] - 1.0).abs() < 1e-6 && sol.x[1].abs() < 1e-6, "x = {:?}", sol.x);
+    assert!(max_multiplier(&sol) < 100.0, "λ = {:?} z = {:?}", sol.lambda, sol.z);
+}
+
+#[test]
+fn repeated_and_redundant_rows_converge() {
+    // min x² + y² s.t. x + y ≥ 1 (twice) and 2x + 2y ≥ 2: three active rows of rank one;
+    // x* = (½, ½), f* = ½, λ₁ + λ₂ + 2λ₃ = 1.
+    let nlp = Dense {
+        n: 2,
+        bounds: (vec![-INF; 2], vec![INF; 2]),
+        rows: (vec![1.0, 1.0, 2.0], vec![INF, INF, INF]),
+        f: |x| x[0] * x[0] + x[1] * x[1],
+        g: |x, g| {
+            g[0] = 2.0 * x[0];
+            g[1] = 2.0 * x[1];
+        },
+        c: |x, c| {
+            c[0] = x[0] + x[1];
+            c[1] = x[0] + x[1];
+            c[2] = 2.0 * (x[0] + x[1]);
+        },
+        j: |_x, v| v.copy_from_slice(&[1.0, 1.0, 1.0, 1.0, 2.0, 2.0]),
+        h: |_x, s, _w, v| {
+            v[0] = 2.0 * s;
+            v[1] = 0.0;
+            v[2] = 2.0 * s;
+        },
+    };
+    let sol = solve(&nlp, &[3.0, -1.0], &Settings::default());
+    print_log("redundant rows", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    assert!((sol.x[0] - 0.5).abs() < 1e-7 && (sol.x[1] - 0.5).abs() < 1e-7);
+    let l = &sol.lambda;
+    assert!((l[0] + l[1] + 2.0 * l[2] - 1.0).abs() < 1e-6, "λ = {l:?}");
+    assert!(l.iter().all(|&v| v >= -1e-8), "λ = {l:?}");
+}
+
+#[test]
+fn hs13_without_kkt_point_is_not_reported_converged() {
+    // Hock–Schittkowski 13: min (x1 − 2)² + x2² s.t. (1 − x1)³ − x2 ≥ 0, x ≥ 0. The minimiser
+    // (1, 0) is a cusp where no multipliers exist.
+    let nlp = Dense {
+        n: 2,
+        bounds: (vec![0.0, 0.0], vec![INF, INF]),
+        rows: (vec![0.0], vec![INF]),
+        f: |x| (x[0] - 2.0).powi(2) + x[1] * x[1],
+        g: |x, g| {
+            g[0] = 2.0 * (x[0] - 2.0);
+            g[1] = 2.0 * x[1];
+        },
+        c: |x, c| c[0] = (1.0 - x[0]).powi(3) - x[1],
+        j: |x, v| {
+            v[0] = -3.0 * (1.0 - x[0]).powi(2);
+            v[1] = -1.0;
+        },
+        h: |x, s, w, v| {
+            v[0] = 2.0 * s + w[0] * 6.0 * (1.0 - x[0]);
+            v[1] = 0.0;
+            v[2] = 2.0 * s;
+        },
+    };
+    let sol = solve(&nlp, &[-2.0, -2.0], &Settings::default());
+    print_log("HS13", &sol);
+    assert_ne!(sol.status, Status::Converged);
+    // It still ends near the minimiser, nearly feasible.
+    assert!(sol.constraint_violation <= 1e-2, "{}", sol.constraint_violation);
+    assert!((sol.x[0] - 1.0).abs() < 0.1 && sol.x[1] < 0.05, "x = {:?}", sol.x);
+}
+
+#[test]
+fn hs6_equality_constrained() {
+    // Hock–Schittkowski 6: min (1 − x1)² s.t. 10(x2 − x1²) = 0 from (−1.2, 1); x* = (1, 1).
+    let nlp = Dense {
+        n: 2,
+        bounds: (vec![-INF; 2], vec![INF; 2]),
+        rows: (vec![0.0], vec![0.0]),
+        f: |x| (1.0 - x[0]).powi(2),
+        g: |x, g| {
+            g[0] = -2.0 * (1.0 - x[0]);
+            g[1] = 0.0;
+        },
+        c: |x, c| c[0] = 10.0 * (x[1] - x[0] * x[0]),
+        j: |x, v| {
+            v[0] = -20.0 * x[0];
+            v[1] = 10.0;
+        },
+        h: |_x, s, w, v| {
+            v[0] = 2.0 * s - 20.0 * w[0];
+            v[1] = 0.0;
+            v[2] = 0.0;
+        },
+    };
+    let sol = solve(&nlp, &[-1.2, 1.0], &Settings::default());
+    print_log("HS6", &sol);
+    assert_eq!(sol.status, Status::Converged);
+    assert!(sol.objective.abs() < 1e-10);
+    assert!((sol.x[0] - 1.0).abs() < 1e-6 && (sol.x[1] - 1.0).abs() < 1e-6);
+}
