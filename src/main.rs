@@ -4,7 +4,8 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use stride::commands::{self, Format};
 
-/// stride: limit cycles, gait studies and stiffness co-optimisation for bipedal walkers.
+/// stride: limit cycles, gait studies, gait planning and stiffness co-optimisation for bipedal
+/// walkers.
 #[derive(Parser)]
 #[command(version, about)]
 struct Cli {
@@ -73,6 +74,34 @@ enum Command {
         #[arg(long)]
         report: Option<PathBuf>,
     },
+    /// Plan one periodic step of the five-link biped of Chapter 2 (default: the embedded
+    /// benchmark case ref_T1.5) by SQP: nodes.csv, summary.json and figures.
+    Plan {
+        /// Problem file (TOML, model = "five_link"); omit for the embedded ref_T1.5 case.
+        problem: Option<PathBuf>,
+        /// Number of intervals N (even; default: the problem's).
+        #[arg(long)]
+        nodes: Option<usize>,
+        /// Collocation scheme (default: the problem's).
+        #[arg(long, value_enum)]
+        scheme: Option<stride::planning::Scheme>,
+        /// Objective (default: the problem's).
+        #[arg(long, value_enum)]
+        objective: Option<stride::planning::Objective>,
+        /// Keep the swing ankle above FRACTION·H_m·sin(πt/T) at every interior point
+        /// (FRACTION in [0, 1]; not part of the benchmark).
+        #[arg(long, value_name = "FRACTION")]
+        clearance_profile: Option<f64>,
+        /// SQP iteration limit (default: the problem's).
+        #[arg(long)]
+        max_iterations: Option<usize>,
+        /// Summary format.
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
+        /// Output folder.
+        #[arg(long, default_value = "plan")]
+        out: PathBuf,
+    },
     /// Identify K_h and B_a from the reference gait (Section 3.5.1).
     Calibrate {
         /// Problem file (TOML).
@@ -130,6 +159,25 @@ fn main() {
             write,
             report,
         } => commands::calibrate::run(problem, *write, report.as_deref()),
+        Command::Plan {
+            problem,
+            nodes,
+            scheme,
+            objective,
+            clearance_profile,
+            max_iterations,
+            format,
+            out,
+        } => commands::plan::run(&commands::plan::PlanOptions {
+            problem: problem.as_deref(),
+            nodes: *nodes,
+            scheme: *scheme,
+            objective: *objective,
+            clearance_profile: *clearance_profile,
+            max_iterations: *max_iterations,
+            format: *format,
+            out,
+        }),
     };
     match result {
         Ok(text) => print!("{text}"),

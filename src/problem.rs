@@ -4,14 +4,32 @@
 //! sense, and errors name the offending field (`actuation.k_ft must be > 0, got -1`). Units are
 //! SI throughout (kg, m, s, rad, N·m); angles in files are radians unless the field name ends in
 //! `_deg`.
+//!
+//! Two families: walker problems ([`Problem`]: `model = "flat_foot"` or `"simplest_walker"`,
+//! for `limit-cycle`, `simulate`, `sweep`, `optimise` and `calibrate`) and gait-planning
+//! problems ([`PlanProblem`]: `model = "five_link"`, for `plan`). Each loader refuses the other
+//! family's files, naming the command that takes them.
 
+use crate::models::five_link::FiveLink;
 use crate::models::flat_foot::{Actuation, Geometry};
+use crate::planning::{default_settings, ClearanceProfile, GaitSpec, Objective, Scheme};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
+use stride_solvers::sqp::Settings;
 
 /// The reference gait of Section 3.5.1, embedded as the default problem.
 pub const REFERENCE_GAIT: &str = include_str!("../problems/reference_gait.toml");
+
+/// The gait-planning case `ref_T1.5` (`problems/five_link_ch2.toml`), the default of
+/// `stride plan`.
+pub const FIVE_LINK_CH2: &str = include_str!("../problems/five_link_ch2.toml");
+
+/// How messages name the embedded [`FIVE_LINK_CH2`].
+pub const FIVE_LINK_CH2_ORIGIN: &str = "<embedded five_link_ch2.toml>";
+
+/// The `model` of gait-planning files.
+pub const PLAN_MODEL: &str = "five_link";
 
 /// Why a problem could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -210,6 +228,43 @@ pub enum Problem {
     Simplest(SimplestProblem),
 }
 
+/// The `model` string of a problem file (read before the file is parsed against a schema).
+pub fn model_name(text: &str, origin: &str) -> Result<String, ProblemError> {
+    let parse = |message: String| ProblemError::Parse {
+        origin: origin.to_string(),
+        message,
+    };
+    let value: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+    match value.get("model") {
+        Some(toml::Value::String(s)) => Ok(s.clone()),
+        Some(_) => Err(parse("field `model` must be a string".into())),
+        None => Err(parse(format!(
+            "missing field `model` (\"flat_foot\", \"simplest_walker\" or \"{PLAN_MODEL}\")"
+        ))),
+    }
+}
+
+/// Reads the file at `path` and parses it with `from_toml`.
+fn read_with<T>(
+    path: &Path,
+    from_toml: fn(&str, &str) -> Result<T, ProblemError>,
+) -> Result<T, ProblemError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ProblemError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    from_toml(&text, &path.display().to_string())
+}
+
+/// A validation failure as a [`ProblemError`].
+fn invalid(origin: &str) -> impl Fn((String, String)) -> ProblemError + '_ {
+    move |(field, message)| ProblemError::Invalid {
+        origin: origin.to_string(),
+        field,
+        message,
+    }
+}
+
 impl Problem {
     /// Parses and validates TOML text; `origin` names it in messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Problem, ProblemError> {
@@ -217,16 +272,7 @@ impl Problem {
             origin: origin.to_string(),
             message,
         };
-        let value: toml::Table = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
-        let model = match value.get("model") {
-            Some(toml::Value::String(s)) => s.clone(),
-            Some(_) => return Err(parse("field `model` must be a string".into())),
-            None => {
-                return Err(parse(
-                    "missing field `model` (\"flat_foot\" or \"simplest_walker\")".into(),
-                ))
-            }
-        };
+        let model = model_name(text, origin)?;
         let problem = match model.as_str() {
             "flat_foot" => Problem::FlatFoot(Box::new(
                 toml::from_str(text).map_err(|e| parse(e.to_string()))?,
@@ -234,19 +280,18 @@ impl Problem {
             "simplest_walker" => {
                 Problem::Simplest(toml::from_str(text).map_err(|e| parse(e.to_string()))?)
             }
+            PLAN_MODEL => {
+                return Err(parse(format!(
+                    "model `{PLAN_MODEL}` is a gait-planning problem: run it with `stride plan {origin}`"
+                )))
+            }
             other => {
                 return Err(parse(format!(
-                    "unknown model `{other}` (expected \"flat_foot\" or \"simplest_walker\")"
+                    "unknown model `{other}` (expected \"flat_foot\", \"simplest_walker\" or \"{PLAN_MODEL}\")"
                 )))
             }
         };
-        problem
-            .validate()
-            .map_err(|(field, message)| ProblemError::Invalid {
-                origin: origin.to_string(),
-                field,
-                message,
-            })?;
+        problem.validate().map_err(invalid(origin))?;
         Ok(problem)
     }
 
@@ -254,13 +299,7 @@ impl Problem {
     pub fn load(path: Option<&Path>) -> Result<Problem, ProblemError> {
         match path {
             None => Problem::from_toml(REFERENCE_GAIT, "<embedded reference_gait.toml>"),
-            Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|source| ProblemError::Io {
-                    path: p.display().to_string(),
-                    source,
-                })?;
-                Problem::from_toml(&text, &p.display().to_string())
-            }
+            Some(p) => read_with(p, Problem::from_toml),
         }
     }
 
@@ -330,6 +369,246 @@ impl Problem {
     }
 }
 
+/// Default number of intervals `N` of a gait-planning problem.
+pub const DEFAULT_INTERVALS: usize = 40;
+
+/// The benchmark's values for everything of a gait-planning problem but the gait.
+fn benchmark() -> GaitSpec {
+    GaitSpec::reference(DEFAULT_INTERVALS, Scheme::Trap)
+}
+
+/// The `[gait]` table of a gait-planning problem (benchmark Section 3, Eq. 2.25).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitTable {
+    /// Step length `S_L` \[m\]: the swing ankle goes from `−S_L` to `+S_L`.
+    pub step_length: f64,
+    /// Hip height at touchdown `Z_hip*` \[m\].
+    pub hip_height: f64,
+    /// Swing-ankle height `H_m` \[m\] demanded at `t = T/2`.
+    pub clearance: f64,
+    /// Step period `T` \[s\].
+    pub period: f64,
+}
+
+/// The `[transcription]` table (benchmark Section 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TranscriptionTable {
+    /// Number of intervals `N` (even; nodes `t_k = k T/N`, `k = 0..N`).
+    pub nodes: usize,
+    /// `"trap"` or `"hs"`.
+    pub scheme: Scheme,
+}
+
+impl Default for TranscriptionTable {
+    /// [`DEFAULT_INTERVALS`] intervals, trapezoidal.
+    fn default() -> Self {
+        let r = benchmark();
+        Self {
+            nodes: r.intervals,
+            scheme: r.scheme,
+        }
+    }
+}
+
+/// The `[objective]` table (benchmark Section 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectiveTable {
+    /// `"cot"` (the benchmark's) or `"torque2"`.
+    pub kind: Objective,
+    /// Torque regularisation `ε_τ` \[1/(N·m·s)\].
+    pub eps_tau: f64,
+    /// Torque-rate regularisation `ε_r` \[s/(N·m)\].
+    pub eps_rate: f64,
+}
+
+impl Default for ObjectiveTable {
+    /// The benchmark's objective and weights.
+    fn default() -> Self {
+        let r = benchmark();
+        Self {
+            kind: r.objective,
+            eps_tau: r.eps_tau,
+            eps_rate: r.eps_rate,
+        }
+    }
+}
+
+/// The `[constraints]` table (benchmark Section 4, items 5, 6 and 8).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConstraintsTable {
+    /// Ground friction coefficient of the path rows `|F_x / F_z| ≤ μ` \[-\].
+    pub friction: f64,
+    /// Friction coefficient of the impact rows `|Λ_x| ≤ μ Λ_z` \[-\].
+    pub impact_friction: f64,
+    /// Bound on the normalized CMP–ZMP separation `|Ḣ / F_z| / L_f` \[-\].
+    pub cmp_ratio: f64,
+    /// Upper bound of both knee ranges `θ_1 − θ_2` and `θ_5 − θ_4` \[rad\].
+    pub knee_max: f64,
+}
+
+impl Default for ConstraintsTable {
+    /// The benchmark's limits.
+    fn default() -> Self {
+        let r = benchmark();
+        Self {
+            friction: r.friction,
+            impact_friction: r.impact_friction,
+            cmp_ratio: r.cmp_ratio,
+            knee_max: r.knee_max,
+        }
+    }
+}
+
+/// The `[solver]` table of a gait-planning problem: SQP settings (the others are the
+/// planner's, [`default_settings`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlanSolverTable {
+    /// SQP iteration limit.
+    pub max_iterations: usize,
+    /// Constraint tolerance: max-norm of the row violation (each row in its own unit).
+    pub tol_constraint: f64,
+    /// Relative stationarity tolerance `‖∇L‖∞ / max(1, ‖∇f‖∞)` \[-\].
+    pub tol_stationarity: f64,
+}
+
+impl Default for PlanSolverTable {
+    /// The planner's defaults.
+    fn default() -> Self {
+        let s = default_settings();
+        Self {
+            max_iterations: s.max_iterations,
+            tol_constraint: s.tol_constraint,
+            tol_stationarity: s.tol_stationarity,
+        }
+    }
+}
+
+/// A gait-planning problem for the five-link biped of Chapter 2 (`model = "five_link"`), the
+/// input of `stride plan`. Only `[gait]` is required; the other tables default to the
+/// benchmark's values (`shared/benchmarks/five_link_nlp.md`). Validation errors name the field
+/// as written in the file (`gait.period`, `transcription.nodes`, `geometry.mass[2]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanProblem {
+    /// Must be `"five_link"`.
+    pub model: String,
+    /// Free text.
+    #[serde(default)]
+    pub title: String,
+    /// Case label (e.g. `"ref_T1.5"`).
+    #[serde(default)]
+    pub case: String,
+    /// Masses, lengths, inertias and foot extent (defaults: Table 2.2).
+    #[serde(default)]
+    pub geometry: FiveLink,
+    /// Step length, hip height, clearance and period.
+    pub gait: GaitTable,
+    /// Number of intervals and scheme.
+    #[serde(default)]
+    pub transcription: TranscriptionTable,
+    /// Objective and regularisation.
+    #[serde(default)]
+    pub objective: ObjectiveTable,
+    /// Friction, CMP and knee limits.
+    #[serde(default)]
+    pub constraints: ConstraintsTable,
+    /// Optional swing-clearance profile (not in the benchmark).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_profile: Option<ClearanceProfile>,
+    /// SQP settings.
+    #[serde(default)]
+    pub solver: PlanSolverTable,
+}
+
+impl PlanProblem {
+    /// Parses and validates TOML text; `origin` names it in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ProblemError> {
+        let parse = |message: String| ProblemError::Parse {
+            origin: origin.to_string(),
+            message,
+        };
+        let model = model_name(text, origin)?;
+        if model != PLAN_MODEL {
+            return Err(parse(format!(
+                "model `{model}` is not a gait-planning problem: `stride plan` needs model = \"{PLAN_MODEL}\" (limit-cycle, simulate, sweep, optimise and calibrate take `{model}` files)"
+            )));
+        }
+        let problem: Self = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
+        problem.validate().map_err(invalid(origin))?;
+        Ok(problem)
+    }
+
+    /// Reads a file, or the embedded `five_link_ch2.toml` when `path` is `None`.
+    pub fn load(path: Option<&Path>) -> Result<Self, ProblemError> {
+        match path {
+            None => Self::from_toml(FIVE_LINK_CH2, FIVE_LINK_CH2_ORIGIN),
+            Some(p) => read_with(p, Self::from_toml),
+        }
+    }
+
+    /// The planning specification.
+    pub fn spec(&self) -> GaitSpec {
+        GaitSpec {
+            model: self.geometry.clone(),
+            step_length: self.gait.step_length,
+            hip_height: self.gait.hip_height,
+            clearance: self.gait.clearance,
+            period: self.gait.period,
+            intervals: self.transcription.nodes,
+            scheme: self.transcription.scheme,
+            objective: self.objective.kind,
+            eps_tau: self.objective.eps_tau,
+            eps_rate: self.objective.eps_rate,
+            friction: self.constraints.friction,
+            impact_friction: self.constraints.impact_friction,
+            cmp_ratio: self.constraints.cmp_ratio,
+            knee_max: self.constraints.knee_max,
+            clearance_profile: self.clearance_profile,
+        }
+    }
+
+    /// The SQP settings.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            max_iterations: self.solver.max_iterations,
+            tol_constraint: self.solver.tol_constraint,
+            tol_stationarity: self.solver.tol_stationarity,
+            ..default_settings()
+        }
+    }
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let mut c = Checker::default();
+        if let Err((field, message)) = self.spec().validate() {
+            c.fail(&plan_file_field(&field), message);
+        }
+        let s = &self.solver;
+        if s.max_iterations == 0 {
+            c.fail("solver.max_iterations", "must be at least 1".into());
+        }
+        c.positive("solver.tol_constraint", s.tol_constraint);
+        c.positive("solver.tol_stationarity", s.tol_stationarity);
+        c.result()
+    }
+}
+
+/// The name in a gait-planning file (`table.field`) of a [`GaitSpec::validate`] field.
+pub fn plan_file_field(field: &str) -> String {
+    let table = match field {
+        "step_length" | "hip_height" | "clearance" | "period" => "gait",
+        "nodes" => "transcription",
+        "eps_tau" | "eps_rate" => "objective",
+        "friction" | "impact_friction" | "cmp_ratio" | "knee_max" => "constraints",
+        _ => return field.to_string(),
+    };
+    format!("{table}.{field}")
+}
+
 /// Collects the first validation failure.
 #[derive(Default)]
 struct Checker {
@@ -369,5 +648,71 @@ impl Checker {
             None => Ok(()),
             Some(e) => Err(e),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_planning_cases_are_the_benchmarks() {
+        let p = PlanProblem::load(None).unwrap();
+        assert_eq!(p.case, "ref_T1.5");
+        assert_eq!(p.spec(), GaitSpec::reference(40, Scheme::Trap));
+        assert_eq!(p.settings(), default_settings());
+        let fast = PlanProblem::load(Some(Path::new("problems/five_link_fast.toml"))).unwrap();
+        assert_eq!(fast.case, "fast_T1.0");
+        assert_eq!(fast.spec(), GaitSpec::fast(40, Scheme::Trap));
+        // Leaving out every optional table gives the same problem.
+        let minimal = "model = \"five_link\"\n[gait]\nstep_length = 0.15\nhip_height = 0.65\nclearance = 0.1\nperiod = 1.5\n";
+        let m = PlanProblem::from_toml(minimal, "minimal").unwrap();
+        assert_eq!(m.spec(), p.spec());
+        assert_eq!(m.settings(), p.settings());
+    }
+
+    #[test]
+    fn planning_errors_name_the_field_in_the_file() {
+        for (from, to, field) in [
+            ("period = 1.5", "period = -1.5", "gait.period"),
+            ("nodes = 40", "nodes = 41", "transcription.nodes"),
+            ("friction = 0.7", "friction = nan", "constraints.friction"),
+            ("eps_rate = 1e-3", "eps_rate = -1.0", "objective.eps_rate"),
+            (
+                "max_iterations = 300",
+                "max_iterations = 0",
+                "solver.max_iterations",
+            ),
+            (
+                "tol_constraint = 1e-8",
+                "tol_constraint = inf",
+                "solver.tol_constraint",
+            ),
+            (
+                "inertia = [0.002,",
+                "inertia = [-0.002,",
+                "geometry.inertia[0]",
+            ),
+            (
+                "# [clearance_profile]\n# fraction = 0.5",
+                "[clearance_profile]\nfraction = 1.5",
+                "clearance_profile.fraction",
+            ),
+        ] {
+            assert!(FIVE_LINK_CH2.contains(from), "{from}");
+            let err = PlanProblem::from_toml(&FIVE_LINK_CH2.replace(from, to), "t").unwrap_err();
+            assert!(
+                matches!(&err, ProblemError::Invalid { field: f, .. } if f == field),
+                "{from} → {to}: {err}"
+            );
+        }
+        let unknown = FIVE_LINK_CH2.replace("period = 1.5", "period = 1.5\nspeed = 2");
+        let err = PlanProblem::from_toml(&unknown, "t").unwrap_err();
+        assert!(err.to_string().contains("speed"), "{err}");
+        // Each family's loader refuses the other's files and names the command to use.
+        let err = PlanProblem::from_toml(REFERENCE_GAIT, "flat").unwrap_err();
+        assert!(err.to_string().contains("five_link"), "{err}");
+        let err = Problem::from_toml(FIVE_LINK_CH2, "plan.toml").unwrap_err();
+        assert!(err.to_string().contains("stride plan plan.toml"), "{err}");
     }
 }

@@ -1,8 +1,10 @@
-//! Command-line behaviour: exit statuses, JSON fields, bad input named by field, no panics.
+//! Command-line behaviour: exit statuses, JSON fields, bad input named by field, no panics;
+//! for `stride plan` also the outputs of a run that does not converge and the file families kept
+//! apart.
 
 mod common;
 use common::stride;
-use stride::problem::Problem;
+use stride::problem::{model_name, PlanProblem, Problem, PLAN_MODEL};
 
 fn temp_problem(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("stride-cli-{}", std::process::id()));
@@ -55,44 +57,16 @@ fn limit_cycle_json_has_the_documented_fields() {
     assert!(v["parameters"]["actuation"]["k_h"].is_f64());
 }
 
-#[test]
-fn bad_problem_files_name_the_field_and_exit_2() {
-    let base = reference_text();
-    let cases = [
-        (
-            "unknown.toml",
-            base.replace("k_ft = 0.2", "k_ft = 0.2\nstiffness = 3"),
-            "stiffness",
-        ),
-        (
-            "negative.toml",
-            base.replace("hip_mass = 1.0", "hip_mass = -1.0"),
-            "geometry.hip_mass",
-        ),
-        (
-            "nan.toml",
-            base.replace("k_ft = 0.2", "k_ft = nan"),
-            "actuation.k_ft",
-        ),
-        (
-            "type.toml",
-            base.replace("tau_hip = 0.5", "tau_hip = \"half\""),
-            "tau_hip",
-        ),
-        (
-            "model.toml",
-            base.replace("model = \"flat_foot\"", "model = \"hexapod\""),
-            "hexapod",
-        ),
-        (
-            "syntax.toml",
-            "model = \"flat_foot\"\n[actuation\n".to_string(),
-            "actuation",
-        ),
-    ];
-    for (name, text, needle) in cases {
-        let path = temp_problem(name, &text);
-        let (code, _, err) = stride(&["limit-cycle", path.to_str().unwrap()]);
+/// Each `(file, from, to, field)` turns `base` (`from` replaced by `to`) into a problem file
+/// that `stride COMMAND FILE ARGS…` must reject with exit status 2, naming `field`, without a
+/// panic. File names are unique across tests (the folder is per process).
+fn assert_rejected(command: &str, args: &[&str], base: &str, cases: &[(&str, &str, &str, &str)]) {
+    for (name, from, to, needle) in cases {
+        assert!(base.contains(from), "{name}: `{from}` not in the base file");
+        let path = temp_problem(name, &base.replace(from, to));
+        let mut all = vec![command, path.to_str().unwrap()];
+        all.extend(args);
+        let (code, _, err) = stride(&all);
         assert_eq!(code, 2, "{name}: {err}");
         assert!(
             err.contains(needle),
@@ -100,6 +74,22 @@ fn bad_problem_files_name_the_field_and_exit_2() {
         );
         assert!(!err.contains("panicked"), "{name}: {err}");
     }
+}
+
+#[test]
+fn bad_problem_files_name_the_field_and_exit_2() {
+    let base = reference_text();
+    let syntax = "model = \"flat_foot\"\n[actuation\n";
+    #[rustfmt::skip]
+    let cases = [
+        ("unknown.toml", "k_ft = 0.2", "k_ft = 0.2\nstiffness = 3", "stiffness"),
+        ("negative.toml", "hip_mass = 1.0", "hip_mass = -1.0", "geometry.hip_mass"),
+        ("nan.toml", "k_ft = 0.2", "k_ft = nan", "actuation.k_ft"),
+        ("type.toml", "tau_hip = 0.5", "tau_hip = \"half\"", "tau_hip"),
+        ("model.toml", "model = \"flat_foot\"", "model = \"hexapod\"", "hexapod"),
+        ("syntax.toml", base.as_str(), syntax, "actuation"),
+    ];
+    assert_rejected("limit-cycle", &[], &base, &cases);
     let (code, _, err) = stride(&["limit-cycle", "/nonexistent/problem.toml"]);
     assert_eq!(code, 2, "{err}");
 }
@@ -167,9 +157,255 @@ fn every_shipped_problem_file_validates() {
     for entry in std::fs::read_dir("problems").unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            Problem::load(Some(&path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let text = std::fs::read_to_string(&path).unwrap();
+            let origin = path.display().to_string();
+            let result = match model_name(&text, &origin).unwrap().as_str() {
+                PLAN_MODEL => PlanProblem::from_toml(&text, &origin).map(|_| ()),
+                _ => Problem::from_toml(&text, &origin).map(|_| ()),
+            };
+            result.unwrap_or_else(|e| panic!("{origin}: {e}"));
             n += 1;
         }
     }
-    assert!(n >= 5, "only {n} problem files found");
+    assert!(n >= 7, "only {n} problem files found");
+}
+
+/// A fresh output folder for one test.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("stride-plan-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn ch2() -> String {
+    std::fs::read_to_string("problems/five_link_ch2.toml").unwrap()
+}
+
+#[test]
+fn bad_plan_files_and_options_name_the_field_and_exit_2() {
+    let base = ch2();
+    #[rustfmt::skip]
+    let cases = [
+        ("plan_unknown.toml", "period = 1.5", "period = 1.5\nspeed = 0.2", "speed"),
+        ("plan_nan.toml", "hip_height = 0.65", "hip_height = nan", "gait.hip_height"),
+        ("plan_odd.toml", "nodes = 40", "nodes = 39", "transcription.nodes"),
+        ("plan_negative.toml", "period = 1.5", "period = -1.5", "gait.period"),
+        ("plan_scheme.toml", "scheme = \"trap\"", "scheme = \"rk4\"", "rk4"),
+        ("plan_reach.toml", "hip_height = 0.65", "hip_height = 0.75", "gait.step_length"),
+    ];
+    let out = fresh_dir("bad");
+    assert_rejected("plan", &["--out", out.to_str().unwrap()], &base, &cases);
+    for (args, needle) in [
+        (vec!["--nodes", "21"], "--nodes"),
+        (vec!["--clearance-profile", "1.5"], "--clearance-profile"),
+        (vec!["--max-iterations", "0"], "--max-iterations"),
+        (vec!["--scheme", "rk4"], "--scheme"),
+    ] {
+        let mut all = vec!["plan", "--out", out.to_str().unwrap()];
+        all.extend(args);
+        let (code, _, err) = stride(&all);
+        assert_eq!(code, 2, "{all:?}: {err}");
+        assert!(err.contains(needle), "{all:?}: {err}");
+    }
+    assert!(!out.exists(), "nothing is written for bad input");
+}
+
+#[test]
+fn plan_and_the_walker_commands_refuse_each_others_files() {
+    let (code, _, err) = stride(&["plan", "problems/reference_gait.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("five_link"), "{err}");
+    for cmd in ["limit-cycle", "simulate", "sweep", "calibrate", "optimise"] {
+        let (code, _, err) = stride(&[cmd, "problems/five_link_ch2.toml"]);
+        assert_eq!(code, 2, "{cmd}: {err}");
+        assert!(
+            err.contains("stride plan problems/five_link_ch2.toml"),
+            "{cmd}: {err}"
+        );
+    }
+}
+
+#[test]
+fn unconverged_plan_writes_everything_names_the_worst_rows_and_exits_1() {
+    let out = fresh_dir("two");
+    let (code, stdout, err) = stride(&[
+        "plan",
+        "--nodes",
+        "20",
+        "--max-iterations",
+        "2",
+        "--format",
+        "json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    // Start and finish lines, then the failure with status, iterations, violation,
+    // stationarity and ten named rows.
+    assert!(
+        err.contains("plan: ref_T1.5 (trap, N = 20: 525 variables, 526 rows"),
+        "{err}"
+    );
+    assert!(
+        err.contains("SQP did not converge: MaxIterations after 2 iterations"),
+        "{err}"
+    );
+    assert!(
+        err.contains("constraint violation") && err.contains("stationarity"),
+        "{err}"
+    );
+    let rows: Vec<&str> = err
+        .lines()
+        .skip_while(|l| !l.contains("most violated rows"))
+        .skip(1)
+        .collect();
+    assert_eq!(rows.len(), 10, "{err}");
+    for row in rows {
+        let fields: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(fields.len(), 2, "row name and violation: {row}");
+        assert!(fields[1].parse::<f64>().is_ok_and(|v| v >= 0.0), "{row}");
+    }
+
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v, file, "stdout is summary.json");
+    for key in [
+        "status",
+        "converged",
+        "iterations",
+        "objective",
+        "cot",
+        "froude",
+        "max_constraint_violation",
+        "stationarity",
+        "zmp_range",
+        "max_cmp_zmp_ratio",
+        "max_friction_ratio",
+        "wall_time_s",
+        "build_time_s",
+        "qp_time_s",
+        "nodes",
+        "scheme",
+        "case",
+        "parameters",
+        "metrics",
+        "reintegration",
+        "worst_rows",
+        "iteration_log",
+        "problem",
+        "problem_source",
+        "stride_version",
+        "generated_by",
+    ] {
+        assert!(v.get(key).is_some_and(|x| !x.is_null()), "missing {key}");
+    }
+    assert_eq!(v["status"], "MaxIterations");
+    assert_eq!(v["converged"], false);
+    assert_eq!(v["iterations"], 2);
+    assert_eq!(v["nodes"], 20);
+    assert_eq!(v["scheme"], "trap");
+    assert_eq!(v["case"], "ref_T1.5");
+    assert_eq!(v["iteration_log"].as_array().unwrap().len(), 2);
+    assert_eq!(v["worst_rows"].as_array().unwrap().len(), 10);
+    assert_eq!(v["parameters"]["intervals"], 20);
+    assert_eq!(
+        v["problem"]["transcription"]["nodes"], 40,
+        "the file as written"
+    );
+    let froude = v["froude"].as_f64().unwrap();
+    assert!((froude - 0.0763).abs() < 1e-4, "{froude}");
+    for key in [
+        "cot_mech",
+        "cot_mech_hipdist",
+        "cot_positive_work",
+        "int_tau2",
+        "froude",
+        "froude_leg065",
+        "froude_hipdist",
+        "zmp_min",
+        "zmp_max",
+        "zmp_max_excursion",
+        "cmp_zmp_ratio_max",
+        "friction_ratio_max",
+        "min_fz_over_weight",
+        "impact_impulse",
+        "impact_old_stance_vz",
+        "impact_ke_loss_J",
+        "touchdown_swing_velocity",
+        "joint_positive_work",
+        "joint_abs_work",
+        "joint_torque_peak",
+    ] {
+        assert!(!v["metrics"][key].is_null(), "metrics.{key}");
+    }
+    for key in ["cot_mech", "final_state_deviation", "max_node_deviation"] {
+        assert!(!v["reintegration"][key].is_null(), "reintegration.{key}");
+    }
+
+    let csv = std::fs::read_to_string(out.join("nodes.csv")).unwrap();
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 3 + 15 + 9);
+    for col in [
+        "t", "theta1", "dtheta5", "tau3", "zmp", "cmp", "fz", "hdot", "swing_z", "hip_x",
+    ] {
+        assert!(header.contains(&col), "column {col}");
+    }
+    assert_eq!(lines.count(), 21, "one row per node");
+    for f in stride::report::plan_figures::FILES {
+        let meta = std::fs::metadata(out.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(meta.len() > 1000, "{f} is empty");
+    }
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn text_summary_of_a_hermite_simpson_plan_flags_the_midpoints() {
+    let out = fresh_dir("hs");
+    let (code, stdout, err) = stride(&[
+        "plan",
+        "problems/five_link_fast.toml",
+        "--scheme",
+        "hs",
+        "--nodes",
+        "4",
+        "--clearance-profile",
+        "0.5",
+        "--objective",
+        "torque2",
+        "--max-iterations",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    for needle in [
+        "fast_T1.0",
+        "hs N = 4",
+        "objective torque2",
+        "MaxIterations",
+        "cost of transport",
+        "Froude",
+        "re-integration",
+        "stance ankle",
+    ] {
+        assert!(stdout.contains(needle), "{needle}: {stdout}");
+    }
+    let csv = std::fs::read_to_string(out.join("nodes.csv")).unwrap();
+    let kinds: Vec<&str> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["node", "mid", "node", "mid", "node", "mid", "node", "mid", "node"]
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["parameters"]["clearance_profile"]["fraction"], 0.5);
+    assert_eq!(summary["objective_kind"], "torque2");
+    let _ = std::fs::remove_dir_all(out);
 }

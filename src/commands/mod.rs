@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod limit_cycle;
 pub mod optimise;
+pub mod plan;
 pub mod simulate;
 pub mod sweep;
 

@@ -45,6 +45,14 @@ pub const HIP: usize = 5;
 /// Index of the swing ankle among the points.
 pub const SWING_ANKLE: usize = 6;
 
+/// Names of the five links, in order.
+pub const LINK_NAMES: [&str; NL] = [
+    "stance shank",
+    "stance thigh",
+    "torso",
+    "swing thigh",
+    "swing shank",
+];
 /// Names of the five link angles, in order.
 pub const ANGLE_NAMES: [&str; NL] = ["θ1", "θ2", "θ3", "θ4", "θ5"];
 /// Names of the five angular rates, in order.
@@ -170,6 +178,23 @@ pub struct NodeOutputs<S> {
     pub com: [S; 2],
     /// Joint powers `τ_j q̇_j` [W].
     pub power: [S; NL],
+    /// Stance-ankle torque `τ_1` [N·m]: the ground moment about the ankle.
+    pub ankle_torque: S,
+}
+
+impl<S: Real> NodeOutputs<S> {
+    /// Zero-moment point (centre of pressure) `x_zmp = −τ_1 / F_z` [m], measured along x from
+    /// the stance ankle (benchmark Section 2.3; exact for the massless flat foot with its sole
+    /// at ankle height).
+    pub fn zmp(&self) -> S {
+        -self.ankle_torque / self.grf[1]
+    }
+
+    /// Centroidal moment pivot `x_cmp = x_zmp + Ḣ / F_z` [m] from the stance ankle
+    /// (Appendix B).
+    pub fn cmp(&self) -> S {
+        self.zmp() + self.hdot / self.grf[1]
+    }
 }
 
 /// Result of the plastic touchdown of the swing foot (Section 2.4 of the benchmark).
@@ -367,6 +392,7 @@ impl FiveLink {
             hip: pts.pos[HIP],
             com,
             power: std::array::from_fn(|j| tau[j] * rates[j]),
+            ankle_torque: tau[0],
         })
     }
 
@@ -753,6 +779,20 @@ mod tests {
             }
             assert!((h - out.hdot).abs() < 1e-6, "Ḣ {h} vs {}", out.hdot);
             assert!((f[0] - out.grf[0]).abs() < 1e-6 && (f[1] - out.grf[1]).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn cmp_is_where_the_force_line_through_the_com_meets_the_ground() {
+        // x_cmp = x_zmp + Ḣ/F_z must equal x_G − z_G F_x/F_z (Appendix B), and the ZMP is the
+        // point about which the ground force has no moment.
+        let p = FiveLink::default();
+        for (th, om, tau) in test_states() {
+            let out = p.node(&th, &om, &tau).unwrap();
+            let [fx, fz] = out.grf;
+            let line = out.com[0] - out.com[1] * fx / fz;
+            assert!((out.cmp() - line).abs() < 1e-12, "{} vs {line}", out.cmp());
+            assert!((out.zmp() * fz + tau[0]).abs() < 1e-12);
         }
     }
 

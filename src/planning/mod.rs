@@ -11,16 +11,18 @@
 //!   [`crate::models::five_link`] evaluated on num-dual numbers.
 //! * [`guess`]: the initial guess (inverse kinematics, `numpy.gradient(…, edge_order=2)`,
 //!   inverse dynamics).
-//! * [`plan`]: build the NLP and its initial guess, solve by SQP.
-//!
-//! Not yet here (see the issue): the Section 6 metrics, DOP853 re-integration of the optimal
-//! torques, figures, problem files and the `stride plan` command.
+//! * [`prepare`] / [`plan`]: build the NLP and its initial guess, solve by SQP.
+//! * [`metrics`]: the Section 6 metrics of a solution vector, with the objective's quadrature.
+//! * [`reintegrate`]: the optimal torques replayed through the model by DOP853 (piecewise
+//!   linear or quadratic in time as the scheme implies), with the work integrals as ODE states.
 //!
 //! Units are SI throughout (m, s, kg, rad, N, N·m, J); the conventions are those of
 //! [`crate::models::five_link`].
 
 pub mod guess;
+pub mod metrics;
 pub mod nlp;
+pub mod reintegrate;
 
 use crate::models::five_link::FiveLink;
 use serde::{Deserialize, Serialize};
@@ -281,23 +283,47 @@ pub fn default_settings() -> Settings {
     }
 }
 
-/// Builds the NLP of `spec`, its initial guess, and solves it by SQP from that guess.
-pub fn plan(spec: &GaitSpec, settings: &Settings) -> Result<PlanOutcome, PlanError> {
+/// A built planning problem: the NLP and its initial guess, ready to solve.
+#[derive(Debug)]
+pub struct Prepared {
+    /// The NLP.
+    pub nlp: nlp::GaitNlp,
+    /// Initial guess `w_0` (benchmark Section 7).
+    pub initial_guess: Vec<f64>,
+    /// Wall time to build the NLP and the guess [s].
+    pub build_time_s: f64,
+}
+
+/// Builds the NLP of `spec` (layout, rows, derivative patterns) and its initial guess.
+pub fn prepare(spec: &GaitSpec) -> Result<Prepared, PlanError> {
     spec.validate().map_err(|(f, m)| PlanError::Invalid(f, m))?;
     let start = Instant::now();
     let nlp = nlp::GaitNlp::new(spec.clone()).map_err(|(f, m)| PlanError::Invalid(f, m))?;
-    let w0 = guess::initial_guess(&nlp).map_err(PlanError::Guess)?;
-    let build_time_s = start.elapsed().as_secs_f64();
-    let start = Instant::now();
-    let solution = sqp::solve(&nlp, &w0, settings);
-    let solve_time_s = start.elapsed().as_secs_f64();
-    let size = (nlp.num_variables(), nlp.num_rows());
-    Ok(PlanOutcome {
-        spec: spec.clone(),
-        solution,
-        build_time_s,
-        solve_time_s,
-        initial_guess: w0,
-        size,
+    let initial_guess = guess::initial_guess(&nlp).map_err(PlanError::Guess)?;
+    Ok(Prepared {
+        nlp,
+        initial_guess,
+        build_time_s: start.elapsed().as_secs_f64(),
     })
+}
+
+impl Prepared {
+    /// Solves the NLP by SQP from the initial guess.
+    pub fn solve(&self, settings: &Settings) -> PlanOutcome {
+        let start = Instant::now();
+        let solution = sqp::solve(&self.nlp, &self.initial_guess, settings);
+        PlanOutcome {
+            spec: self.nlp.spec().clone(),
+            solution,
+            build_time_s: self.build_time_s,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            initial_guess: self.initial_guess.clone(),
+            size: (self.nlp.num_variables(), self.nlp.num_rows()),
+        }
+    }
+}
+
+/// Builds the NLP of `spec`, its initial guess, and solves it by SQP from that guess.
+pub fn plan(spec: &GaitSpec, settings: &Settings) -> Result<PlanOutcome, PlanError> {
+    Ok(prepare(spec)?.solve(settings))
 }

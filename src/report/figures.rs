@@ -117,13 +117,15 @@ pub enum SeriesStyle {
     OpenMarkers,
     /// Cross (×) markers, e.g. for failed points.
     Crosses,
+    /// A dashed line through consecutive points (broken at non-finite points), e.g. for limits.
+    Dashed,
 }
 
 // ---------------------------------------------------------------------------------------------
 // Style constants.
 
 /// Default canvas width \[px\].
-const WIDTH: u32 = 800;
+pub(super) const WIDTH: u32 = 800;
 /// Default canvas height \[px\].
 const HEIGHT: u32 = 600;
 /// Font family of all text.
@@ -152,16 +154,16 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(240, 228, 66),  // yellow
 ];
 /// Leg 1 (Okabe–Ito blue) and its lighter companion (sky blue).
-const LEG1: RGBColor = PALETTE[0];
+pub(super) const LEG1: RGBColor = PALETTE[0];
 const LEG1_LIGHT: RGBColor = PALETTE[5];
 /// Leg 2 (Okabe–Ito vermillion) and its lighter companion (orange).
-const LEG2: RGBColor = PALETTE[1];
+pub(super) const LEG2: RGBColor = PALETTE[1];
 const LEG2_LIGHT: RGBColor = PALETTE[4];
 /// Grid and shading greys.
 const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
 const GRID_LIGHT: RGBColor = RGBColor(240, 240, 240);
 const DSP_SHADE: RGBColor = RGBColor(222, 222, 222);
-const GROUND: RGBColor = RGBColor(90, 90, 90);
+pub(super) const GROUND: RGBColor = RGBColor(90, 90, 90);
 
 fn palette(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
@@ -171,7 +173,7 @@ fn palette(i: usize) -> RGBColor {
 // Shared helpers.
 
 /// Finite minimum and maximum of `values`, `None` if there is no finite value.
-fn finite_extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+pub(super) fn finite_extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
     values
         .into_iter()
         .filter(|v| v.is_finite())
@@ -183,7 +185,7 @@ fn finite_extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
 
 /// The range `[lo, hi]` widened by 5 % on each side; a (near) zero-width range is first
 /// widened to ±10 % of its magnitude (±1 around 0).
-fn padded(lo: f64, hi: f64, what: &str) -> Result<Range<f64>, FigureError> {
+pub(super) fn padded(lo: f64, hi: f64, what: &str) -> Result<Range<f64>, FigureError> {
     let (mut lo, mut hi) = (lo, hi);
     let scale = lo.abs().max(hi.abs());
     if hi - lo <= 1e-12 * scale.max(f64::MIN_POSITIVE) {
@@ -237,7 +239,7 @@ where
 }
 
 /// Renders with `draw`, then writes the SVG to `path`.
-fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), FigureError>
+pub(super) fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), FigureError>
 where
     F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), FigureError>,
 {
@@ -282,7 +284,7 @@ fn write_file(path: &Path, contents: &str) -> Result<(), FigureError> {
 }
 
 /// Draws `title` (if not empty) centred at the top of `root`; returns the area below it.
-fn titled<DB: DrawingBackend>(
+pub(super) fn titled<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
 ) -> Result<DrawingArea<DB, Shift>, FigureError> {
@@ -293,7 +295,7 @@ fn titled<DB: DrawingBackend>(
 }
 
 /// A chart builder with the common margins and label areas.
-fn chart_builder<'a, 'b, DB: DrawingBackend>(
+pub(super) fn chart_builder<'a, 'b, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
 ) -> ChartBuilder<'a, 'b, DB> {
     let mut builder = ChartBuilder::on(area);
@@ -341,7 +343,7 @@ fn tick_formatter(range: &Range<f64>) -> impl Fn(&f64) -> String {
 }
 
 /// Draws grid, axes, tick labels and axis descriptions.
-fn draw_mesh<'a, DB: DrawingBackend + 'a>(
+pub(super) fn draw_mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart2d<'a, DB>,
     x_label: &str,
     y_label: &str,
@@ -364,7 +366,7 @@ fn draw_mesh<'a, DB: DrawingBackend + 'a>(
 
 /// Rough size \[px\] of the legend box listing `labels` (plotters' layout: 10 px margins, a
 /// 30 px glyph column; the text width depends on the viewer's font, so allow some slack).
-fn legend_box_px(labels: &[&str]) -> (f64, f64) {
+pub(super) fn legend_box_px(labels: &[&str]) -> (f64, f64) {
     let em = LEGEND_SIZE / 1.24;
     let chars = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
     // Plotters' own estimate (which sizes the box): 0.7 em' per byte, em' = size / 1.24².
@@ -447,7 +449,7 @@ fn legend_position<'a, DB: DrawingBackend + 'a>(
 
 /// The glyph of one legend entry.
 #[derive(Clone, Copy, Debug)]
-enum Glyph {
+pub(super) enum Glyph {
     /// A short solid line.
     Line(ShapeStyle),
     /// A short dashed line.
@@ -460,9 +462,9 @@ enum Glyph {
 
 /// One legend entry: label and glyph.
 #[derive(Clone, Debug)]
-struct LegendEntry<'s> {
-    label: &'s str,
-    glyph: Glyph,
+pub(super) struct LegendEntry<'s> {
+    pub(super) label: &'s str,
+    pub(super) glyph: Glyph,
 }
 
 /// Registers `entry` with `chart` as an (empty) labelled series, so that plotters' legend
@@ -483,6 +485,9 @@ fn add_legend_entry<'a, DB: DrawingBackend + 'a>(
             let line = colour.stroke_width(2);
             match style {
                 SeriesStyle::Line => anno.legend(move |p| legend_line(p, line)),
+                SeriesStyle::Dashed => anno.legend(move |(x, y)| {
+                    DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, line)
+                }),
                 SeriesStyle::LineAndMarkers => anno.legend(move |(x, y)| {
                     EmptyElement::at((x + 11, y))
                         + PathElement::new(vec![(-11, 0), (11, 0)], line)
@@ -526,7 +531,7 @@ fn split_for_legend<DB: DrawingBackend>(
 /// the fewest points of `obstacles` if `side` is `None`, else at the top of the `side`
 /// column, level with the top of the plotting area. Returns the number of hidden sample
 /// points (0 outside).
-fn finish_legend<'a, DB: DrawingBackend + 'a>(
+pub(super) fn finish_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart2d<'a, DB>,
     side: Option<&DrawingArea<DB, Shift>>,
     entries: &[LegendEntry<'_>],
@@ -596,12 +601,17 @@ fn series_elements<DB: DrawingBackend>(
             elements.push(PathElement::new(run, line).into_dyn());
         }
     }
+    if style == SeriesStyle::Dashed {
+        for run in finite_runs(points.iter().copied()) {
+            elements.push(DashedPathElement::new(run, 8, 5, line).into_dyn());
+        }
+    }
     let finite = points
         .iter()
         .copied()
         .filter(|(x, y)| x.is_finite() && y.is_finite());
     match style {
-        SeriesStyle::Line => {}
+        SeriesStyle::Line | SeriesStyle::Dashed => {}
         SeriesStyle::Markers | SeriesStyle::LineAndMarkers => {
             elements.extend(finite.map(|p| Circle::new(p, RADIUS, colour.filled()).into_dyn()));
         }
@@ -665,7 +675,9 @@ pub fn line_plot(
     let mut obstacles = Vec::new();
     for s in series {
         match s.style {
-            SeriesStyle::Line | SeriesStyle::LineAndMarkers => obstacles.push(s.points.clone()),
+            SeriesStyle::Line | SeriesStyle::LineAndMarkers | SeriesStyle::Dashed => {
+                obstacles.push(s.points.clone())
+            }
             _ => obstacles.extend(s.points.iter().map(|&p| vec![p])),
         }
     }
@@ -820,13 +832,13 @@ fn frame_indices(samples: &[Sample], usable: &[bool], frames: usize) -> Vec<usiz
 
 /// Axis ranges and canvas height for an equal-aspect chart 800 px wide.
 #[derive(Clone, Debug, PartialEq)]
-struct EqualAspect {
+pub(super) struct EqualAspect {
     /// x range \[m\].
-    x: Range<f64>,
+    pub(super) x: Range<f64>,
     /// y range \[m\].
-    y: Range<f64>,
+    pub(super) y: Range<f64>,
     /// Canvas height \[px\].
-    canvas_height: u32,
+    pub(super) canvas_height: u32,
     /// Size of the plotting area \[px\].
     plot: (u32, u32),
 }
@@ -835,7 +847,7 @@ struct EqualAspect {
 /// by [`chart_builder`] below [`titled`] `title` on an 800 px wide canvas has the same metres per pixel on
 /// both axes, with `headroom` \[px\] added above `yr` and the plotting-area height kept within
 /// [`STICK_MIN_PLOT_H`, `STICK_MAX_PLOT_H`].
-fn equal_aspect_layout(
+pub(super) fn equal_aspect_layout(
     xr: Range<f64>,
     mut yr: Range<f64>,
     headroom: f64,

@@ -1,3 +1,4 @@
 //! Writers and figures.
 
 pub mod figures;
+pub mod plan_figures;

@@ -16,9 +16,14 @@
 //! pinned by an equality) still give a unique step and the multiplier nearest to `λ_A`. The
 //! inertia `(|F|, |A|, 0)`, equivalent to `H_FF + δI + ρ J_AFᵀJ_AF ≻ 0`, is enforced by raising
 //! `δ`. The bound multipliers follow from the linearised stationarity,
-//! `z_B = (∇f − Jᵀλ⁺ + H d)_B`. The caller accepts the step only if the KKT residual at the
-//! new point falls by half (signs and bounds are checked here), otherwise it falls back to the
-//! stabilised QP, so the local phase can speed up but never derail the solve.
+//! `z_B = (∇f − Jᵀλ⁺ + H d)_B`.
+//!
+//! The predicted active set is then corrected like a primal active-set method, for a few
+//! passes: rows and bounds whose new multiplier has the wrong sign leave it, free variables
+//! that would leave their box and inactive rows whose linearisation would be violated enter it.
+//! The caller accepts the step only if the KKT residual falls by half (after one or two
+//! steps), otherwise it falls back to the stabilised QP, so the local phase can speed up but
+//! never derail the solve.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
@@ -61,9 +66,12 @@ enum Var {
     Bound(f64),
 }
 
-/// Computes the Newton–KKT step on the active set predicted by `(λ, z)`; `None` when the
-/// active set is inconsistent (a multiplier changes sign, a free variable leaves its box) or
-/// the factorisation fails.
+/// Passes of active-set correction.
+const MAX_PASSES: usize = 8;
+
+/// Computes the Newton–KKT step on the active set predicted by `(λ, z)`, corrected as the
+/// module documentation describes; `None` if the corrections do not settle or a
+/// factorisation fails.
 pub(super) fn newton_step(
     prob: &Problem,
     inp: &NewtonInput,
@@ -76,36 +84,139 @@ pub(super) fn newton_step(
         .chain(inp.z)
         .fold(1.0f64, |a, b| a.max(b.abs()));
     let significant = |v: f64| v.abs() > 1e-9 * lmax;
+    let sign_tol = 1e-9 * lmax;
+    let feas_tol = 0.1 * settings.tol_constraint;
 
-    // Active rows and their sides.
-    let mut active: Vec<(usize, f64)> = Vec::new();
-    for i in 0..prob.m {
-        let side = match prob.row_type[i] {
-            RowType::Free => continue,
-            RowType::Eq => prob.cl[i],
-            _ if significant(inp.lambda[i]) => prob.attached_side(i, inp.lambda[i])?,
-            _ => continue,
-        };
-        if !side.is_finite() {
-            return None;
-        }
-        active.push((i, side));
+    // Predicted active rows (side) and bounds.
+    let mut rows: Vec<Option<f64>> = (0..prob.m)
+        .map(|i| match prob.row_type[i] {
+            RowType::Free => None,
+            RowType::Eq => Some(prob.cl[i]),
+            _ if significant(inp.lambda[i]) => prob.attached_side(i, inp.lambda[i]),
+            _ => None,
+        })
+        .collect();
+    let mut bounds: Vec<Option<f64>> = (0..n)
+        .map(|j| {
+            if prob.is_fixed(j) {
+                Some(prob.xl[j])
+            } else if significant(inp.z[j]) {
+                Some(if inp.z[j] > 0.0 {
+                    prob.xl[j]
+                } else {
+                    prob.xu[j]
+                })
+            } else {
+                None
+            }
+        })
+        .collect();
+    if rows.iter().chain(&bounds).flatten().any(|b| !b.is_finite()) {
+        return None;
     }
-    // Variables.
+
+    for _ in 0..MAX_PASSES {
+        let KktSolution {
+            d,
+            lambda,
+            z,
+            delta,
+        } = kkt_step(prob, inp, settings, &rows, &bounds)?;
+        let mut changed = false;
+        // Multipliers of the wrong sign leave the active set.
+        for i in 0..prob.m {
+            let Some(side) = rows[i] else { continue };
+            if prob.row_type[i] == RowType::Eq {
+                continue;
+            }
+            let wrong = if side == prob.cl[i] {
+                lambda[i] < -sign_tol
+            } else {
+                lambda[i] > sign_tol
+            };
+            if wrong {
+                rows[i] = None;
+                changed = true;
+            }
+        }
+        for j in 0..n {
+            let Some(b) = bounds[j] else { continue };
+            if prob.is_fixed(j) {
+                continue;
+            }
+            let wrong = if b == prob.xl[j] {
+                z[j] < -sign_tol
+            } else {
+                z[j] > sign_tol
+            };
+            if wrong {
+                bounds[j] = None;
+                changed = true;
+            }
+        }
+        // Free variables leaving their box and violated inactive rows enter it.
+        for j in 0..n {
+            if bounds[j].is_some() {
+                continue;
+            }
+            let xj = inp.x[j] + d[j];
+            if xj < prob.xl[j] - feas_tol {
+                bounds[j] = Some(prob.xl[j]);
+                changed = true;
+            } else if xj > prob.xu[j] + feas_tol {
+                bounds[j] = Some(prob.xu[j]);
+                changed = true;
+            }
+        }
+        let jd = prob.jac_times(inp.jv, &d);
+        for i in 0..prob.m {
+            if rows[i].is_some() || !prob.row_type[i].is_inequality() {
+                continue;
+            }
+            let ci = inp.c[i] + jd[i];
+            if ci < prob.cl[i] - feas_tol {
+                rows[i] = Some(prob.cl[i]);
+                changed = true;
+            } else if ci > prob.cu[i] + feas_tol {
+                rows[i] = Some(prob.cu[i]);
+                changed = true;
+            }
+        }
+        if !changed {
+            let x = (0..n)
+                .map(|j| (inp.x[j] + d[j]).clamp(prob.xl[j], prob.xu[j]))
+                .collect();
+            return Some(NewtonStep {
+                x,
+                d,
+                lambda,
+                z,
+                delta,
+            });
+        }
+    }
+    None
+}
+
+/// One stabilised Newton–KKT solve for the given active rows and bounds: `(d, λ⁺, z⁺, δ)`.
+fn kkt_step(
+    prob: &Problem,
+    inp: &NewtonInput,
+    settings: &Settings,
+    rows: &[Option<f64>],
+    bounds: &[Option<f64>],
+) -> Option<KktSolution> {
+    let n = prob.n;
+    let active: Vec<(usize, f64)> = rows
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.map(|s| (i, s)))
+        .collect();
     let mut vars = Vec::with_capacity(n);
     let mut nf = 0;
-    for j in 0..n {
-        let zj = inp.z[j];
-        let bound = if prob.is_fixed(j) {
-            Some(prob.xl[j])
-        } else if significant(zj) {
-            Some(if zj > 0.0 { prob.xl[j] } else { prob.xu[j] })
-        } else {
-            None
-        };
-        match bound {
-            Some(b) if b.is_finite() => vars.push(Var::Bound(b)),
-            Some(_) => return None,
+    for b in bounds {
+        match b {
+            Some(b) => vars.push(Var::Bound(*b)),
             None => {
                 vars.push(Var::Free(nf));
                 nf += 1;
@@ -128,11 +239,6 @@ pub(super) fn newton_step(
     }
     let jtl = prob.jac_transpose_times(inp.jv, &lambda_bar);
     let mut rhs = vec![0.0; dim];
-    for j in 0..n {
-        if let Var::Free(f) = vars[j] {
-            rhs[f] = -(inp.g[j] - jtl[j]);
-        }
-    }
     let mut hd_b = vec![0.0; n];
     for &(r, c, v) in inp.hessian {
         hd_b[r] += v * d_b[c];
@@ -142,7 +248,7 @@ pub(super) fn newton_step(
     }
     for j in 0..n {
         if let Var::Free(f) = vars[j] {
-            rhs[f] -= hd_b[j];
+            rhs[f] = -(inp.g[j] - jtl[j]) - hd_b[j];
         }
     }
     let jd_b = prob.jac_times(inp.jv, &d_b);
@@ -180,7 +286,7 @@ pub(super) fn newton_step(
         let mut vals = vec![0.0; nnz];
         for (k, (&pos, &v)) in map.iter().zip(&values).enumerate() {
             vals[pos] += v;
-            if k >= diag_start && k < diag_start + nf {
+            if (diag_start..diag_start + nf).contains(&k) {
                 vals[pos] += delta;
             }
         }
@@ -215,7 +321,6 @@ pub(super) fn newton_step(
         return None;
     }
 
-    // Step, multipliers and checks.
     let mut d = d_b;
     for j in 0..n {
         if let Var::Free(f) = vars[j] {
@@ -223,17 +328,8 @@ pub(super) fn newton_step(
         }
     }
     let mut lambda = vec![0.0; prob.m];
-    for (a, &(i, side)) in active.iter().enumerate() {
-        let l = inp.lambda[i] - sol[nf + a];
-        let wrong_sign = match prob.row_type[i] {
-            RowType::Eq => false,
-            _ if side == prob.cl[i] => l < 0.0,
-            _ => l > 0.0,
-        };
-        if wrong_sign && l.abs() > 1e-9 * lmax {
-            return None;
-        }
-        lambda[i] = l;
+    for (a, &(i, _)) in active.iter().enumerate() {
+        lambda[i] = inp.lambda[i] - sol[nf + a];
     }
     let jtl = prob.jac_transpose_times(inp.jv, &lambda);
     let mut hd = vec![0.0; n];
@@ -243,37 +339,24 @@ pub(super) fn newton_step(
             hd[c] += v * d[r];
         }
     }
-    let mut z = vec![0.0; n];
-    let mut x = vec![0.0; n];
-    let tol_box = 1e-12;
-    for j in 0..n {
-        let xj = inp.x[j] + d[j];
-        match vars[j] {
-            Var::Bound(b) => {
-                let zj = inp.g[j] - jtl[j] + hd[j];
-                let lower = b == prob.xl[j];
-                if !prob.is_fixed(j) && ((lower && zj < 0.0) || (!lower && zj > 0.0)) {
-                    if zj.abs() > 1e-9 * lmax {
-                        return None;
-                    }
-                }
-                z[j] = zj;
-                x[j] = b;
-            }
-            Var::Free(_) => {
-                let scale = 1.0 + xj.abs();
-                if xj < prob.xl[j] - tol_box * scale || xj > prob.xu[j] + tol_box * scale {
-                    return None;
-                }
-                x[j] = xj.clamp(prob.xl[j], prob.xu[j]);
-            }
-        }
-    }
-    Some(NewtonStep {
-        x,
+    let z = (0..n)
+        .map(|j| match vars[j] {
+            Var::Bound(_) => inp.g[j] - jtl[j] + hd[j],
+            Var::Free(_) => 0.0,
+        })
+        .collect();
+    Some(KktSolution {
         d,
         lambda,
         z,
         delta,
     })
+}
+
+/// Step, multipliers and `δ` of one Newton–KKT solve.
+struct KktSolution {
+    d: Vec<f64>,
+    lambda: Vec<f64>,
+    z: Vec<f64>,
+    delta: f64,
 }

@@ -170,6 +170,14 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         (all_finite(&g) && all_finite(&jv)).then_some((g, jv))
     }
 
+    /// The Lagrangian Hessian at `(x, λ)` into the Hessian model (exact mode).
+    fn eval_hessian(&mut self, x: &[f64], lambda: &[f64]) -> Result<(), Status> {
+        let t = Instant::now();
+        let r = self.hm.evaluate(self.nlp, x, lambda);
+        self.eval_time_s += t.elapsed().as_secs_f64();
+        r
+    }
+
     fn clip(&self, x: &[f64], d: &[f64], alpha: f64) -> Vec<f64> {
         (0..self.prob.n)
             .map(|j| (x[j] + alpha * d[j]).clamp(self.prob.xl[j], self.prob.xu[j]))
@@ -254,7 +262,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 self.push_log(entry, &stats, eval0, factor0);
                 return self.finish(Status::Converged, it, start);
             }
-            if let Err(status) = self.hm.evaluate(self.nlp, &it.x, &it.lambda) {
+            if let Err(status) = self.eval_hessian(&it.x, &it.lambda) {
                 self.push_log(entry, &stats, eval0, factor0);
                 return self.finish(status, it, start);
             }
@@ -271,7 +279,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                     if res1 > 0.5 * res0 && res1 < 1e3 * res0 {
                         let from = &chain[0].0;
                         let mu1 = self.stabilization(&self.kkt(from));
-                        if self.hm.evaluate(self.nlp, &from.x, &from.lambda).is_ok() {
+                        if self.eval_hessian(&from.x, &from.lambda).is_ok() {
                             if let Some(second) = self.newton_point(from, mu1) {
                                 chain.push(second);
                             }
@@ -311,7 +319,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 }
                 if chain.len() > 1 {
                     // The Hessian was re-evaluated at the rejected trial point.
-                    if let Err(status) = self.hm.evaluate(self.nlp, &it.x, &it.lambda) {
+                    if let Err(status) = self.eval_hessian(&it.x, &it.lambda) {
                         self.push_log(entry, &stats, eval0, factor0);
                         return self.finish(status, it, start);
                     }

@@ -2,9 +2,9 @@
 //! checked once, and the small sparse operations every part of the solver needs.
 
 use super::qp::clarabel_settings;
-use clarabel::solver::traits::Settings as _;
 use super::settings::Settings;
 use crate::nlp::{Nlp, INFINITE_BOUND};
+use clarabel::solver::traits::Settings as _;
 
 /// Kind of a constraint row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,7 +106,11 @@ impl Problem {
             RowType::Free => None,
             RowType::Eq | RowType::Lo => Some(self.cl[i]),
             RowType::Up => Some(self.cu[i]),
-            RowType::Range => Some(if lambda >= 0.0 { self.cl[i] } else { self.cu[i] }),
+            RowType::Range => Some(if lambda >= 0.0 {
+                self.cl[i]
+            } else {
+                self.cu[i]
+            }),
         }
     }
 }
@@ -159,13 +163,22 @@ pub(super) fn assemble(
 }
 
 /// Position of `(row, col)` in a CSC pattern.
-pub(super) fn csc_index(colptr: &[usize], rowval: &[usize], row: usize, col: usize) -> Option<usize> {
+pub(super) fn csc_index(
+    colptr: &[usize],
+    rowval: &[usize],
+    row: usize,
+    col: usize,
+) -> Option<usize> {
     let (a, b) = (colptr[col], colptr[col + 1]);
     rowval[a..b].binary_search(&row).ok().map(|p| a + p)
 }
 
 /// Checks and normalises the problem data.
-pub(super) fn validate<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Result<Problem, String> {
+pub(super) fn validate<P: Nlp + ?Sized>(
+    nlp: &P,
+    x0: &[f64],
+    settings: &Settings,
+) -> Result<Problem, String> {
     let n = nlp.n();
     if x0.len() != n {
         return Err(format!("x0 has length {} but n = {n}", x0.len()));

@@ -327,12 +327,7 @@ fn hs71_exact_hessian() {
     print_log("HS71 exact", &sol);
     println!(
         "  x {:?} λ {:?} z {:?} stat {:.2e} viol {:.2e} comp {:.2e}",
-        sol.x,
-        sol.lambda,
-        sol.z,
-        sol.stationarity,
-        sol.constraint_violation,
-        sol.complementarity
+        sol.x, sol.lambda, sol.z, sol.stationarity, sol.constraint_violation, sol.complementarity
     );
     assert_hs71(&sol);
     // Newton-like: local convergence must not be slowed by the δI fallback.
@@ -486,11 +481,18 @@ fn equality_quadratic_known_solution() {
     // The stabilised first step is inexact (μ > 0); the Newton–KKT phase then converges
     // quadratically: each Newton step squares the violation (up to a constant).
     assert!(sol.iterations <= 6, "{} iterations", sol.iterations);
-    let newton: Vec<&IterationLog> = sol.log.iter().filter(|e| e.kind == StepKind::Newton).collect();
+    let newton: Vec<&IterationLog> = sol
+        .log
+        .iter()
+        .filter(|e| e.kind == StepKind::Newton)
+        .collect();
     assert!(newton.len() >= 2);
     for w in newton.windows(2) {
         let (a, b) = (w[0].constraint_violation, w[1].constraint_violation);
-        assert!(b <= 10.0 * a * a, "violation {a:.2e} -> {b:.2e} is not quadratic");
+        assert!(
+            b <= 10.0 * a * a,
+            "violation {a:.2e} -> {b:.2e} is not quadratic"
+        );
     }
 }
 
@@ -698,13 +700,17 @@ impl Nlp for Dense {
     }
     fn jacobian_structure(&self) -> Vec<(usize, usize)> {
         let m = self.rows.0.len();
-        (0..m).flat_map(|i| (0..self.n).map(move |j| (i, j))).collect()
+        (0..m)
+            .flat_map(|i| (0..self.n).map(move |j| (i, j)))
+            .collect()
     }
     fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
         (self.j)(x, v)
     }
     fn hessian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.n).flat_map(|r| (0..=r).map(move |c| (r, c))).collect()
+        (0..self.n)
+            .flat_map(|r| (0..=r).map(move |c| (r, c)))
+            .collect()
     }
     fn hessian_values(&self, x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
         (self.h)(x, s, w, v)
@@ -765,7 +771,10 @@ fn impact_block() -> Dense {
 fn impact_block_converges_with_bounded_multipliers() {
     let nlp = impact_block();
     let chk = check_derivatives(&nlp, &[0.3, 0.8, 0.2], 1e-6);
-    assert!(chk.max_jacobian_error.max(chk.max_hessian_error) < 1e-6, "{chk:?}");
+    assert!(
+        chk.max_jacobian_error.max(chk.max_hessian_error) < 1e-6,
+        "{chk:?}"
+    );
     for x0 in [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [-0.4, 1.5, -0.3]] {
         let sol = solve(&nlp, &x0, &Settings::default());
         print_log("impact block", &sol);
@@ -807,8 +816,17 @@ fn complementarity_corner_converges() {
     print_log("complementarity corner", &sol);
     assert_eq!(sol.status, Status::Converged);
     assert!((sol.objective - 1.0).abs() < 1e-7, "f = {}", sol.objective);
-    assert!((sol.x[0] - 1.0).abs() < 1e-6 && sol.x[1].abs() < 1e-6, "x = {:?}", sol.x);
-    assert!(max_multiplier(&sol) < 100.0, "λ = {:?} z = {:?}", sol.lambda, sol.z);
+    assert!(
+        (sol.x[0] - 1.0).abs() < 1e-6 && sol.x[1].abs() < 1e-6,
+        "x = {:?}",
+        sol.x
+    );
+    assert!(
+        max_multiplier(&sol) < 100.0,
+        "λ = {:?} z = {:?}",
+        sol.lambda,
+        sol.z
+    );
 }
 
 #[test]
@@ -873,8 +891,16 @@ fn hs13_without_kkt_point_is_not_reported_converged() {
     print_log("HS13", &sol);
     assert_ne!(sol.status, Status::Converged);
     // It still ends near the minimiser, nearly feasible.
-    assert!(sol.constraint_violation <= 1e-2, "{}", sol.constraint_violation);
-    assert!((sol.x[0] - 1.0).abs() < 0.1 && sol.x[1] < 0.05, "x = {:?}", sol.x);
+    assert!(
+        sol.constraint_violation <= 1e-2,
+        "{}",
+        sol.constraint_violation
+    );
+    assert!(
+        (sol.x[0] - 1.0).abs() < 0.1 && sol.x[1] < 0.05,
+        "x = {:?}",
+        sol.x
+    );
 }
 
 #[test]

@@ -1,0 +1,63 @@
+//! Gait-planning hot paths on the benchmark NLP (`ref_T1.5`): building the NLP and its
+//! initial guess, the derivative evaluations one SQP iteration needs, one SQP iteration from
+//! the Sec. 7 guess, and the whole solve of the trapezoidal N = 20 case from that guess.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use stride::planning::{self, guess, nlp::GaitNlp, GaitSpec, Scheme};
+use stride_solvers::nlp::Nlp;
+use stride_solvers::sqp;
+
+fn benches(c: &mut Criterion) {
+    for (scheme, n) in [(Scheme::Trap, 40), (Scheme::Hs, 40)] {
+        let spec = GaitSpec::reference(n, scheme);
+        let name = format!("{}_n{n}", scheme.name());
+        c.bench_function(&format!("plan/build_{name}"), |b| {
+            b.iter(|| {
+                let nlp = GaitNlp::new(spec.clone()).expect("valid spec");
+                guess::initial_guess(&nlp).expect("guess")
+            })
+        });
+        let nlp = GaitNlp::new(spec.clone()).expect("valid spec");
+        let w0 = guess::initial_guess(&nlp).expect("guess");
+        let m = nlp.constraint_bounds().0.len();
+        let lambda = vec![0.1; m];
+        let mut g = vec![0.0; nlp.n()];
+        let mut cv = vec![0.0; m];
+        let mut jv = vec![0.0; nlp.jacobian_structure().len()];
+        let mut hv = vec![0.0; nlp.hessian_structure().len()];
+        c.bench_function(&format!("plan/derivatives_{name}"), |b| {
+            b.iter(|| {
+                nlp.gradient(&w0, &mut g);
+                nlp.constraints(&w0, &mut cv);
+                nlp.jacobian_values(&w0, &mut jv);
+                nlp.hessian_values(&w0, 1.0, &lambda, &mut hv);
+                hv[0]
+            })
+        });
+        let one = sqp::Settings {
+            max_iterations: 1,
+            ..planning::default_settings()
+        };
+        let mut group = c.benchmark_group("plan");
+        group.sample_size(10);
+        group.bench_function(format!("sqp_iteration_{name}"), |b| {
+            b.iter(|| sqp::solve(&nlp, &w0, &one).iterations)
+        });
+        group.finish();
+    }
+    let spec = GaitSpec::reference(20, Scheme::Trap);
+    let settings = planning::default_settings();
+    let mut group = c.benchmark_group("plan");
+    group.sample_size(10);
+    group.bench_function("solve_trap_n20", |b| {
+        b.iter(|| {
+            let out = planning::plan(&spec, &settings).expect("plan");
+            assert!(out.converged(), "{:?}", out.solution.status);
+            out.solution.objective
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(plan_benches, benches);
+criterion_main!(plan_benches);
