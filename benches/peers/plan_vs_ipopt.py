@@ -1,0 +1,202 @@
+#!/usr/bin/env python3
+"""stride plan against the CasADi + IPOPT peer on the benchmark NLP, on this machine.
+
+    python3 benches/peers/plan_vs_ipopt.py [--repeat 5] [--only ref_T1.5:trap:20 ...]
+
+Builds `stride` in release mode, sets up the peer's virtual environment if it is missing
+(`benches/peers/five_link_ipopt/setup.sh`), then solves every case x scheme x N of
+`shared/benchmarks/five_link_nlp.md` with both solvers from the Sec. 7 guess, each pinned to
+one core, `--repeat` times, and writes `results/bench/plan_vs_ipopt.md` (the report) and
+`results/bench/plan_vs_ipopt.json` (all raw numbers). Every verdict in the report is computed
+here from those numbers. The peer is a check: nothing it outputs is read by the Rust build or
+tests. Standard library only.
+"""
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PEER = ROOT / "benches" / "peers" / "five_link_ipopt"
+FILES = {
+    "ref_T1.5": ("problems/five_link_ch2.toml", None),
+    "fast_T1.0": ("problems/five_link_fast.toml", None),
+    "fast_T1.0_SL0.3": ("problems/five_link_fast.toml", 0.30),
+}
+COMBOS = [(c, s, n) for c in ("ref_T1.5", "fast_T1.0") for s in ("trap", "hs") for n in (20, 40, 80)]
+COMBOS += [("fast_T1.0_SL0.3", s, 40) for s in ("trap", "hs")]
+TOL_VIOLATION = 1e-8
+TOL_STATIONARITY = 1e-6
+TOL_OBJECTIVE = 1e-5
+TARGETS = {("trap", 40): 0.3, ("hs", 40): 1.2}  # issue 9, seconds, ref_T1.5
+
+
+def pinned(cmd):
+    """Prefix a command with taskset (one core) where available."""
+    if shutil.which("taskset"):
+        return ["taskset", "-c", "0"] + cmd
+    return cmd
+
+
+def single_thread_env():
+    env = dict(os.environ)
+    for k in ("RAYON_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env[k] = "1"
+    return env
+
+
+def problem_file(case, tmp):
+    path, step_length = FILES[case]
+    if step_length is None:
+        return ROOT / path
+    text = (ROOT / path).read_text()
+    text, count = re.subn(r"(?m)^step_length = [0-9.]+", f"step_length = {step_length}", text)
+    if count != 1:
+        sys.exit(f"cannot set step_length in {path}")
+    out = Path(tmp) / f"{case}.toml"
+    out.write_text(text)
+    return out
+
+
+def run_ours(binary, case, scheme, nodes, repeat, tmp):
+    runs = []
+    for r in range(repeat):
+        out = Path(tmp) / f"ours_{case}_{scheme}_{nodes}_{r}"
+        cmd = pinned([str(binary), "plan", str(problem_file(case, tmp)), "--nodes", str(nodes),
+                      "--scheme", scheme, "--format", "json", "--out", str(out)])
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=single_thread_env())
+        if proc.returncode not in (0, 1):
+            sys.exit(f"stride plan failed ({proc.returncode}): {proc.stderr}")
+        s = json.loads((out / "summary.json").read_text())
+        runs.append({k: s.get(k) for k in (
+            "status", "converged", "iterations", "objective", "max_constraint_violation",
+            "stationarity", "stationarity_abs", "complementarity", "max_abs_multiplier",
+            "wall_time_s", "build_time_s", "qp_time_s", "eval_time_s", "factor_time_s")})
+        shutil.rmtree(out, ignore_errors=True)
+    return runs
+
+
+def run_peer(python, case, scheme, nodes, repeat, tmp):
+    out = Path(tmp) / f"peer_{case}_{scheme}_{nodes}.json"
+    cmd = pinned([str(python), str(PEER / "five_link_ipopt.py"), "--case", case, "--scheme", scheme,
+                  "--nodes", str(nodes), "--repeat", str(repeat), "--json-out", str(out)])
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=single_thread_env(), cwd=PEER)
+    if proc.returncode != 0:
+        sys.exit(f"peer failed: {proc.stderr}")
+    data = json.loads(out.read_text())
+    return data[0] if isinstance(data, list) else data
+
+
+def median(values):
+    return statistics.median(values) if values else float("nan")
+
+
+def fmt(v, spec=".3g"):
+    return "—" if v is None else format(v, spec)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=5, help="solves per solver and combination")
+    ap.add_argument("--only", nargs="*", help="combinations case:scheme:N (default: all)")
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "plan_vs_ipopt"))
+    args = ap.parse_args()
+    combos = COMBOS
+    if args.only:
+        combos = [(c, s, int(n)) for c, s, n in (x.split(":") for x in args.only)]
+
+    subprocess.run(["cargo", "build", "--release", "--bin", "stride"], cwd=ROOT, check=True)
+    binary = ROOT / "target" / "release" / "stride"
+    python = PEER / ".venv" / "bin" / "python"
+    if not python.exists():
+        subprocess.run(["bash", str(PEER / "setup.sh")], check=True)
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for case, scheme, nodes in combos:
+            print(f"{case} {scheme} N={nodes} ...", file=sys.stderr, flush=True)
+            ours = run_ours(binary, case, scheme, nodes, args.repeat, tmp)
+            peer = run_peer(python, case, scheme, nodes, args.repeat, tmp)
+            rows.append({"case": case, "scheme": scheme, "nodes": nodes, "ours": ours, "ipopt": peer})
+
+    raw = {"repeat": args.repeat, "machine": platform.platform(), "cpus": os.cpu_count(),
+           "combinations": rows}
+    Path(args.out + ".json").write_text(json.dumps(raw, indent=1))
+    Path(args.out + ".md").write_text(report(raw))
+    print(f"wrote {args.out}.md and {args.out}.json", file=sys.stderr)
+
+
+def report(raw):
+    lines = [
+        "# stride plan against IPOPT on the five-link benchmark NLP",
+        "",
+        "Generated by `python3 benches/peers/plan_vs_ipopt.py --repeat "
+        f"{raw['repeat']}` on {raw['machine']} ({raw['cpus']} cores; both solvers pinned to one "
+        "core with `taskset -c 0`, single-threaded). Both start from the benchmark's Sec. 7 guess; "
+        "times are the solve only (building the NLP is excluded), median of "
+        f"{raw['repeat']} solve(s). Raw numbers: `plan_vs_ipopt.json` beside this file.",
+        "",
+    ]
+    ipopt_settings = next((r["ipopt"].get("ipopt_settings") for r in raw["combinations"]), None)
+    if ipopt_settings:
+        lines += [f"IPOPT settings: `{json.dumps(ipopt_settings)}`.", ""]
+    lines += [
+        "Convergence of ours: max-norm violation ≤ 1e-8 and relative stationarity "
+        "‖∇L‖∞/max(1, ‖∇f‖∞) ≤ 1e-6 (the README's definition; not multiplier-scaled). "
+        "Objective agreement: |J_ours − J_ipopt| / J_ipopt ≤ 1e-5.",
+        "",
+        "| case | scheme | N | ours: status | J ours | J IPOPT (status) | rel. diff | agree | iter ours / IPOPT "
+        "| max \\|λ\\| ours / IPOPT | solve ours [s] | solve IPOPT [s] | ratio | ours: eval / QP / factor / other [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    n_conv = n_agree = 0
+    for r in raw["combinations"]:
+        o, p = r["ours"], r["ipopt"]
+        last = o[-1]
+        conv = (last["converged"] and last["max_constraint_violation"] <= TOL_VIOLATION
+                and last["stationarity"] <= TOL_STATIONARITY)
+        n_conv += conv
+        rel = abs(last["objective"] - p["objective"]) / abs(p["objective"])
+        agree = rel <= TOL_OBJECTIVE
+        n_agree += agree
+        t_ours = median([x["wall_time_s"] for x in o])
+        t_peer = p["solve_time_median_s"]
+        ev = median([x["eval_time_s"] for x in o])
+        qp = median([x["qp_time_s"] for x in o])
+        fa = median([x["factor_time_s"] for x in o])
+        lines.append(
+            f"| {r['case']} | {r['scheme']} | {r['nodes']} | {last['status']}{'' if conv else ' (**not converged**)'} "
+            f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}) | {rel:.1e} | {'yes' if agree else '**no**'} "
+            f"| {last['iterations']} / {p['iterations']} | {fmt(last['max_abs_multiplier'])} / {fmt(p.get('max_abs_multiplier'))} "
+            f"| {t_ours:.3f} | {t_peer:.3f} | {t_ours / t_peer:.2f} | {ev:.3f} / {qp:.3f} / {fa:.3f} / {t_ours - ev - qp - fa:.3f} |")
+    total = len(raw["combinations"])
+    lines += [
+        "",
+        f"* Converged to the tolerances: **{n_conv} of {total}**.",
+        f"* Objective equal to IPOPT's to 1e-5 relative: **{n_agree} of {total}** "
+        "(where they differ, compare the peer's README: IPOPT stops at a worse local optimum on "
+        "fast_T1.0 trap N = 20 and fast_T1.0_SL0.3 trap N = 40).",
+    ]
+    for (scheme, nodes), target in TARGETS.items():
+        r = next((x for x in raw["combinations"]
+                  if x["case"] == "ref_T1.5" and x["scheme"] == scheme and x["nodes"] == nodes), None)
+        if r is None:
+            continue
+        t = median([x["wall_time_s"] for x in r["ours"]])
+        verdict = "met" if t <= target and r["ours"][-1]["converged"] else "**missed**"
+        lines.append(f"* Target ref_T1.5 {scheme} N = {nodes} ≤ {target} s: {t:.3f} s, {verdict} "
+                     f"(IPOPT {r['ipopt']['solve_time_median_s']:.3f} s in the same run).")
+    lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
