@@ -679,7 +679,7 @@ mod tests {
             ("friction = 0.7", "friction = nan", "constraints.friction"),
             ("eps_rate = 1e-3", "eps_rate = -1.0", "objective.eps_rate"),
             (
-                "max_iterations = 300",
+                "max_iterations = 800",
                 "max_iterations = 0",
                 "solver.max_iterations",
             ),

@@ -157,7 +157,7 @@ def report(raw):
         "| max \\|λ\\| ours / IPOPT | solve ours [s] | solve IPOPT [s] | ratio | ours: eval / QP / factor / other [s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    n_conv = n_agree = 0
+    n_conv = n_agree = n_lower = 0
     for r in raw["combinations"]:
         o, p = r["ours"], r["ipopt"]
         last = o[-1]
@@ -167,6 +167,13 @@ def report(raw):
         rel = abs(last["objective"] - p["objective"]) / abs(p["objective"])
         agree = rel <= TOL_OBJECTIVE
         n_agree += agree
+        if agree:
+            agree_cell = "yes"
+        elif last["objective"] < p["objective"]:
+            agree_cell = "ours lower"
+            n_lower += 1
+        else:
+            agree_cell = "**no** (ours higher)"
         t_ours = median([x["wall_time_s"] for x in o])
         t_peer = p["solve_time_median_s"]
         ev = median([x["eval_time_s"] for x in o])
@@ -174,16 +181,17 @@ def report(raw):
         fa = median([x["factor_time_s"] for x in o])
         lines.append(
             f"| {r['case']} | {r['scheme']} | {r['nodes']} | {last['status']}{'' if conv else ' (**not converged**)'} "
-            f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}) | {rel:.1e} | {'yes' if agree else '**no**'} "
+            f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}) | {rel:.1e} | {agree_cell} "
             f"| {last['iterations']} / {p['iterations']} | {fmt(last['max_abs_multiplier'])} / {fmt(p.get('max_abs_multiplier'))} "
             f"| {t_ours:.3f} | {t_peer:.3f} | {t_ours / t_peer:.2f} | {ev:.3f} / {qp:.3f} / {fa:.3f} / {t_ours - ev - qp - fa:.3f} |")
     total = len(raw["combinations"])
     lines += [
         "",
         f"* Converged to the tolerances: **{n_conv} of {total}**.",
-        f"* Objective equal to IPOPT's to 1e-5 relative: **{n_agree} of {total}** "
-        "(where they differ, compare the peer's README: IPOPT stops at a worse local optimum on "
-        "fast_T1.0 trap N = 20 and fast_T1.0_SL0.3 trap N = 40).",
+        f"* Objective equal to IPOPT's to 1e-5 relative: **{n_agree} of {total}**; ours lower in "
+        f"{n_lower} (the peer's README: on the spec NLP IPOPT stops at a worse local optimum on "
+        "fast_T1.0 trap N = 20 and fast_T1.0_SL0.3 trap N = 40, and its diagnostic variant with "
+        "the single row Λ_z = 0 finds the lower values).",
     ]
     for (scheme, nodes), target in TARGETS.items():
         r = next((x for x in raw["combinations"]

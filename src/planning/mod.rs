@@ -274,14 +274,26 @@ pub enum PlanError {
     Guess(String),
 }
 
-/// SQP settings used by the planner unless overridden: the solver's defaults with 300
-/// iterations.
+/// SQP settings used by the planner unless overridden: the solver's defaults with
+/// [`PLAN_MAX_ITERATIONS`] iterations and stationarity [`PLAN_TOL_STATIONARITY`].
 pub fn default_settings() -> Settings {
     Settings {
-        max_iterations: 300,
+        max_iterations: PLAN_MAX_ITERATIONS,
+        tol_stationarity: PLAN_TOL_STATIONARITY,
         ..Settings::default()
     }
 }
+
+/// Iteration limit of the planner (the Hermite–Simpson N = 80 cases need 300–600).
+pub const PLAN_MAX_ITERATIONS: usize = 800;
+
+/// Relative stationarity the planner asks for, tighter than the benchmark's 1e-6: on
+/// `ref_T1.5` hs N = 40 the stabilised-QP phase creeps along a flat valley and meets 1e-6 with
+/// the objective still 2.4e-5 (relative) above the optimum, while at 1e-9 it goes on until the
+/// Newton–KKT phase takes over and converges quadratically (measured: 223 against 394
+/// iterations, objective 1.4e-7 from the IPOPT peer's). Cases that converge quadratically are
+/// unaffected.
+pub const PLAN_TOL_STATIONARITY: f64 = 1e-9;
 
 /// A built planning problem: the NLP and its initial guess, ready to solve.
 #[derive(Debug)]

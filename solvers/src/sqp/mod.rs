@@ -228,7 +228,8 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         // Proximal term `δ_p I` of the QP: grows when steps are cut back, shrinks when full
         // steps are accepted (a Levenberg–Marquardt-like step-size control).
         let mut prox: f64 = 0.0;
-        let mut mu = self.stabilization(&self.kkt(it));
+        // The first QP has no multiplier estimate (λ = 0) to stay close to: full stabilisation.
+        let mut mu = settings.stabilization_max;
         let mut skip = 0;
         for iteration in 0..settings.max_iterations {
             if skip > 0 {
@@ -354,8 +355,8 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                             self.push_log(entry, &stats, eval0, factor0);
                             return self.finish(Status::QpFailed(msg), it, start);
                         }
-                        mu_try = (mu_try * 10.0).min(settings.stabilization_max);
-                        prox = (10.0 * conv.delta).max(settings.regularization_min);
+                        mu_try = (mu_try * 100.0).min(settings.stabilization_max);
+                        prox = (100.0 * conv.delta).max(1e4 * settings.regularization_min);
                         continue;
                     }
                 };
