@@ -108,6 +108,8 @@ def main():
     ap.add_argument("--repeat", type=int, default=5, help="solves per solver and combination")
     ap.add_argument("--only", nargs="*", help="combinations case:scheme:N (default: all)")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench" / "plan_vs_ipopt"))
+    ap.add_argument("--update", action="store_true",
+                    help="replace only the combinations run in the existing JSON, then rewrite the report")
     args = ap.parse_args()
     combos = COMBOS
     if args.only:
@@ -127,6 +129,20 @@ def main():
             peer = run_peer(python, case, scheme, nodes, args.repeat, tmp)
             rows.append({"case": case, "scheme": scheme, "nodes": nodes, "ours": ours, "ipopt": peer})
 
+    if args.update:
+        old = json.loads(Path(args.out + ".json").read_text())
+        if old["repeat"] != args.repeat:
+            sys.exit(f"--update needs the same --repeat as the existing run ({old['repeat']})")
+        done = {(r["case"], r["scheme"], r["nodes"]) for r in rows}
+        rows = [r if (r["case"], r["scheme"], r["nodes"]) not in done else
+                next(x for x in rows if (x["case"], x["scheme"], x["nodes"]) ==
+                     (r["case"], r["scheme"], r["nodes"]))
+                for r in old["combinations"]] + [
+                    r for r in rows
+                    if (r["case"], r["scheme"], r["nodes"]) not in
+                    {(x["case"], x["scheme"], x["nodes"]) for x in old["combinations"]}]
+        for r in rows:
+            r.setdefault("rerun", (r["case"], r["scheme"], r["nodes"]) in done)
     raw = {"repeat": args.repeat, "machine": platform.platform(), "cpus": os.cpu_count(),
            "combinations": rows}
     Path(args.out + ".json").write_text(json.dumps(raw, indent=1))
@@ -142,7 +158,9 @@ def report(raw):
         f"{raw['repeat']}` on {raw['machine']} ({raw['cpus']} cores; both solvers pinned to one "
         "core with `taskset -c 0`, single-threaded). Both start from the benchmark's Sec. 7 guess; "
         "times are the solve only (building the NLP is excluded), median of "
-        f"{raw['repeat']} solve(s). Raw numbers: `plan_vs_ipopt.json` beside this file.",
+        f"{raw['repeat']} solve(s). Raw numbers: `plan_vs_ipopt.json` beside this file. Rows marked "
+        "(re-run) were solved again with `--update --only …` after a solver change; both solvers "
+        "were re-run for them in the same session.",
         "",
     ]
     ipopt_settings = next((r["ipopt"].get("ipopt_settings") for r in raw["combinations"]), None)
@@ -180,7 +198,7 @@ def report(raw):
         qp = median([x["qp_time_s"] for x in o])
         fa = median([x["factor_time_s"] for x in o])
         lines.append(
-            f"| {r['case']} | {r['scheme']} | {r['nodes']} | {last['status']}{'' if conv else ' (**not converged**)'} "
+            f"| {r['case']} | {r['scheme']} | {r['nodes']}{' (re-run)' if r.get('rerun') else ''} | {last['status']}{'' if conv else ' (**not converged**)'} "
             f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}) | {rel:.1e} | {agree_cell} "
             f"| {last['iterations']} / {p['iterations']} | {fmt(last['max_abs_multiplier'])} / {fmt(p.get('max_abs_multiplier'))} "
             f"| {t_ours:.3f} | {t_peer:.3f} | {t_ours / t_peer:.2f} | {ev:.3f} / {qp:.3f} / {fa:.3f} / {t_ours - ev - qp - fa:.3f} |")

@@ -2,7 +2,7 @@
 """Regenerates results/five_link/comparison.md: the thesis's Chapter 2 gait beside the optimum
 of `stride plan` on the same constraints (case ref_T1.5), for N = 20, 40, 80 and both schemes.
 
-    python3 results/five_link/make_comparison.py
+    python3 results/five_link/make_comparison.py [--from-runs]
 
 Runs `target/release/stride plan --nodes N --scheme S` (building it first), keeps each run's
 `summary.json` under `results/five_link/runs/` and the figures and node table of trap N = 40
@@ -41,12 +41,17 @@ def run(binary, scheme, nodes):
 
 
 def main():
-    subprocess.run(["cargo", "build", "--release", "--bin", "stride"], cwd=ROOT, check=True)
-    binary = ROOT / "target" / "release" / "stride"
     results = {}
-    for scheme, nodes in COMBOS:
-        print(f"ref_T1.5 {scheme} N={nodes} ...", file=sys.stderr, flush=True)
-        results[(scheme, nodes)] = run(binary, scheme, nodes)
+    if "--from-runs" in sys.argv[1:]:
+        # Rewrite the report from the kept summaries without solving again.
+        for scheme, nodes in COMBOS:
+            results[(scheme, nodes)] = json.loads((HERE / "runs" / f"{scheme}_n{nodes}.json").read_text())
+    else:
+        subprocess.run(["cargo", "build", "--release", "--bin", "stride"], cwd=ROOT, check=True)
+        binary = ROOT / "target" / "release" / "stride"
+        for scheme, nodes in COMBOS:
+            print(f"ref_T1.5 {scheme} N={nodes} ...", file=sys.stderr, flush=True)
+            results[(scheme, nodes)] = run(binary, scheme, nodes)
     (HERE / "comparison.md").write_text(report(results))
     print("wrote results/five_link/comparison.md", file=sys.stderr)
 
@@ -84,7 +89,7 @@ def report(results):
     row("status", "—", lambda s: s["status"])
     row("iterations", "—", lambda s: str(s["iterations"]))
     row("objective J", "—", lambda s: f"{s['objective']:.7f}")
-    row("mechanical CoT ∫Σ|τq̇| / (W·2S_L)", f"≈ {THESIS['cot']}", lambda s: f"{s['metrics']['cot_mech']:.4f}")
+    row("mechanical CoT ∫Σ\\|τq̇\\| / (W·2S_L)", f"≈ {THESIS['cot']}", lambda s: f"{s['metrics']['cot_mech']:.4f}")
     row("positive-work CoT", "—", lambda s: f"{s['metrics']['cot_positive_work']:.4f}")
     row("CoT re-integrated, restarted at every node", "—",
         lambda s: f"{s['reintegration']['piecewise']['cot_mech']:.4f}")
@@ -92,20 +97,21 @@ def report(results):
     row("Froude (2S_L/T)/√(g·0.7)", f"≈ {THESIS['froude']}", lambda s: f"{s['metrics']['froude']:.3f}")
     row("ZMP range [m]", f"{THESIS['zmp'][0]} → {THESIS['zmp'][1]}",
         lambda s: f"{s['metrics']['zmp_min']:.3f} → {s['metrics']['zmp_max']:.3f}")
-    row("max |CMP − ZMP| / L_f", f"< {THESIS['cmp_zmp']:.0%}", lambda s: f"{s['metrics']['cmp_zmp_ratio_max']:.3f}")
-    row("max |F_x/F_z|", "—", lambda s: f"{s['metrics']['friction_ratio_max']:.3f}")
+    row("max \\|CMP − ZMP\\| / L_f", f"< {THESIS['cmp_zmp']:.0%}", lambda s: f"{s['metrics']['cmp_zmp_ratio_max']:.3f}")
+    row("max \\|F_x/F_z\\|", "—", lambda s: f"{s['metrics']['friction_ratio_max']:.3f}")
     row("min F_z / W", "—", lambda s: f"{s['metrics']['min_fz_over_weight']:.3f}")
     row("touchdown swing-ankle velocity [m/s]", "—",
         lambda s: "({:.1e}, {:.1e})".format(*s["metrics"]["touchdown_swing_velocity"]))
     row("touchdown impulse Λ [N·s]", "—", lambda s: "({:.1e}, {:.1e})".format(*s["metrics"]["impact_impulse"]))
-    row("joint |work| per step [J] (ankle, knee, hip, hip, knee)", "—",
+    row("joint \\|work\\| per step [J] (ankle, knee, hip, hip, knee)", "—",
         lambda s: " / ".join(f"{w:.3f}" for w in s["metrics"]["joint_abs_work"]))
     row("torque peaks [N·m]", "—", lambda s: " / ".join(f"{w:.2f}" for w in s["metrics"]["joint_torque_peak"]))
 
     lines += ["", "## Checks computed from the runs", ""]
     conv = [k for k in COMBOS if results[k]["converged"]]
-    lines.append(f"* Converged: {len(conv)} of {len(COMBOS)} "
-                 f"({', '.join(f'{s} N={n}' for s, n in COMBOS if (s, n) not in conv) or 'all'} not).")
+    missing = [f"{s} N={n}" for s, n in COMBOS if (s, n) not in conv]
+    lines.append(f"* Converged: {len(conv)} of {len(COMBOS)}"
+                 + (f" ({', '.join(missing)} not)." if missing else "."))
     for scheme, nodes in COMBOS:
         s = results[(scheme, nodes)]
         if nodes < 40 or not s.get("reintegration"):

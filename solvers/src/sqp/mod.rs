@@ -51,6 +51,10 @@ use problem::{all_finite, dot, norm_inf, validate, Problem, RowType};
 use qp::{QpData, QpSolution, QpStats, QpWorkspace};
 use termination::Kkt;
 
+/// Iterations without movement of `x` after which the solver restarts its multiplier
+/// estimates (once) or stops.
+const STALL_ITERATIONS: usize = 8;
+
 /// Primal–dual iterate with its function values.
 struct Iterate {
     x: Vec<f64>,
@@ -231,6 +235,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         // The first QP has no multiplier estimate (λ = 0) to stay close to: full stabilisation.
         let mut mu = settings.stabilization_max;
         let mut skip = 0;
+        let (mut stalled, mut restarted) = (0usize, false);
         for iteration in 0..settings.max_iterations {
             if skip > 0 {
                 skip -= 1;
@@ -316,6 +321,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                     }
                     mu = self.stabilization(&self.kkt(it));
                     skip = n_steps - 1;
+                    stalled = 0;
                     continue;
                 }
                 if chain.len() > 1 {
@@ -456,6 +462,10 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                     self.hm.bfgs_update(&s, &y);
                 }
             }
+            let moved = x_new
+                .iter()
+                .zip(&it.x)
+                .any(|(a, b)| (a - b).abs() > 1e-12 * (1.0 + b.abs()));
             *it = Iterate {
                 x: x_new,
                 f: f_new,
@@ -467,6 +477,23 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
             };
             have_active_set = true;
             mu = self.stabilization(&self.kkt(it));
+            // Stall guard: if the iterate has not moved for STALL_ITERATIONS iterations (the
+            // multiplier estimates cycle), restart the stabilisation from λ = 0 once; after a
+            // second stall, stop instead of spending the iteration budget.
+            stalled = if moved { 0 } else { stalled + 1 };
+            if stalled >= STALL_ITERATIONS {
+                if restarted {
+                    return self.finish(Status::LineSearchFailed, it, start);
+                }
+                restarted = true;
+                stalled = 0;
+                it.lambda.fill(0.0);
+                it.z.fill(0.0);
+                have_active_set = false;
+                mu = settings.stabilization_max;
+                prox = 0.0;
+                merit = Merit::new(settings.merit);
+            }
         }
         let kkt = self.kkt(it);
         if kkt.converged(settings) {
