@@ -240,6 +240,12 @@ pub(super) fn sqp_from(
         tol_complementarity: 1e-7,
         min_step: MIN_STEP,
         force_bfgs: true,
+        // Every evaluation is a limit-cycle solve, and with a BFGS model the Newton–KKT phase
+        // is not quadratic: its trial points cost more than they save (measured: 259 against
+        // 195 limit-cycle solves for the default optimisation with it on).
+        local_phase: false,
+        // Regular constraints with unique multipliers: little stabilisation, close to plain SQP.
+        stabilization_max: 1e-6,
         ..sqp::Settings::default()
     };
     let sol = sqp::solve(&nlp, &y0, &settings);
