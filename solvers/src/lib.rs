@@ -7,7 +7,8 @@
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
-//! * [`sqp`]: line-search SQP with ℓ1 merit, QP subproblems solved by Clarabel.
+//! * [`sqp`]: stabilised SQP for degenerate constraints: primal–dual regularised QPs solved by
+//!   Clarabel, augmented-Lagrangian line search, Newton–KKT local phase.
 //! * [`collocation`]: trapezoidal and Hermite–Simpson transcription of `ẋ = f(x, u, p)`.
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses

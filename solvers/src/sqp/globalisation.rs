@@ -1,13 +1,19 @@
-//! Globalisation: the ℓ1 merit function, its penalty and the backtracking line search.
+//! Globalisation: the merit function, its penalty and the backtracking line search.
 //!
-//! The merit function is `φ_ν(x) = f(x) + ν‖viol(c(x))‖₁`. Its directional derivative along a
-//! QP step `d` is bounded by `Dφ = ∇fᵀd + ν(‖viol(c + J d)‖₁ − ‖viol(c)‖₁)`. The penalty must
-//! exceed the multipliers (`ν ≥ factor·‖λ⁺‖∞`, exactness) and make `d` a descent direction with
-//! a margin (`Dφ ≤ −½dᵀP_d d − 0.1ν·(violation reduction)` when the step reduces the linearised
-//! violation). Because the stabilised QP keeps `λ⁺` bounded, `ν` stays bounded too; it is
-//! allowed to fall back to ten times what is needed, so one early large estimate does not
-//! swamp the Armijo test for the rest of the solve. When `Dφ` is not negative (the relaxation
-//! of the stabilised QP used up the predicted reduction), the caller reduces `μ`.
+//! Two merit functions ([`MeritFunction`]):
+//!
+//! * **augmented Lagrangian** (default): Rockafellar's `f + Σ_i ψ_i(c_i; λ̂_i, ρ)` with `λ̂` the
+//!   QP's new multipliers, `ψ = −λ̂t + ½ρt²` for an equality or an inequality side at distance
+//!   `t` while `ρt < λ̂`, else `−λ̂²/(2ρ)`. It is smooth and, with accurate multipliers, accepts
+//!   full steps onto a curved constraint manifold. `ρ` is doubled until the slope along `d` is
+//!   at most `−½dᵀP_d d` and is never lowered within a solve.
+//! * **ℓ1**: `f + ν‖viol(c)‖₁` with slope bound `∇fᵀd + ν(‖viol(c + J d)‖₁ − ‖viol(c)‖₁)`; `ν`
+//!   exceeds `factor·‖λ⁺‖∞` and gives descent with a margin, and may fall back to ten times
+//!   what is needed. Exact for `ν > ‖λ*‖∞`, but non-smooth (the Maratos effect).
+//!
+//! Because the stabilised QP keeps `λ⁺` bounded, both penalties stay bounded. When the slope
+//! is not negative (the relaxation of the stabilised QP used up the predicted reduction), the
+//! caller reduces `μ`.
 
 use super::problem::{Problem, RowType};
 use super::settings::{MeritFunction, Settings};

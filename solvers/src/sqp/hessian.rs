@@ -7,7 +7,7 @@
 //! ```
 //!
 //! where `H` is the exact Lagrangian Hessian at `(x, λ)` (or a damped BFGS matrix) and the
-//! `ρ J_EᵀJ_E` term comes from eliminating the stabilised equality rows (see [`super::qp`]). It
+//! `ρ J_EᵀJ_E` term comes from eliminating the stabilised equality rows (see `sqp/qp.rs`). It
 //! is the Hessian of an augmented Lagrangian, positive definite for large enough `ρ` wherever
 //! `H` is positive definite on the null space of the equality Jacobian. When the sparse `LDLᵀ`
 //! test (QDLDL with AMD ordering and no pivoting, an exact inertia test) fails, `δ` grows from

@@ -5,20 +5,25 @@
 //! redundant periodicity rows, complementarity corners), where multipliers are not unique and
 //! the ordinary SQP subproblem has no interior. One iteration at `(x_k, λ_k, z_k)`:
 //!
-//! 1. **Termination** ([`termination`]): violation, relative stationarity and complementarity of
+//! 1. **Termination** (`termination.rs`): violation, relative stationarity and complementarity of
 //!    the current primal–dual point against [`Settings`].
-//! 2. **Local phase** ([`eqp`]): once the KKT residual is below
+//! 2. **Local phase** (`eqp.rs`): once the KKT residual is below
 //!    [`Settings::local_threshold`], a Newton step on the KKT system of the active set that the
 //!    last subproblem identified, with one sparse `LDLᵀ`; accepted if it halves the KKT
 //!    residual. This gives fast local convergence and accurate multipliers.
-//! 3. **Stabilised QP** ([`qp`]): otherwise the primal–dual regularised QP with stabilisation
+//! 3. **Stabilised QP** (`qp.rs`): otherwise the primal–dual regularised QP with stabilisation
 //!    `μ_k = clamp(KKT residual, μ_min, μ_max)`, solved by Clarabel. Its multipliers are the
 //!    new estimates; they stay bounded where bounded multipliers exist, because the QP's dual
-//!    is regularised towards `λ_k`. The Hessian block is convexified in [`hessian`].
-//! 4. **Globalisation** ([`globalisation`]): Armijo backtracking on the ℓ1 merit function with a
-//!    second-order correction. If the QP step is not a descent direction of the merit function
+//!    is regularised towards `λ_k`. The Hessian block is convexified in `hessian.rs`.
+//! 4. **Globalisation** (`globalisation.rs`): Armijo backtracking on the augmented-Lagrangian
+//!    (or ℓ1) merit function with a second-order correction, and a proximal term `δ_p I` that
+//!    grows when steps are cut back. If the QP step is not a descent direction of the merit function
 //!    (the relaxation ate the predicted violation reduction) or the line search fails, `μ` is
 //!    divided by 10 and the QP solved again, down to [`Settings::stabilization_min`].
+//! 5. **Safeguards**: the first QP (no multiplier estimate yet) uses `μ_max`; a QP that Clarabel
+//!    cannot solve accurately is retried with 100× the stabilisation and regularisation; if the
+//!    iterate stops moving for eight iterations the multiplier estimates restart
+//!    from zero once, and a second stall ends the solve with [`Status::LineSearchFailed`].
 //!
 //! Sign conventions: `L = f − λᵀc − zᵀx`; `λ_i ≥ 0` on a lower side, `≤ 0` on an upper side,
 //! free for equalities; the same for the bound multipliers `z`.

@@ -16,7 +16,7 @@
 //!
 //! Equality rows are eliminated, `π_E = λ_E − ρ(c_E + J_E d − lo_E)`, which turns their part
 //! into the augmented-Lagrangian quadratic `−λ_Eᵀ J_E d + ½ρ‖c_E + J_E d − lo_E‖²` (the
-//! `ρ J_EᵀJ_E` block of [`super::hessian`]). Inequality rows keep a relaxation
+//! `ρ J_EᵀJ_E` block of `sqp/hessian.rs`). Inequality rows keep a relaxation
 //! `r_i = μ(π_i − λ_i)` as a QP variable with cost `λ_i r_i + ½ρ r_i²`. So Clarabel sees
 //!
 //! ```text

@@ -9,7 +9,7 @@ pub struct Settings {
     pub tol_constraint: f64,
     /// Relative stationarity tolerance on `‖∇f − Jᵀλ − z‖∞ / max(1, ‖∇f‖∞)`.
     pub tol_stationarity: f64,
-    /// Absolute complementarity tolerance on `max |λ_i|·gap_i` (see [`super::termination`]).
+    /// Absolute complementarity tolerance on `max |λ_i|·gap_i` (see `sqp/termination.rs`).
     pub tol_complementarity: f64,
     /// Largest stabilisation parameter `μ` of the stabilised QP (the dual regularisation).
     pub stabilization_max: f64,
@@ -86,7 +86,7 @@ impl Default for Settings {
     }
 }
 
-/// Merit function of the line search (see [`super::globalisation`]).
+/// Merit function of the line search (see `sqp/globalisation.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MeritFunction {
     /// `f + ν‖viol(c)‖₁`: exact for `ν > ‖λ*‖∞`, but non-smooth, so a curved constraint
@@ -143,7 +143,7 @@ pub struct IterationLog {
     pub objective: f64,
     /// Max-norm constraint violation at `x_k`.
     pub constraint_violation: f64,
-    /// Relative stationarity at `x_k` (see [`super::termination`]).
+    /// Relative stationarity at `x_k` (see `sqp/termination.rs`).
     pub stationarity: f64,
     /// Complementarity at `x_k`.
     pub complementarity: f64,
@@ -170,7 +170,8 @@ pub struct IterationLog {
     /// Wall time of the Hessian convexification and the Newton–KKT factorisations, in
     /// seconds.
     pub factor_time_s: f64,
-    /// ℓ1 merit penalty ν used in the line search.
+    /// Merit penalty used in the line search (`ν` of the ℓ1 merit, `ρ` of the augmented
+    /// Lagrangian).
     pub penalty: f64,
     /// `δ` added to the Hessian diagonal.
     pub regularization: f64,
