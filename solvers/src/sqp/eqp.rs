@@ -239,13 +239,7 @@ fn kkt_step(
     }
     let jtl = prob.jac_transpose_times(inp.jv, &lambda_bar);
     let mut rhs = vec![0.0; dim];
-    let mut hd_b = vec![0.0; n];
-    for &(r, c, v) in inp.hessian {
-        hd_b[r] += v * d_b[c];
-        if r != c {
-            hd_b[c] += v * d_b[r];
-        }
-    }
+    let hd_b = symmetric_times(inp.hessian, &d_b);
     for j in 0..n {
         if let Var::Free(f) = vars[j] {
             rhs[f] = -(inp.g[j] - jtl[j]) - hd_b[j];
@@ -332,13 +326,7 @@ fn kkt_step(
         lambda[i] = inp.lambda[i] - sol[nf + a];
     }
     let jtl = prob.jac_transpose_times(inp.jv, &lambda);
-    let mut hd = vec![0.0; n];
-    for &(r, c, v) in inp.hessian {
-        hd[r] += v * d[c];
-        if r != c {
-            hd[c] += v * d[r];
-        }
-    }
+    let hd = symmetric_times(inp.hessian, &d);
     let z = (0..n)
         .map(|j| match vars[j] {
             Var::Bound(_) => inp.g[j] - jtl[j] + hd[j],
@@ -359,4 +347,16 @@ struct KktSolution {
     lambda: Vec<f64>,
     z: Vec<f64>,
     delta: f64,
+}
+
+/// `H v` for a symmetric `H` given by its upper-triangular triplets.
+fn symmetric_times(h: &[(usize, usize, f64)], v: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; v.len()];
+    for &(r, c, x) in h {
+        out[r] += x * v[c];
+        if r != c {
+            out[c] += x * v[r];
+        }
+    }
+    out
 }
