@@ -12,7 +12,9 @@ use stride::studies::limit_cycle;
 fn reference() -> stride::problem::FlatFootProblem {
     match Problem::load(None).expect("embedded problem") {
         Problem::FlatFoot(p) => *p,
-        Problem::Simplest(_) => unreachable!("the embedded problem is the flat-foot walker"),
+        Problem::Simplest(_) | Problem::Kneed(_) => {
+            unreachable!("the embedded problem is the flat-foot walker")
+        }
     }
 }
 

@@ -186,7 +186,7 @@ impl FlatFootWalker {
         match Problem::from_toml(REFERENCE_GAIT, "<embedded reference_gait.toml>") {
             Ok(Problem::FlatFoot(p)) => FlatFootWalker { problem: *p },
             // The embedded file is a valid flat-foot problem (checked by the test suite).
-            Ok(Problem::Simplest(_)) | Err(_) => {
+            Ok(Problem::Simplest(_) | Problem::Kneed(_)) | Err(_) => {
                 unreachable!("the embedded reference gait is a valid flat-foot problem")
             }
         }

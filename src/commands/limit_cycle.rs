@@ -18,6 +18,7 @@ pub fn run(
             limit_cycle::flat_foot(&p, guess)
         }
         Problem::Simplest(p) => limit_cycle::simplest(&p),
+        Problem::Kneed(p) => stride::studies::kneed::limit_cycle(&p),
     };
     let text = match format {
         Format::Json => serde_json::to_string_pretty(&report).expect("report serializes") + "\n",
@@ -101,6 +102,36 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                 "step length {:.4} l, step period {:.4} √(l/g), Froude {:.4}, CoT (gravity) {:.4}",
                 m.step_length, m.step_period, m.froude, m.cot
             );
+        }
+        Some(Metrics::Kneed(m)) => {
+            for st in &m.steps {
+                let _ = writeln!(
+                    s,
+                    "step (stance leg {})  period {:.4} s, length {:.4} m, speed {:.4} m/s, Froude {:.4} (l = {} m)",
+                    st.stance_leg, st.period_s, st.length_m, st.speed_m_s, st.froude, m.leg_length_m
+                );
+                let ev: Vec<String> = st
+                    .events
+                    .iter()
+                    .map(|(t, k)| format!("{k} {t:.3}"))
+                    .collect();
+                let _ = writeln!(s, "  events         {}", ev.join(", "));
+                let _ = writeln!(
+                    s,
+                    "  motor work     {:.4} J positive ({:.4} J signed, {:.4} J absolute), electrical {:.4} J, solenoid {:.4} J",
+                    st.motor_work_j[1], st.motor_work_j[0], st.motor_work_j[2], st.motor_electrical_j, st.solenoid_j
+                );
+                let _ = writeln!(
+                    s,
+                    "  CoT            mechanical {:.4}, total {:.4}; impact losses knee {:.4} J, heel {:.4} J",
+                    st.cot_mechanical, st.cot_total, st.impact_loss_j[0], st.impact_loss_j[1]
+                );
+                let _ = writeln!(
+                    s,
+                    "  stance knee    holding torque {:.4} … {:.4} N·m; friction needed {:.3}; min normal force {:.3} N",
+                    st.stance_knee_torque_nm[0], st.stance_knee_torque_nm[1], st.friction_needed, st.min_normal_force_n
+                );
+            }
         }
         None => {}
     }

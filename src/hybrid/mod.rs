@@ -3,6 +3,7 @@
 
 pub mod contact;
 pub mod dynamics;
+pub mod kneed;
 pub mod simulate;
 pub mod step_map;
 

@@ -99,3 +99,72 @@ pub fn solve_constrained<S: Real, const N: usize>(
     }
     Ok((x, lambda))
 }
+
+/// Largest `N + rows` of [`solve_saddle`].
+pub const MAX_SADDLE: usize = 16;
+
+/// Solves the same system as [`solve_constrained`] through the full saddle-point matrix
+/// `[M −Aᵀ; A 0]` by Gaussian elimination with partial pivoting. Unlike the Schur-complement
+/// form it needs `M` positive definite only on the null space of `A`: a massless segment held
+/// by a locked joint (a compass walker's shank) makes `M` singular but the constrained system
+/// well posed. `N + rows.len` must not exceed [`MAX_SADDLE`].
+pub fn solve_saddle<S: Real, const N: usize>(
+    mass: &[[S; N]; N],
+    f: &[S; N],
+    rows: &ConstraintRows<S, N>,
+) -> Result<([S; N], [S; MAX_ROWS]), SolveError> {
+    let k = rows.len;
+    assert!(
+        N + k <= MAX_SADDLE,
+        "saddle system larger than {MAX_SADDLE}"
+    );
+    let mut kkt = Square::<S, MAX_SADDLE>::zeros(N + k);
+    let mut rhs = [S::from(0.0); MAX_SADDLE];
+    for i in 0..N {
+        kkt.a[i][..N].copy_from_slice(&mass[i]);
+        rhs[i] = f[i];
+    }
+    for r in 0..k {
+        for c in 0..N {
+            kkt.a[N + r][c] = rows.a[r][c];
+            kkt.a[c][N + r] = -rows.a[r][c];
+        }
+        rhs[N + r] = rows.b[r];
+    }
+    kkt.lu_solve(&mut rhs[..N + k])?;
+    let x = std::array::from_fn(|i| rhs[i]);
+    let mut lambda = [S::from(0.0); MAX_ROWS];
+    lambda[..k].copy_from_slice(&rhs[N..N + k]);
+    Ok((x, lambda))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both forms give the same accelerations and multipliers on a definite system, and the
+    /// saddle form also solves a system whose mass matrix is singular off the constraints.
+    #[test]
+    fn saddle_form_agrees_and_handles_a_massless_locked_coordinate() {
+        let mass = [[2.0, 0.3, 0.0], [0.3, 1.0, 0.1], [0.0, 0.1, 0.5]];
+        let f = [1.0, -0.5, 0.25];
+        let mut rows = ConstraintRows::<f64, 3>::empty();
+        rows.push([1.0, -1.0, 0.0], 0.2);
+        let (x1, l1) = solve_constrained(&mass, &f, &rows).unwrap();
+        let (x2, l2) = solve_saddle(&mass, &f, &rows).unwrap();
+        for i in 0..3 {
+            assert!((x1[i] - x2[i]).abs() < 1e-14);
+        }
+        assert!((l1[0] - l2[0]).abs() < 1e-14);
+        // Coordinate 2 without inertia, locked to coordinate 1: q̈2 = q̈1.
+        let singular = [[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]];
+        let mut lock = ConstraintRows::<f64, 3>::empty();
+        lock.push([0.0, 1.0, -1.0], 0.0);
+        assert!(solve_constrained(&singular, &f, &lock).is_err());
+        let (x, l) = solve_saddle(&singular, &f, &lock).unwrap();
+        assert!((x[1] - x[2]).abs() < 1e-14);
+        // Row 2 of M x = f + Aᵀλ: 0 = f2 − λ.
+        assert!((l[0] - f[2]).abs() < 1e-14);
+        assert!((x[1] - (f[1] + l[0])).abs() < 1e-14);
+    }
+}

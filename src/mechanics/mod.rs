@@ -27,7 +27,7 @@ pub mod linalg;
 use num_dual::{Dual, Dual2};
 use stride_solvers::{re, Real};
 
-pub use constrained::{solve_constrained, ConstraintRows};
+pub use constrained::{solve_constrained, solve_saddle, ConstraintRows};
 pub use linalg::{SolveError, Square};
 
 /// Geometry of a planar system of `P` points described by `N` generalized coordinates.

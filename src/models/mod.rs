@@ -2,4 +2,6 @@
 
 pub mod five_link;
 pub mod flat_foot;
+pub mod hip_servo;
+pub mod kneed;
 pub mod simplest;

@@ -132,6 +132,8 @@ pub enum Metrics {
     FlatFoot(GaitMetrics),
     /// Simplest walker: the metrics that apply to a passive point-foot walker.
     Simplest(SimplestMetrics),
+    /// Kneed walker: per-step gait and energy metrics.
+    Kneed(super::kneed::KneedMetrics),
 }
 
 /// Metrics of the simplest walker, lengths in leg lengths and times in `√(l/g)`.
@@ -229,7 +231,7 @@ impl LimitCycleStatus {
         )
     }
 
-    fn of_newton(s: &Status) -> Self {
+    pub(crate) fn of_newton(s: &Status) -> Self {
         match s {
             Status::Converged => LimitCycleStatus::Converged,
             other => LimitCycleStatus::NotConverged(other.clone()),

@@ -5,10 +5,15 @@
 //! SI throughout (kg, m, s, rad, N·m); angles in files are radians unless the field name ends in
 //! `_deg`.
 //!
-//! Two families: walker problems ([`Problem`]: `model = "flat_foot"` or `"simplest_walker"`,
+//! Two families: walker problems ([`Problem`]: `model = "flat_foot"`, `"simplest_walker"` or
+//! `"kneed"`,
 //! for `limit-cycle`, `simulate`, `sweep`, `optimise` and `calibrate`) and gait-planning
 //! problems ([`PlanProblem`]: `model = "five_link"`, for `plan`). Each loader refuses the other
 //! family's files, naming the command that takes them.
+
+pub mod kneed;
+
+pub use kneed::KneedProblem;
 
 use crate::models::five_link::FiveLink;
 use crate::models::flat_foot::{Actuation, Geometry};
@@ -19,11 +24,11 @@ use std::path::Path;
 use stride_solvers::sqp::Settings;
 
 /// The reference gait of Section 3.5.1, embedded as the default problem.
-pub const REFERENCE_GAIT: &str = include_str!("../problems/reference_gait.toml");
+pub const REFERENCE_GAIT: &str = include_str!("../../problems/reference_gait.toml");
 
 /// The gait-planning case `ref_T1.5` (`problems/five_link_ch2.toml`), the default of
 /// `stride plan`.
-pub const FIVE_LINK_CH2: &str = include_str!("../problems/five_link_ch2.toml");
+pub const FIVE_LINK_CH2: &str = include_str!("../../problems/five_link_ch2.toml");
 
 /// How messages name the embedded [`FIVE_LINK_CH2`].
 pub const FIVE_LINK_CH2_ORIGIN: &str = "<embedded five_link_ch2.toml>";
@@ -252,6 +257,8 @@ pub enum Problem {
     FlatFoot(Box<FlatFootProblem>),
     /// Garcia's simplest walker.
     Simplest(SimplestProblem),
+    /// A kneed walker (Ch. 4 prototype, McGeer's and Chen's walkers).
+    Kneed(Box<KneedProblem>),
 }
 
 /// The `model` string of a problem file (read before the file is parsed against a schema).
@@ -327,6 +334,9 @@ impl Problem {
             "simplest_walker" => {
                 Problem::Simplest(toml::from_str(text).map_err(|e| parse(e.to_string()))?)
             }
+            "kneed" => Problem::Kneed(Box::new(
+                toml::from_str(text).map_err(|e| parse(e.to_string()))?,
+            )),
             PLAN_MODEL => {
                 return Err(parse(format!(
                     "model `{PLAN_MODEL}` is a gait-planning problem: run it with `stride plan {origin}`"
@@ -334,7 +344,7 @@ impl Problem {
             }
             other => {
                 return Err(parse(format!(
-                    "unknown model `{other}` (expected \"flat_foot\", \"simplest_walker\" or \"{PLAN_MODEL}\")"
+                    "unknown model `{other}` (expected \"flat_foot\", \"simplest_walker\", \"kneed\" or \"{PLAN_MODEL}\")"
                 )))
             }
         };
@@ -355,6 +365,7 @@ impl Problem {
         match self {
             Problem::FlatFoot(p) => &p.solver,
             Problem::Simplest(p) => &p.solver,
+            Problem::Kneed(p) => &p.solver,
         }
     }
 
@@ -378,6 +389,7 @@ impl Problem {
                 check_solver(&mut c, &p.solver);
                 c.result()
             }
+            Problem::Kneed(p) => p.validate(),
         }
     }
 }

@@ -1,0 +1,311 @@
+//! Limit cycles of kneed walkers with their gait and energy metrics (Sec. 4.4.5's measures).
+//!
+//! # Conventions (documented choices)
+//! * **Step**: heel strike to the next heel strike (of the other foot). **Stride**: two steps.
+//!   Step length is the advance of the contact point along the ground.
+//! * **Leg length** for the Froude number `v/√(g l)` (Sec. 4.4.5 footnote): hip to sole with the
+//!   knee extended, `thigh + shank + r` (0.5 m on the prototype).
+//! * **Weight** in the cost of transport: the walker without the boom, `m g`.
+//! * **Motor energy** (Eqs. 4.1–4.2): the mechanical work the motor does on the spring, counted
+//!   positive only (the motor is not backdrivable, so negative work is not recovered); the
+//!   electrical input is that work over the motor × gearbox efficiency. The solenoid draws
+//!   `V I t_on` per step. Mechanical CoT = mechanical motor work / (m g · step length), total
+//!   CoT = (electrical motor input + solenoid) / (m g · step length), as Sec. 4.4.5 combines them.
+
+use super::limit_cycle::{
+    floquet, solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics,
+};
+use crate::hybrid::kneed::{
+    KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
+};
+use crate::models::hip_servo::KneeControl;
+use crate::problem::KneedProblem;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+use stride_solvers::newton::{FixedPoint, Status};
+use stride_solvers::ode;
+
+/// Names of the section states of a walker with a hip servo, in order (without one the first
+/// three).
+pub const STATES: [&str; 4] = ["theta1", "dtheta1", "dtheta2", "psi"];
+
+/// Metrics of one step of a kneed walker.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepMetrics {
+    /// Physical stance leg (0: the leg carrying the motor housing).
+    pub stance_leg: usize,
+    /// Step period \[s\].
+    pub period_s: f64,
+    /// Step length along the ground \[m\].
+    pub length_m: f64,
+    /// Mean speed \[m/s\].
+    pub speed_m_s: f64,
+    /// Froude number `v/√(g l)`.
+    pub froude: f64,
+    /// Events `(t [s], what)`.
+    pub events: Vec<(f64, String)>,
+    /// Knee-strike time after heel strike \[s\].
+    pub knee_strike_s: Option<f64>,
+    /// Motor mechanical work on the spring: signed, positive part, absolute \[J\].
+    pub motor_work_j: [f64; 3],
+    /// Electrical motor input: positive work / (motor × gearbox efficiency) \[J\].
+    pub motor_electrical_j: f64,
+    /// Solenoid energy `V I t_on` \[J\].
+    pub solenoid_j: f64,
+    /// Mechanical cost of transport.
+    pub cot_mechanical: f64,
+    /// Total (electrical) cost of transport, motor and solenoid.
+    pub cot_total: f64,
+    /// Kinetic energy lost at knee strike and heel strike \[J\].
+    pub impact_loss_j: [f64; 2],
+    /// Range of the stance-knee holding torque \[N·m\] (positive: the latch pushes towards
+    /// flexion, as a hyperextension stop can; negative needs a latch that holds both ways).
+    pub stance_knee_torque_nm: [f64; 2],
+    /// Smallest normal force of the stance foot \[N\].
+    pub min_normal_force_n: f64,
+    /// Largest |tangential / normal| ground force: the friction coefficient the gait needs.
+    pub friction_needed: f64,
+    /// Largest motor mechanical power \[W\].
+    pub peak_motor_power_w: f64,
+    /// Share of the step by whose end the motor has done 98 % of its positive work.
+    pub motor_work_done_at: Option<f64>,
+}
+
+/// Metrics of a kneed-walker limit cycle.
+#[derive(Clone, Debug, Serialize)]
+pub struct KneedMetrics {
+    /// Walker mass without the boom \[kg\].
+    pub mass_kg: f64,
+    /// Leg length used for the Froude number \[m\].
+    pub leg_length_m: f64,
+    /// The steps of one return (one step for equal legs, two otherwise).
+    pub steps: Vec<StepMetrics>,
+    /// Stride (two steps; for equal legs twice the step) period \[s\] and length \[m\].
+    pub stride_period_s: f64,
+    /// Stride length \[m\].
+    pub stride_length_m: f64,
+}
+
+/// The return map's steps sampled densely: every accepted integrator step at 8 points.
+pub struct Samples {
+    /// `(t, phase, state)` in time order.
+    pub points: Vec<(f64, Phase, [f64; NX])>,
+}
+
+fn sample_step(
+    walker: &KneedWalker<f64>,
+    stance: usize,
+    u: &[f64; 4],
+    ode: &ode::Settings,
+    max_time: f64,
+) -> Result<(KneedStep<f64>, Samples), StepFailure> {
+    let mut points = Vec::new();
+    let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
+        for k in 0..8 {
+            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 8.0;
+            points.push((t, phase, seg.eval(t)));
+        }
+    };
+    let step = walker.step(stance, u, ode, max_time, Some(&mut obs))?;
+    Ok((step, Samples { points }))
+}
+
+fn step_metrics(
+    p: &KneedProblem,
+    walker: &KneedWalker<f64>,
+    stance: usize,
+    u: &[f64; 4],
+    ode: &ode::Settings,
+) -> Result<(StepMetrics, KneedStep<f64>), StepFailure> {
+    let (step, samples) = sample_step(walker, stance, u, ode, p.solver.max_step_time)?;
+    let mass = walker.body.walker_mass();
+    let g = walker.body.gravity;
+    let leg = p.leg.length() + p.foot_radius;
+    let speed = step.length / step.period;
+    let eta = p.electrical.drive_efficiency();
+    let electrical = step.motor_work[1] / eta;
+    let solenoid = match walker.knees {
+        KneeControl::Latched { solenoid_time, .. } if walker.hip.is_some() => {
+            p.electrical.solenoid_voltage * p.electrical.solenoid_current * solenoid_time
+        }
+        _ => 0.0,
+    };
+    let mut knee = [f64::INFINITY, f64::NEG_INFINITY];
+    let mut min_normal = f64::INFINITY;
+    let mut friction: f64 = 0.0;
+    let mut peak: f64 = 0.0;
+    let mut work = Vec::with_capacity(samples.points.len());
+    for (t, phase, y) in &samples.points {
+        let o = walker
+            .observe(stance, *phase, y)
+            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
+        knee[0] = knee[0].min(o.forces[2]);
+        knee[1] = knee[1].max(o.forces[2]);
+        min_normal = min_normal.min(o.forces[1]);
+        if o.forces[1] > 0.0 {
+            friction = friction.max((o.forces[0] / o.forces[1]).abs());
+        }
+        peak = peak.max(o.motor_power);
+        work.push((*t, y[W_POSITIVE]));
+    }
+    let total = step.motor_work[1];
+    let done = (total > 0.0).then(|| {
+        work.iter()
+            .find(|(_, w)| *w >= 0.98 * total)
+            .map_or(1.0, |(t, _)| t / step.period)
+    });
+    let weight_distance = mass * g * step.length;
+    let m = StepMetrics {
+        stance_leg: stance,
+        period_s: step.period,
+        length_m: step.length,
+        speed_m_s: speed,
+        froude: speed / (g * leg).sqrt(),
+        events: step
+            .events
+            .iter()
+            .map(|e| (e.t, e.kind.to_string()))
+            .collect(),
+        knee_strike_s: step
+            .events
+            .iter()
+            .find(|e| e.kind == "knee strike")
+            .map(|e| e.t),
+        motor_work_j: step.motor_work,
+        motor_electrical_j: electrical,
+        solenoid_j: solenoid,
+        cot_mechanical: step.motor_work[1] / weight_distance,
+        cot_total: (electrical + solenoid) / weight_distance,
+        impact_loss_j: step.impact_losses,
+        stance_knee_torque_nm: knee,
+        min_normal_force_n: min_normal,
+        friction_needed: friction,
+        peak_motor_power_w: peak,
+        motor_work_done_at: done,
+    };
+    Ok((m, step))
+}
+
+/// The return map of a problem.
+pub fn map<'a>(p: &KneedProblem, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
+    KneedMap {
+        walker,
+        ode: ode_settings(p),
+        max_time: p.solver.max_step_time,
+    }
+}
+
+fn ode_settings(p: &KneedProblem) -> ode::Settings {
+    ode::Settings {
+        rtol: p.solver.rtol,
+        atol: p.solver.atol,
+        ..ode::Settings::default()
+    }
+}
+
+/// Newton–Poincaré on the problem's return map from `guess` (`ψ` ignored without a servo).
+pub fn fixed_point(
+    p: &KneedProblem,
+    walker: &KneedWalker<f64>,
+    guess: [f64; 4],
+) -> (FixedPoint, [f64; 4]) {
+    let m = map(p, walker);
+    if walker.hip.is_some() {
+        let fp = solve::<_, 4>(&m, guess, &p.solver);
+        let u = [fp.u[0], fp.u[1], fp.u[2], fp.u[3]];
+        (fp, u)
+    } else {
+        let fp = solve::<_, 3>(&m, [guess[0], guess[1], guess[2]], &p.solver);
+        let u = [fp.u[0], fp.u[1], fp.u[2], 0.0];
+        (fp, u)
+    }
+}
+
+/// Metrics of the steps of one return from section state `u`.
+pub fn metrics(
+    p: &KneedProblem,
+    walker: &KneedWalker<f64>,
+    u: &[f64; 4],
+) -> Result<KneedMetrics, StepFailure> {
+    let ode = ode_settings(p);
+    let (first, step) = step_metrics(p, walker, 0, u, &ode)?;
+    let mut steps = vec![first];
+    if !walker.body.symmetric() {
+        steps.push(step_metrics(p, walker, 1, &step.next, &ode)?.0);
+    }
+    let (period, length) = match steps.as_slice() {
+        [a] => (2.0 * a.period_s, 2.0 * a.length_m),
+        [a, b, ..] => (a.period_s + b.period_s, a.length_m + b.length_m),
+        [] => (f64::NAN, f64::NAN),
+    };
+    Ok(KneedMetrics {
+        mass_kg: walker.body.walker_mass(),
+        leg_length_m: p.leg.length() + p.foot_radius,
+        steps,
+        stride_period_s: period,
+        stride_length_m: length,
+    })
+}
+
+/// `stride limit-cycle` on a kneed walker.
+pub fn limit_cycle(p: &KneedProblem) -> LimitCycleReport {
+    let start = Instant::now();
+    let walker = p.walker();
+    let (fp, u) = fixed_point(p, &walker, p.guess_state());
+    let (multipliers, rho) = floquet(&fp);
+    let d = if walker.hip.is_some() { 4 } else { 3 };
+    let fixed = FixedPointValues(
+        STATES[..d]
+            .iter()
+            .zip(&u)
+            .map(|(k, v)| (k.to_string(), *v))
+            .collect(),
+    );
+    let mut converged = fp.status == Status::Converged;
+    let mut status = LimitCycleStatus::of_newton(&fp.status);
+    let metrics = match metrics(p, &walker, &u) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            if converged {
+                converged = false;
+                status = LimitCycleStatus::StepFailed(e.to_string());
+            }
+            None
+        }
+    };
+    let mut state = BTreeMap::new();
+    if let Ok(y) = walker.section_state(0, &u) {
+        state.insert("q".to_string(), y[..6].to_vec());
+        state.insert("qdot".to_string(), y[6..12].to_vec());
+        state.insert("psi".to_string(), vec![y[PSI]]);
+        // McGeer's report: stance angle, stance rate, stance minus swing angle and its rate.
+        state.insert(
+            "stance_minus_swing".to_string(),
+            vec![y[2] - y[4], y[8] - y[10]],
+        );
+    }
+    LimitCycleReport {
+        model: "kneed".into(),
+        converged,
+        status,
+        newton_iterations: fp.iterations,
+        residual: fp.residual,
+        history: fp
+            .history
+            .iter()
+            .map(|h| [h.residual_norm, h.step_norm])
+            .collect(),
+        fixed_point: fixed,
+        state,
+        floquet_multipliers: multipliers,
+        spectral_radius: rho,
+        stable: rho < 1.0,
+        postures: Vec::new(),
+        heel_off: false,
+        metrics: metrics.map(Metrics::Kneed),
+        parameters: serde_json::to_value(p).expect("a problem serializes"),
+        wall_time_s: start.elapsed().as_secs_f64(),
+        events: Vec::new(),
+    }
+}
