@@ -131,6 +131,18 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                     "  stance knee    holding torque {:.4} … {:.4} N·m; friction needed {:.3}; min normal force {:.3} N",
                     st.stance_knee_torque_nm[0], st.stance_knee_torque_nm[1], st.friction_needed, st.min_normal_force_n
                 );
+                if !st.stance_knee_buckling_s.is_empty() {
+                    let spans: Vec<String> = st
+                        .stance_knee_buckling_s
+                        .iter()
+                        .map(|[a, b]| format!("{a:.3}–{b:.3} s"))
+                        .collect();
+                    let _ = writeln!(
+                        s,
+                        "  stance knee needs a two-way latch (negative holding torque) during {}",
+                        spans.join(", ")
+                    );
+                }
             }
         }
         None => {}

@@ -62,6 +62,10 @@ pub struct StepMetrics {
     /// Range of the stance-knee holding torque \[N·m\] (positive: the latch pushes towards
     /// flexion, as a hyperextension stop can; negative needs a latch that holds both ways).
     pub stance_knee_torque_nm: [f64; 2],
+    /// Intervals `[from, to]` \[s\] in which the stance knee needs a negative holding torque: there
+    /// a one-sided hyperextension stop would let the knee buckle, and only a latch that holds
+    /// both ways keeps the model valid (to the sampling: 8 points per integrator step).
+    pub stance_knee_buckling_s: Vec<[f64; 2]>,
     /// Smallest normal force of the stance foot \[N\].
     pub min_normal_force_n: f64,
     /// Largest |tangential / normal| ground force: the friction coefficient the gait needs.
@@ -136,12 +140,24 @@ fn step_metrics(
     let mut friction: f64 = 0.0;
     let mut peak: f64 = 0.0;
     let mut work = Vec::with_capacity(samples.points.len());
+    let mut buckling: Vec<[f64; 2]> = Vec::new();
+    let mut open = false;
     for (t, phase, y) in &samples.points {
         let o = walker
             .observe(stance, *phase, y)
             .map_err(|e| StepFailure::Numerics(e.to_string()))?;
         knee[0] = knee[0].min(o.forces[2]);
         knee[1] = knee[1].max(o.forces[2]);
+        match (o.forces[2] < 0.0, open) {
+            (true, false) => buckling.push([*t, *t]),
+            (true, true) => {
+                if let Some(last) = buckling.last_mut() {
+                    last[1] = *t;
+                }
+            }
+            _ => {}
+        }
+        open = o.forces[2] < 0.0;
         min_normal = min_normal.min(o.forces[1]);
         if o.forces[1] > 0.0 {
             friction = friction.max((o.forces[0] / o.forces[1]).abs());
@@ -179,6 +195,7 @@ fn step_metrics(
         cot_total: (electrical + solenoid) / weight_distance,
         impact_loss_j: step.impact_losses,
         stance_knee_torque_nm: knee,
+        stance_knee_buckling_s: buckling,
         min_normal_force_n: min_normal,
         friction_needed: friction,
         peak_motor_power_w: peak,

@@ -8,4 +8,5 @@ pub mod limit_cycle;
 pub mod optimise;
 pub mod sensitivity;
 pub mod sweep;
+pub mod thesis_ch4;
 pub mod thesis_tables;
