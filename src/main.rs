@@ -29,6 +29,13 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Regenerate results/prototype/: the kneed-walker engine on McGeer's and Chen's walkers,
+    /// the thesis's Ch. 4 arithmetic, the prototype's cycle and its figures.
+    PrototypeReport {
+        /// Output folder.
+        #[arg(long, default_value = "results/prototype")]
+        out: PathBuf,
+    },
     /// Simulate N steps and write the trajectory, the event log and figures.
     Simulate {
         /// Problem file (TOML).
@@ -138,6 +145,7 @@ fn main() {
             steps,
             out,
         } => commands::simulate::run(problem, *steps, out),
+        Command::PrototypeReport { out } => commands::prototype_report::run(out),
         Command::Sweep {
             problem,
             out,

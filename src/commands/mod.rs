@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod limit_cycle;
 pub mod optimise;
 pub mod plan;
+pub mod prototype_report;
 pub mod simulate;
 pub mod sweep;
 

@@ -1,0 +1,295 @@
+//! `results/prototype/`: the kneed-walker engine validated on two published walkers, the
+//! thesis's Ch. 4 arithmetic, and the figures of the prototype's gait (Figs. 4.10–4.12).
+
+use super::figures::{line_plot, FigureError, Series, SeriesStyle};
+use crate::hybrid::kneed::{KneedWalker, Phase, NX, PSI, W_POSITIVE};
+use crate::models::kneed::thigh;
+use crate::problem::{KneedProblem, Problem};
+use crate::studies::kneed::{fixed_point, metrics, KneedMetrics};
+use crate::studies::limit_cycle::floquet;
+use crate::studies::thesis_ch4;
+use std::fmt::Write;
+use std::path::Path;
+use stride_solvers::newton::Status;
+use stride_solvers::ode;
+
+/// `problems/round_foot_walker.toml`.
+pub const ROUND_FOOT_WALKER: &str = include_str!("../../problems/round_foot_walker.toml");
+/// `problems/kneed_walker.toml`.
+pub const KNEED_WALKER: &str = include_str!("../../problems/kneed_walker.toml");
+
+/// McGeer's round-foot walker as published by P. A. Bhounsule, `passivewalker.m` (Cornell,
+/// 2009; github.com/pab47/pab47.github.io): the stable fixed point printed in its comments
+/// (ode113, tolerances 1e-13), `(q1, u1, q2, u2)` = stance angle, stance rate, angle between
+/// the legs, its rate, angles from the slope normal with the opposite sign to ours.
+pub const BHOUNSULE_PRINTED: [f64; 4] = [
+    0.189472782205104,
+    -0.239124222551699,
+    0.378945564410209,
+    -0.053691703909393,
+];
+
+/// The same code run unchanged but for its integrator, in GNU Octave 8 (ode113 is not part of
+/// Octave: ode45 with RelTol 1e-12, AbsTol 1e-13, MaxStep 1e-2; fsolve for the root), on this
+/// machine, 2026-12-16. A check we ran, not a shipped peer: the harness is not in the project.
+pub const BHOUNSULE_RERUN_OCTAVE: [f64; 4] = [
+    0.189436255889242,
+    -0.239030175515774,
+    0.378872511778483,
+    -0.0513711538222366,
+];
+
+/// Why a report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// An embedded problem did not load.
+    #[error("embedded problem: {0}")]
+    Problem(#[from] crate::problem::ProblemError),
+    /// A limit cycle was not found.
+    #[error("{0}: no limit cycle ({1})")]
+    NoCycle(&'static str, String),
+    /// A figure failed.
+    #[error("figure: {0}")]
+    Figure(#[from] FigureError),
+    /// Writing failed.
+    #[error("cannot write {0}: {1}")]
+    Io(String, std::io::Error),
+}
+
+fn kneed(text: &str, origin: &str) -> Result<KneedProblem, ReportError> {
+    match Problem::from_toml(text, origin)? {
+        Problem::Kneed(p) => Ok(*p),
+        _ => Err(ReportError::NoCycle("embedded", format!("{origin} is not a kneed walker"))),
+    }
+}
+
+/// A solved walker: its problem, fixed point `u`, multipliers and metrics.
+pub struct Solved {
+    /// The problem.
+    pub problem: KneedProblem,
+    /// The walker.
+    pub walker: KneedWalker<f64>,
+    /// Section state.
+    pub u: [f64; 4],
+    /// Floquet multipliers `[re, im]`.
+    pub multipliers: Vec<[f64; 2]>,
+    /// Spectral radius.
+    pub spectral_radius: f64,
+    /// Metrics.
+    pub metrics: KneedMetrics,
+}
+
+/// Solves a kneed problem's limit cycle.
+pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, ReportError> {
+    let walker = problem.walker();
+    let (fp, u) = fixed_point(&problem, &walker, problem.guess_state());
+    if fp.status != Status::Converged {
+        return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
+    }
+    let (multipliers, spectral_radius) = floquet(&fp);
+    let metrics = metrics(&problem, &walker, &u).map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
+    Ok(Solved {
+        problem,
+        walker,
+        u,
+        multipliers,
+        spectral_radius,
+        metrics,
+    })
+}
+
+fn fmt_multipliers(m: &[[f64; 2]]) -> String {
+    m.iter()
+        .map(|[a, b]| if *b == 0.0 { format!("{a:.4}") } else { format!("{a:.4}{b:+.4}i") })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// McGeer's 4 numbers `(stance angle, stance rate, stance − swing angle, its rate)` in
+/// Bhounsule's signs (stance angle positive at the start of a step).
+fn mcgeer_state(s: &Solved) -> [f64; 4] {
+    let [t1, w1, w2, _] = s.u;
+    // Right after heel strike the swing angle is −θ1 (equal legs), so stance − swing = 2θ1.
+    [-t1, -w1, -2.0 * t1, -(w1 - w2)]
+}
+
+/// The validation section: McGeer's walker against the published fixed point and its code,
+/// Chen's walker with its knee-torque check, and the energy balance of both.
+pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
+    let mut s = String::new();
+    let ours = mcgeer_state(mcgeer);
+    let _ = writeln!(s, "## McGeer's round-foot compass walker (`problems/round_foot_walker.toml`)\n");
+    let _ = writeln!(
+        s,
+        "M = 1, m = 0.5, I = 0.02, c = 0.5, l = 1 (hip to arc centre), r = 0.2, g = 1, γ = 0.01. Fixed point right after heel strike in Bhounsule's convention (stance angle from the slope normal, positive at the start of a step; rates in units of √(g/l)).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| state | ours (DOP853, rtol 1e-12, events to 1e-14 s) | Bhounsule, printed | ours − printed | Bhounsule's code re-run (Octave ode45, rtol 1e-12) | ours − re-run |\n|---|---|---|---|---|---|"
+    );
+    for (i, name) in ["stance angle q1 [rad]", "stance rate u1", "angle between legs q2 [rad]", "its rate u2"].iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {name} | {:.9} | {:.9} | {:+.2e} | {:.9} | {:+.2e} |",
+            ours[i],
+            BHOUNSULE_PRINTED[i],
+            ours[i] - BHOUNSULE_PRINTED[i],
+            BHOUNSULE_RERUN_OCTAVE[i],
+            ours[i] - BHOUNSULE_RERUN_OCTAVE[i]
+        );
+    }
+    let st = &mcgeer.metrics.steps[0];
+    let _ = writeln!(
+        s,
+        "\nStep period {:.6} √(l/g), step length {:.6} l; Floquet multipliers {} (spectral radius {:.4}).\n",
+        st.period_s,
+        st.length_m,
+        fmt_multipliers(&mcgeer.multipliers),
+        mcgeer.spectral_radius
+    );
+    let printed_rate_gap = (BHOUNSULE_PRINTED[3] - BHOUNSULE_RERUN_OCTAVE[3]) / BHOUNSULE_RERUN_OCTAVE[3];
+    let ours_rate_gap = (ours[3] - BHOUNSULE_RERUN_OCTAVE[3]) / BHOUNSULE_RERUN_OCTAVE[3];
+    let _ = writeln!(
+        s,
+        "Why they differ: the fixed point printed in the code's comments is not what the code itself gives. Re-run with a tight integrator, its inter-leg rate u2 moves by {:.1} % (with Octave's default ode45 tolerances, 1e-3/1e-6, it moves by only 1.8e-5 more), to within {:.1e} relative of ours: the printed value must come from an earlier state of the code. The remaining {:.1e} in the stance rate between ours and the re-run we could not separate further (Octave's ode45 does not expose its event-location tolerance); our cycle meets the energy balance below to 1e-11 and conserves angular momentum through heel strike to 1e-10 (`tests/kneed_walkers.rs`).\n",
+        100.0 * printed_rate_gap.abs(),
+        ours_rate_gap.abs(),
+        (ours[1] - BHOUNSULE_RERUN_OCTAVE[1]).abs()
+    );
+    let _ = writeln!(s, "## Chen's kneed walker with point feet (`problems/kneed_walker.toml`)\n");
+    let c = &chen.metrics.steps[0];
+    let _ = writeln!(
+        s,
+        "| quantity | ours |\n|---|---|\n| stance angle θ1 [rad] (our sign: negative at heel strike) | {:.9} |\n| stance rate θ̇1 [rad/s] | {:.9} |\n| swing rate θ̇2 [rad/s] | {:.9} |\n| step period [s] | {:.6} |\n| knee strike [s after heel strike] | {} |\n| step length along the slope [m] | {:.6} |\n| Floquet multipliers | {} (spectral radius {:.4}) |\n| stance-knee holding torque [N·m] | {:.4} … {:.4} |",
+        chen.u[0],
+        chen.u[1],
+        chen.u[2],
+        c.period_s,
+        c.knee_strike_s.map_or("—".into(), |t| format!("{t:.6}")),
+        c.length_m,
+        fmt_multipliers(&chen.multipliers),
+        chen.spectral_radius,
+        c.stance_knee_torque_nm[0],
+        c.stance_knee_torque_nm[1]
+    );
+    let spans: Vec<String> = c.stance_knee_buckling_s.iter().map(|[a, b]| format!("{a:.3}–{b:.3} s")).collect();
+    let _ = writeln!(
+        s,
+        "\nThe stance knee's holding torque {}: positive means the joint pushes towards flexion (what a hyperextension stop does), negative means it must hold the knee against flexing. {}\n",
+        if spans.is_empty() { "keeps one sign".to_string() } else { format!("changes sign (negative during {})", spans.join(", ")) },
+        if spans.is_empty() {
+            "A one-sided stop would suffice."
+        } else {
+            "A one-sided stop would let the stance knee buckle there; only a latch that holds both ways — the prototype's spring-loaded latch — keeps the model valid."
+        }
+    );
+    let _ = writeln!(s, "No published fixed point of this parameter set was found among the sources available here, so the table is ours alone; the physical checks below are its validation.\n");
+    let _ = writeln!(s, "## Energy balance of the passive cycles\n\n| walker | impact losses per step [J] | m g L sin γ [J] | relative difference |\n|---|---|---|---|");
+    for (name, w) in [("round-foot", mcgeer), ("kneed", chen)] {
+        let st = &w.metrics.steps[0];
+        let lost = st.impact_loss_j[0] + st.impact_loss_j[1];
+        let supplied = w.metrics.mass_kg * w.problem.ground.gravity * st.length_m * w.problem.ground.slope.sin();
+        let _ = writeln!(s, "| {name} | {lost:.9} | {supplied:.9} | {:.1e} |", (lost - supplied) / supplied);
+    }
+    s
+}
+
+/// One step sampled for the figures: `(t, phase, state)` at 4 points per integrator step, and
+/// the section state after it.
+#[allow(clippy::type_complexity)]
+fn trajectory(
+    walker: &KneedWalker<f64>,
+    stance: usize,
+    u: &[f64; 4],
+    max_time: f64,
+) -> Result<(Vec<(f64, Phase, [f64; NX])>, f64, [f64; 4]), ReportError> {
+    let mut points = Vec::new();
+    let settings = ode::Settings { rtol: 1e-10, atol: 1e-12, ..ode::Settings::default() };
+    let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
+        for k in 0..4 {
+            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 4.0;
+            points.push((t, phase, seg.eval(t)));
+        }
+    };
+    let step = walker
+        .step(stance, u, &settings, max_time, Some(&mut obs))
+        .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))?;
+    Ok((points, step.period, step.next))
+}
+
+/// Figures of a powered walker's cycle: relative thigh angle (Fig. 4.11), motor power and its
+/// cumulative positive work (Fig. 4.12), over one return map (one or two steps).
+pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
+    let w = &solved.walker;
+    let mut u = solved.u;
+    let mut t0 = 0.0;
+    let (mut angle, mut power, mut work, mut servo) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // Two steps, right leg (physical leg 0) in stance first.
+    for stance in [0, 1] {
+        let (pts, period, next) = trajectory(w, stance, &u, solved.problem.solver.max_step_time)?;
+        // Relative thigh angle in the physical frame: right minus left thigh.
+        let sign = if stance == 0 { 1.0 } else { -1.0 };
+        for (t, phase, y) in &pts {
+            angle.push((t0 + t, sign * (y[thigh(0)] - y[thigh(1)]).to_degrees()));
+            servo.push((t0 + t, sign * y[PSI].to_degrees()));
+            let o = w
+                .observe(stance, *phase, y)
+                .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))?;
+            power.push((t0 + t, o.motor_power));
+            work.push((t0 + t, y[W_POSITIVE]));
+        }
+        t0 += period;
+        u = next;
+    }
+    line_plot(
+        &dir.join("relative_thigh_angle.svg"),
+        "Relative thigh angle over two steps (cf. Fig. 4.11)",
+        "time since heel strike t [s]",
+        "right minus left thigh angle [deg]",
+        &[
+            Series::new("thigh angle difference", angle, SeriesStyle::Line),
+            Series::new("spring neutral angle ψ", servo, SeriesStyle::Dashed),
+        ],
+    )?;
+    line_plot(
+        &dir.join("motor_power.svg"),
+        "Hip motor mechanical power over two steps (cf. Fig. 4.12)",
+        "time since heel strike t [s]",
+        "motor power into the spring P [W]",
+        &[Series::new("P = k (ψ − δ) ψ̇", power, SeriesStyle::Line)],
+    )?;
+    line_plot(
+        &dir.join("motor_work.svg"),
+        "Positive motor work within each step",
+        "time since heel strike t [s]",
+        "cumulative positive work [J]",
+        &[Series::new("", work, SeriesStyle::Line)],
+    )?;
+    Ok(())
+}
+
+/// Writes `validation.md` and `thesis_arithmetic.md` into `dir`; returns the files written.
+pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
+    let mcgeer = solve("round_foot_walker", kneed(ROUND_FOOT_WALKER, "problems/round_foot_walker.toml")?)?;
+    let chen = solve("kneed_walker", kneed(KNEED_WALKER, "problems/kneed_walker.toml")?)?;
+    let write = |name: &str, text: String| -> Result<String, ReportError> {
+        let path = dir.join(name);
+        std::fs::create_dir_all(dir).map_err(|e| ReportError::Io(dir.display().to_string(), e))?;
+        std::fs::write(&path, text).map_err(|e| ReportError::Io(path.display().to_string(), e))?;
+        Ok(path.display().to_string())
+    };
+    let header = "<!-- generated by `stride prototype-report`; do not edit -->\n";
+    let mut files = Vec::new();
+    files.push(write(
+        "validation.md",
+        format!("{header}# The kneed-walker engine on two published passive walkers\n\n{}", validation_markdown(&mcgeer, &chen)),
+    )?);
+    files.push(write(
+        "thesis_arithmetic.md",
+        format!(
+            "{header}# The thesis's Ch. 4 numbers checked against each other\n\nEach printed number is the interval its digits allow (\"about 5 kg\" is [4.5, 5.5]); each derived number is recomputed from the others by interval arithmetic and called consistent when the two intervals meet.\n\n{}",
+            thesis_ch4::markdown(&thesis_ch4::Measured::default())
+        ),
+    )?);
+    Ok(files)
+}
