@@ -134,12 +134,49 @@ pub struct Check {
     pub printed: Interval,
     /// The recomputed interval.
     pub recomputed: Interval,
+    /// The recomputed value from the printed central values.
+    pub central: f64,
     /// Whether they meet.
     pub consistent: bool,
 }
 
+impl Measured {
+    /// Every interval shrunk to its midpoint (the printed central values).
+    fn central(&self) -> Measured {
+        let c = |i: Interval| Interval::exact(i.mid());
+        Measured {
+            mass_kg: c(self.mass_kg),
+            leg_m: c(self.leg_m),
+            period_s: c(self.period_s),
+            length_m: c(self.length_m),
+            speed_m_s: c(self.speed_m_s),
+            froude: c(self.froude),
+            motor_electrical_j: c(self.motor_electrical_j),
+            motor_mechanical_j: c(self.motor_mechanical_j),
+            efficiencies: self.efficiencies,
+            cot_mechanical: c(self.cot_mechanical),
+            cot_total: c(self.cot_total),
+            solenoid: self.solenoid.map(c),
+            solenoid_j: c(self.solenoid_j),
+            gravity: self.gravity,
+        }
+    }
+}
+
 /// The thesis's Ch. 4 arithmetic, checked.
 pub fn arithmetic(m: &Measured) -> Vec<Check> {
+    let central = relations(&m.central());
+    relations(m)
+        .into_iter()
+        .zip(central)
+        .map(|(c, mid)| Check {
+            central: mid.recomputed.lo,
+            ..c
+        })
+        .collect()
+}
+
+fn relations(m: &Measured) -> Vec<Check> {
     let g = Interval::exact(m.gravity);
     let eff = Interval::exact(m.efficiencies[0] * m.efficiencies[1]);
     let weight_distance = m.mass_kg.mul(g).mul(m.length_m);
@@ -149,6 +186,7 @@ pub fn arithmetic(m: &Measured) -> Vec<Check> {
         relation,
         printed,
         recomputed,
+        central: recomputed.mid(),
         consistent: printed.meets(recomputed),
     };
     vec![
@@ -254,7 +292,7 @@ pub fn markdown(m: &Measured) -> String {
             c.printed.lo,
             c.printed.hi,
             c.relation,
-            c.recomputed.mid(),
+            c.central,
             c.recomputed.lo,
             c.recomputed.hi,
             if c.consistent { "yes" } else { "**no**" }
@@ -292,7 +330,8 @@ mod tests {
             .collect();
         assert_eq!(bad, vec!["mechanical motor energy per step [J]"]);
         let e = &checks[2];
-        assert!((e.recomputed.mid() - 0.528 * 2.35).abs() < 1e-12);
+        assert!((e.central - 0.528 * 2.35).abs() < 1e-12);
+        assert!((checks[3].central - 1.35 / (5.0 * 9.81 * 0.44)).abs() < 1e-12);
         // Had the thesis printed 1.24 J the check would pass.
         let mut m = Measured::default();
         m.motor_mechanical_j = Interval::printed(1.24, 2);
