@@ -65,6 +65,34 @@ const POSITIVE: &[&str] = &[
 /// Fields that must be ≥ 0: dampers, the hip spring, mass-centre distances, foot extents,
 /// regularisation weights, the slope (a passive walker walks downhill), a speed bound and
 /// swept values of these (all of them physical magnitudes).
+/// Kneed walkers (`model = "kneed"`): masses and inertias may be zero (point masses, a
+/// massless shank), the slope may be negative (uphill).
+const KNEED_POSITIVE: &[&str] = &[
+    "gravity",
+    "length",
+    "time_constant",
+    "rtol",
+    "atol",
+    "newton_tol",
+    "max_step_time",
+];
+const KNEED_NON_NEGATIVE: &[&str] = &[
+    "hip_mass",
+    "foot_radius",
+    "mass",
+    "inertia",
+    "horizontal",
+    "vertical",
+    "release_delay",
+    "solenoid_time",
+    "stiffness",
+    "damping",
+    "motor_power",
+    "motor_delay",
+    "solenoid_voltage",
+    "solenoid_current",
+];
+
 const NON_NEGATIVE: &[&str] = &[
     "k_h",
     "b_a",
@@ -216,11 +244,17 @@ fn mutations(source: &Path) -> Vec<Case> {
         }
         // Residuals of a calibration record are signed numbers whatever their names.
         let physical = a.table != "calibration.residuals";
+        let kneed = text.contains("model = \"kneed\"");
+        let (positive, non_negative) = if kneed {
+            (KNEED_POSITIVE, KNEED_NON_NEGATIVE)
+        } else {
+            (POSITIVE, NON_NEGATIVE)
+        };
         if let Some((zero, negative)) = zero_and_negative(&a.value).filter(|_| physical) {
-            if POSITIVE.contains(&key.as_str()) {
+            if positive.contains(&key.as_str()) {
                 push(format!("{key} = {zero}"), set(&zero), key);
             }
-            if POSITIVE.contains(&key.as_str()) || NON_NEGATIVE.contains(&key.as_str()) {
+            if positive.contains(&key.as_str()) || non_negative.contains(&key.as_str()) {
                 push(format!("{key} = {negative}"), set(&negative), key);
             }
         }

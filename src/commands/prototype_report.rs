@@ -7,6 +7,7 @@ use stride::report::prototype;
 /// Writes the validation and arithmetic reports (and, when the prototype cycle is found, its
 /// comparison and figures) into `out`; lists the files written.
 pub fn run(out: &Path) -> Result<String, CommandError> {
-    let files = prototype::write_validation(out).map_err(|e| CommandError::Failed(e.to_string()))?;
+    let files =
+        prototype::write_validation(out).map_err(|e| CommandError::Failed(e.to_string()))?;
     Ok(files.iter().map(|f| format!("wrote {f}\n")).collect())
 }

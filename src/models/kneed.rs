@@ -94,7 +94,9 @@ impl Point {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Segment {
-    /// Joint-to-joint length \[m\] (for the shank: knee to the centre of the foot arc).
+    /// Joint-to-joint length \[m\] (for the shank: knee to the centre of the foot arc; unused
+    /// for an attachment, where it may be omitted).
+    #[serde(default)]
     pub length: f64,
     /// Mass \[kg\].
     pub mass: f64,

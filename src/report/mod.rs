@@ -1,5 +1,5 @@
 //! Writers and figures.
 
 pub mod figures;
-pub mod prototype;
 pub mod plan_figures;
+pub mod prototype;

@@ -59,7 +59,10 @@ pub enum ReportError {
 fn kneed(text: &str, origin: &str) -> Result<KneedProblem, ReportError> {
     match Problem::from_toml(text, origin)? {
         Problem::Kneed(p) => Ok(*p),
-        _ => Err(ReportError::NoCycle("embedded", format!("{origin} is not a kneed walker"))),
+        _ => Err(ReportError::NoCycle(
+            "embedded",
+            format!("{origin} is not a kneed walker"),
+        )),
     }
 }
 
@@ -87,7 +90,8 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, Report
         return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
-    let metrics = metrics(&problem, &walker, &u).map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
+    let metrics =
+        metrics(&problem, &walker, &u).map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
     Ok(Solved {
         problem,
         walker,
@@ -100,7 +104,13 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, Report
 
 fn fmt_multipliers(m: &[[f64; 2]]) -> String {
     m.iter()
-        .map(|[a, b]| if *b == 0.0 { format!("{a:.4}") } else { format!("{a:.4}{b:+.4}i") })
+        .map(|[a, b]| {
+            if *b == 0.0 {
+                format!("{a:.4}")
+            } else {
+                format!("{a:.4}{b:+.4}i")
+            }
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -118,7 +128,10 @@ fn mcgeer_state(s: &Solved) -> [f64; 4] {
 pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
     let mut s = String::new();
     let ours = mcgeer_state(mcgeer);
-    let _ = writeln!(s, "## McGeer's round-foot compass walker (`problems/round_foot_walker.toml`)\n");
+    let _ = writeln!(
+        s,
+        "## McGeer's round-foot compass walker (`problems/round_foot_walker.toml`)\n"
+    );
     let _ = writeln!(
         s,
         "M = 1, m = 0.5, I = 0.02, c = 0.5, l = 1 (hip to arc centre), r = 0.2, g = 1, γ = 0.01. Fixed point right after heel strike in Bhounsule's convention (stance angle from the slope normal, positive at the start of a step; rates in units of √(g/l)).\n"
@@ -127,7 +140,15 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         s,
         "| state | ours (DOP853, rtol 1e-12, events to 1e-14 s) | Bhounsule, printed | ours − printed | Bhounsule's code re-run (Octave ode45, rtol 1e-12) | ours − re-run |\n|---|---|---|---|---|---|"
     );
-    for (i, name) in ["stance angle q1 [rad]", "stance rate u1", "angle between legs q2 [rad]", "its rate u2"].iter().enumerate() {
+    for (i, name) in [
+        "stance angle q1 [rad]",
+        "stance rate u1",
+        "angle between legs q2 [rad]",
+        "its rate u2",
+    ]
+    .iter()
+    .enumerate()
+    {
         let _ = writeln!(
             s,
             "| {name} | {:.9} | {:.9} | {:+.2e} | {:.9} | {:+.2e} |",
@@ -147,7 +168,8 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         fmt_multipliers(&mcgeer.multipliers),
         mcgeer.spectral_radius
     );
-    let printed_rate_gap = (BHOUNSULE_PRINTED[3] - BHOUNSULE_RERUN_OCTAVE[3]) / BHOUNSULE_RERUN_OCTAVE[3];
+    let printed_rate_gap =
+        (BHOUNSULE_PRINTED[3] - BHOUNSULE_RERUN_OCTAVE[3]) / BHOUNSULE_RERUN_OCTAVE[3];
     let ours_rate_gap = (ours[3] - BHOUNSULE_RERUN_OCTAVE[3]) / BHOUNSULE_RERUN_OCTAVE[3];
     let _ = writeln!(
         s,
@@ -156,7 +178,10 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         ours_rate_gap.abs(),
         (ours[1] - BHOUNSULE_RERUN_OCTAVE[1]).abs()
     );
-    let _ = writeln!(s, "## Chen's kneed walker with point feet (`problems/kneed_walker.toml`)\n");
+    let _ = writeln!(
+        s,
+        "## Chen's kneed walker with point feet (`problems/kneed_walker.toml`)\n"
+    );
     let c = &chen.metrics.steps[0];
     let _ = writeln!(
         s,
@@ -172,7 +197,11 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         c.stance_knee_torque_nm[0],
         c.stance_knee_torque_nm[1]
     );
-    let spans: Vec<String> = c.stance_knee_buckling_s.iter().map(|[a, b]| format!("{a:.3}–{b:.3} s")).collect();
+    let spans: Vec<String> = c
+        .stance_knee_buckling_s
+        .iter()
+        .map(|[a, b]| format!("{a:.3}–{b:.3} s"))
+        .collect();
     let _ = writeln!(
         s,
         "\nThe stance knee's holding torque {}: positive means the joint pushes towards flexion (what a hyperextension stop does), negative means it must hold the knee against flexing. {}\n",
@@ -188,8 +217,15 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
     for (name, w) in [("round-foot", mcgeer), ("kneed", chen)] {
         let st = &w.metrics.steps[0];
         let lost = st.impact_loss_j[0] + st.impact_loss_j[1];
-        let supplied = w.metrics.mass_kg * w.problem.ground.gravity * st.length_m * w.problem.ground.slope.sin();
-        let _ = writeln!(s, "| {name} | {lost:.9} | {supplied:.9} | {:.1e} |", (lost - supplied) / supplied);
+        let supplied = w.metrics.mass_kg
+            * w.problem.ground.gravity
+            * st.length_m
+            * w.problem.ground.slope.sin();
+        let _ = writeln!(
+            s,
+            "| {name} | {lost:.9} | {supplied:.9} | {:.1e} |",
+            (lost - supplied) / supplied
+        );
     }
     s
 }
@@ -204,7 +240,11 @@ fn trajectory(
     max_time: f64,
 ) -> Result<(Vec<(f64, Phase, [f64; NX])>, f64, [f64; 4]), ReportError> {
     let mut points = Vec::new();
-    let settings = ode::Settings { rtol: 1e-10, atol: 1e-12, ..ode::Settings::default() };
+    let settings = ode::Settings {
+        rtol: 1e-10,
+        atol: 1e-12,
+        ..ode::Settings::default()
+    };
     let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
         for k in 0..4 {
             let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 4.0;
@@ -223,7 +263,8 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
     let mut u = solved.u;
     let mut t0 = 0.0;
-    let (mut angle, mut power, mut work, mut servo) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut angle, mut power, mut work, mut servo) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     // Two steps, right leg (physical leg 0) in stance first.
     for stance in [0, 1] {
         let (pts, period, next) = trajectory(w, stance, &u, solved.problem.solver.max_step_time)?;
@@ -270,8 +311,14 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
 
 /// Writes `validation.md` and `thesis_arithmetic.md` into `dir`; returns the files written.
 pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
-    let mcgeer = solve("round_foot_walker", kneed(ROUND_FOOT_WALKER, "problems/round_foot_walker.toml")?)?;
-    let chen = solve("kneed_walker", kneed(KNEED_WALKER, "problems/kneed_walker.toml")?)?;
+    let mcgeer = solve(
+        "round_foot_walker",
+        kneed(ROUND_FOOT_WALKER, "problems/round_foot_walker.toml")?,
+    )?;
+    let chen = solve(
+        "kneed_walker",
+        kneed(KNEED_WALKER, "problems/kneed_walker.toml")?,
+    )?;
     let write = |name: &str, text: String| -> Result<String, ReportError> {
         let path = dir.join(name);
         std::fs::create_dir_all(dir).map_err(|e| ReportError::Io(dir.display().to_string(), e))?;
@@ -282,7 +329,10 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
     let mut files = Vec::new();
     files.push(write(
         "validation.md",
-        format!("{header}# The kneed-walker engine on two published passive walkers\n\n{}", validation_markdown(&mcgeer, &chen)),
+        format!(
+            "{header}# The kneed-walker engine on two published passive walkers\n\n{}",
+            validation_markdown(&mcgeer, &chen)
+        ),
     )?);
     files.push(write(
         "thesis_arithmetic.md",
