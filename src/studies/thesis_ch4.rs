@@ -333,8 +333,10 @@ mod tests {
         assert!((e.central - 0.528 * 2.35).abs() < 1e-12);
         assert!((checks[3].central - 1.35 / (5.0 * 9.81 * 0.44)).abs() < 1e-12);
         // Had the thesis printed 1.24 J the check would pass.
-        let mut m = Measured::default();
-        m.motor_mechanical_j = Interval::printed(1.24, 2);
+        let m = Measured {
+            motor_mechanical_j: Interval::printed(1.24, 2),
+            ..Measured::default()
+        };
         assert!(arithmetic(&m)[2].consistent);
     }
 
