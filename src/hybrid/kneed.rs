@@ -413,6 +413,22 @@ impl<S: Real> KneedWalker<S> {
         Ok(y)
     }
 
+    /// The solenoid pulls the swing knee's latch bolt (and holds it for `solenoid_time`).
+    fn pull_latch(
+        &self,
+        frame: &StepFrame<'_>,
+        y: &[S; NX],
+        mode: &mut Mode,
+    ) -> Result<(), StepFailure> {
+        mode.pulled = true;
+        mode.solenoid = match self.knees {
+            KneeControl::Latched { solenoid_time, .. } => re(solenoid_time) > 0.0,
+            KneeControl::Locked => false,
+        };
+        mode.knee = self.released_knee(frame, y, mode)?;
+        Ok(())
+    }
+
     /// The swing knee's state when its latch is pulled: free if the held knee would flex (stop
     /// torque ≤ 0); otherwise it presses into its stop, where it rests while the solenoid holds
     /// the bolt back and latches again once the bolt is out.
@@ -498,15 +514,9 @@ impl<S: Real> KneedWalker<S> {
         let weight = self.body.walker_mass() * self.body.gravity;
         let mut observer = observer;
         let mut h_init = ode.h_init;
-        if let KneeControl::Latched {
-            release_delay,
-            solenoid_time,
-        } = self.knees
-        {
+        if let KneeControl::Latched { release_delay, .. } = self.knees {
             if re(release_delay) <= 0.0 {
-                mode.pulled = true;
-                mode.solenoid = re(solenoid_time) > 0.0;
-                mode.knee = self.released_knee(&frame, &y, &mode)?;
+                self.pull_latch(&frame, &y, &mut mode)?;
                 events.push(Event {
                     t: 0.0,
                     kind: "latch released",
@@ -552,12 +562,7 @@ impl<S: Real> KneedWalker<S> {
             };
             match index {
                 EV_PULL => {
-                    mode.pulled = true;
-                    mode.solenoid = match self.knees {
-                        KneeControl::Latched { solenoid_time, .. } => re(solenoid_time) > 0.0,
-                        KneeControl::Locked => false,
-                    };
-                    mode.knee = self.released_knee(&frame, &y, &mode)?;
+                    self.pull_latch(&frame, &y, &mut mode)?;
                     events.push(Event {
                         t: tr,
                         kind: "latch released",

@@ -12,9 +12,7 @@
 //!   `V I t_on` per step. Mechanical CoT = mechanical motor work / (m g · step length), total
 //!   CoT = (electrical motor input + solenoid) / (m g · step length), as Sec. 4.4.5 combines them.
 
-use super::limit_cycle::{
-    floquet, solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics,
-};
+use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
 use crate::hybrid::kneed::{
     KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
 };
@@ -270,7 +268,6 @@ pub fn limit_cycle(p: &KneedProblem) -> LimitCycleReport {
     let start = Instant::now();
     let walker = p.walker();
     let (fp, u) = fixed_point(p, &walker, p.guess_state());
-    let (multipliers, rho) = floquet(&fp);
     let d = if walker.hip.is_some() { 4 } else { 3 };
     let fixed = FixedPointValues(
         STATES[..d]
@@ -303,26 +300,12 @@ pub fn limit_cycle(p: &KneedProblem) -> LimitCycleReport {
         );
     }
     LimitCycleReport {
-        model: "kneed".into(),
         converged,
         status,
-        newton_iterations: fp.iterations,
-        residual: fp.residual,
-        history: fp
-            .history
-            .iter()
-            .map(|h| [h.residual_norm, h.step_norm])
-            .collect(),
-        fixed_point: fixed,
         state,
-        floquet_multipliers: multipliers,
-        spectral_radius: rho,
-        stable: rho < 1.0,
-        postures: Vec::new(),
-        heel_off: false,
         metrics: metrics.map(Metrics::Kneed),
         parameters: serde_json::to_value(p).expect("a problem serializes"),
         wall_time_s: start.elapsed().as_secs_f64(),
-        events: Vec::new(),
+        ..LimitCycleReport::from_newton("kneed", &fp, fixed)
     }
 }

@@ -54,6 +54,38 @@ pub struct LimitCycleReport {
     pub events: Vec<EventRecord>,
 }
 
+impl LimitCycleReport {
+    /// The parts of a report that follow from a Newton–Poincaré result: status, iterations,
+    /// residual history, fixed point and Floquet multipliers; the rest empty (no state,
+    /// postures, metrics, parameters or events, zero wall time), for the caller to fill in.
+    pub fn from_newton(model: &str, fp: &FixedPoint, fixed_point: FixedPointValues) -> Self {
+        let (floquet_multipliers, spectral_radius) = floquet(fp);
+        LimitCycleReport {
+            model: model.to_string(),
+            converged: fp.status == Status::Converged,
+            status: LimitCycleStatus::of_newton(&fp.status),
+            newton_iterations: fp.iterations,
+            residual: fp.residual,
+            history: fp
+                .history
+                .iter()
+                .map(|h| [h.residual_norm, h.step_norm])
+                .collect(),
+            fixed_point,
+            state: BTreeMap::new(),
+            floquet_multipliers,
+            spectral_radius,
+            stable: spectral_radius < 1.0,
+            postures: Vec::new(),
+            heel_off: false,
+            metrics: None,
+            parameters: serde_json::Value::Null,
+            wall_time_s: 0.0,
+            events: Vec::new(),
+        }
+    }
+}
+
 /// Names of the flat-foot walker's section states `(θ1, θ2, θ̇1)`, in order.
 pub const FLAT_FOOT_STATES: [&str; 3] = ["theta1", "theta2", "dtheta1"];
 
@@ -393,7 +425,6 @@ pub fn simplest(p: &SimplestProblem) -> LimitCycleReport {
         max_step_time: p.solver.max_step_time,
     };
     let fp = solve(&w, [p.guess.theta, p.guess.dtheta], &p.solver);
-    let (multipliers, rho) = floquet(&fp);
     let u = [fp.u[0], fp.u[1]];
     let step = w.step(&u);
     let wall = start.elapsed().as_secs_f64();
@@ -425,26 +456,13 @@ pub fn simplest(p: &SimplestProblem) -> LimitCycleReport {
         }
     };
     LimitCycleReport {
-        model: "simplest_walker".into(),
         converged,
         status,
-        newton_iterations: fp.iterations,
-        residual: fp.residual,
-        history: fp
-            .history
-            .iter()
-            .map(|h| [h.residual_norm, h.step_norm])
-            .collect(),
-        fixed_point: fixed,
         state,
-        floquet_multipliers: multipliers,
-        spectral_radius: rho,
-        stable: rho < 1.0,
         postures: vec!["SSP".into(), "HS".into()],
-        heel_off: false,
         metrics,
         parameters: serde_json::json!({ "slope": p.slope, "solver": p.solver }),
         wall_time_s: wall,
-        events: Vec::new(),
+        ..LimitCycleReport::from_newton("simplest_walker", &fp, fixed)
     }
 }
