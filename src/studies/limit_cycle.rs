@@ -365,29 +365,10 @@ pub fn flat_foot_with(
         settings: &settings,
     };
     let fp = solve_with(&map, guess, newton);
-    let (multipliers, rho) = floquet(&fp);
     let u = [fp.u[0], fp.u[1], fp.u[2]];
     let step = step_map::step(&w, &u, &settings, None);
     let wall = start.elapsed().as_secs_f64();
     let mut report = LimitCycleReport {
-        model: "flat_foot".into(),
-        converged: fp.status == Status::Converged,
-        status: LimitCycleStatus::of_newton(&fp.status),
-        newton_iterations: fp.iterations,
-        residual: fp.residual,
-        history: fp
-            .history
-            .iter()
-            .map(|h| [h.residual_norm, h.step_norm])
-            .collect(),
-        fixed_point: FixedPointValues::new(&FLAT_FOOT_STATES, &u),
-        state: BTreeMap::new(),
-        floquet_multipliers: multipliers,
-        spectral_radius: rho,
-        stable: rho < 1.0,
-        postures: Vec::new(),
-        heel_off: false,
-        metrics: None,
         parameters: serde_json::json!({
             "geometry": p.geometry,
             "actuation": p.actuation,
@@ -395,7 +376,11 @@ pub fn flat_foot_with(
             "solver": p.solver,
         }),
         wall_time_s: wall,
-        events: Vec::new(),
+        ..LimitCycleReport::from_newton(
+            "flat_foot",
+            &fp,
+            FixedPointValues::new(&FLAT_FOOT_STATES, &u),
+        )
     };
     match step {
         Ok(s) => {
