@@ -28,6 +28,7 @@ use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
 use plotters::element::{DashedPathElement, DynElement};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -917,22 +918,83 @@ pub fn stick_figures(
     }
     let poses: Vec<Option<Pose>> = samples.iter().map(|s| pose(geometry, &s.q)).collect();
     let usable: Vec<bool> = poses.iter().map(Option::is_some).collect();
-    let chosen: Vec<&Pose> = frame_indices(samples, &usable, frames)
+    let chosen: Vec<StickPose> = frame_indices(samples, &usable, frames)
         .into_iter()
         .filter_map(|i| poses[i].as_ref())
+        .map(|p| {
+            let at = |k: usize| p.points[k];
+            let leg = |l: usize| StickLeg {
+                lines: vec![
+                    vec![at(0), p.ankles[l]],
+                    vec![at(5 + 2 * l), p.ankles[l], at(6 + 2 * l), at(5 + 2 * l)],
+                ],
+                dots: vec![(at(1 + l), 4), (at(3 + l), 3)],
+            };
+            StickPose {
+                hip: at(0),
+                legs: [leg(0), leg(1)],
+            }
+        })
         .collect();
+    if chosen.is_empty() {
+        return Err(FigureError::NoData(format!(
+            "stick figures {title:?}: no sample with finite time and coordinates among {}",
+            samples.len()
+        )));
+    }
+    stick_poses(path, &chosen, &[], title)
+}
+
+/// One leg of a [`StickPose`]: polylines (the first drawn thick, the others thinner) and mass
+/// dots with their radii \[px\], positions in metres.
+#[derive(Clone, Debug, Default)]
+pub struct StickLeg {
+    /// Polylines `[x, y]` \[m\]: the leg, then feet or other outlines.
+    pub lines: Vec<Vec<[f64; 2]>>,
+    /// Mass dots: position \[m\] and radius \[px\].
+    pub dots: Vec<([f64; 2], u32)>,
+}
+
+/// One snapshot of a planar biped: the hip and the two legs (leg 1 blue, leg 2 vermillion).
+#[derive(Clone, Debug, Default)]
+pub struct StickPose {
+    /// Hip \[m\].
+    pub hip: [f64; 2],
+    /// Leg 1, leg 2.
+    pub legs: [StickLeg; 2],
+}
+
+/// Writes snapshots `poses` of a planar biped to `path` at their true positions, on equal axes
+/// (metres per pixel the same on both), with the ground line y = 0, a legend for the two legs
+/// and optional text labels `(position [m], text)` placed above the snapshots they name.
+///
+/// # Errors
+/// [`FigureError::NoData`] if no pose has finite coordinates; [`FigureError::Drawing`] /
+/// [`FigureError::Io`] if rendering or writing fails.
+pub fn stick_poses(
+    path: &Path,
+    poses: &[StickPose],
+    labels: &[([f64; 2], String)],
+    title: &str,
+) -> Result<(), FigureError> {
     let xy = || {
-        chosen
-            .iter()
-            .flat_map(|p| p.points.iter().chain(p.ankles.iter()))
+        poses.iter().flat_map(|p| {
+            std::iter::once(p.hip).chain(p.legs.iter().flat_map(|l| {
+                l.lines
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .chain(l.dots.iter().map(|d| d.0))
+            }))
+        })
     };
     let (Some((x0, x1)), Some((y0, y1))) = (
         finite_extent(xy().map(|p| p[0])),
         finite_extent(xy().map(|p| p[1]).chain([0.0])),
     ) else {
         return Err(FigureError::NoData(format!(
-            "stick figures {title:?}: no sample with finite time and coordinates among {}",
-            samples.len()
+            "stick figures {title:?}: no finite coordinates in {} poses",
+            poses.len()
         )));
     };
     let (xr, yr) = (padded(x0, x1, "x")?, padded(y0, y1, "y")?);
@@ -947,8 +1009,9 @@ pub fn stick_figures(
         },
     ];
 
-    // Headroom above the figures for the legend box.
-    let headroom = legend_box_px(&["leg 1", "leg 2"]).1 + 10.0;
+    // Headroom above the figures for the legend box and the labels.
+    let headroom =
+        legend_box_px(&["leg 1", "leg 2"]).1 + if labels.is_empty() { 10.0 } else { 40.0 };
     let layout = equal_aspect_layout(xr, yr, headroom, title)?;
     let (xr, yr, height) = (layout.x, layout.y, layout.canvas_height);
     let (gx0, gx1) = (xr.start, xr.end);
@@ -963,29 +1026,33 @@ pub fn stick_figures(
         )))?;
         // Leg 2 below leg 1 (as if leg 1 were nearer to the viewer).
         let mut obstacles = Vec::new();
+        let pt = |p: &[f64; 2]| (p[0], p[1]);
         for (leg, colour) in [(1usize, LEG2), (0usize, LEG1)] {
-            let leg_style = colour.stroke_width(3);
-            let foot_style = colour.stroke_width(2);
             let mut elements: Vec<DynElement<'static, _, (f64, f64)>> = Vec::new();
-            for p in &chosen {
-                let at = |k: usize| (p.points[k][0], p.points[k][1]);
-                let hip = at(0);
-                let ankle = (p.ankles[leg][0], p.ankles[leg][1]);
-                let (heel, toe) = (at(5 + 2 * leg), at(6 + 2 * leg));
-                obstacles.push(vec![hip, ankle]);
-                obstacles.push(vec![heel, ankle, toe, heel]);
-                elements.push(PathElement::new(vec![hip, ankle], leg_style).into_dyn());
-                elements
-                    .push(PathElement::new(vec![heel, ankle, toe, heel], foot_style).into_dyn());
-                elements.push(Circle::new(at(1 + leg), 4, colour.filled()).into_dyn());
-                elements.push(Circle::new(at(3 + leg), 3, colour.filled()).into_dyn());
+            for p in poses {
+                for (k, line) in p.legs[leg].lines.iter().enumerate() {
+                    let run: Vec<(f64, f64)> = line.iter().map(pt).collect();
+                    obstacles.push(run.clone());
+                    let width = if k == 0 { 3 } else { 2 };
+                    elements.push(PathElement::new(run, colour.stroke_width(width)).into_dyn());
+                }
+                for (at, radius) in &p.legs[leg].dots {
+                    elements.push(Circle::new(pt(at), *radius, colour.filled()).into_dyn());
+                }
             }
             chart.draw_series(elements)?;
         }
         chart.draw_series(
-            chosen
+            poses
                 .iter()
-                .map(|p| Circle::new((p.points[0][0], p.points[0][1]), 5, BLACK.filled())),
+                .map(|p| Circle::new(pt(&p.hip), 5, BLACK.filled())),
+        )?;
+        let style = TextStyle::from((FONT, LEGEND_SIZE).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Bottom));
+        chart.draw_series(
+            labels
+                .iter()
+                .map(|(at, text)| Text::new(text.clone(), pt(at), style.clone())),
         )?;
         finish_legend(&mut chart, None, &entries, &obstacles)?;
         Ok(())

@@ -1,9 +1,13 @@
 //! `results/prototype/`: the kneed-walker engine validated on two published walkers, the
 //! thesis's Ch. 4 arithmetic, and the figures of the prototype's gait (Figs. 4.10–4.12).
 
-use super::figures::{line_plot, FigureError, Series, SeriesStyle};
+use super::figures::{
+    line_plot, stick_poses, FigureError, Series, SeriesStyle, StickLeg, StickPose,
+};
 use crate::hybrid::kneed::{KneedWalker, Phase, NX, PSI, W_POSITIVE};
+use crate::mechanics::Kinematics;
 use crate::models::kneed::thigh;
+use crate::models::kneed::{Point, NQ};
 use crate::problem::{KneedProblem, Problem};
 use crate::studies::kneed::{fixed_point, metrics, KneedMetrics};
 use crate::studies::limit_cycle::floquet;
@@ -305,6 +309,105 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
         "time since heel strike t [s]",
         "cumulative positive work [J]",
         &[Series::new("", work, SeriesStyle::Line)],
+    )?;
+    Ok(())
+}
+
+/// The walker drawn at state `y` (physical leg `stance` in stance): each leg hip → knee → arc
+/// centre, the round foot as the lower half of its circle, mass dots at the segments' centres.
+fn pose(walker: &KneedWalker<f64>, stance: usize, y: &[f64; NX]) -> StickPose {
+    let frame = walker.body.step_frame(stance);
+    let q: [f64; NQ] = std::array::from_fn(|i| y[i]);
+    let p = frame.points(&q);
+    let (sg, cg) = walker.body.slope.sin_cos();
+    let world = |a: [f64; 2]| [a[0] * cg + a[1] * sg, a[1] * cg - a[0] * sg];
+    let r = walker.body.foot_radius;
+    let leg = |l: usize| {
+        let arc = p[Point::ArcCentre(l).index()];
+        let phi = q[crate::models::kneed::shank(l)];
+        let (sp, cp) = phi.sin_cos();
+        let foot: Vec<[f64; 2]> = (0..=12)
+            .map(|k| {
+                let a = std::f64::consts::PI * (k as f64 / 12.0 - 0.5);
+                // Lower half circle about the shank axis e = (sin φ, cos φ).
+                world([
+                    arc[0] - r * (sp * a.cos() + cp * a.sin()),
+                    arc[1] - r * (cp * a.cos() - sp * a.sin()),
+                ])
+            })
+            .collect();
+        let mut lines = vec![vec![
+            p[Point::Hip.index()],
+            p[Point::Knee(l).index()],
+            world(arc),
+        ]];
+        if r > 0.0 {
+            lines.push(foot);
+        }
+        StickLeg {
+            lines,
+            dots: vec![
+                (p[Point::Thigh(l).index()], 4),
+                (p[Point::Shank(l).index()], 3),
+            ],
+        }
+    };
+    StickPose {
+        hip: p[Point::Hip.index()],
+        legs: [leg(0), leg(1)],
+    }
+}
+
+/// The postures of one step at its events (Fig. 4.7: heel strike, latch released, motor start,
+/// knee strike, next heel strike), labelled, at their true positions.
+pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> {
+    let w = &solved.walker;
+    let (pts, _, _) = trajectory(w, 0, &solved.u, solved.problem.solver.max_step_time)?;
+    let step = w
+        .step(
+            0,
+            &solved.u,
+            &ode::Settings {
+                rtol: 1e-10,
+                atol: 1e-12,
+                ..ode::Settings::default()
+            },
+            solved.problem.solver.max_step_time,
+            None,
+        )
+        .map_err(|e| ReportError::NoCycle("postures figure", e.to_string()))?;
+    let mut poses = Vec::new();
+    let mut labels = Vec::new();
+    let mut times: Vec<(f64, String)> = vec![(0.0, "1 heel strike".to_string())];
+    for e in &step.events {
+        if matches!(
+            e.kind,
+            "latch released" | "motor start" | "knee strike" | "solenoid off"
+        ) && e.t > 0.0
+        {
+            times.push((e.t, e.kind.to_string()));
+        }
+    }
+    times.push((step.period, "heel strike".to_string()));
+    for (t, name) in &times {
+        let Some((_, _, y)) = pts
+            .iter()
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+        else {
+            continue;
+        };
+        let pose = pose(w, 0, y);
+        labels.push((
+            [pose.hip[0], pose.hip[1] + 0.03],
+            format!("{name} ({t:.2} s)"),
+        ));
+        poses.push(pose);
+    }
+    stick_poses(
+        path,
+        &poses,
+        &labels,
+        "Postures of one step at its events (cf. Fig. 4.7)",
     )?;
     Ok(())
 }
