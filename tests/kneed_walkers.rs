@@ -3,7 +3,7 @@
 //! limit, dual-number Jacobians against central differences, the motor's work against the
 //! change of mechanical energy.
 
-use stride::hybrid::kneed::{KneedMap, KneedWalker, Section};
+use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
 use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
@@ -233,4 +233,69 @@ fn motor_work_is_the_change_of_mechanical_energy() {
     );
     assert!(step.events.iter().any(|e| e.kind == "knee strike"));
     assert!(step.events.iter().any(|e| e.kind == "motor start"));
+}
+
+/// The prototype's shipped cycle: converged, stable, the controller's events in the order the
+/// thesis describes (latch pulled at heel strike, motor after it, solenoid off, knee strike,
+/// heel strike), and the motor's work equal to the energy the impacts take over the stride
+/// (level ground: nothing else supplies or removes energy). Regression on the shipped file, plus
+/// that energy balance.
+#[test]
+fn prototype_cycle_has_the_thesis_event_order_and_balances_energy() {
+    let p = load("prototype");
+    let w = p.walker();
+    let (fp, u) = fixed_point(&p, &w, p.guess_state());
+    assert_eq!(fp.status, newton::Status::Converged);
+    let m = metrics(&p, &w, &u).expect("the cycle simulates");
+    assert_eq!(
+        m.steps.len(),
+        2,
+        "the housing makes the legs differ: a stride map"
+    );
+    let mut supplied = 0.0;
+    let mut lost = 0.0;
+    for s in &m.steps {
+        let order: Vec<&str> = s.events.iter().map(|(_, k)| k.as_str()).collect();
+        let at = |k: &str| order.iter().position(|e| *e == k).unwrap_or(usize::MAX);
+        assert!(at("latch released") < at("motor start"), "{order:?}");
+        assert!(at("motor start") < at("knee strike"), "{order:?}");
+        assert!(at("solenoid off") < at("knee strike"), "{order:?}");
+        assert_eq!(order.last(), Some(&"heel strike"));
+        supplied += s.motor_work_j[0];
+        lost += s.impact_loss_j[0] + s.impact_loss_j[1];
+    }
+    assert!(
+        (supplied - lost).abs() < 1e-7 * supplied,
+        "motor work {supplied} J vs impact losses {lost} J per stride"
+    );
+}
+
+/// A swing foot that dips below the ground and comes back inside one integrator step has no
+/// sign change of its height at step ends; the height is checked at its minima, so the scuff is
+/// still found (a case found by a parameter search: straight swing leg grazing at t ≈ 0.33 s).
+#[test]
+fn a_graze_inside_one_integrator_step_is_a_scuff() {
+    let mut p = load("prototype");
+    p.motor_housing = None;
+    p.hip_mass = 3.0;
+    let hip = p.hip.as_mut().expect("servo");
+    hip.stiffness = 4.0;
+    hip.amplitude = 0.7822167969;
+    hip.motor_delay = 0.1498784637;
+    let w = p.walker();
+    let u = [
+        -0.16266539834847996,
+        0.8657236212205975,
+        0.3214437655172072,
+        -0.7818516026938928,
+    ];
+    let ode = ode::Settings {
+        rtol: p.solver.rtol,
+        atol: p.solver.atol,
+        ..ode::Settings::default()
+    };
+    match w.step(0, &u, &ode, 3.0, None) {
+        Err(StepFailure::Scuff { t, .. }) => assert!((0.3..0.34).contains(&t), "t = {t}"),
+        other => panic!("expected a scuff, got {:?}", other.map(|s| s.events)),
+    }
 }

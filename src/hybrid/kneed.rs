@@ -88,11 +88,14 @@ pub enum StepFailure {
         /// Time since heel strike \[s\].
         t: f64,
     },
-    /// The swing foot touched the ground behind the stance foot.
-    #[error("scuffing at t = {t:.3} s: the swing foot touches the ground behind the stance foot")]
+    /// The swing foot touched the ground behind the stance foot, or grazed it ahead of the
+    /// stance foot between two integrator steps without a heel strike being located.
+    #[error("scuffing at t = {t:.3} s: the swing foot touches the ground {}", if *ahead { "ahead of the stance foot and leaves it again (a grazing contact)" } else { "behind the stance foot" })]
     Scuff {
         /// Time since heel strike \[s\].
         t: f64,
+        /// Whether the swing foot was already ahead of the stance foot.
+        ahead: bool,
     },
     /// The normal force of the stance foot fell to zero.
     #[error("stance foot lifts off at t = {t:.3} s (normal force 0)")]
@@ -624,7 +627,10 @@ impl<S: Real> KneedWalker<S> {
                 }
                 EV_GROUND if !mode.passed => {
                     if !self.allow_scuffing {
-                        return Err(StepFailure::Scuff { t: tr });
+                        return Err(StepFailure::Scuff {
+                            t: tr,
+                            ahead: false,
+                        });
                     }
                     events.push(Event {
                         t: tr,
@@ -655,6 +661,21 @@ impl<S: Real> KneedWalker<S> {
                         kind: "heel strike",
                     });
                     return self.finish(&frame, y, t, start_contact, losses, events, weight);
+                }
+                EV_DIP => {
+                    let frame_pts = point_states(
+                        &frame,
+                        &std::array::from_fn(|i| y[i]),
+                        &std::array::from_fn(|i| y[NQ + i]),
+                    );
+                    let clearance =
+                        re(frame_pts.pos[Point::ArcCentre(1).index()][1]) - self.body.foot_radius;
+                    if clearance < 0.0 && !self.allow_scuffing {
+                        return Err(StepFailure::Scuff {
+                            t: tr,
+                            ahead: mode.passed,
+                        });
+                    }
                 }
                 EV_LIFT => return Err(StepFailure::LiftOff { t: tr }),
                 _ => return Err(StepFailure::Fall { t: tr }),
@@ -721,7 +742,11 @@ const EV_PASS: usize = 5;
 const EV_GROUND: usize = 6;
 const EV_LIFT: usize = 7;
 const EV_FALL: usize = 8;
-const N_EVENTS: usize = 9;
+/// The swing foot's lowest point stops descending (a local minimum of its height): a ground
+/// contact whose two crossings fall inside one integrator step would escape `EV_GROUND`, so the
+/// height is checked at every such minimum.
+const EV_DIP: usize = 9;
+const N_EVENTS: usize = 10;
 
 /// The ODE system of one mode.
 struct System<'a, S> {
@@ -796,12 +821,13 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
         out[EV_LIFT] = d.forces[1] / self.weight;
         let l = self.frame.leg(0).length();
         out[EV_FALL] = y[N_H] - (self.walker.body.foot_radius + 0.5 * l);
+        out[EV_DIP] = d.pts.vel[Point::ArcCentre(1).index()][1];
         Ok(())
     }
 
     fn direction(&self, index: usize) -> Direction {
         match index {
-            EV_PULL | EV_SOLENOID | EV_MOTOR | EV_PASS => Direction::Rising,
+            EV_PULL | EV_SOLENOID | EV_MOTOR | EV_PASS | EV_DIP => Direction::Rising,
             _ => Direction::Falling,
         }
     }

@@ -21,6 +21,8 @@ use stride_solvers::ode;
 pub const ROUND_FOOT_WALKER: &str = include_str!("../../problems/round_foot_walker.toml");
 /// `problems/kneed_walker.toml`.
 pub const KNEED_WALKER: &str = include_str!("../../problems/kneed_walker.toml");
+/// `problems/prototype.toml`.
+pub const PROTOTYPE: &str = include_str!("../../problems/prototype.toml");
 
 /// McGeer's round-foot walker as published by P. A. Bhounsule, `passivewalker.m` (Cornell,
 /// 2009; github.com/pab47/pab47.github.io): the stable fixed point printed in its comments
@@ -378,14 +380,21 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         .map_err(|e| ReportError::NoCycle("postures figure", e.to_string()))?;
     let mut poses = Vec::new();
     let mut labels = Vec::new();
-    let mut times: Vec<(f64, String)> = vec![(0.0, "1 heel strike".to_string())];
-    for e in &step.events {
-        if matches!(
-            e.kind,
-            "latch released" | "motor start" | "knee strike" | "solenoid off"
-        ) && e.t > 0.0
-        {
-            times.push((e.t, e.kind.to_string()));
+    // Heel strike, the postures at the controller's and the knee's events, the next heel strike;
+    // events closer than 5 % of the step to the last one drawn are folded into its label.
+    let mut times: Vec<(f64, String)> = vec![(0.0, "heel strike".to_string())];
+    let kinds = [
+        "latch released",
+        "motor start",
+        "solenoid off",
+        "knee strike",
+    ];
+    for e in step.events.iter().filter(|e| kinds.contains(&e.kind)) {
+        match times.last_mut() {
+            Some(last) if e.t - last.0 < 0.05 * step.period => {
+                last.1 = format!("{}, {}", last.1, e.kind);
+            }
+            _ => times.push((e.t, e.kind.to_string())),
         }
     }
     times.push((step.period, "heel strike".to_string()));
@@ -396,9 +405,19 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         else {
             continue;
         };
-        let pose = pose(w, 0, y);
+        // Postures side by side as in Fig. 4.7: each shifted 0.3 m further than its true place.
+        let dx = 0.3 * poses.len() as f64;
+        let mut pose = pose(w, 0, y);
+        let shift = |p: &mut [f64; 2]| p[0] += dx;
+        shift(&mut pose.hip);
+        for leg in pose.legs.iter_mut() {
+            leg.lines.iter_mut().flatten().for_each(shift);
+            leg.dots.iter_mut().for_each(|d| shift(&mut d.0));
+        }
+        // Alternate label heights so that neighbouring labels do not overlap.
+        let lift = 0.02 + 0.04 * (labels.len() % 2) as f64;
         labels.push((
-            [pose.hip[0], pose.hip[1] + 0.03],
+            [pose.hip[0], pose.hip[1] + lift],
             format!("{name} ({t:.2} s)"),
         ));
         poses.push(pose);
@@ -407,12 +426,213 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         path,
         &poses,
         &labels,
-        "Postures of one step at its events (cf. Fig. 4.7)",
+        "Postures at the events of one step, 0.3 m apart (cf. Fig. 4.7)",
     )?;
     Ok(())
 }
 
-/// Writes `validation.md` and `thesis_arithmetic.md` into `dir`; returns the files written.
+/// One point of a continuation scan of the prototype's cycle in one parameter.
+pub struct ScanPoint {
+    /// Parameter value.
+    pub value: f64,
+    /// Mean step period over the stride \[s\].
+    pub period_s: f64,
+    /// Mean step length \[m\].
+    pub length_m: f64,
+    /// Spectral radius of the stride map.
+    pub spectral_radius: f64,
+}
+
+/// Natural-parameter continuation of the cycle in `set(problem, value)` over `values` (in
+/// order), warm-starting each Newton solve at the last cycle; stops at the first value without
+/// a cycle and returns the points found and why it stopped.
+pub fn scan(
+    base: &KneedProblem,
+    u0: [f64; 4],
+    values: &[f64],
+    set: impl Fn(&mut KneedProblem, f64),
+) -> (Vec<ScanPoint>, Option<String>) {
+    let mut u = u0;
+    let mut out = Vec::new();
+    for &v in values {
+        let mut p = base.clone();
+        set(&mut p, v);
+        let w = p.walker();
+        let (fp, next) = fixed_point(&p, &w, u);
+        if fp.status != Status::Converged {
+            return (
+                out,
+                Some(format!(
+                    "at {v}: {}",
+                    crate::studies::limit_cycle::LimitCycleStatus::of_newton(&fp.status)
+                )),
+            );
+        }
+        let (_, rho) = floquet(&fp);
+        match metrics(&p, &w, &next) {
+            Ok(m) => {
+                let n = m.steps.len() as f64;
+                out.push(ScanPoint {
+                    value: v,
+                    period_s: m.steps.iter().map(|s| s.period_s).sum::<f64>() / n,
+                    length_m: m.steps.iter().map(|s| s.length_m).sum::<f64>() / n,
+                    spectral_radius: rho,
+                });
+            }
+            Err(e) => return (out, Some(format!("at {v}: {e}"))),
+        }
+        u = next;
+    }
+    (out, None)
+}
+
+fn scan_table(name: &str, unit: &str, points: &[ScanPoint], stop: &Option<String>) -> String {
+    let mut s = format!("| {name} {unit} | step period [s] | step length [m] | speed [m/s] | spectral radius |\n|---|---|---|---|---|\n");
+    for p in points {
+        let _ = writeln!(
+            s,
+            "| {:.3} | {:.4} | {:.4} | {:.4} | {:.3}{} |",
+            p.value,
+            p.period_s,
+            p.length_m,
+            p.length_m / p.period_s,
+            p.spectral_radius,
+            if p.spectral_radius < 1.0 {
+                ""
+            } else {
+                " (unstable)"
+            }
+        );
+    }
+    if let Some(why) = stop {
+        let _ = writeln!(s, "\nThe continuation stops {why}.");
+    }
+    s
+}
+
+/// The prototype's twin beside the measured robot, both readings of "step", the energy budget
+/// and the reach of the model in the two unknown actuation parameters.
+pub fn comparison_markdown(twin: &Solved) -> String {
+    let m = &twin.metrics;
+    let n = m.steps.len() as f64;
+    let mean = |f: &dyn Fn(&crate::studies::kneed::StepMetrics) -> f64| {
+        m.steps.iter().map(f).sum::<f64>() / n
+    };
+    let period = mean(&|s| s.period_s);
+    let length = mean(&|s| s.length_m);
+    let electrical = mean(&|s| s.motor_electrical_j);
+    let mech = mean(&|s| s.motor_work_j[1]);
+    let solenoid = mean(&|s| s.solenoid_j);
+    let cot_mech = mean(&|s| s.cot_mechanical);
+    let cot_total = mean(&|s| s.cot_total);
+    let froude = mean(&|s| s.froude);
+    let done = mean(&|s| s.motor_work_done_at.unwrap_or(f64::NAN));
+    let spread = m
+        .steps
+        .iter()
+        .map(|s| s.period_s)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - m.steps
+            .iter()
+            .map(|s| s.period_s)
+            .fold(f64::INFINITY, f64::min);
+    let measured = thesis_ch4::Measured::default();
+    let (tp, tl) = (measured.period_s.mid(), measured.length_m.mid());
+    let mut s = String::new();
+    let _ = writeln!(s, "Twin: `problems/prototype.toml` (its header lists what the thesis gives and what was chosen). Stride map of two steps (the motor housing makes the legs differ); Floquet multipliers {} (spectral radius {:.4}, {}).\n", fmt_multipliers(&twin.multipliers), twin.spectral_radius, if twin.spectral_radius < 1.0 { "stable" } else { "unstable" });
+    let _ = writeln!(s, "| quantity | thesis (per-step reading) | thesis (per-stride reading) | twin (mean of its two steps) | twin / thesis (per step) | met? |\n|---|---|---|---|---|---|");
+    let row = |s: &mut String, name: &str, a: f64, b: f64, twin: f64, tol: f64| {
+        let _ = writeln!(
+            s,
+            "| {name} | {a:.4} | {b:.4} | {twin:.4} | {:.2} | {} |",
+            twin / a,
+            if ((twin - a) / a).abs() <= tol || ((twin - b) / b).abs() <= tol {
+                "yes"
+            } else {
+                "**missed**"
+            }
+        );
+    };
+    row(&mut s, "step period [s]", tp, tp / 2.0, period, 0.05);
+    row(&mut s, "step length [m]", tl, tl / 2.0, length, 0.05);
+    row(
+        &mut s,
+        "speed [m/s]",
+        tl / tp,
+        tl / tp,
+        length / period,
+        0.05,
+    );
+    row(
+        &mut s,
+        "Froude number",
+        measured.froude.mid(),
+        measured.froude.mid(),
+        froude,
+        0.05,
+    );
+    row(
+        &mut s,
+        "motor electrical energy per step [J]",
+        measured.motor_electrical_j.mid(),
+        measured.motor_electrical_j.mid() * 2.0,
+        electrical,
+        0.10,
+    );
+    row(
+        &mut s,
+        "mechanical CoT",
+        measured.cot_mechanical.mid(),
+        measured.cot_mechanical.mid(),
+        cot_mech,
+        0.10,
+    );
+    row(
+        &mut s,
+        "total CoT",
+        measured.cot_total.mid(),
+        measured.cot_total.mid(),
+        cot_total,
+        0.10,
+    );
+    let _ = writeln!(s, "\n\"met?\": within 5 % (gait) or 10 % (energy) of either reading. Per-stride reading of the energy: the thesis's 2.35 J would then be per stride, {:.3} J per step.\n", measured.motor_electrical_j.mid() / 2.0);
+    let _ = writeln!(s, "Energy per step of the twin: motor mechanical {mech:.4} J positive work, electrical {electrical:.4} J (÷ 0.528), solenoid {solenoid:.4} J; the motor has done 98 % of its positive work {:.0} % into the step (Fig. 4.12: the first ≈ 40 %). Heel-strike timing of the two legs differs by {spread:.4} s (the robot: < 0.01 s between steps).\n", 100.0 * done);
+    for st in &m.steps {
+        let _ = writeln!(s, "* stance leg {}: period {:.4} s, length {:.4} m, knee strike {} s, impact losses knee {:.4} J / heel {:.4} J, stance knee holding torque {:.3} … {:.3} N·m{}", st.stance_leg, st.period_s, st.length_m, st.knee_strike_s.map_or("—".into(), |t| format!("{t:.3}")), st.impact_loss_j[0], st.impact_loss_j[1], st.stance_knee_torque_nm[0], st.stance_knee_torque_nm[1], if st.stance_knee_buckling_s.is_empty() { String::new() } else { " (needs the two-way latch)".into() });
+    }
+    let amplitudes: Vec<f64> = (0..=24).map(|i| 0.35 + 0.025 * i as f64).collect();
+    let (pa, sa) = scan(&twin.problem, twin.u, &amplitudes, |p, v| {
+        if let Some(h) = p.hip.as_mut() {
+            h.amplitude = v;
+        }
+        p.guess.psi = Some(-v);
+    });
+    let stiffness: Vec<f64> = (0..=12).map(|i| 3.0 + 0.5 * i as f64).collect();
+    let (pk, sk) = scan(&twin.problem, twin.u, &stiffness, |p, v| {
+        if let Some(h) = p.hip.as_mut() {
+            h.stiffness = v;
+        }
+    });
+    let _ = writeln!(s, "\n## What the twin can reach\n\nContinuation of the cycle from the default in the set point A and in the stiffness k (the two actuation parameters the thesis does not give), every other parameter as in the file.\n");
+    s += &scan_table("A", "[rad]", &pa, &sa);
+    s += "\n";
+    s += &scan_table("k", "[N·m/rad]", &pk, &sk);
+    let all: Vec<&ScanPoint> = pa
+        .iter()
+        .chain(&pk)
+        .filter(|p| p.spectral_radius < 1.0)
+        .collect();
+    let longest = all.iter().map(|p| p.length_m).fold(0.0, f64::max);
+    let fastest = all
+        .iter()
+        .map(|p| p.length_m / p.period_s)
+        .fold(0.0, f64::max);
+    let _ = writeln!(s, "\nLongest stable step in these scans {longest:.3} m, fastest stable speed {fastest:.3} m/s, against 0.44 m per step (per-step reading), 0.22 m (per-stride reading) and 0.49 m/s (both readings).\n");
+    s
+}
+
+/// Writes `validation.md`, `thesis_arithmetic.md`, `comparison.md` and the prototype's
+/// figures into `dir`; returns the files written.
 pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
     let mcgeer = solve(
         "round_foot_walker",
@@ -444,5 +664,23 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
             thesis_ch4::markdown(&thesis_ch4::Measured::default())
         ),
     )?);
+    let twin = solve("prototype", kneed(PROTOTYPE, "problems/prototype.toml")?)?;
+    files.push(write(
+        "comparison.md",
+        format!(
+            "{header}# The Ch. 4 prototype's digital twin against the measured robot\n\n{}",
+            comparison_markdown(&twin)
+        ),
+    )?);
+    postures_figure(&dir.join("postures.svg"), &twin)?;
+    cycle_figures(dir, &twin)?;
+    for f in [
+        "postures.svg",
+        "relative_thigh_angle.svg",
+        "motor_power.svg",
+        "motor_work.svg",
+    ] {
+        files.push(dir.join(f).display().to_string());
+    }
     Ok(files)
 }
