@@ -36,6 +36,7 @@ use crate::mechanics::{
 use crate::models::hip_servo::{HipActuation, KneeControl};
 use crate::models::kneed::{shank, thigh, KneedBody, Point, StepFrame, NP, NQ, N_H, T_H};
 use stride_solvers::ode::{self, Direction, OdeSystem};
+use stride_solvers::scalar::provably_identical;
 use stride_solvers::{re, Real};
 
 /// Integrated state: `q` (6), `q̇` (6), servo neutral angle `ψ`, controller clock, motor work
@@ -272,6 +273,7 @@ fn rows<S: Real>(
 }
 
 /// Accelerations and multipliers of one mode at one state.
+#[derive(Clone, Copy)]
 struct Dynamics<S> {
     pts: PointStates<S, NQ, NP>,
     qddot: [S; NQ],
@@ -541,6 +543,7 @@ impl<S: Real> KneedWalker<S> {
                 frame,
                 mode,
                 weight,
+                last: None,
             };
             let settings = ode::Settings { h_init, ..*ode };
             let phase = Phase {
@@ -754,13 +757,37 @@ struct System<'a, S> {
     frame: StepFrame<'a>,
     mode: Mode,
     weight: f64,
+    /// The last state whose dynamics were computed, with them: the events at a step's end see
+    /// the state of the integrator's last stage (hit only for plain numbers, see
+    /// [`provably_identical`]).
+    /// Boxed and kept for plain numbers only: dual-number dynamics are large, and no cache
+    /// hit is possible for them.
+    last: Option<Box<([S; NX], Dynamics<S>)>>,
+}
+
+impl<S: Real> System<'_, S> {
+    fn dynamics(&mut self, y: &[S; NX]) -> Result<Dynamics<S>, SolveError> {
+        if let Some(cached) = &self.last {
+            if provably_identical(&cached.0, y) {
+                return Ok(cached.1);
+            }
+        }
+        let d = self.walker.dynamics(&self.frame, y, &self.mode)?;
+        if S::NDERIV == 0 {
+            match self.last.as_mut() {
+                Some(cached) => **cached = (*y, d),
+                None => self.last = Some(Box::new((*y, d))),
+            }
+        }
+        Ok(d)
+    }
 }
 
 impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
     type Error = SolveError;
 
     fn rhs(&mut self, _t: S, y: &[S; NX]) -> Result<[S; NX], SolveError> {
-        let d = self.walker.dynamics(&self.frame, y, &self.mode)?;
+        let d = self.dynamics(y)?;
         let mut out = [S::from(0.0); NX];
         out[..NQ].copy_from_slice(&y[NQ..2 * NQ]);
         out[NQ..2 * NQ].copy_from_slice(&d.qddot);
@@ -804,7 +831,7 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
         } else {
             one
         };
-        let d = self.walker.dynamics(&self.frame, y, &self.mode)?;
+        let d = self.dynamics(y)?;
         out[EV_STOP] = if self.mode.knee == SwingKnee::AtStop {
             d.forces[3]
         } else {

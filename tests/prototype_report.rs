@@ -1,0 +1,32 @@
+//! `results/prototype/*.md` are what `stride prototype-report` writes today: regenerated into a
+//! temporary folder and compared line by line with the committed files (a regression check that
+//! the committed reports were regenerated after the last change to the models or the report).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+#[test]
+#[ignore = "about 10 s in release mode; run by .ci/run with --release -- --ignored"]
+fn committed_prototype_reports_are_current() {
+    let dir = std::env::temp_dir().join(format!("stride-proto-report-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(["prototype-report", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("stride runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let committed = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("results/prototype");
+    for name in ["validation.md", "thesis_arithmetic.md", "comparison.md"] {
+        let fresh = std::fs::read_to_string(dir.join(name)).expect("regenerated");
+        let old = std::fs::read_to_string(committed.join(name)).expect("committed");
+        assert_eq!(
+            fresh, old,
+            "results/prototype/{name} is out of date: run `stride prototype-report`"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
