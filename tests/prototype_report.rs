@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 #[test]
-#[ignore = "about 10 s in release mode; run by .ci/run with --release -- --ignored"]
+#[ignore = "about a minute in release mode; run by .ci/run with --release -- --ignored"]
 fn committed_prototype_reports_are_current() {
     let dir = std::env::temp_dir().join(format!("stride-proto-report-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_stride"))
@@ -20,7 +20,12 @@ fn committed_prototype_reports_are_current() {
         String::from_utf8_lossy(&out.stderr)
     );
     let committed = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("results/prototype");
-    for name in ["validation.md", "thesis_arithmetic.md", "comparison.md"] {
+    for name in [
+        "validation.md",
+        "thesis_arithmetic.md",
+        "comparison.md",
+        "calibration.md",
+    ] {
         let fresh = std::fs::read_to_string(dir.join(name)).expect("regenerated");
         let old = std::fs::read_to_string(committed.join(name)).expect("committed");
         assert_eq!(

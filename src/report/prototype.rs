@@ -631,6 +631,47 @@ pub fn comparison_markdown(twin: &Solved) -> String {
     s
 }
 
+/// Least-squares fits of the hip stiffness, set point and hip mass to the measured step period
+/// and length under both readings.
+pub fn calibration_markdown(p: &KneedProblem) -> String {
+    use crate::studies::kneed_calibrate::{fit, FITTED};
+    let m = thesis_ch4::Measured::default();
+    let (t, l) = (m.period_s.mid(), m.length_m.mid());
+    let mut s = format!(
+        "Levenberg–Marquardt on the relative errors of the mean step period and step length of the twin's cycle (`src/studies/kneed_calibrate.rs`), fitting {} within their bounds (`BOUNDS` there) and among stable cycles only, from the values in `problems/prototype.toml` (the thighs take up the hip-mass change, so the total stays {:.2} kg). Three parameters from two numbers: at least one direction of the parameters is not identifiable (a family of fits); the singular values of the scaled residual Jacobian say how well the other two are.\n\n",
+        FITTED.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
+        p.walker().body.walker_mass()
+    );
+    s += "| reading | target period [s] | target length [m] | fitted k [N·m/rad] | fitted A [rad] | fitted hip mass [kg] | reached period [s] | reached length [m] | residuals (relative) | spectral radius | singular values | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (name, target) in [
+        ("per step", [t, l]),
+        ("per stride (two steps)", [t / 2.0, l / 2.0]),
+    ] {
+        let f = fit(p, name, target);
+        let _ = writeln!(
+            s,
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} | {:+.3}, {:+.3} | {:.3} | {} | {} ({} iterations{}) |",
+            f.reading,
+            f.target[0],
+            f.target[1],
+            f.fitted[0],
+            f.fitted[1],
+            f.fitted[2],
+            f.reached[0],
+            f.reached[1],
+            f.residuals[0],
+            f.residuals[1],
+            f.spectral_radius,
+            f.singular_values.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "),
+            f.status,
+            f.iterations,
+            if f.jacobian_failures > 0 { format!("; {} Jacobian columns without a cycle", f.jacobian_failures) } else { String::new() }
+        );
+    }
+    s += "\nA residual of 0 in both columns would be a fit; the table reports how far the closest cycle reachable from the documented defaults stays from each reading.\n";
+    s
+}
+
 /// Writes `validation.md`, `thesis_arithmetic.md`, `comparison.md` and the prototype's
 /// figures into `dir`; returns the files written.
 pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
@@ -670,6 +711,13 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
         format!(
             "{header}# The Ch. 4 prototype's digital twin against the measured robot\n\n{}",
             comparison_markdown(&twin)
+        ),
+    )?);
+    files.push(write(
+        "calibration.md",
+        format!(
+            "{header}# Identifying the prototype's unknown parameters from the measured gait\n\n{}",
+            calibration_markdown(&twin.problem)
         ),
     )?);
     postures_figure(&dir.join("postures.svg"), &twin)?;

@@ -4,6 +4,7 @@ pub mod calibrate;
 pub mod census;
 pub mod journal;
 pub mod kneed;
+pub mod kneed_calibrate;
 pub mod limit_cycle;
 pub mod optimise;
 pub mod sensitivity;
