@@ -14,7 +14,7 @@ use stride::studies::limit_cycle::{self, Metrics};
 fn reference() -> FlatFootProblem {
     match Problem::load(None).unwrap() {
         Problem::FlatFoot(p) => *p,
-        Problem::Simplest(_) => panic!("embedded problem must be the flat-foot walker"),
+        _ => panic!("embedded problem must be the flat-foot walker"),
     }
 }
 

@@ -12,7 +12,7 @@ use stride::studies::sweep::set_parameter;
 fn reference() -> FlatFootProblem {
     match Problem::load(None).unwrap() {
         Problem::FlatFoot(p) => *p,
-        Problem::Simplest(_) => panic!("embedded problem must be the flat-foot walker"),
+        _ => panic!("embedded problem must be the flat-foot walker"),
     }
 }
 
