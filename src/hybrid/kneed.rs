@@ -170,6 +170,12 @@ pub struct Event {
     pub kind: &'static str,
 }
 
+impl Event {
+    fn at(t: f64, kind: &'static str) -> Self {
+        Event { t, kind }
+    }
+}
+
 /// One step from the section.
 #[derive(Clone, Debug)]
 pub struct KneedStep<S> {
@@ -522,19 +528,13 @@ impl<S: Real> KneedWalker<S> {
         if let KneeControl::Latched { release_delay, .. } = self.knees {
             if re(release_delay) <= 0.0 {
                 self.pull_latch(&frame, &y, &mut mode)?;
-                events.push(Event {
-                    t: 0.0,
-                    kind: "latch released",
-                });
+                events.push(Event::at(0.0, "latch released"));
             }
         }
         if let Some(hip) = &self.hip {
             if re(hip.motor_delay) <= 0.0 {
                 mode.motor = true;
-                events.push(Event {
-                    t: 0.0,
-                    kind: "motor start",
-                });
+                events.push(Event::at(0.0, "motor start"));
             }
         }
         for _ in 0..64 {
@@ -569,27 +569,18 @@ impl<S: Real> KneedWalker<S> {
             match index {
                 EV_PULL => {
                     self.pull_latch(&frame, &y, &mut mode)?;
-                    events.push(Event {
-                        t: tr,
-                        kind: "latch released",
-                    });
+                    events.push(Event::at(tr, "latch released"));
                 }
                 EV_SOLENOID => {
                     mode.solenoid = false;
                     if mode.knee == SwingKnee::AtStop {
                         mode.knee = SwingKnee::Latched;
                     }
-                    events.push(Event {
-                        t: tr,
-                        kind: "solenoid off",
-                    });
+                    events.push(Event::at(tr, "solenoid off"));
                 }
                 EV_MOTOR => {
                     mode.motor = true;
-                    events.push(Event {
-                        t: tr,
-                        kind: "motor start",
-                    });
+                    events.push(Event::at(tr, "motor start"));
                 }
                 EV_KNEE => {
                     let (plus, impulse, loss) = self
@@ -609,24 +600,15 @@ impl<S: Real> KneedWalker<S> {
                     } else {
                         SwingKnee::Latched
                     };
-                    events.push(Event {
-                        t: tr,
-                        kind: "knee strike",
-                    });
+                    events.push(Event::at(tr, "knee strike"));
                 }
                 EV_STOP => {
                     mode.knee = SwingKnee::Free;
-                    events.push(Event {
-                        t: tr,
-                        kind: "stop left",
-                    });
+                    events.push(Event::at(tr, "stop left"));
                 }
                 EV_PASS => {
                     mode.passed = true;
-                    events.push(Event {
-                        t: tr,
-                        kind: "swing foot passes",
-                    });
+                    events.push(Event::at(tr, "swing foot passes"));
                 }
                 EV_GROUND if !mode.passed => {
                     if !self.allow_scuffing {
@@ -635,10 +617,7 @@ impl<S: Real> KneedWalker<S> {
                             ahead: false,
                         });
                     }
-                    events.push(Event {
-                        t: tr,
-                        kind: "scuff (permitted)",
-                    });
+                    events.push(Event::at(tr, "scuff (permitted)"));
                 }
                 EV_GROUND => {
                     if mode.knee != SwingKnee::Latched {
@@ -659,10 +638,7 @@ impl<S: Real> KneedWalker<S> {
                             timer: "motor started",
                         });
                     }
-                    events.push(Event {
-                        t: tr,
-                        kind: "heel strike",
-                    });
+                    events.push(Event::at(tr, "heel strike"));
                     return self.finish(&frame, y, t, start_contact, losses, events, weight);
                 }
                 EV_DIP => {

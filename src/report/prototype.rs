@@ -541,60 +541,49 @@ pub fn comparison_markdown(twin: &Solved) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Twin: `problems/prototype.toml` (its header lists what the thesis gives and what was chosen). Stride map of two steps (the motor housing makes the legs differ); Floquet multipliers {} (spectral radius {:.4}, {}).\n", fmt_multipliers(&twin.multipliers), twin.spectral_radius, if twin.spectral_radius < 1.0 { "stable" } else { "unstable" });
     let _ = writeln!(s, "| quantity | thesis (per-step reading) | thesis (per-stride reading) | twin (mean of its two steps) | twin / thesis (per step) | met? |\n|---|---|---|---|---|---|");
-    let row = |s: &mut String, name: &str, a: f64, b: f64, twin: f64, tol: f64| {
+    // (quantity, per-step reading, per-stride reading, twin, relative tolerance of "met")
+    let rows = [
+        ("step period [s]", tp, tp / 2.0, period, 0.05),
+        ("step length [m]", tl, tl / 2.0, length, 0.05),
+        ("speed [m/s]", tl / tp, tl / tp, length / period, 0.05),
+        (
+            "Froude number",
+            measured.froude.mid(),
+            measured.froude.mid(),
+            froude,
+            0.05,
+        ),
+        (
+            "motor electrical energy per step [J]",
+            measured.motor_electrical_j.mid(),
+            measured.motor_electrical_j.mid() * 2.0,
+            electrical,
+            0.10,
+        ),
+        (
+            "mechanical CoT",
+            measured.cot_mechanical.mid(),
+            measured.cot_mechanical.mid(),
+            cot_mech,
+            0.10,
+        ),
+        (
+            "total CoT",
+            measured.cot_total.mid(),
+            measured.cot_total.mid(),
+            cot_total,
+            0.10,
+        ),
+    ];
+    for (name, a, b, twin, tol) in rows {
+        let met = ((twin - a) / a).abs() <= tol || ((twin - b) / b).abs() <= tol;
         let _ = writeln!(
             s,
             "| {name} | {a:.4} | {b:.4} | {twin:.4} | {:.2} | {} |",
             twin / a,
-            if ((twin - a) / a).abs() <= tol || ((twin - b) / b).abs() <= tol {
-                "yes"
-            } else {
-                "**missed**"
-            }
+            if met { "yes" } else { "**missed**" }
         );
-    };
-    row(&mut s, "step period [s]", tp, tp / 2.0, period, 0.05);
-    row(&mut s, "step length [m]", tl, tl / 2.0, length, 0.05);
-    row(
-        &mut s,
-        "speed [m/s]",
-        tl / tp,
-        tl / tp,
-        length / period,
-        0.05,
-    );
-    row(
-        &mut s,
-        "Froude number",
-        measured.froude.mid(),
-        measured.froude.mid(),
-        froude,
-        0.05,
-    );
-    row(
-        &mut s,
-        "motor electrical energy per step [J]",
-        measured.motor_electrical_j.mid(),
-        measured.motor_electrical_j.mid() * 2.0,
-        electrical,
-        0.10,
-    );
-    row(
-        &mut s,
-        "mechanical CoT",
-        measured.cot_mechanical.mid(),
-        measured.cot_mechanical.mid(),
-        cot_mech,
-        0.10,
-    );
-    row(
-        &mut s,
-        "total CoT",
-        measured.cot_total.mid(),
-        measured.cot_total.mid(),
-        cot_total,
-        0.10,
-    );
+    }
     let _ = writeln!(s, "\n\"met?\": within 5 % (gait) or 10 % (energy) of either reading. Per-stride reading of the energy: the thesis's 2.35 J would then be per stride, {:.3} J per step.\n", measured.motor_electrical_j.mid() / 2.0);
     let _ = writeln!(s, "Energy per step of the twin: motor mechanical {mech:.4} J positive work, electrical {electrical:.4} J (÷ 0.528), solenoid {solenoid:.4} J; the motor has done 98 % of its positive work {:.0} % into the step (Fig. 4.12: the first ≈ 40 %). Heel-strike timing of the two legs differs by {spread:.4} s (the robot: < 0.01 s between steps).\n", 100.0 * done);
     for st in &m.steps {
