@@ -57,6 +57,35 @@ fn limit_cycle_json_has_the_documented_fields() {
     assert!(v["parameters"]["actuation"]["k_h"].is_f64());
 }
 
+/// A kneed walker's report: the section states by name, McGeer's four numbers, and per-step
+/// metrics with the energy bookkeeping of Eqs. 4.1–4.2 (electrical = positive work / 0.528).
+#[test]
+fn kneed_limit_cycle_json_has_its_states_and_energy_metrics() {
+    let (code, out, err) = stride(&["limit-cycle", "problems/prototype.toml", "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["model"], "kneed");
+    for key in ["theta1", "dtheta1", "dtheta2", "psi"] {
+        assert!(v["fixed_point"][key].is_f64(), "fixed_point.{key}");
+    }
+    assert_eq!(
+        v["state"]["stance_minus_swing"].as_array().unwrap().len(),
+        2
+    );
+    let steps = v["metrics"]["steps"].as_array().unwrap();
+    assert_eq!(
+        steps.len(),
+        2,
+        "the motor housing makes the return map a stride"
+    );
+    for s in steps {
+        let positive = s["motor_work_j"][1].as_f64().unwrap();
+        let electrical = s["motor_electrical_j"].as_f64().unwrap();
+        assert!((electrical - positive / (0.88 * 0.60)).abs() < 1e-12);
+        assert!((s["solenoid_j"].as_f64().unwrap() - 12.0 * 1.4 * 0.15).abs() < 1e-12);
+    }
+}
+
 /// Each `(file, from, to, field)` turns `base` (`from` replaced by `to`) into a problem file
 /// that `stride COMMAND FILE ARGS…` must reject with exit status 2, naming `field`, without a
 /// panic. File names are unique across tests (the folder is per process).
