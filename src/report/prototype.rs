@@ -263,17 +263,32 @@ fn trajectory(
     Ok((points, step.period, step.next))
 }
 
-/// Figures of a powered walker's cycle: relative thigh angle (Fig. 4.11), motor power and its
-/// cumulative positive work (Fig. 4.12), over one return map (one or two steps).
+/// Figures of a powered walker's cycle over two steps: foot-contact signals (Fig. 4.10),
+/// relative thigh angle (Fig. 4.11), motor power and its cumulative positive work (Fig. 4.12).
 pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
     let mut u = solved.u;
     let mut t0 = 0.0;
     let (mut angle, mut power, mut work, mut servo) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // Foot-contact signals (Fig. 4.10): +1 while the right foot is down, −1 for the left.
+    let (mut right, mut left) = (Vec::new(), Vec::new());
     // Two steps, right leg (physical leg 0) in stance first.
     for stance in [0, 1] {
         let (pts, period, next) = trajectory(w, stance, &u, solved.problem.solver.max_step_time)?;
+        let (down, up) = if stance == 0 {
+            (&mut right, &mut left)
+        } else {
+            (&mut left, &mut right)
+        };
+        let level = if stance == 0 { 1.0 } else { -1.0 };
+        down.extend([
+            (t0, 0.0),
+            (t0, level),
+            (t0 + period, level),
+            (t0 + period, 0.0),
+        ]);
+        up.extend([(t0, 0.0), (t0 + period, 0.0)]);
         // Relative thigh angle in the physical frame: right minus left thigh.
         let sign = if stance == 0 { 1.0 } else { -1.0 };
         for (t, phase, y) in &pts {
@@ -288,6 +303,16 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
         t0 += period;
         u = next;
     }
+    line_plot(
+        &dir.join("contact_switches.svg"),
+        "Foot-contact signals over two steps (cf. Fig. 4.10)",
+        "time since heel strike t [s]",
+        "foot on the ground (+1 right, −1 left)",
+        &[
+            Series::new("right foot", right, SeriesStyle::Line),
+            Series::new("left foot", left, SeriesStyle::Dashed),
+        ],
+    )?;
     line_plot(
         &dir.join("relative_thigh_angle.svg"),
         "Relative thigh angle over two steps (cf. Fig. 4.11)",
@@ -713,6 +738,7 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
     cycle_figures(dir, &twin)?;
     for f in [
         "postures.svg",
+        "contact_switches.svg",
         "relative_thigh_angle.svg",
         "motor_power.svg",
         "motor_work.svg",
