@@ -56,21 +56,11 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
         .map(|(k, v)| format!("{k} = {v:.6}"))
         .collect();
     let _ = writeln!(s, "fixed point      {}", fp.join(", "));
-    let mult: Vec<String> = r
-        .floquet_multipliers
-        .iter()
-        .map(|[a, b]| {
-            if *b == 0.0 {
-                format!("{a:.4}")
-            } else {
-                format!("{a:.4}{b:+.4}i")
-            }
-        })
-        .collect();
+    let mult = limit_cycle::format_multipliers(&r.floquet_multipliers);
     let _ = writeln!(
         s,
         "Floquet          [{}]  spectral radius {:.4} → {}",
-        mult.join(", "),
+        mult,
         r.spectral_radius,
         if r.stable { "stable" } else { "unstable" }
     );
@@ -131,16 +121,10 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                     "  stance knee    holding torque {:.4} … {:.4} N·m; friction needed {:.3}; min normal force {:.3} N",
                     st.stance_knee_torque_nm[0], st.stance_knee_torque_nm[1], st.friction_needed, st.min_normal_force_n
                 );
-                if !st.stance_knee_buckling_s.is_empty() {
-                    let spans: Vec<String> = st
-                        .stance_knee_buckling_s
-                        .iter()
-                        .map(|[a, b]| format!("{a:.3}–{b:.3} s"))
-                        .collect();
+                if let Some(spans) = st.buckling_spans() {
                     let _ = writeln!(
                         s,
-                        "  stance knee needs a two-way latch (negative holding torque) during {}",
-                        spans.join(", ")
+                        "  stance knee needs a two-way latch (negative holding torque) during {spans}"
                     );
                 }
             }

@@ -286,6 +286,8 @@ struct Dynamics<S> {
     /// Tangential force, normal force, stance-knee torque, swing-knee stop torque (0 if free).
     forces: [S; 4],
     psi_rate: S,
+    /// Motor mechanical power into the spring \[W\] (0 without a servo).
+    power: S,
 }
 
 impl<S: Real> KneedWalker<S> {
@@ -318,6 +320,7 @@ impl<S: Real> KneedWalker<S> {
         let (pts, free) = self.free(frame, &q, &qd);
         let mut f: [S; NQ] = std::array::from_fn(|i| -free.bias[i]);
         let mut psi_rate = S::from(0.0);
+        let mut power = S::from(0.0);
         if let Some(hip) = &self.hip {
             let (delta, rate) = Self::delta(&q, &qd);
             let tau = hip.torque(delta, rate, y[PSI]);
@@ -325,6 +328,7 @@ impl<S: Real> KneedWalker<S> {
             f[thigh(1)] -= tau;
             if mode.motor {
                 psi_rate = hip.servo_rate(delta, y[PSI]);
+                power = hip.power(delta, y[PSI], psi_rate);
             }
         }
         let r = rows(&pts, 0, mode.knee != SwingKnee::Free, false);
@@ -340,6 +344,7 @@ impl<S: Real> KneedWalker<S> {
                 stop,
             ],
             psi_rate,
+            power,
         })
     }
 
@@ -360,15 +365,11 @@ impl<S: Real> KneedWalker<S> {
             passed: false,
         };
         let d = self.dynamics(&frame, y, &mode)?;
-        let power = match &self.hip {
-            Some(hip) => hip.power(y[thigh(0)] - y[thigh(1)], y[PSI], d.psi_rate),
-            None => S::from(0.0),
-        };
         let arc1 = d.pts.pos[Point::ArcCentre(0).index()];
         let arc2 = d.pts.pos[Point::ArcCentre(1).index()];
         Ok(Observation {
             forces: d.forces,
-            motor_power: power,
+            motor_power: d.power,
             swing_clearance: arc2[1] - self.body.foot_radius,
             swing_ahead: arc2[0] - arc1[0],
             energy: self.energy(&frame, y),
@@ -473,14 +474,17 @@ impl<S: Real> KneedWalker<S> {
         }
     }
 
-    /// Plastic impact at `q` with rolling foot `foot` and both knees held: post-impact `q̇`,
-    /// impulses (tangential, normal, knees) and the kinetic energy lost (real part).
+    /// Plastic impact `what` at time `t` with rolling foot `foot` and both knees held:
+    /// post-impact `q̇` and the kinetic energy lost (real part); a failure if the new contact
+    /// would need a pulling normal impulse.
     fn impact(
         &self,
         frame: &StepFrame<'_>,
         y: &[S; NX],
         foot: usize,
-    ) -> Result<([S; NQ], [S; 4], f64), SolveError> {
+        what: &'static str,
+        t: f64,
+    ) -> Result<([S; NQ], f64), StepFailure> {
         let q: [S; NQ] = std::array::from_fn(|i| y[i]);
         let qd: [S; NQ] = std::array::from_fn(|i| y[NQ + i]);
         let (pts, free) = self.free(frame, &q, &[S::from(0.0); NQ]);
@@ -489,7 +493,16 @@ impl<S: Real> KneedWalker<S> {
         });
         let mut r = rows(&pts, foot, false, true);
         r.rows.push(knee_row(1), S::from(0.0));
-        let (plus, lambda) = solve_saddle(&free.mass, &f, &r.rows)?;
+        let (plus, lambda) = solve_saddle(&free.mass, &f, &r.rows)
+            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
+        let weight = self.body.walker_mass() * self.body.gravity;
+        if re(lambda[ROW_NORMAL]) < -FORCE_TOL * weight {
+            return Err(StepFailure::PullingImpulse {
+                impact: what,
+                t,
+                impulse: re(lambda[ROW_NORMAL]),
+            });
+        }
         let ke = |v: &[S; NQ]| -> f64 {
             (0..NQ)
                 .map(|i| {
@@ -499,11 +512,7 @@ impl<S: Real> KneedWalker<S> {
                 })
                 .sum()
         };
-        Ok((
-            plus,
-            [lambda[0], lambda[1], lambda[2], lambda[3]],
-            ke(&qd) - ke(&plus),
-        ))
+        Ok((plus, ke(&qd) - ke(&plus)))
     }
 
     /// One step from section state `u` with physical leg `stance` in stance.
@@ -583,16 +592,7 @@ impl<S: Real> KneedWalker<S> {
                     events.push(Event::at(tr, "motor start"));
                 }
                 EV_KNEE => {
-                    let (plus, impulse, loss) = self
-                        .impact(&frame, &y, 0)
-                        .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-                    if re(impulse[1]) < -FORCE_TOL * weight {
-                        return Err(StepFailure::PullingImpulse {
-                            impact: "knee strike",
-                            t: tr,
-                            impulse: re(impulse[1]),
-                        });
-                    }
+                    let (plus, loss) = self.impact(&frame, &y, 0, "knee strike", tr)?;
                     y[NQ..2 * NQ].copy_from_slice(&plus);
                     losses[0] += loss;
                     mode.knee = if mode.solenoid {
@@ -639,7 +639,7 @@ impl<S: Real> KneedWalker<S> {
                         });
                     }
                     events.push(Event::at(tr, "heel strike"));
-                    return self.finish(&frame, y, t, start_contact, losses, events, weight);
+                    return self.finish(&frame, y, t, start_contact, losses, events);
                 }
                 EV_DIP => {
                     let frame_pts = point_states(
@@ -666,7 +666,6 @@ impl<S: Real> KneedWalker<S> {
     }
 
     /// Heel-strike impact, checks and relabelling.
-    #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
         frame: &StepFrame<'_>,
@@ -675,19 +674,9 @@ impl<S: Real> KneedWalker<S> {
         start_contact: S,
         mut losses: [f64; 2],
         events: Vec<Event>,
-        weight: f64,
     ) -> Result<KneedStep<S>, StepFailure> {
         let tr = re(t);
-        let (plus, impulse, loss) = self
-            .impact(frame, &y, 1)
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-        if re(impulse[1]) < -FORCE_TOL * weight {
-            return Err(StepFailure::PullingImpulse {
-                impact: "heel strike",
-                t: tr,
-                impulse: re(impulse[1]),
-            });
-        }
+        let (plus, loss) = self.impact(frame, &y, 1, "heel strike", tr)?;
         let q: [S; NQ] = std::array::from_fn(|i| y[i]);
         let pts = point_states(frame, &q, &plus);
         let trailing = re(pts.vel[Point::Rolling(0).index()][1]);
@@ -769,12 +758,10 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
         out[NQ..2 * NQ].copy_from_slice(&d.qddot);
         out[PSI] = d.psi_rate;
         out[CLOCK] = S::from(1.0);
-        if let Some(hip) = &self.walker.hip {
-            let p = hip.power(y[thigh(0)] - y[thigh(1)], y[PSI], d.psi_rate);
-            out[W_SIGNED] = p;
-            out[W_POSITIVE] = if re(p) > 0.0 { p } else { S::from(0.0) };
-            out[W_ABS] = p.abs();
-        }
+        let p = d.power;
+        out[W_SIGNED] = p;
+        out[W_POSITIVE] = if re(p) > 0.0 { p } else { S::from(0.0) };
+        out[W_ABS] = p.abs();
         Ok(out)
     }
 

@@ -4,18 +4,17 @@
 use super::figures::{
     line_plot, stick_poses, FigureError, Series, SeriesStyle, StickLeg, StickPose,
 };
-use crate::hybrid::kneed::{KneedWalker, Phase, NX, PSI, W_POSITIVE};
+use crate::hybrid::kneed::{KneedStep, KneedWalker, NX, PSI, W_POSITIVE};
 use crate::mechanics::Kinematics;
 use crate::models::kneed::thigh;
 use crate::models::kneed::{Point, NQ};
 use crate::problem::{KneedProblem, Problem};
-use crate::studies::kneed::{fixed_point, metrics, KneedMetrics};
-use crate::studies::limit_cycle::floquet;
+use crate::studies::kneed::{fixed_point, metrics, sample_step, KneedMetrics, Samples};
+use crate::studies::limit_cycle::{floquet, format_multipliers};
 use crate::studies::thesis_ch4;
 use std::fmt::Write;
 use std::path::Path;
 use stride_solvers::newton::Status;
-use stride_solvers::ode;
 
 /// `problems/round_foot_walker.toml`.
 pub const ROUND_FOOT_WALKER: &str = include_str!("../../problems/round_foot_walker.toml");
@@ -108,19 +107,6 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, Report
     })
 }
 
-fn fmt_multipliers(m: &[[f64; 2]]) -> String {
-    m.iter()
-        .map(|[a, b]| {
-            if *b == 0.0 {
-                format!("{a:.4}")
-            } else {
-                format!("{a:.4}{b:+.4}i")
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// McGeer's 4 numbers `(stance angle, stance rate, stance − swing angle, its rate)` in
 /// Bhounsule's signs (stance angle positive at the start of a step).
 fn mcgeer_state(s: &Solved) -> [f64; 4] {
@@ -171,7 +157,7 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         "\nStep period {:.6} √(l/g), step length {:.6} l; Floquet multipliers {} (spectral radius {:.4}).\n",
         st.period_s,
         st.length_m,
-        fmt_multipliers(&mcgeer.multipliers),
+        format_multipliers(&mcgeer.multipliers),
         mcgeer.spectral_radius
     );
     let printed_rate_gap =
@@ -198,21 +184,17 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         c.period_s,
         c.knee_strike_s.map_or("—".into(), |t| format!("{t:.6}")),
         c.length_m,
-        fmt_multipliers(&chen.multipliers),
+        format_multipliers(&chen.multipliers),
         chen.spectral_radius,
         c.stance_knee_torque_nm[0],
         c.stance_knee_torque_nm[1]
     );
-    let spans: Vec<String> = c
-        .stance_knee_buckling_s
-        .iter()
-        .map(|[a, b]| format!("{a:.3}–{b:.3} s"))
-        .collect();
+    let spans = c.buckling_spans();
     let _ = writeln!(
         s,
         "\nThe stance knee's holding torque {}: positive means the joint pushes towards flexion (what a hyperextension stop does), negative means it must hold the knee against flexing. {}\n",
-        if spans.is_empty() { "keeps one sign".to_string() } else { format!("changes sign (negative during {})", spans.join(", ")) },
-        if spans.is_empty() {
+        spans.as_ref().map_or("keeps one sign".to_string(), |v| format!("changes sign (negative during {v})")),
+        if spans.is_none() {
             "A one-sided stop would suffice."
         } else {
             "A one-sided stop would let the stance knee buckle there; only a latch that holds both ways — the prototype's spring-loaded latch — keeps the model valid."
@@ -236,31 +218,14 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
     s
 }
 
-/// One step sampled for the figures: `(t, phase, state)` at 4 points per integrator step, and
-/// the section state after it.
-#[allow(clippy::type_complexity)]
+/// One step sampled for the figures (4 points per integrator step).
 fn trajectory(
-    walker: &KneedWalker<f64>,
+    solved: &Solved,
     stance: usize,
     u: &[f64; 4],
-    max_time: f64,
-) -> Result<(Vec<(f64, Phase, [f64; NX])>, f64, [f64; 4]), ReportError> {
-    let mut points = Vec::new();
-    let settings = ode::Settings {
-        rtol: 1e-10,
-        atol: 1e-12,
-        ..ode::Settings::default()
-    };
-    let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
-        for k in 0..4 {
-            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 4.0;
-            points.push((t, phase, seg.eval(t)));
-        }
-    };
-    let step = walker
-        .step(stance, u, &settings, max_time, Some(&mut obs))
-        .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))?;
-    Ok((points, step.period, step.next))
+) -> Result<(KneedStep<f64>, Samples), ReportError> {
+    sample_step(&solved.problem, &solved.walker, stance, u, 4)
+        .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))
 }
 
 /// Figures of a powered walker's cycle over two steps: foot-contact signals (Fig. 4.10),
@@ -275,7 +240,8 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     let (mut right, mut left) = (Vec::new(), Vec::new());
     // Two steps, right leg (physical leg 0) in stance first.
     for stance in [0, 1] {
-        let (pts, period, next) = trajectory(w, stance, &u, solved.problem.solver.max_step_time)?;
+        let (step, pts) = trajectory(solved, stance, &u)?;
+        let (period, next) = (step.period, step.next);
         let (down, up) = if stance == 0 {
             (&mut right, &mut left)
         } else {
@@ -389,20 +355,7 @@ fn pose(walker: &KneedWalker<f64>, stance: usize, y: &[f64; NX]) -> StickPose {
 /// knee strike, next heel strike), labelled, at their true positions.
 pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
-    let (pts, _, _) = trajectory(w, 0, &solved.u, solved.problem.solver.max_step_time)?;
-    let step = w
-        .step(
-            0,
-            &solved.u,
-            &ode::Settings {
-                rtol: 1e-10,
-                atol: 1e-12,
-                ..ode::Settings::default()
-            },
-            solved.problem.solver.max_step_time,
-            None,
-        )
-        .map_err(|e| ReportError::NoCycle("postures figure", e.to_string()))?;
+    let (step, pts) = trajectory(solved, 0, &solved.u)?;
     let mut poses = Vec::new();
     let mut labels = Vec::new();
     // Heel strike, the postures at the controller's and the knee's events, the next heel strike;
@@ -564,7 +517,7 @@ pub fn comparison_markdown(twin: &Solved) -> String {
     let measured = thesis_ch4::Measured::default();
     let (tp, tl) = (measured.period_s.mid(), measured.length_m.mid());
     let mut s = String::new();
-    let _ = writeln!(s, "Twin: `problems/prototype.toml` (its header lists what the thesis gives and what was chosen). Stride map of two steps (the motor housing makes the legs differ); Floquet multipliers {} (spectral radius {:.4}, {}).\n", fmt_multipliers(&twin.multipliers), twin.spectral_radius, if twin.spectral_radius < 1.0 { "stable" } else { "unstable" });
+    let _ = writeln!(s, "Twin: `problems/prototype.toml` (its header lists what the thesis gives and what was chosen). Stride map of two steps (the motor housing makes the legs differ); Floquet multipliers {} (spectral radius {:.4}, {}).\n", format_multipliers(&twin.multipliers), twin.spectral_radius, if twin.spectral_radius < 1.0 { "stable" } else { "unstable" });
     let _ = writeln!(s, "| quantity | thesis (per-step reading) | thesis (per-stride reading) | twin (mean of its two steps) | twin / thesis (per step) | met? |\n|---|---|---|---|---|---|");
     // (quantity, per-step reading, per-stride reading, twin, relative tolerance of "met")
     let rows = [

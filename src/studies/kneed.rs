@@ -89,28 +89,47 @@ pub struct KneedMetrics {
     pub stride_length_m: f64,
 }
 
-/// The return map's steps sampled densely: every accepted integrator step at 8 points.
-pub struct Samples {
-    /// `(t, phase, state)` in time order.
-    pub points: Vec<(f64, Phase, [f64; NX])>,
+impl StepMetrics {
+    /// The stance-knee buckling intervals as text (`0.000–0.197 s, …`), if there are any.
+    pub fn buckling_spans(&self) -> Option<String> {
+        (!self.stance_knee_buckling_s.is_empty()).then(|| {
+            self.stance_knee_buckling_s
+                .iter()
+                .map(|[a, b]| format!("{a:.3}–{b:.3} s"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+    }
 }
 
-fn sample_step(
+/// States of one step sampled on its dense output: `(t, phase, state)` in time order.
+pub type Samples = Vec<(f64, Phase, [f64; NX])>;
+
+/// One step from section state `u` (physical leg `stance` in stance) with the problem's
+/// integrator settings, sampled at `per_segment` evenly spaced points of every accepted
+/// integrator step.
+pub fn sample_step(
+    p: &KneedProblem,
     walker: &KneedWalker<f64>,
     stance: usize,
     u: &[f64; 4],
-    ode: &ode::Settings,
-    max_time: f64,
+    per_segment: usize,
 ) -> Result<(KneedStep<f64>, Samples), StepFailure> {
     let mut points = Vec::new();
     let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
-        for k in 0..8 {
-            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 8.0;
+        for k in 0..per_segment {
+            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / per_segment as f64;
             points.push((t, phase, seg.eval(t)));
         }
     };
-    let step = walker.step(stance, u, ode, max_time, Some(&mut obs))?;
-    Ok((step, Samples { points }))
+    let step = walker.step(
+        stance,
+        u,
+        &ode_settings(p),
+        p.solver.max_step_time,
+        Some(&mut obs),
+    )?;
+    Ok((step, points))
 }
 
 fn step_metrics(
@@ -118,9 +137,8 @@ fn step_metrics(
     walker: &KneedWalker<f64>,
     stance: usize,
     u: &[f64; 4],
-    ode: &ode::Settings,
 ) -> Result<(StepMetrics, KneedStep<f64>), StepFailure> {
-    let (step, samples) = sample_step(walker, stance, u, ode, p.solver.max_step_time)?;
+    let (step, samples) = sample_step(p, walker, stance, u, 8)?;
     let mass = walker.body.walker_mass();
     let g = walker.body.gravity;
     let leg = p.leg.length() + p.foot_radius;
@@ -137,10 +155,10 @@ fn step_metrics(
     let mut min_normal = f64::INFINITY;
     let mut friction: f64 = 0.0;
     let mut peak: f64 = 0.0;
-    let mut work = Vec::with_capacity(samples.points.len());
+    let mut work = Vec::with_capacity(samples.len());
     let mut buckling: Vec<[f64; 2]> = Vec::new();
     let mut open = false;
-    for (t, phase, y) in &samples.points {
+    for (t, phase, y) in &samples {
         let o = walker
             .observe(stance, *phase, y)
             .map_err(|e| StepFailure::Numerics(e.to_string()))?;
@@ -211,7 +229,8 @@ pub fn map<'a>(p: &KneedProblem, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
     }
 }
 
-fn ode_settings(p: &KneedProblem) -> ode::Settings {
+/// The problem's integrator settings.
+pub fn ode_settings(p: &KneedProblem) -> ode::Settings {
     ode::Settings {
         rtol: p.solver.rtol,
         atol: p.solver.atol,
@@ -243,11 +262,10 @@ pub fn metrics(
     walker: &KneedWalker<f64>,
     u: &[f64; 4],
 ) -> Result<KneedMetrics, StepFailure> {
-    let ode = ode_settings(p);
-    let (first, step) = step_metrics(p, walker, 0, u, &ode)?;
+    let (first, step) = step_metrics(p, walker, 0, u)?;
     let mut steps = vec![first];
     if !walker.body.symmetric() {
-        steps.push(step_metrics(p, walker, 1, &step.next, &ode)?.0);
+        steps.push(step_metrics(p, walker, 1, &step.next)?.0);
     }
     let (period, length) = match steps.as_slice() {
         [a] => (2.0 * a.period_s, 2.0 * a.length_m),

@@ -299,6 +299,20 @@ impl Serialize for LimitCycleStatus {
     }
 }
 
+/// Floquet multipliers `[re, im]` as text: `0.4334, 0.3705+0.1837i, …`.
+pub fn format_multipliers(m: &[[f64; 2]]) -> String {
+    m.iter()
+        .map(|[a, b]| {
+            if *b == 0.0 {
+                format!("{a:.4}")
+            } else {
+                format!("{a:.4}{b:+.4}i")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Floquet multipliers `[re, im]` and spectral radius of a Newton result (empty and NaN
 /// without a Jacobian).
 pub fn floquet(fp: &FixedPoint) -> (Vec<[f64; 2]>, f64) {
