@@ -448,15 +448,12 @@ pub fn scan(
         }
         let (_, rho) = floquet(&fp);
         match metrics(&p, &w, &next) {
-            Ok(m) => {
-                let n = m.steps.len() as f64;
-                out.push(ScanPoint {
-                    value: v,
-                    period_s: m.steps.iter().map(|s| s.period_s).sum::<f64>() / n,
-                    length_m: m.steps.iter().map(|s| s.length_m).sum::<f64>() / n,
-                    spectral_radius: rho,
-                });
-            }
+            Ok(m) => out.push(ScanPoint {
+                value: v,
+                period_s: m.mean(|s| s.period_s),
+                length_m: m.mean(|s| s.length_m),
+                spectral_radius: rho,
+            }),
             Err(e) => return (out, Some(format!("at {v}: {e}"))),
         }
         u = next;
@@ -492,19 +489,15 @@ fn scan_table(name: &str, unit: &str, points: &[ScanPoint], stop: &Option<String
 /// and the reach of the model in the two unknown actuation parameters.
 pub fn comparison_markdown(twin: &Solved) -> String {
     let m = &twin.metrics;
-    let n = m.steps.len() as f64;
-    let mean = |f: &dyn Fn(&crate::studies::kneed::StepMetrics) -> f64| {
-        m.steps.iter().map(f).sum::<f64>() / n
-    };
-    let period = mean(&|s| s.period_s);
-    let length = mean(&|s| s.length_m);
-    let electrical = mean(&|s| s.motor_electrical_j);
-    let mech = mean(&|s| s.motor_work_j[1]);
-    let solenoid = mean(&|s| s.solenoid_j);
-    let cot_mech = mean(&|s| s.cot_mechanical);
-    let cot_total = mean(&|s| s.cot_total);
-    let froude = mean(&|s| s.froude);
-    let done = mean(&|s| s.motor_work_done_at.unwrap_or(f64::NAN));
+    let period = m.mean(|s| s.period_s);
+    let length = m.mean(|s| s.length_m);
+    let electrical = m.mean(|s| s.motor_electrical_j);
+    let mech = m.mean(|s| s.motor_work_j[1]);
+    let solenoid = m.mean(|s| s.solenoid_j);
+    let cot_mech = m.mean(|s| s.cot_mechanical);
+    let cot_total = m.mean(|s| s.cot_total);
+    let froude = m.mean(|s| s.froude);
+    let done = m.mean(|s| s.motor_work_done_at.unwrap_or(f64::NAN));
     let spread = m
         .steps
         .iter()

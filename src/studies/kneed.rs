@@ -102,6 +102,13 @@ impl StepMetrics {
     }
 }
 
+impl KneedMetrics {
+    /// The mean of `f` over the return map's steps (one or two).
+    pub fn mean(&self, f: impl Fn(&StepMetrics) -> f64) -> f64 {
+        self.steps.iter().map(f).sum::<f64>() / self.steps.len() as f64
+    }
+}
+
 /// States of one step sampled on its dense output: `(t, phase, state)` in time order.
 pub type Samples = Vec<(f64, Phase, [f64; NX])>;
 

@@ -10,6 +10,7 @@
 //! stable) are rejected steps of Levenberg–Marquardt.
 
 use super::kneed::{fixed_point, metrics};
+use super::limit_cycle::floquet;
 use crate::problem::KneedProblem;
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -84,14 +85,8 @@ fn gait(p: &KneedProblem, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), 
         return Err(format!("no cycle: {:?}", fp.status));
     }
     let m = metrics(p, &w, &u).map_err(|e| e.to_string())?;
-    let n = m.steps.len() as f64;
-    let t = m.steps.iter().map(|s| s.period_s).sum::<f64>() / n;
-    let l = m.steps.iter().map(|s| s.length_m).sum::<f64>() / n;
-    let rho = fp
-        .jacobian
-        .as_ref()
-        .map_or(f64::NAN, stride_solvers::newton::spectral_radius);
-    Ok(([t, l], u, rho))
+    let (_, rho) = floquet(&fp);
+    Ok(([m.mean(|s| s.period_s), m.mean(|s| s.length_m)], u, rho))
 }
 
 /// Fits [`FITTED`] to `target` (mean step period, step length) from the problem's values.
