@@ -455,6 +455,11 @@ fn the_binary_rejects_a_corpus_sample_and_bad_arguments_with_status_2() {
         (&["plan", reference], "five_link"),
         (&["calibrate", "problems/simplest_walker.toml"], "flat_foot"),
         (&["calibrate"], "<PROBLEM>"),
+        (&["calibrate", "problems/kneed_walker.toml", "--write"], "--write"),
+        (&["simulate", "problems/kneed_walker.toml"], "flat_foot"),
+        (&["sweep", "problems/prototype.toml"], "flat_foot"),
+        (&["optimise", "problems/prototype.toml"], "flat_foot"),
+        (&["prototype-report", "--colour"], "--colour"),
         (&["walk"], "walk"),
     ];
     for (k, (args, needle)) in arguments.iter().enumerate() {
