@@ -86,6 +86,10 @@ enum Command {
         /// Also write a Markdown comparison with the thesis's gaits.
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Optimise only these of the problem's design variables (comma-separated names), the
+        /// others held at the file's values.
+        #[arg(long, value_delimiter = ',')]
+        variables: Option<Vec<String>>,
     },
     /// Plan one periodic step of the five-link biped of Chapter 2 (default: the embedded
     /// benchmark case ref_T1.5) by SQP: nodes.csv, summary.json and figures.
@@ -167,12 +171,14 @@ fn main() {
             out,
             format,
             report,
+            variables,
         } => commands::optimise::run(&commands::optimise::OptimiseOptions {
             problem: problem.as_deref(),
             objective: *objective,
             out,
             format: *format,
             report: report.as_deref(),
+            variables: variables.as_deref(),
         }),
         Command::Calibrate {
             problem,

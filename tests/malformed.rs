@@ -75,6 +75,8 @@ const KNEED_POSITIVE: &[&str] = &[
     "atol",
     "newton_tol",
     "max_step_time",
+    "max_spectral_radius",
+    "grid_points",
 ];
 const KNEED_NON_NEGATIVE: &[&str] = &[
     "hip_mass",
@@ -89,6 +91,7 @@ const KNEED_NON_NEGATIVE: &[&str] = &[
     "damping",
     "motor_power",
     "motor_delay",
+    "min_speed",
     "solenoid_voltage",
     "solenoid_current",
 ];
@@ -458,7 +461,10 @@ fn the_binary_rejects_a_corpus_sample_and_bad_arguments_with_status_2() {
         (&["calibrate", "problems/kneed_walker.toml", "--write"], "--write"),
         (&["simulate", "problems/kneed_walker.toml"], "flat_foot"),
         (&["sweep", "problems/prototype.toml"], "flat_foot"),
-        (&["optimise", "problems/prototype.toml"], "flat_foot"),
+        (&["optimise", "problems/simplest_walker.toml"], "flat_foot"),
+        (&["optimise", "problems/kneed_walker.toml"], "[hip]"),
+        (&["optimise", "problems/prototype.toml", "--variables", "hip.mass"], "--variables"),
+        (&["optimise", reference, "--variables", "actuation.k_h,k_ft"], "--variables"),
         (&["prototype-report", "--colour"], "--colour"),
         (&["walk"], "walk"),
     ];

@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod limit_cycle;
 pub mod optimise;
+pub mod optimise_kneed;
 pub mod plan;
 pub mod prototype_report;
 pub mod simulate;

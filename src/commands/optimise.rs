@@ -30,31 +30,61 @@ pub struct OptimiseOptions<'a> {
     pub format: Format,
     /// Optional Markdown report comparing the optimum with the thesis's gaits.
     pub report: Option<&'a Path>,
+    /// Only these of the problem's design variables (None: all).
+    pub variables: Option<&'a [String]>,
+}
+
+/// Keeps only the design variables named in `keep` (in the spec's order); a name the spec does
+/// not list is an input error.
+pub fn restrict(
+    variables: &mut Vec<stride::studies::optimise::Variable>,
+    keep: Option<&[String]>,
+) -> Result<(), CommandError> {
+    let Some(keep) = keep else { return Ok(()) };
+    if let Some(name) = keep
+        .iter()
+        .find(|n| !variables.iter().any(|v| &v.parameter == *n))
+    {
+        let listed: Vec<&str> = variables.iter().map(|v| v.parameter.as_str()).collect();
+        return Err(CommandError::Input(format!(
+            "--variables: `{name}` is not a design variable of this problem (it lists {})",
+            listed.join(", ")
+        )));
+    }
+    variables.retain(|v| keep.contains(&v.parameter));
+    Ok(())
 }
 
 /// Runs the optimisation and writes its outputs.
 pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     let start = Instant::now();
-    let Problem::FlatFoot(p) = Problem::load(o.problem)? else {
-        return Err(CommandError::Input(
-            "optimise needs a flat_foot problem (model = \"flat_foot\"): the objectives and design variables are those of the Chapter 3 walker".into(),
-        ));
+    let p = match Problem::load(o.problem)? {
+        Problem::FlatFoot(p) => p,
+        Problem::Kneed(k) => {
+            let origin = o.problem.map_or(String::new(), |p| p.display().to_string());
+            let (spinner, progress) = progress_line();
+            let mut k = *k;
+            let mut spec = k.optimise.clone().unwrap_or_default();
+            restrict(&mut spec.variables, o.variables)?;
+            k.optimise = Some(spec);
+            let result = super::optimise_kneed::run(
+                &k, &origin, o.objective, o.out, o.format, o.report, &progress,
+            );
+            if let Some(b) = &spinner {
+                b.finish_and_clear();
+            }
+            return result;
+        }
+        Problem::Simplest(_) => {
+            return Err(CommandError::Input(
+                "optimise needs a flat_foot problem (the Chapter 3 walker) or a kneed walker with a series-elastic hip (the Chapter 4 prototype)".into(),
+            ))
+        }
     };
-    let spec = p.optimise.clone().unwrap_or_default();
+    let mut spec = p.optimise.clone().unwrap_or_default();
+    restrict(&mut spec.variables, o.variables)?;
     let objective = o.objective.unwrap_or(spec.objective);
-    let spinner = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed}] {msg}")
-                .expect("valid template"),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(120));
-        b
-    });
-    let progress = |msg: &str| match &spinner {
-        Some(b) => b.set_message(msg.to_string()),
-        None => eprintln!("optimise: {msg}"),
-    };
+    let (spinner, progress) = progress_line();
     let result = optimise(&p, &spec, objective, &progress);
     if let Some(b) = &spinner {
         b.finish_and_clear();
@@ -124,6 +154,25 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
         print!("{summary}");
         Err(CommandError::Failed(opt.status))
     }
+}
+
+/// A spinner on a terminal (else lines on stderr) and the progress callback that drives it.
+fn progress_line() -> (Option<indicatif::ProgressBar>, impl Fn(&str) + Sync) {
+    let spinner = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed}] {msg}")
+                .expect("valid template"),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let bar = spinner.clone();
+    let progress = move |msg: &str| match &bar {
+        Some(b) => b.set_message(msg.to_string()),
+        None => eprintln!("optimise: {msg}"),
+    };
+    (spinner, progress)
 }
 
 fn summary(opt: &Optimum, objective: Objective, wall: f64, out: &Path) -> String {

@@ -51,6 +51,9 @@ pub struct KneedProblem {
     /// Solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// A design optimisation (`stride optimise`); defaults apply without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimise: Option<crate::studies::kneed_optimise::KneedOptimiseSpec>,
 }
 
 /// Ground and gravity.
@@ -278,6 +281,18 @@ impl KneedProblem {
             c.finite("guess.psi", p);
         }
         check_solver(&mut c, &self.solver);
-        c.result()
+        c.result()?;
+        if let Some(spec) = &self.optimise {
+            spec.validate(&self.without_optimise())?;
+        }
+        Ok(())
+    }
+
+    /// A copy without the `[optimise]` table.
+    pub fn without_optimise(&self) -> KneedProblem {
+        KneedProblem {
+            optimise: None,
+            ..self.clone()
+        }
     }
 }
