@@ -165,3 +165,45 @@ fn measured_in(cell: &str, unit: &str) -> Option<f64> {
     }
     None
 }
+
+/// The prototype's optimisation reports and the README quote the numbers of the `optimum.json`
+/// beside them, and the committed `optimum.toml` holds the optimum's design.
+#[test]
+fn prototype_optimisation_claims_follow_from_their_json() {
+    let readme = read("README.md");
+    for dir in [
+        "results/prototype/optimise",
+        "results/prototype/optimise_spring",
+    ] {
+        let v: serde_json::Value = serde_json::from_str(&read(&format!("{dir}/optimum.json")))
+            .expect("optimum.json parses");
+        let r = &v["result"];
+        let num = |x: &serde_json::Value| x.as_f64().expect("a number");
+        let (a, b) = (num(&r["base"]["objective"]), num(&r["best"]["objective"]));
+        let report = read(&format!("{dir}/report.md"));
+        let answer = format!("the objective goes from {a:.5} to {b:.5}");
+        assert!(report.contains(&answer), "{dir}/report.md lacks `{answer}`");
+        let quoted = format!("{a:.3} → {b:.3} ({:+.0} %)", 100.0 * (b - a) / a)
+            .replace('-', "−")
+            .replace("(+", "(");
+        assert!(
+            readme.contains(&quoted),
+            "README lacks `{quoted}` for {dir}"
+        );
+        let Problem::Kneed(p) = Problem::load(Some(&root().join(format!("{dir}/optimum.toml"))))
+            .expect("optimum.toml loads")
+        else {
+            panic!("{dir}/optimum.toml is not a kneed problem")
+        };
+        for (name, x) in r["names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(r["best"]["values"].as_array().unwrap())
+        {
+            let name = name.as_str().unwrap();
+            let got = stride::studies::kneed_optimise::file_value(&p, name);
+            assert_eq!(got, num(x), "{dir}/optimum.toml: {name}");
+        }
+    }
+}
