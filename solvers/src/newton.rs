@@ -133,7 +133,8 @@ fn evaluate<E: std::fmt::Display>(
 /// shrinking by that factor per update (chord steps, which matter when the Jacobian costs
 /// several map evaluations); the converged point's Jacobian is always evaluated there. Each
 /// update is halved (up to `max_halvings` times) while `f` fails at the trial point or the
-/// residual max-norm grows by more than 2× and exceeds 1e-6. Converged when an undamped update
+/// residual max-norm grows by more than 2× and exceeds 1e-6; halved trials evaluate only the
+/// map, and the Jacobian is then evaluated once at the point accepted. Converged when an undamped update
 /// has max-norm below `step_tol` (a tiny *damped* step is not taken as convergence); `residual`
 /// and `jacobian` are then at the returned point. On any failure the last good iterate is
 /// returned. Never panics.
@@ -180,11 +181,22 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
         let mut damping = 1.0;
         let mut accepted = None;
         let mut last_model_error = None;
-        for _ in 0..=settings.max_halvings {
+        for halving in 0..=settings.max_halvings {
             let trial = &u + &step * damping;
-            let old = reuse.then_some(&cur.h);
+            // The full step asks for a Jacobian unless it is reused; a halved trial only for
+            // the map's value (a poor trial's Jacobian would be wasted), the Jacobian then
+            // being evaluated once at the accepted point.
+            let old = (reuse || halving > 0).then_some(&cur.h);
             match evaluate(&mut f, &trial, old) {
                 Ok(e) if !(e.rn > 2.0 * cur.rn && e.rn > 1e-6) => {
+                    let e = if halving > 0 && !e.fresh {
+                        match evaluate(&mut f, &trial, None) {
+                            Ok(fresh) => fresh,
+                            Err(msg) => return finish(Status::ModelFailure(msg), u, cur, history),
+                        }
+                    } else {
+                        e
+                    };
                     accepted = Some((trial, e));
                     break;
                 }
@@ -405,6 +417,39 @@ mod tests {
         let f = |_: &DVector<f64>| -> Result<_, String> { Ok((dvector![1.0], dmatrix![0.0])) };
         let r = solve_fixed_point(full(f), dvector![0.0, 0.0], &Settings::default());
         assert!(matches!(r.status, Status::ModelFailure(_)));
+    }
+
+    /// Halved trials ask only for the map's value: a Jacobian is evaluated at the full step
+    /// and at the point accepted, never at a rejected halved trial.
+    #[test]
+    fn halved_trials_evaluate_no_jacobian() {
+        // f(u) = u − atan(u): Newton's step from 2 overshoots to −3.53; the map fails below 0.5,
+        // so the trials at −3.53 and −0.77 are rejected and 0.62 is accepted.
+        let calls = std::cell::RefCell::new(Vec::new());
+        let f = |u: &DVector<f64>, with_jacobian: bool| -> Result<MapValue, String> {
+            let ok = u[0] >= 0.5 || u[0].abs() < 0.3;
+            calls.borrow_mut().push((u[0], with_jacobian, ok));
+            if !ok {
+                return Err("outside the domain".into());
+            }
+            let h = 1.0 - 1.0 / (1.0 + u[0] * u[0]);
+            Ok((dvector![u[0] - u[0].atan()], Some(dmatrix![h])))
+        };
+        let r = solve_fixed_point(f, dvector![2.0], &pure_newton());
+        assert_eq!(r.status, Status::Converged);
+        assert!(r.u[0].abs() < 1e-9);
+        let calls = calls.into_inner();
+        let rejected_with_jacobian: Vec<f64> =
+            calls.iter().filter(|c| c.1 && !c.2).map(|c| c.0).collect();
+        assert_eq!(
+            rejected_with_jacobian.len(),
+            1,
+            "only the full step asks for a Jacobian where the map fails: {calls:?}"
+        );
+        assert!(
+            calls.iter().any(|c| !c.1 && !c.2),
+            "a halved trial is rejected: {calls:?}"
+        );
     }
 
     #[test]
