@@ -154,9 +154,9 @@ mod tests {
         let b: Vec<f64> = (0..3)
             .map(|i| (0..3).map(|j| m.a[i][j] * x[j]).sum())
             .collect();
-        let mut c = m;
         let mut b1 = b.clone();
         m.lu_solve(&mut b1).unwrap();
+        let mut c = m;
         c.cholesky_in_place().unwrap();
         let mut b2 = b.clone();
         c.cholesky_solve(&mut b2);
