@@ -90,8 +90,8 @@ impl<S: Real, const D: usize> Square<S, D> {
     }
 
     /// Solves the general system `A x = b` by Gaussian elimination with partial pivoting
-    /// (pivots chosen on real parts). `self` is overwritten with the factors, `b` with `x`.
-    pub fn lu_solve(&mut self, b: &mut [S]) -> Result<(), SolveError> {
+    /// (pivots chosen on real parts). Consumes a copy of `A`; `b` is overwritten with `x`.
+    pub fn lu_solve(mut self, b: &mut [S]) -> Result<(), SolveError> {
         let n = self.n;
         let scale = (0..n)
             .flat_map(|i| (0..n).map(move |j| (i, j)))
