@@ -31,7 +31,10 @@
 
 use super::kneed::{fixed_point, metrics, KneedMetrics};
 use super::limit_cycle::floquet;
-use super::optimise::{Objective, Variable};
+use super::optimise::{
+    check_radius_and_iterations, check_variables, default_objective, default_radius, Objective,
+    Variable,
+};
 use crate::problem::KneedProblem;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -96,9 +99,9 @@ pub struct KneedOptimiseSpec {
     #[serde(default)]
     pub cot: CotKind,
     /// Design variables (default: `hip.stiffness` ∈ [0.5, 20] N·m/rad, `hip.amplitude` ∈
-    /// [0.05, 0.8] rad, `hip.motor_delay` ∈ [0, 0.3] s, `knees.solenoid_time` ∈ [0.05, 0.3] s: the model has no solenoid dynamics,
-    /// and a small pull-type solenoid needs some 20–50 ms to stroke and release a latch;
-    /// `knees.release_delay` ∈ [0, 0.2] s).
+    /// [0.05, 0.8] rad, `hip.motor_delay` ∈ [0, 0.3] s, `knees.solenoid_time` ∈ [0.05, 0.3] s
+    /// (the model has no solenoid dynamics, and a small pull-type solenoid needs some
+    /// 20–50 ms to stroke and release a latch), `knees.release_delay` ∈ [0, 0.2] s).
     #[serde(default = "default_variables")]
     pub variables: Vec<Variable>,
     /// Largest admissible spectral radius of the return map.
@@ -118,12 +121,6 @@ pub struct KneedOptimiseSpec {
     pub max_iterations: usize,
 }
 
-fn default_objective() -> Objective {
-    Objective::Cot
-}
-fn default_radius() -> f64 {
-    0.9
-}
 fn default_grid() -> usize {
     2
 }
@@ -209,40 +206,18 @@ impl KneedOptimiseSpec {
     /// Checks names and bounds against `base`: both bounds of every variable, set into it, must
     /// give a valid problem. Errors name the field.
     pub fn validate(&self, base: &KneedProblem) -> Result<(), (String, String)> {
-        if self.variables.is_empty() {
-            return Err((
-                "optimise.variables".into(),
-                "must list at least one variable".into(),
-            ));
-        }
+        check_variables(&self.variables, true, |field, name| {
+            let mut p = base.clone();
+            set_parameter(&mut p, name, file_value(base, name)).map_err(|m| (field.into(), m))
+        })?;
         for (i, v) in self.variables.iter().enumerate() {
-            let f = format!("optimise.variables[{i}]");
-            if self.variables[..i]
-                .iter()
-                .any(|w| w.parameter == v.parameter)
-            {
-                return Err((
-                    format!("{f}.parameter"),
-                    format!("`{}` is listed twice", v.parameter),
-                ));
-            }
-            if !(v.lower.is_finite() && v.upper.is_finite()) || v.lower < 0.0 || v.upper <= v.lower
-            {
-                return Err((
-                    format!("{f}.lower"),
-                    format!(
-                        "infeasible bounds [{}, {}] (need 0 ≤ lower < upper, finite)",
-                        v.lower, v.upper
-                    ),
-                ));
-            }
             for (end, x) in [("lower", v.lower), ("upper", v.upper)] {
                 let mut p = base.clone();
                 set_parameter(&mut p, &v.parameter, x)
-                    .map_err(|m| (format!("{f}.parameter"), m))?;
+                    .map_err(|m| (format!("optimise.variables[{i}].parameter"), m))?;
                 p.validate().map_err(|(field, m)| {
                     (
-                        format!("{f}.{end}"),
+                        format!("optimise.variables[{i}].{end}"),
                         format!(
                             "{} = {x} gives an invalid problem: {field}: {m}",
                             v.parameter
@@ -251,12 +226,7 @@ impl KneedOptimiseSpec {
                 })?;
             }
         }
-        if !(self.max_spectral_radius > 0.0 && self.max_spectral_radius <= 1.0) {
-            return Err((
-                "optimise.max_spectral_radius".into(),
-                format!("must lie in (0, 1], got {}", self.max_spectral_radius),
-            ));
-        }
+        check_radius_and_iterations(self.max_spectral_radius, self.max_iterations)?;
         if !(self.min_speed >= 0.0 && self.min_speed.is_finite()) {
             return Err((
                 "optimise.min_speed".into(),
@@ -278,12 +248,6 @@ impl KneedOptimiseSpec {
             return Err((
                 "optimise.starts".into(),
                 format!("need starts ≤ 16, got {}", self.starts),
-            ));
-        }
-        if self.max_iterations == 0 {
-            return Err((
-                "optimise.max_iterations".into(),
-                "must be at least 1".into(),
             ));
         }
         Ok(())

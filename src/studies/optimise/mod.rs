@@ -106,10 +106,12 @@ pub struct OptimiseSpec {
     pub max_iterations: usize,
 }
 
-fn default_objective() -> Objective {
+/// The default objective of every `[optimise]` table: the cost of transport.
+pub(crate) fn default_objective() -> Objective {
     Objective::Cot
 }
-fn default_radius() -> f64 {
+/// The default stability margin of every `[optimise]` table: ρ ≤ 0.9.
+pub(crate) fn default_radius() -> f64 {
     0.9
 }
 fn default_grid() -> usize {
@@ -162,44 +164,77 @@ const MAX_GRID: usize = 4096;
 /// Largest number of starts.
 const MAX_STARTS: usize = 64;
 
+/// Checks a list of design variables: at least one, none twice, each name accepted by
+/// `check_name(field, name)`, finite bounds with `lower < upper` and `lower > 0` (or `≥ 0`
+/// where `zero_lower` allows it). Errors name the field (`optimise.variables[i].…`).
+pub fn check_variables(
+    variables: &[Variable],
+    zero_lower: bool,
+    mut check_name: impl FnMut(&str, &str) -> Result<(), (String, String)>,
+) -> Result<(), (String, String)> {
+    if variables.is_empty() {
+        return Err((
+            "optimise.variables".into(),
+            "must list at least one variable".into(),
+        ));
+    }
+    for (i, v) in variables.iter().enumerate() {
+        let f = format!("optimise.variables[{i}]");
+        if variables[..i].iter().any(|w| w.parameter == v.parameter) {
+            return Err((
+                format!("{f}.parameter"),
+                format!("`{}` is listed twice", v.parameter),
+            ));
+        }
+        check_name(&format!("{f}.parameter"), &v.parameter)?;
+        let lower_ok = if zero_lower {
+            v.lower >= 0.0
+        } else {
+            v.lower > 0.0
+        };
+        if !(v.lower.is_finite() && v.upper.is_finite()) || !lower_ok || v.upper <= v.lower {
+            return Err((
+                format!("{f}.lower"),
+                format!(
+                    "infeasible bounds [{}, {}] (need 0 {} lower < upper, finite)",
+                    v.lower,
+                    v.upper,
+                    if zero_lower { "≤" } else { "<" }
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks the spectral-radius bound and the iteration budget shared by every `[optimise]`
+/// table.
+pub fn check_radius_and_iterations(
+    max_spectral_radius: f64,
+    max_iterations: usize,
+) -> Result<(), (String, String)> {
+    if !(max_spectral_radius > 0.0 && max_spectral_radius <= 1.0) {
+        return Err((
+            "optimise.max_spectral_radius".into(),
+            format!("must lie in (0, 1], got {max_spectral_radius}"),
+        ));
+    }
+    if max_iterations == 0 {
+        return Err((
+            "optimise.max_iterations".into(),
+            "must be at least 1".into(),
+        ));
+    }
+    Ok(())
+}
+
 impl OptimiseSpec {
     /// Checks names and bounds; errors name the field.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        if self.variables.is_empty() {
-            return Err((
-                "optimise.variables".into(),
-                "must list at least one variable".into(),
-            ));
-        }
-        for (i, v) in self.variables.iter().enumerate() {
-            let f = format!("optimise.variables[{i}]");
-            if self.variables[..i]
-                .iter()
-                .any(|w| w.parameter == v.parameter)
-            {
-                return Err((
-                    format!("{f}.parameter"),
-                    format!("`{}` is listed twice", v.parameter),
-                ));
-            }
-            check_parameter(&format!("{f}.parameter"), &v.parameter)?;
-            if !(v.lower.is_finite() && v.upper.is_finite()) || v.lower <= 0.0 || v.upper <= v.lower
-            {
-                return Err((
-                    format!("{f}.lower"),
-                    format!(
-                        "infeasible bounds [{}, {}] (need 0 < lower < upper, finite)",
-                        v.lower, v.upper
-                    ),
-                ));
-            }
-        }
-        if !(self.max_spectral_radius > 0.0 && self.max_spectral_radius <= 1.0) {
-            return Err((
-                "optimise.max_spectral_radius".into(),
-                format!("must lie in (0, 1], got {}", self.max_spectral_radius),
-            ));
-        }
+        check_variables(&self.variables, false, |field, name| {
+            check_parameter(field, name)
+        })?;
+        check_radius_and_iterations(self.max_spectral_radius, self.max_iterations)?;
         if !(self.min_froude >= 0.0 && self.min_froude.is_finite()) {
             return Err((
                 "optimise.min_froude".into(),
@@ -221,12 +256,6 @@ impl OptimiseSpec {
             return Err((
                 "optimise.starts".into(),
                 format!("need 1 ≤ starts ≤ {MAX_STARTS}, got {}", self.starts),
-            ));
-        }
-        if self.max_iterations == 0 {
-            return Err((
-                "optimise.max_iterations".into(),
-                "must be at least 1".into(),
             ));
         }
         Ok(())
