@@ -192,7 +192,7 @@ pub fn check_variables(
         } else {
             v.lower > 0.0
         };
-        if !(v.lower.is_finite() && v.upper.is_finite()) || !lower_ok || v.upper <= v.lower {
+        if !(v.lower.is_finite() && v.upper.is_finite() && lower_ok) || v.upper <= v.lower {
             return Err((
                 format!("{f}.lower"),
                 format!(
