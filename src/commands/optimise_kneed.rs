@@ -251,17 +251,31 @@ fn figures_of(
 }
 
 fn row(s: &mut String, name: &str, a: f64, b: f64, digits: usize) {
-    let _ = writeln!(
-        s,
-        "| {name} | {a:.digits$} | {b:.digits$} | {:+.1} % |",
-        100.0 * (b - a) / a.abs()
-    );
+    let change = if a == 0.0 {
+        if b == 0.0 {
+            "unchanged".into()
+        } else {
+            "—".into()
+        }
+    } else {
+        format!("{:+.1} %", 100.0 * (b - a) / a.abs())
+    };
+    let _ = writeln!(s, "| {name} | {a:.digits$} | {b:.digits$} | {change} |");
 }
 
 fn evaluation_rows(s: &mut String, a: &Evaluation, b: &Evaluation) {
     row(s, "step period [s]", a.step_period_s, b.step_period_s, 4);
     row(s, "step length [m]", a.step_length_m, b.step_length_m, 4);
     row(s, "speed [m/s]", a.speed_m_s, b.speed_m_s, 4);
+    let names = [
+        "motor positive work per step [J]",
+        "electrical motor input per step [J]",
+        "solenoid energy per step [J]",
+        "impact losses per step [J]",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        row(s, name, a.energy_per_step_j[k], b.energy_per_step_j[k], 4);
+    }
     row(s, "total CoT", a.cot_total, b.cot_total, 4);
     row(s, "mechanical CoT", a.cot_mechanical, b.cot_mechanical, 4);
     row(

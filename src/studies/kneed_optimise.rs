@@ -271,6 +271,9 @@ pub struct Evaluation {
     pub cot_mechanical: f64,
     /// Mean speed \[m/s\].
     pub speed_m_s: f64,
+    /// Mean energies per step \[J\]: motor positive mechanical work, electrical motor input,
+    /// solenoid, impact losses (knee strike and heel strike).
+    pub energy_per_step_j: [f64; 4],
     /// Mean step period \[s\].
     pub step_period_s: f64,
     /// Mean step length \[m\].
@@ -434,6 +437,12 @@ impl Space<'_> {
             cot_total,
             cot_mechanical,
             speed_m_s: speed,
+            energy_per_step_j: [
+                m.mean(|s| s.motor_work_j[1]),
+                m.mean(|s| s.motor_electrical_j),
+                m.mean(|s| s.solenoid_j),
+                m.mean(|s| s.impact_loss_j[0] + s.impact_loss_j[1]),
+            ],
             step_period_s: m.mean(|s| s.period_s),
             step_length_m: m.mean(|s| s.length_m),
             spectral_radius: rho,
