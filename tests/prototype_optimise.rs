@@ -190,3 +190,36 @@ fn optimum_file_reproduces_the_optimum_and_the_slices_back_the_verdict() {
     assert_eq!(claims_optimal, is_optimal, "report:\n{report}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn unmeetable_constraints_exit_1_and_keep_the_outputs() {
+    let dir = std::env::temp_dir().join(format!("stride-kneed-infeasible-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string("problems/prototype.toml").unwrap();
+    let head = &text[..text
+        .find("[optimise]")
+        .expect("the file has an [optimise] table")];
+    // The file's cycle has ρ ≈ 0.26: no design near it has ρ ≤ 0.01.
+    let problem = dir.join("infeasible.toml");
+    std::fs::write(
+        &problem,
+        format!(
+            "{head}[optimise]\nmax_spectral_radius = 0.01\ngrid_points = 1\nstarts = 0\nmax_iterations = 2\n\n[[optimise.variables]]\nparameter = \"hip.amplitude\"\nlower = 0.3\nupper = 0.4\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, text, err) = stride(&[
+        "optimise",
+        &problem.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(code, 1, "{text}\n{err}");
+    assert!(err.contains("no design meets the constraints"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("optimum.json")).unwrap()).unwrap();
+    assert_eq!(json["result"]["best"]["feasible"], serde_json::json!(false));
+    let _ = std::fs::remove_dir_all(&dir);
+}

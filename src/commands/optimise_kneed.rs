@@ -61,7 +61,19 @@ pub fn run(
         Format::Json => text,
         Format::Text => summary(&opt, objective, &spec, wall, out),
     };
-    Ok(summary)
+    if opt.best.feasible {
+        Ok(summary)
+    } else {
+        print!("{summary}");
+        Err(CommandError::Failed(format!(
+            "{origin}: no design meets the constraints (best found: spectral radius {:.4} against {}, speed {:.4} m/s against {}); outputs written to {}",
+            opt.best.spectral_radius,
+            spec.max_spectral_radius,
+            opt.best.speed_m_s,
+            spec.min_speed,
+            out.display()
+        )))
+    }
 }
 
 /// The problem at the optimum, its guess at the optimum's cycle.
