@@ -7,6 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 use stride::problem::KneedProblem;
 use stride::report::figures::{self, Series, SeriesStyle};
+use stride::report::prototype;
 use stride::studies::kneed_optimise::{
     optimise, set_parameter, unit, CotKind, Evaluation, KneedOptimiseError, KneedOptimiseSpec,
     KneedOptimum, LAST_STEP, SLICE_HALF_WIDTH,
@@ -53,6 +54,7 @@ pub fn run(
         ),
     )?;
     figures_of(out, &opt, &spec)?;
+    optimum_figures(out, &best)?;
     let md = markdown(origin, &spec, objective, &opt, wall);
     if let Some(path) = report {
         write_file(path, &md)?;
@@ -150,7 +152,7 @@ fn summary(
     let _ = writeln!(s, "verification     {}", verdict(opt));
     let _ = writeln!(
         s,
-        "outputs          {0}/optimum.json, {0}/optimum.toml, {0}/slices.svg, {0}/searches.svg",
+        "outputs          {0}/optimum.json, {0}/optimum.toml, {0}/slices.svg, {0}/searches.svg; the optimum's gait: postures.svg, contact_switches.svg, relative_thigh_angle.svg, motor_power.svg, motor_work.svg",
         out.display()
     );
     s
@@ -260,6 +262,17 @@ fn figures_of(
         &searches,
     )
     .map_err(err)
+}
+
+/// The optimum's gait as the prototype report draws the twin's (Figs. 4.7, 4.10–4.12).
+fn optimum_figures(out: &Path, best: &KneedProblem) -> Result<(), CommandError> {
+    let err = |e: prototype::ReportError| CommandError::Output {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    };
+    let solved = prototype::solve("optimum", best.clone()).map_err(err)?;
+    prototype::cycle_figures(out, &solved).map_err(err)?;
+    prototype::postures_figure(&out.join("postures.svg"), &solved).map_err(err)
 }
 
 fn row(s: &mut String, name: &str, a: f64, b: f64, digits: usize) {
@@ -423,6 +436,6 @@ fn markdown(
             }
         );
     }
-    let _ = writeln!(s, "\nFigures: `slices.svg` (objective along each variable through the optimum), `searches.svg` (each search's best merit). `optimum.toml` is the problem at the optimum.");
+    let _ = writeln!(s, "\nFigures: `slices.svg` (objective along each variable through the optimum), `searches.svg` (each search's best merit); the optimum's gait as `results/prototype/` draws the twin's: `postures.svg` (Fig. 4.7), `contact_switches.svg` (Fig. 4.10), `relative_thigh_angle.svg` (Fig. 4.11), `motor_power.svg` and `motor_work.svg` (Fig. 4.12). `optimum.toml` is the problem at the optimum.");
     s
 }
