@@ -53,7 +53,7 @@ pub fn run(
             command_line()
         ),
     )?;
-    figures_of(out, &opt, &spec)?;
+    figures_of(out, &opt, &spec, objective)?;
     optimum_figures(out, &best)?;
     let md = markdown(origin, &spec, objective, &opt, wall);
     if let Some(path) = report {
@@ -95,6 +95,21 @@ fn best_problem(p: &KneedProblem, opt: &KneedOptimum) -> Result<KneedProblem, Co
     Ok(best)
 }
 
+/// The objective as users read it: the speed itself when it is maximised (the search
+/// minimises −speed), otherwise the value minimised.
+fn shown(objective: Objective, value: f64) -> f64 {
+    if objective == Objective::Speed {
+        -value
+    } else {
+        value
+    }
+}
+
+/// `a → b` as a relative change in percent of `a`.
+fn change(a: f64, b: f64) -> f64 {
+    100.0 * (b - a) / a.abs()
+}
+
 /// What the objective is, in words.
 fn objective_name(objective: Objective, spec: &KneedOptimiseSpec) -> &'static str {
     match (objective, spec.cot) {
@@ -104,7 +119,7 @@ fn objective_name(objective: Objective, spec: &KneedOptimiseSpec) -> &'static st
         (Objective::Cot, CotKind::Mechanical) => {
             "mechanical cost of transport (motor positive work)"
         }
-        (Objective::Speed, _) => "−speed [m/s]",
+        (Objective::Speed, _) => "speed [m/s] (maximised)",
         (Objective::Stability, _) => "spectral radius of the return map",
     }
 }
@@ -122,9 +137,9 @@ fn summary(
         s,
         "objective        {} : {:.6} (file) → {:.6} (optimum, {:+.1} %)",
         objective_name(objective, spec),
-        a.objective,
-        b.objective,
-        100.0 * (b.objective - a.objective) / a.objective.abs()
+        shown(objective, a.objective),
+        shown(objective, b.objective),
+        change(shown(objective, a.objective), shown(objective, b.objective))
     );
     for (i, n) in opt.names.iter().enumerate() {
         let _ = writeln!(
@@ -190,6 +205,7 @@ fn figures_of(
     out: &Path,
     opt: &KneedOptimum,
     spec: &KneedOptimiseSpec,
+    objective: Objective,
 ) -> Result<(), CommandError> {
     let err = |e: figures::FigureError| CommandError::Output {
         path: out.display().to_string(),
@@ -207,18 +223,21 @@ fn figures_of(
                 v.upper,
                 unit(&sl.variable)
             ),
-            sl.points.iter().map(|p| (scaled(p.0), p.1)).collect(),
+            sl.points
+                .iter()
+                .map(|p| (scaled(p.0), shown(objective, p.1)))
+                .collect(),
             SeriesStyle::LineAndMarkers,
         ));
         infeasible.extend(
             sl.points
                 .iter()
                 .filter(|p| !p.2)
-                .map(|p| (scaled(p.0), p.1)),
+                .map(|p| (scaled(p.0), shown(objective, p.1))),
         );
     }
     series.push(Series::new(
-        "spectral radius above the bound",
+        "constraint violated",
         infeasible,
         SeriesStyle::OpenMarkers,
     ));
@@ -226,14 +245,19 @@ fn figures_of(
         .variables
         .iter()
         .zip(&opt.best.values)
-        .map(|(v, x)| ((x - v.lower) / (v.upper - v.lower), opt.best.objective))
+        .map(|(v, x)| {
+            (
+                (x - v.lower) / (v.upper - v.lower),
+                shown(objective, opt.best.objective),
+            )
+        })
         .collect();
     series.push(Series::new("optimum", at, SeriesStyle::Crosses));
     figures::line_plot(
         &out.join("slices.svg"),
         "Slices through the optimum (other variables held there)",
         "position within the bounds (0 = lower, 1 = upper)",
-        "objective",
+        objective_name(objective, spec),
         &series,
     )
     .map_err(err)?;
@@ -276,16 +300,16 @@ fn optimum_figures(out: &Path, best: &KneedProblem) -> Result<(), CommandError> 
 }
 
 fn row(s: &mut String, name: &str, a: f64, b: f64, digits: usize) {
-    let change = if a == 0.0 {
+    let text = if a == 0.0 {
         if b == 0.0 {
             "unchanged".into()
         } else {
             "—".into()
         }
     } else {
-        format!("{:+.1} %", 100.0 * (b - a) / a.abs())
+        format!("{:+.1} %", change(a, b))
     };
-    let _ = writeln!(s, "| {name} | {a:.digits$} | {b:.digits$} | {change} |");
+    let _ = writeln!(s, "| {name} | {a:.digits$} | {b:.digits$} | {text} |");
 }
 
 fn evaluation_rows(s: &mut String, a: &Evaluation, b: &Evaluation) {
@@ -359,9 +383,12 @@ fn markdown(
     let _ = writeln!(
         s,
         "\n**Answer**: the objective goes from {:.5} to {:.5} ({:+.1} %).\n",
-        opt.base.objective,
-        opt.best.objective,
-        100.0 * (opt.best.objective - opt.base.objective) / opt.base.objective.abs()
+        shown(objective, opt.base.objective),
+        shown(objective, opt.best.objective),
+        change(
+            shown(objective, opt.base.objective),
+            shown(objective, opt.best.objective)
+        )
     );
     let _ = writeln!(s, "## Searches\n\nStart grid: {} designs at the cell centres of {} points per variable, {} with a cycle. Each search is a compass search on the penalised merit, stopped when its step is below {} of the box (see `src/studies/kneed_optimise.rs`).\n", opt.grid[0], spec.grid_points, opt.grid[1], LAST_STEP);
     let _ = writeln!(s, "| search | from | start objective | end objective | end design | polls | last step |\n|---|---|---|---|---|---|---|");
@@ -371,8 +398,8 @@ fn markdown(
             "| {} | {} | {:.6} | {:.6} | {} | {} | {:.1e} |",
             i + 1,
             r.from,
-            r.start.objective,
-            r.end.objective,
+            shown(objective, r.start.objective),
+            shown(objective, r.end.objective),
             values(&r.end.values),
             r.iterations,
             r.last_step
@@ -414,7 +441,7 @@ fn markdown(
         }
     );
     let _ = writeln!(s, "\n## Verification\n\n{}.\n", verdict(opt));
-    let _ = writeln!(s, "| variable | slice range solved | lowest objective on the slice | derivative (per box width) | stops |\n|---|---|---|---|---|");
+    let _ = writeln!(s, "| variable | slice range solved | best objective on the slice | derivative of the value minimised (per box width) | stops |\n|---|---|---|---|---|");
     for (sl, d) in opt.slices.iter().zip(&opt.gradient) {
         let lo = sl.points.first().map_or(f64::NAN, |p| p.0);
         let hi = sl.points.last().map_or(f64::NAN, |p| p.0);
@@ -426,8 +453,9 @@ fn markdown(
             .fold(f64::INFINITY, f64::min);
         let _ = writeln!(
             s,
-            "| {} | {lo:.4} – {hi:.4} | {min:.6} | {} | {} |",
+            "| {} | {lo:.4} – {hi:.4} | {:.6} | {} | {} |",
             sl.variable,
+            shown(objective, min),
             d.map_or("—".into(), |d| format!("{d:.3e}")),
             if sl.stops.is_empty() {
                 "—".into()
