@@ -1,10 +1,14 @@
 //! Hot paths of the kneed-walker engine on the Ch. 4 prototype (`problems/prototype.toml`): one
 //! return map on f64, the same with its dual Jacobian, and a Newton–Poincaré solve from the fixed
-//! point perturbed by 1e-2 in every state.
+//! point perturbed by 1e-2 in every state; and one evaluation of the constrained dynamics
+//! (kinematics, mass matrix, saddle-point solve, contact forces) on f64 and on the 4-direction
+//! dual numbers of the Jacobian, the ratio forward-mode differentiation costs on this model.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
+use num_dual::DualSVec64;
 use std::hint::black_box;
+use stride::hybrid::kneed::{Phase, SwingKnee, NX};
 use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::problem::{KneedProblem, Problem};
 use stride::studies::kneed::{fixed_point, map};
@@ -42,6 +46,26 @@ fn benches(c: &mut Criterion) {
             let fp = solve::<_, 4>(&m, black_box(guess), &p.solver);
             fp.jacobian.expect("converged")
         })
+    });
+    let y = w.section_state(0, &u).expect("section state");
+    let phase = Phase {
+        knee: SwingKnee::Free,
+        motor: true,
+    };
+    g.bench_function("dynamics_f64", |b| {
+        b.iter(|| w.observe(0, phase, black_box(&y)).expect("dynamics"))
+    });
+    let wd = w.lift::<DualSVec64<4>>();
+    let yd: [DualSVec64<4>; NX] = std::array::from_fn(|i| {
+        let d = DualSVec64::<4>::from_re(y[i]);
+        if i < 4 {
+            d.derivative(i)
+        } else {
+            d
+        }
+    });
+    g.bench_function("dynamics_dual4", |b| {
+        b.iter(|| wd.observe(0, phase, black_box(&yd)).expect("dynamics"))
     });
     g.finish();
 }
