@@ -746,22 +746,17 @@ fn gradient(space: &Space<'_>, best: &Evaluation) -> Vec<Option<f64>> {
     (0..y.len())
         .into_par_iter()
         .map(|i| {
-            let at = |yi: f64| {
+            // At a bound the neighbour on that side is the design itself.
+            let f = |yi: f64| {
+                if yi == y[i] {
+                    return Some(best.objective);
+                }
                 let mut yk = y.clone();
                 yk[i] = yi;
-                space
-                    .reach(best, &space.unscale(&yk))
-                    .ok()
-                    .map(|e| e.objective)
+                let e = space.reach(best, &space.unscale(&yk)).ok()?;
+                Some(e.objective)
             };
             let (lo, hi) = ((y[i] - H).max(0.0), (y[i] + H).min(1.0));
-            let f = |v: f64| {
-                if v == y[i] {
-                    Some(best.objective)
-                } else {
-                    at(v)
-                }
-            };
             Some((f(hi)? - f(lo)?) / (hi - lo))
         })
         .collect()
