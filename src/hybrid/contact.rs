@@ -94,6 +94,10 @@ impl ContactSet {
     pub fn without(self, p: ContactPoint) -> Self {
         ContactSet(self.0 & !(1 << p.0))
     }
+    /// The union with `other`.
+    pub fn with_set(self, other: ContactSet) -> Self {
+        ContactSet(self.0 | other.0)
+    }
     /// Number of active points.
     pub fn len(self) -> usize {
         self.0.count_ones() as usize

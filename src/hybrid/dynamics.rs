@@ -1,9 +1,11 @@
-//! Constrained dynamics of one posture, plastic impacts and the contact-consistency rules.
+//! Constrained dynamics of one posture, plastic impacts and the contact-consistency rules,
+//! written once for any walker whose feet touch the ground at a heel and a toe point
+//! ([`ContactBody`]): the Ch. 3 flat-foot biped and the kneed prototype on flat feet.
 
 use super::contact::{ContactPoint, ContactSet, FootStatus};
 use crate::mechanics::{
     constrained::MAX_ROWS, free_dynamics, point_states, solve_constrained, ConstraintRows,
-    PointStates, SolveError,
+    FreeDynamics, PointStates, SolveError,
 };
 use crate::models::flat_foot::{
     generalized_forces, Actuation, AnkleBranch, Geometry, Leg, FIRST_CONTACT_POINT, NP, NQ,
@@ -14,137 +16,163 @@ use stride_solvers::{re, Real};
 /// force or impulse counts as zero in consistency checks.
 pub const FORCE_TOL: f64 = 1e-9;
 
+/// A walker with two feet that touch the ground at heel and toe, as the contact-set dynamics
+/// see it: its free dynamics, where its contact points are and which joint locks hold.
+///
+/// The four contact points (heel 1, toe 1, heel 2, toe 2 of the step frame's legs) are
+/// consecutive points of the kinematics starting at [`ContactBody::first_contact_point`]; their
+/// second coordinate is the height above the ground.
+pub trait ContactBody<S: Real, const Q: usize, const P: usize> {
+    /// Weight of the walker \[N\], the scale of force and impulse tolerances.
+    fn weight(&self) -> f64;
+    /// Index of heel 1 among the points.
+    fn first_contact_point(&self) -> usize;
+    /// Point states and free dynamics (mass matrix, bias) at `(q, q̇)`.
+    fn free(&self, q: &[S; Q], qdot: &[S; Q]) -> (PointStates<S, Q, P>, FreeDynamics<S, Q>);
+    /// Appends the rows of joint locks that hold in the current mode (linear in `q`, so their
+    /// right-hand side is 0 for accelerations and impacts alike); none by default.
+    fn joint_rows(&self, _rows: &mut ConstraintRows<S, Q>) {}
+    /// Whether an impact without a consistent simultaneous solution is resolved as a sequence
+    /// of plastic impacts ([`sequential_impact`]) rather than reported as a failure (default:
+    /// reported, the thesis's Ch. 3 rule).
+    fn sequential_impacts(&self) -> bool {
+        false
+    }
+    /// Solves the constrained system (the Schur-complement form by default).
+    fn solve(
+        &self,
+        mass: &[[S; Q]; Q],
+        f: &[S; Q],
+        rows: &ConstraintRows<S, Q>,
+    ) -> Result<([S; Q], [S; MAX_ROWS]), SolveError> {
+        solve_constrained(mass, f, rows)
+    }
+}
+
 /// Everything the hybrid simulation needs at one state of one posture.
 #[derive(Clone, Copy, Debug)]
-pub struct Evaluation<S> {
+pub struct Evaluation<S, const Q: usize = NQ, const P: usize = NP> {
     /// Point kinematics (positions, Jacobians, velocities).
-    pub points: PointStates<S, NQ, NP>,
+    pub points: PointStates<S, Q, P>,
     /// Constrained accelerations `q̈`.
-    pub qddot: [S; NQ],
+    pub qddot: [S; Q],
     /// Normal ground force \[N\] at each contact point (0 when inactive).
     pub normal: [S; 4],
     /// Tangential ground force \[N\] carried by each foot's x row (indexed by contact point that
     /// carries it; 0 elsewhere).
     pub tangential: [S; 4],
+    /// Multipliers of the joint rows in the order [`ContactBody::joint_rows`] appends them
+    /// (torques \[N·m\]; 0 beyond the rows in use).
+    pub joint: [S; 2],
 }
 
-/// Index into the point arrays of a contact point.
+/// Index into the point arrays of the flat-foot biped of a contact point.
 pub fn point_index(p: ContactPoint) -> usize {
     FIRST_CONTACT_POINT + p.index()
 }
 
-/// Independent constraint rows of a contact set, with where each point's normal and
-/// tangential multipliers sit. A flat foot gives heel x, heel y, toe y (its four point
-/// constraints have rank three); a foot on one point gives that point's x and y.
-fn contact_rows<S: Real>(
-    pts: &PointStates<S, NQ, NP>,
-    set: ContactSet,
-    impact: bool,
-) -> (
-    ConstraintRows<S, NQ>,
-    [Option<usize>; 4],
-    [Option<usize>; 4],
-) {
-    let mut rows = ConstraintRows::empty();
-    let mut normal_row = [None; 4];
-    let mut tangent_row = [None; 4];
-    let zero = S::from(0.0);
-    for leg in [Leg::One, Leg::Two] {
-        let heel = ContactPoint::heel(leg);
-        let toe = ContactPoint::toe(leg);
-        let tangential_at = match set.foot(leg) {
-            FootStatus::Swing => continue,
-            FootStatus::Flat | FootStatus::ToeDown => heel,
-            FootStatus::HeelOff => toe,
-        };
-        for (p, axis) in [(tangential_at, 0usize), (heel, 1), (toe, 1)] {
-            if !set.contains(p) {
-                continue;
-            }
-            let k = point_index(p);
-            let b = if impact {
-                zero
-            } else {
-                -pts.jdot_qdot[k][axis]
+/// Rows of a posture: the independent contact rows, then the joint rows.
+struct PostureRows<S, const Q: usize> {
+    rows: ConstraintRows<S, Q>,
+    normal: [Option<usize>; 4],
+    tangent: [Option<usize>; 4],
+    first_joint: usize,
+}
+
+impl<S: Real, const Q: usize> PostureRows<S, Q> {
+    /// A flat foot gives heel x, heel y, toe y (its four point constraints have rank three); a
+    /// foot on one point gives that point's x and y.
+    fn new<B: ContactBody<S, Q, P>, const P: usize>(
+        body: &B,
+        pts: &PointStates<S, Q, P>,
+        set: ContactSet,
+        impact: bool,
+    ) -> Self {
+        let mut rows = ConstraintRows::empty();
+        let mut normal = [None; 4];
+        let mut tangent = [None; 4];
+        let first = body.first_contact_point();
+        for leg in [Leg::One, Leg::Two] {
+            let heel = ContactPoint::heel(leg);
+            let toe = ContactPoint::toe(leg);
+            let tangential_at = match set.foot(leg) {
+                FootStatus::Swing => continue,
+                FootStatus::Flat | FootStatus::ToeDown => heel,
+                FootStatus::HeelOff => toe,
             };
-            if axis == 0 {
-                tangent_row[p.index()] = Some(rows.len);
-            } else {
-                normal_row[p.index()] = Some(rows.len);
+            for (p, axis) in [(tangential_at, 0usize), (heel, 1), (toe, 1)] {
+                if !set.contains(p) {
+                    continue;
+                }
+                let k = first + p.index();
+                let b = if impact {
+                    S::from(0.0)
+                } else {
+                    -pts.jdot_qdot[k][axis]
+                };
+                if axis == 0 {
+                    tangent[p.index()] = Some(rows.len);
+                } else {
+                    normal[p.index()] = Some(rows.len);
+                }
+                rows.push(pts.jac[k][axis], b);
             }
-            rows.push(pts.jac[k][axis], b);
+        }
+        let first_joint = rows.len;
+        body.joint_rows(&mut rows);
+        Self {
+            rows,
+            normal,
+            tangent,
+            first_joint,
         }
     }
-    (rows, normal_row, tangent_row)
-}
 
-fn gather<S: Real>(lambda: &[S; MAX_ROWS], at: &[Option<usize>; 4]) -> [S; 4] {
-    std::array::from_fn(|i| at[i].map_or(S::from(0.0), |r| lambda[r]))
-}
-
-/// Accelerations, normal and tangential forces of posture `set` given the point states.
-#[allow(clippy::type_complexity)]
-fn solve_posture<S: Real>(
-    geo: &Geometry,
-    act: &Actuation<S>,
-    points: &PointStates<S, NQ, NP>,
-    q: &[S; NQ],
-    qdot: &[S; NQ],
-    set: ContactSet,
-    branches: [AnkleBranch; 2],
-) -> Result<([S; NQ], [S; 4], [S; 4]), SolveError> {
-    let free = free_dynamics(geo, points);
-    let forces = generalized_forces(act, q, qdot, branches, set.swing_leg());
-    let mut f = [S::from(0.0); NQ];
-    for i in 0..NQ {
-        f[i] = forces[i] - free.bias[i];
+    fn gather(&self, lambda: &[S; MAX_ROWS], at: &[Option<usize>; 4]) -> [S; 4] {
+        std::array::from_fn(|i| at[i].map_or(S::from(0.0), |r| lambda[r]))
     }
-    let (rows, nrow, trow) = contact_rows(points, set, false);
-    let (qddot, lambda) = solve_constrained(&free.mass, &f, &rows)?;
-    Ok((qddot, gather(&lambda, &nrow), gather(&lambda, &trow)))
+
+    fn joint(&self, lambda: &[S; MAX_ROWS]) -> [S; 2] {
+        std::array::from_fn(|i| {
+            let r = self.first_joint + i;
+            if r < self.rows.len {
+                lambda[r]
+            } else {
+                S::from(0.0)
+            }
+        })
+    }
 }
 
-/// Constrained accelerations and contact forces of posture `set` at `(q, q̇)`, with the point
-/// kinematics.
-pub fn evaluate<S: Real>(
-    geo: &Geometry,
-    act: &Actuation<S>,
-    q: &[S; NQ],
-    qdot: &[S; NQ],
+/// Constrained accelerations, contact forces and joint torques of posture `set` at `(q, q̇)`
+/// under the generalized forces `forces`.
+pub fn posture_dynamics<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    body: &B,
+    q: &[S; Q],
+    qdot: &[S; Q],
     set: ContactSet,
-    branches: [AnkleBranch; 2],
-) -> Result<Evaluation<S>, SolveError> {
-    let points = point_states(geo, q, qdot);
-    let (qddot, normal, tangential) = solve_posture(geo, act, &points, q, qdot, set, branches)?;
+    forces: &[S; Q],
+) -> Result<Evaluation<S, Q, P>, SolveError> {
+    let (points, free) = body.free(q, qdot);
+    let f: [S; Q] = std::array::from_fn(|i| forces[i] - free.bias[i]);
+    let r = PostureRows::new(body, &points, set, false);
+    let (qddot, lambda) = body.solve(&free.mass, &f, &r.rows)?;
     Ok(Evaluation {
         points,
         qddot,
-        normal,
-        tangential,
+        normal: r.gather(&lambda, &r.normal),
+        tangential: r.gather(&lambda, &r.tangent),
+        joint: r.joint(&lambda),
     })
-}
-
-/// Constrained accelerations `q̈` and normal forces \[N\] only: the integrator's right-hand side.
-pub fn accelerations<S: Real>(
-    geo: &Geometry,
-    act: &Actuation<S>,
-    q: &[S; NQ],
-    qdot: &[S; NQ],
-    set: ContactSet,
-    branches: [AnkleBranch; 2],
-) -> Result<([S; NQ], [S; 4]), SolveError> {
-    let points = point_states(geo, q, qdot);
-    let (qddot, normal, _) = solve_posture(geo, act, &points, q, qdot, set, branches)?;
-    Ok((qddot, normal))
 }
 
 /// Outcome of a plastic impact.
 #[derive(Clone, Copy, Debug)]
-pub struct Impact<S> {
+pub struct Impact<S, const Q: usize = NQ> {
     /// Contact set right after the impact.
     pub contacts: ContactSet,
     /// Post-impact velocities `q̇⁺`.
-    pub qdot: [S; NQ],
+    pub qdot: [S; Q],
     /// Normal impulse [N·s] at each point of the post-impact set.
     pub normal_impulse: [S; 4],
     /// Kinetic energy lost in the impact \[J\] (real part).
@@ -165,11 +193,261 @@ pub enum ContactError {
     },
 }
 
-/// Plastic impact (Eqs. 3.16–3.17) when `striker` lands while `before` is active.
+/// Whether every active normal force (or impulse) is compressive and every released candidate
+/// point moves (or accelerates) away from the ground: `normal_rate(k)` is the released point
+/// `k`'s normal velocity after an impact, its normal acceleration otherwise.
+fn consistent<S: Real>(
+    set: ContactSet,
+    candidates: ContactSet,
+    normal: &[S; 4],
+    weight: f64,
+    normal_rate: impl Fn(ContactPoint) -> f64,
+) -> bool {
+    set.points()
+        .all(|p| re(normal[p.index()]) >= -FORCE_TOL * weight)
+        && candidates
+            .points()
+            .filter(|&p| !set.contains(p))
+            .all(|p| normal_rate(p) >= -1e-9)
+}
+
+/// Plastic impact (Eqs. 3.16–3.17) when `striker` lands while `before` is active, or, without
+/// a striker, when a joint lock engages (a knee strike: the body's joint rows then hold it).
 ///
 /// The post-impact set is the largest subset of `before ∪ {striker}` containing the striker in
 /// which every normal impulse is compressive and every released point separates (normal
-/// velocity ≥ 0): the consistency check of the hybrid model.
+/// velocity ≥ 0): the consistency check of the hybrid model. With no-slip contacts such a
+/// subset need not exist (a released point's tangential row goes with it); a body whose
+/// [`ContactBody::sequential_impacts`] is true then resolves the impact as a sequence of
+/// plastic impacts (see [`sequential_impact`]), otherwise it is an error.
+pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    body: &B,
+    q: &[S; Q],
+    qdot_minus: &[S; Q],
+    before: ContactSet,
+    striker: Option<ContactPoint>,
+) -> Result<Impact<S, Q>, ContactError> {
+    let (pts, free) = body.free(q, &[S::from(0.0); Q]);
+    let stage = ImpactStage {
+        body,
+        pts: &pts,
+        free: &free,
+    };
+    let (candidates, must) = stage.candidates(before, striker);
+    let first = body.first_contact_point();
+    let found = stage.largest(qdot_minus, candidates, must, |set, impulse, qdot| {
+        let separating = |p: ContactPoint| normal_velocity(&pts, first + p.index(), qdot);
+        consistent(set, candidates, impulse, body.weight(), separating)
+    })?;
+    match found {
+        Some((contacts, qdot, normal_impulse)) => Ok(Impact {
+            contacts,
+            qdot,
+            normal_impulse,
+            energy_loss: stage.kinetic_energy(qdot_minus) - stage.kinetic_energy(&qdot),
+        }),
+        None if body.sequential_impacts() => sequential_impact(&stage, qdot_minus, before, striker),
+        None => Err(ContactError::Inconsistent { candidates }),
+    }
+}
+
+/// Most stages of a [`sequential_impact`].
+const MAX_STAGES: usize = 32;
+
+/// An impact resolved as a sequence of plastic impacts: each stage keeps the largest subset of
+/// the candidates (containing the striker) whose normal impulses are all compressive; a
+/// released point that is left moving into the ground strikes next (the fastest first), with
+/// the stage's set as the points in contact. Every stage's impulses are compressive, so their
+/// sum is; kinetic energy falls at every stage. The sequence ends when no released point moves
+/// into the ground.
+pub fn sequential_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    stage: &ImpactStage<'_, S, B, Q, P>,
+    qdot_minus: &[S; Q],
+    before: ContactSet,
+    striker: Option<ContactPoint>,
+) -> Result<Impact<S, Q>, ContactError> {
+    let weight = stage.body.weight();
+    let first = stage.body.first_contact_point();
+    let (mut active, mut striker) = (before, striker);
+    let mut qdot = *qdot_minus;
+    let mut total = [S::from(0.0); 4];
+    for _ in 0..MAX_STAGES {
+        let (candidates, must) = stage.candidates(active, striker);
+        let compressive = |set: ContactSet, impulse: &[S; 4], _: &[S; Q]| {
+            consistent(set, ContactSet::default(), impulse, weight, |_| 0.0)
+        };
+        let Some((set, after, impulse)) = stage.largest(&qdot, candidates, must, compressive)?
+        else {
+            return Err(ContactError::Inconsistent { candidates });
+        };
+        for (t, i) in total.iter_mut().zip(impulse) {
+            *t += i;
+        }
+        qdot = after;
+        let into_ground = candidates
+            .points()
+            .filter(|&p| !set.contains(p))
+            .map(|p| (p, normal_velocity(stage.pts, first + p.index(), &qdot)))
+            .filter(|(_, v)| *v < -1e-9)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match into_ground {
+            Some((p, _)) => (active, striker) = (set, Some(p)),
+            None => {
+                return Ok(Impact {
+                    contacts: set,
+                    qdot,
+                    normal_impulse: std::array::from_fn(|i| {
+                        if set.contains(ContactPoint(i as u8)) {
+                            total[i]
+                        } else {
+                            S::from(0.0)
+                        }
+                    }),
+                    energy_loss: stage.kinetic_energy(qdot_minus) - stage.kinetic_energy(&qdot),
+                })
+            }
+        }
+    }
+    Err(ContactError::Inconsistent {
+        candidates: before,
+    })
+}
+
+/// Normal velocity of point `k` at generalized velocity `qdot` (real part) \[m/s\].
+fn normal_velocity<S: Real, const Q: usize, const P: usize>(
+    pts: &PointStates<S, Q, P>,
+    k: usize,
+    qdot: &[S; Q],
+) -> f64 {
+    (0..Q).map(|i| re(pts.jac[k][1][i]) * re(qdot[i])).sum()
+}
+
+/// What every stage of an impact shares: the body, its point Jacobians and mass matrix at the
+/// impact configuration.
+pub struct ImpactStage<'a, S, B, const Q: usize, const P: usize> {
+    body: &'a B,
+    pts: &'a PointStates<S, Q, P>,
+    free: &'a FreeDynamics<S, Q>,
+}
+
+impl<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize> ImpactStage<'_, S, B, Q, P> {
+    /// Candidate set and the points it must keep.
+    fn candidates(&self, before: ContactSet, striker: Option<ContactPoint>) -> (ContactSet, ContactSet) {
+        match striker {
+            Some(p) => (before.with(p), ContactSet::default().with(p)),
+            None => (before, ContactSet::default()),
+        }
+    }
+
+    /// The largest subset of `candidates` containing `must` whose plastic impact from
+    /// `qdot_minus` is accepted by `accept(set, normal impulses, q̇⁺)`.
+    #[allow(clippy::type_complexity)]
+    fn largest(
+        &self,
+        qdot_minus: &[S; Q],
+        candidates: ContactSet,
+        must: ContactSet,
+        accept: impl Fn(ContactSet, &[S; 4], &[S; Q]) -> bool,
+    ) -> Result<Option<(ContactSet, [S; Q], [S; 4])>, ContactError> {
+        let m = &self.free.mass;
+        let f: [S; Q] = std::array::from_fn(|i| {
+            (0..Q).fold(S::from(0.0), |acc, j| acc + m[i][j] * qdot_minus[j])
+        });
+        for set in candidates.subsets_containing(must) {
+            let r = PostureRows::new(self.body, self.pts, set, true);
+            let (qdot, lambda) = self.body.solve(m, &f, &r.rows)?;
+            let impulse = r.gather(&lambda, &r.normal);
+            if accept(set, &impulse, &qdot) {
+                return Ok(Some((set, qdot, impulse)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Kinetic energy `½ q̇ᵀ M q̇` (real part) \[J\].
+    fn kinetic_energy(&self, v: &[S; Q]) -> f64 {
+        let m = &self.free.mass;
+        (0..Q)
+            .map(|i| {
+                (0..Q)
+                    .map(|j| 0.5 * re(m[i][j]) * re(v[i]) * re(v[j]))
+                    .sum::<f64>()
+            })
+            .sum()
+    }
+}
+
+/// The consistent posture among the subsets of `candidates` at a state where all candidate
+/// points are on the ground at rest: every active normal force compressive and every released
+/// point accelerating away from the ground. Largest consistent subset first. `forces(set)` are
+/// the generalized forces in posture `set`.
+pub fn consistent_posture<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    body: &B,
+    q: &[S; Q],
+    qdot: &[S; Q],
+    candidates: ContactSet,
+    forces: impl Fn(ContactSet) -> [S; Q],
+) -> Result<(ContactSet, Evaluation<S, Q, P>), ContactError> {
+    let first = body.first_contact_point();
+    for set in candidates.subsets_containing(ContactSet::default()) {
+        let ev = posture_dynamics(body, q, qdot, set, &forces(set))?;
+        let accelerating = |p: ContactPoint| -> f64 {
+            let k = first + p.index();
+            re(ev.points.jdot_qdot[k][1])
+                + (0..Q)
+                    .map(|i| re(ev.points.jac[k][1][i]) * re(ev.qddot[i]))
+                    .sum::<f64>()
+        };
+        if consistent(set, candidates, &ev.normal, body.weight(), accelerating) {
+            return Ok((set, ev));
+        }
+    }
+    Err(ContactError::Inconsistent { candidates })
+}
+
+/// The Ch. 3 flat-foot biped as a [`ContactBody`] (no joint locks).
+impl<S: Real> ContactBody<S, NQ, NP> for Geometry {
+    fn weight(&self) -> f64 {
+        self.total_mass() * self.gravity
+    }
+    fn first_contact_point(&self) -> usize {
+        FIRST_CONTACT_POINT
+    }
+    fn free(&self, q: &[S; NQ], qdot: &[S; NQ]) -> (PointStates<S, NQ, NP>, FreeDynamics<S, NQ>) {
+        let pts = point_states(self, q, qdot);
+        let free = free_dynamics(self, &pts);
+        (pts, free)
+    }
+}
+
+/// Constrained accelerations and contact forces of posture `set` at `(q, q̇)`, with the point
+/// kinematics.
+pub fn evaluate<S: Real>(
+    geo: &Geometry,
+    act: &Actuation<S>,
+    q: &[S; NQ],
+    qdot: &[S; NQ],
+    set: ContactSet,
+    branches: [AnkleBranch; 2],
+) -> Result<Evaluation<S>, SolveError> {
+    let forces = generalized_forces(act, q, qdot, branches, set.swing_leg());
+    posture_dynamics(geo, q, qdot, set, &forces)
+}
+
+/// Constrained accelerations `q̈` and normal forces \[N\] only: the integrator's right-hand side.
+pub fn accelerations<S: Real>(
+    geo: &Geometry,
+    act: &Actuation<S>,
+    q: &[S; NQ],
+    qdot: &[S; NQ],
+    set: ContactSet,
+    branches: [AnkleBranch; 2],
+) -> Result<([S; NQ], [S; 4]), SolveError> {
+    evaluate(geo, act, q, qdot, set, branches).map(|ev| (ev.qddot, ev.normal))
+}
+
+/// Plastic impact (Eqs. 3.16–3.17) of the flat-foot biped when `striker` lands while `before`
+/// is active (see [`plastic_impact`]).
 pub fn impact<S: Real>(
     geo: &Geometry,
     q: &[S; NQ],
@@ -177,53 +455,11 @@ pub fn impact<S: Real>(
     before: ContactSet,
     striker: ContactPoint,
 ) -> Result<Impact<S>, ContactError> {
-    let zero = [S::from(0.0); NQ];
-    let pts = point_states(geo, q, &zero);
-    let free = free_dynamics(geo, &pts);
-    let mut f = [S::from(0.0); NQ];
-    for (i, fi) in f.iter_mut().enumerate() {
-        for j in 0..NQ {
-            *fi += free.mass[i][j] * qdot_minus[j];
-        }
-    }
-    let candidates = before.with(striker);
-    let weight = geo.total_mass() * geo.gravity;
-    let ke = |v: &[S; NQ]| -> f64 {
-        let mut e = 0.0;
-        for i in 0..NQ {
-            for j in 0..NQ {
-                e += 0.5 * re(free.mass[i][j]) * re(v[i]) * re(v[j]);
-            }
-        }
-        e
-    };
-    for set in candidates.subsets_containing(ContactSet::default().with(striker)) {
-        let (rows, nrow, _) = contact_rows(&pts, set, true);
-        let (qdot, lambda) = solve_constrained(&free.mass, &f, &rows)?;
-        let impulse = gather(&lambda, &nrow);
-        let compressive = set
-            .points()
-            .all(|p| re(impulse[p.index()]) >= -FORCE_TOL * weight);
-        let separating = candidates.points().filter(|&p| !set.contains(p)).all(|p| {
-            let k = point_index(p);
-            let vy: f64 = (0..NQ).map(|i| re(pts.jac[k][1][i]) * re(qdot[i])).sum();
-            vy >= -1e-9
-        });
-        if compressive && separating {
-            return Ok(Impact {
-                contacts: set,
-                qdot,
-                normal_impulse: impulse,
-                energy_loss: ke(qdot_minus) - ke(&qdot),
-            });
-        }
-    }
-    Err(ContactError::Inconsistent { candidates })
+    plastic_impact(geo, q, qdot_minus, before, Some(striker))
 }
 
-/// The consistent posture among the subsets of `candidates` at a state where all candidate
-/// points are on the ground at rest: every active normal force compressive and every released
-/// point accelerating away from the ground. Largest consistent subset first.
+/// The consistent posture of the flat-foot biped among the subsets of `candidates` (see
+/// [`consistent_posture`]).
 pub fn consistent_contacts<S: Real>(
     geo: &Geometry,
     act: &Actuation<S>,
@@ -232,23 +468,7 @@ pub fn consistent_contacts<S: Real>(
     candidates: ContactSet,
     branches: [AnkleBranch; 2],
 ) -> Result<(ContactSet, Evaluation<S>), ContactError> {
-    let weight = geo.total_mass() * geo.gravity;
-    for set in candidates.subsets_containing(ContactSet::default()) {
-        let ev = evaluate(geo, act, q, qdot, set, branches)?;
-        let compressive = set
-            .points()
-            .all(|p| re(ev.normal[p.index()]) >= -FORCE_TOL * weight);
-        let separating = candidates.points().filter(|&p| !set.contains(p)).all(|p| {
-            let k = point_index(p);
-            let ay: f64 = re(ev.points.jdot_qdot[k][1])
-                + (0..NQ)
-                    .map(|i| re(ev.points.jac[k][1][i]) * re(ev.qddot[i]))
-                    .sum::<f64>();
-            ay >= -1e-9
-        });
-        if compressive && separating {
-            return Ok((set, ev));
-        }
-    }
-    Err(ContactError::Inconsistent { candidates })
+    consistent_posture(geo, q, qdot, candidates, |set| {
+        generalized_forces(act, q, qdot, branches, set.swing_leg())
+    })
 }

@@ -27,13 +27,15 @@
 //! `(θ1, θ̇1, θ̇2)` and, with a hip servo, its neutral angle `ψ`. The stance foot's arc centre
 //! starts at `t = r θ1` (rolling point at the origin).
 
+use super::controller::{Controller, TIMER_MOTOR, TIMER_PULL, TIMER_SOLENOID};
+pub use super::controller::SwingKnee;
 use super::ReturnMap;
 use crate::mechanics::{
     add_rotational_dynamics, angle_states, free_dynamics, gravity_energy, kinetic_energy,
     point_states, rotational_energy, solve_saddle, ConstraintRows, FreeDynamics, PointStates,
     SolveError,
 };
-use crate::models::hip_servo::{HipActuation, KneeControl};
+use crate::models::hip_servo::{work_rates, HipActuation, KneeControl};
 use crate::models::kneed::{shank, thigh, KneedBody, Point, StepFrame, NP, NQ, N_H, T_H};
 use stride_solvers::ode::{self, Direction, OdeSystem};
 use stride_solvers::scalar::provably_identical;
@@ -54,17 +56,6 @@ const W_ABS: usize = 16;
 /// Relative tolerance in units of the walker's weight below which a force or impulse counts
 /// as zero in sign checks.
 const FORCE_TOL: f64 = 1e-9;
-
-/// State of the swing knee.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SwingKnee {
-    /// Flexing freely.
-    Free,
-    /// At full extension on its hyperextension stop, latch bolt held back (one-sided).
-    AtStop,
-    /// Latched at full extension (two-sided).
-    Latched,
-}
 
 /// A kneed walker with its actuation, ready to simulate.
 #[derive(Clone, Debug)]
@@ -98,7 +89,7 @@ pub enum StepFailure {
         /// Whether the swing foot was already ahead of the stance foot.
         ahead: bool,
     },
-    /// The normal force of the stance foot fell to zero.
+    /// The normal force of the stance foot (on flat feet: of every contact) fell to zero.
     #[error("stance foot lifts off at t = {t:.3} s (normal force 0)")]
     LiftOff {
         /// Time since heel strike \[s\].
@@ -142,6 +133,16 @@ pub enum StepFailure {
         /// Normal impulse \[N·s\].
         impulse: f64,
     },
+    /// No consistent contact set (flat feet).
+    #[error("contact failure at t = {t:.3} s in {posture}: {message}")]
+    Contact {
+        /// Time since heel strike \[s\].
+        t: f64,
+        /// Posture (Table 3.1 name, step frame).
+        posture: String,
+        /// Details.
+        message: String,
+    },
     /// No heel strike within the longest step.
     #[error("no heel strike within {t:.2} s")]
     NoStrike {
@@ -171,7 +172,7 @@ pub struct Event {
 }
 
 impl Event {
-    fn at(t: f64, kind: &'static str) -> Self {
+    pub(crate) fn at(t: f64, kind: &'static str) -> Self {
         Event { t, kind }
     }
 }
@@ -226,10 +227,7 @@ pub type StepObserver<'a, S> = dyn FnMut(Phase, &ode::Segment<S, NX>) + 'a;
 /// Discrete mode of the step.
 #[derive(Clone, Copy, Debug)]
 struct Mode {
-    knee: SwingKnee,
-    pulled: bool,
-    solenoid: bool,
-    motor: bool,
+    ctl: Controller,
     passed: bool,
 }
 
@@ -323,15 +321,13 @@ impl<S: Real> KneedWalker<S> {
         let mut power = S::from(0.0);
         if let Some(hip) = &self.hip {
             let (delta, rate) = Self::delta(&q, &qd);
-            let tau = hip.torque(delta, rate, y[PSI]);
-            f[thigh(0)] += tau;
-            f[thigh(1)] -= tau;
-            if mode.motor {
-                psi_rate = hip.servo_rate(delta, y[PSI]);
-                power = hip.power(delta, y[PSI], psi_rate);
-            }
+            let drive = hip.drive(delta, rate, y[PSI], mode.ctl.motor);
+            f[thigh(0)] += drive.torque;
+            f[thigh(1)] -= drive.torque;
+            psi_rate = drive.psi_rate;
+            power = drive.power;
         }
-        let r = rows(&pts, 0, mode.knee != SwingKnee::Free, false);
+        let r = rows(&pts, 0, mode.ctl.knee != SwingKnee::Free, false);
         let (qddot, lambda) = solve_saddle(&free.mass, &f, &r.rows)?;
         let stop = r.swing_knee_row.map_or(S::from(0.0), |i| lambda[i]);
         Ok(Dynamics {
@@ -358,10 +354,12 @@ impl<S: Real> KneedWalker<S> {
     ) -> Result<Observation<S>, SolveError> {
         let frame = self.body.step_frame(stance);
         let mode = Mode {
-            knee: phase.knee,
-            pulled: true,
-            solenoid: false,
-            motor: phase.motor,
+            ctl: Controller {
+                knee: phase.knee,
+                pulled: true,
+                solenoid: false,
+                motor: phase.motor,
+            },
             passed: false,
         };
         let d = self.dynamics(&frame, y, &mode)?;
@@ -425,51 +423,31 @@ impl<S: Real> KneedWalker<S> {
         Ok(y)
     }
 
-    /// The solenoid pulls the swing knee's latch bolt (and holds it for `solenoid_time`).
+    /// The solenoid pulls the swing knee's latch bolt: the knee is free if, held at its stop,
+    /// it would flex (stop torque ≤ 0).
     fn pull_latch(
         &self,
         frame: &StepFrame<'_>,
         y: &[S; NX],
         mode: &mut Mode,
     ) -> Result<(), StepFailure> {
-        mode.pulled = true;
-        mode.solenoid = match self.knees {
-            KneeControl::Latched { solenoid_time, .. } => re(solenoid_time) > 0.0,
-            KneeControl::Locked => false,
-        };
-        mode.knee = self.released_knee(frame, y, mode)?;
-        Ok(())
-    }
-
-    /// The swing knee's state when its latch is pulled: free if the held knee would flex (stop
-    /// torque ≤ 0); otherwise it presses into its stop, where it rests while the solenoid holds
-    /// the bolt back and latches again once the bolt is out.
-    fn released_knee(
-        &self,
-        frame: &StepFrame<'_>,
-        y: &[S; NX],
-        mode: &Mode,
-    ) -> Result<SwingKnee, StepFailure> {
         let held = Mode {
-            knee: SwingKnee::AtStop,
+            ctl: Controller {
+                knee: SwingKnee::AtStop,
+                ..mode.ctl
+            },
             ..*mode
         };
         let d = self
             .dynamics(frame, y, &held)
             .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-        Ok(match (re(d.forces[3]) > 0.0, mode.solenoid) {
-            (false, _) => SwingKnee::Free,
-            (true, true) => SwingKnee::AtStop,
-            (true, false) => SwingKnee::Latched,
-        })
+        mode.ctl.pull(&self.knees, re(d.forces[3]) > 0.0);
+        Ok(())
     }
 
     fn initial_mode(&self) -> Mode {
         Mode {
-            knee: SwingKnee::Latched,
-            pulled: matches!(self.knees, KneeControl::Locked),
-            solenoid: false,
-            motor: self.hip.is_none(),
+            ctl: Controller::at_heel_strike(&self.knees, self.hip.is_some()),
             passed: false,
         }
     }
@@ -534,17 +512,14 @@ impl<S: Real> KneedWalker<S> {
         let weight = self.body.walker_mass() * self.body.gravity;
         let mut observer = observer;
         let mut h_init = ode.h_init;
-        if let KneeControl::Latched { release_delay, .. } = self.knees {
-            if re(release_delay) <= 0.0 {
-                self.pull_latch(&frame, &y, &mut mode)?;
-                events.push(Event::at(0.0, "latch released"));
-            }
+        let (pull, motor) = mode.ctl.due_at_start(&self.knees, self.hip.as_ref());
+        if pull {
+            self.pull_latch(&frame, &y, &mut mode)?;
+            events.push(Event::at(0.0, "latch released"));
         }
-        if let Some(hip) = &self.hip {
-            if re(hip.motor_delay) <= 0.0 {
-                mode.motor = true;
-                events.push(Event::at(0.0, "motor start"));
-            }
+        if motor {
+            mode.ctl.motor = true;
+            events.push(Event::at(0.0, "motor start"));
         }
         for _ in 0..64 {
             let mut sys = System {
@@ -556,8 +531,8 @@ impl<S: Real> KneedWalker<S> {
             };
             let settings = ode::Settings { h_init, ..*ode };
             let phase = Phase {
-                knee: mode.knee,
-                motor: mode.motor,
+                knee: mode.ctl.knee,
+                motor: mode.ctl.motor,
             };
             let out = match observer.as_deref_mut() {
                 Some(obs) => {
@@ -581,29 +556,22 @@ impl<S: Real> KneedWalker<S> {
                     events.push(Event::at(tr, "latch released"));
                 }
                 EV_SOLENOID => {
-                    mode.solenoid = false;
-                    if mode.knee == SwingKnee::AtStop {
-                        mode.knee = SwingKnee::Latched;
-                    }
+                    mode.ctl.solenoid_off();
                     events.push(Event::at(tr, "solenoid off"));
                 }
                 EV_MOTOR => {
-                    mode.motor = true;
+                    mode.ctl.motor = true;
                     events.push(Event::at(tr, "motor start"));
                 }
                 EV_KNEE => {
                     let (plus, loss) = self.impact(&frame, &y, 0, "knee strike", tr)?;
                     y[NQ..2 * NQ].copy_from_slice(&plus);
                     losses[0] += loss;
-                    mode.knee = if mode.solenoid {
-                        SwingKnee::AtStop
-                    } else {
-                        SwingKnee::Latched
-                    };
+                    mode.ctl.knee_strike();
                     events.push(Event::at(tr, "knee strike"));
                 }
                 EV_STOP => {
-                    mode.knee = SwingKnee::Free;
+                    mode.ctl.knee = SwingKnee::Free;
                     events.push(Event::at(tr, "stop left"));
                 }
                 EV_PASS => {
@@ -620,24 +588,7 @@ impl<S: Real> KneedWalker<S> {
                     events.push(Event::at(tr, "scuff (permitted)"));
                 }
                 EV_GROUND => {
-                    if mode.knee != SwingKnee::Latched {
-                        return Err(StepFailure::KneeUnlatched {
-                            t: tr,
-                            knee: mode.knee,
-                        });
-                    }
-                    if mode.solenoid || !mode.pulled {
-                        return Err(StepFailure::EarlyStrike {
-                            t: tr,
-                            timer: "latch solenoid was off again",
-                        });
-                    }
-                    if !mode.motor {
-                        return Err(StepFailure::EarlyStrike {
-                            t: tr,
-                            timer: "motor started",
-                        });
-                    }
+                    mode.ctl.check_heel_strike(tr)?;
                     events.push(Event::at(tr, "heel strike"));
                     return self.finish(&frame, y, t, start_contact, losses, events);
                 }
@@ -758,10 +709,7 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
         out[NQ..2 * NQ].copy_from_slice(&d.qddot);
         out[PSI] = d.psi_rate;
         out[CLOCK] = S::from(1.0);
-        let p = d.power;
-        out[W_SIGNED] = p;
-        out[W_POSITIVE] = if re(p) > 0.0 { p } else { S::from(0.0) };
-        out[W_ABS] = p.abs();
+        out[W_SIGNED..=W_ABS].copy_from_slice(&work_rates(d.power));
         Ok(out)
     }
 
@@ -771,31 +719,20 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
 
     fn events(&mut self, _t: S, y: &[S; NX], out: &mut [S]) -> Result<(), SolveError> {
         let one = S::from(1.0);
-        let clock = y[CLOCK];
-        let (pull, off) = match self.walker.knees {
-            KneeControl::Latched {
-                release_delay,
-                solenoid_time,
-            } => (release_delay, release_delay + solenoid_time),
-            KneeControl::Locked => (S::from(0.0), S::from(0.0)),
-        };
-        out[EV_PULL] = if self.mode.pulled { -one } else { clock - pull };
-        out[EV_SOLENOID] = if self.mode.solenoid {
-            clock - off
-        } else {
-            -one
-        };
-        out[EV_MOTOR] = match (&self.walker.hip, self.mode.motor) {
-            (Some(hip), false) => clock - hip.motor_delay,
-            _ => -one,
-        };
-        out[EV_KNEE] = if self.mode.knee == SwingKnee::Free {
+        let timers =
+            self.mode
+                .ctl
+                .timer_guards(y[CLOCK], &self.walker.knees, self.walker.hip.as_ref());
+        out[EV_PULL] = timers[TIMER_PULL];
+        out[EV_SOLENOID] = timers[TIMER_SOLENOID];
+        out[EV_MOTOR] = timers[TIMER_MOTOR];
+        out[EV_KNEE] = if self.mode.ctl.knee == SwingKnee::Free {
             y[shank(1)] - y[thigh(1)]
         } else {
             one
         };
         let d = self.dynamics(y)?;
-        out[EV_STOP] = if self.mode.knee == SwingKnee::AtStop {
+        out[EV_STOP] = if self.mode.ctl.knee == SwingKnee::AtStop {
             d.forces[3]
         } else {
             one

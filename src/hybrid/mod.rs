@@ -2,8 +2,10 @@
 //! by the Newton–Poincaré engine.
 
 pub mod contact;
+pub mod controller;
 pub mod dynamics;
 pub mod kneed;
+pub mod kneed_flat_foot;
 pub mod simulate;
 pub mod step_map;
 

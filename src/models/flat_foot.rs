@@ -257,12 +257,14 @@ pub fn generalized_forces<S: Real>(
     f[THETA] -= hip;
     f[THETA + 1] += hip;
     for (i, branch) in branches.iter().enumerate() {
-        let k = match branch {
-            AnkleBranch::Front => act.k_ft,
-            AnkleBranch::Back => act.k_ft * act.ratio,
-        };
-        let torque =
-            k * (q[THETA + i] - q[THETA_F + i]) + act.b_a * (qdot[THETA + i] - qdot[THETA_F + i]);
+        let torque = ankle_torque(
+            act.k_ft,
+            act.ratio,
+            act.b_a,
+            *branch,
+            q[THETA + i] - q[THETA_F + i],
+            qdot[THETA + i] - qdot[THETA_F + i],
+        );
         f[THETA + i] -= torque;
         f[THETA_F + i] += torque;
     }
@@ -273,17 +275,31 @@ pub fn generalized_forces<S: Real>(
     f
 }
 
+/// Torque of a two-sided ankle spring and damper (Eqs. 3.1, 3.10) at deflection `θ − θf`
+/// \[rad\] and its rate \[rad/s\]: `K (θ − θf) + B_a (θ̇ − θ̇f)` \[N·m\], with `K = K_ft` on the
+/// frontside branch and `r K_ft` on the backside one.
+pub fn ankle_torque<S: Real>(
+    k_ft: S,
+    ratio: S,
+    damping: S,
+    branch: AnkleBranch,
+    deflection: S,
+    rate: S,
+) -> S {
+    let k = match branch {
+        AnkleBranch::Front => k_ft,
+        AnkleBranch::Back => k_ft * ratio,
+    };
+    k * deflection + damping * rate
+}
+
 /// Elastic energy of hip and ankle springs \[J\] (Eq. 3.8, two-sided ankle stiffness).
 pub fn elastic_energy(act: &Actuation<f64>, q: &[f64; NQ]) -> f64 {
     let hip = q[THETA] - q[THETA + 1];
     let mut e = 0.5 * act.k_h * hip * hip;
     for i in 0..2 {
         let d = q[THETA + i] - q[THETA_F + i];
-        let k = match AnkleBranch::of(d) {
-            AnkleBranch::Front => act.k_ft,
-            AnkleBranch::Back => act.k_ft * act.ratio,
-        };
-        e += 0.5 * k * d * d;
+        e += 0.5 * ankle_torque(act.k_ft, act.ratio, 0.0, AnkleBranch::of(d), d, 0.0) * d;
     }
     e
 }

@@ -73,6 +73,51 @@ impl<S: Real> HipActuation<S> {
     pub fn power(&self, delta: S, psi: S, psi_rate: S) -> S {
         self.stiffness * (psi - delta) * psi_rate
     }
+
+    /// Torque on the relative angle `δ` \[N·m\], servo rate `ψ̇` \[rad/s\] and motor power
+    /// \[W\] at `(δ, δ̇, ψ)`, with the motor running or holding `ψ`.
+    pub fn drive(&self, delta: S, delta_rate: S, psi: S, running: bool) -> HipDrive<S> {
+        let torque = self.torque(delta, delta_rate, psi);
+        if !running {
+            let zero = S::from(0.0);
+            return HipDrive {
+                torque,
+                psi_rate: zero,
+                power: zero,
+            };
+        }
+        let psi_rate = self.servo_rate(delta, psi);
+        HipDrive {
+            torque,
+            psi_rate,
+            power: self.power(delta, psi, psi_rate),
+        }
+    }
+}
+
+/// What the series-elastic hip does at one state (see [`HipActuation::drive`]).
+#[derive(Clone, Copy, Debug)]
+pub struct HipDrive<S> {
+    /// Generalized torque on `δ`: `+` on the stance thigh, `−` on the swing thigh \[N·m\].
+    pub torque: S,
+    /// Servo rate `ψ̇` \[rad/s\] (0 while the motor holds).
+    pub psi_rate: S,
+    /// Motor mechanical power into the spring \[W\] (0 while the motor holds).
+    pub power: S,
+}
+
+/// Rates of the motor-work integrals at motor power `p` \[W\]: signed, positive part, absolute
+/// value.
+pub fn work_rates<S: Real>(p: S) -> [S; 3] {
+    [
+        p,
+        if stride_solvers::re(p) > 0.0 {
+            p
+        } else {
+            S::from(0.0)
+        },
+        p.abs(),
+    ]
 }
 
 /// Knee-latch control of the swing knee.

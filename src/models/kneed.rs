@@ -221,38 +221,58 @@ impl StepFrame<'_> {
             1 - self.stance
         }]
     }
+}
 
-    /// Slope-frame to world-frame coordinates.
-    fn world<S: Real>(&self, p: [S; 2]) -> [S; 2] {
-        let (s, c) = self.body.slope.sin_cos();
-        [p[0] * c + p[1] * s, p[1] * c - p[0] * s]
-    }
+/// Slope-frame to world-frame coordinates on a slope of angle `slope`.
+pub(crate) fn slope_to_world<S: Real>(slope: f64, p: [S; 2]) -> [S; 2] {
+    let (s, c) = slope.sin_cos();
+    [p[0] * c + p[1] * s, p[1] * c - p[0] * s]
+}
 
-    /// Slope-frame positions of knee, arc centre and the two centres of mass of leg `leg`.
-    #[allow(clippy::type_complexity)]
-    fn leg_points<S: Real>(&self, q: &[S; NQ], leg: usize) -> ([S; 2], [S; 2], [S; 2], [S; 2]) {
-        let body = self.leg(leg);
-        let hip = [q[T_H], q[N_H]];
-        let (et, pt) = axes(q[thigh(leg)]);
-        let (es, ps) = axes(q[shank(leg)]);
-        let at = |base: [S; 2], e: [S; 2], p: [S; 2], seg: &Segment, dist: f64| {
-            [
-                base[0] - e[0] * dist + p[0] * seg.forward,
-                base[1] - e[1] * dist + p[1] * seg.forward,
-            ]
-        };
-        let knee = [
-            hip[0] - et[0] * body.thigh.length,
-            hip[1] - et[1] * body.thigh.length,
-        ];
-        let arc = [
-            knee[0] - es[0] * body.shank.length,
-            knee[1] - es[1] * body.shank.length,
-        ];
-        let thigh_com = at(hip, et, pt, &body.thigh, body.thigh.along);
-        let shank_com = at(knee, es, ps, &body.shank, body.shank.along);
-        (knee, arc, thigh_com, shank_com)
+/// Where the parts of one leg are, in the slope frame.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LegPoints<S> {
+    /// The knee.
+    pub knee: [S; 2],
+    /// The lower end of the shank (centre of the foot arc, or the ankle).
+    pub end: [S; 2],
+    /// Centre of mass of the thigh.
+    pub thigh: [S; 2],
+    /// Centre of mass of the shank.
+    pub shank: [S; 2],
+}
+
+/// The point `dist` below `base` along a segment with axis `e` and forward normal `p`, moved
+/// `forward` ahead of the axis.
+fn below<S: Real>(base: [S; 2], (e, p): ([S; 2], [S; 2]), dist: f64, forward: f64) -> [S; 2] {
+    [
+        base[0] - e[0] * dist + p[0] * forward,
+        base[1] - e[1] * dist + p[1] * forward,
+    ]
+}
+
+/// Slope-frame points of leg `body` with its hip at `hip` and thigh and shank angles
+/// `phi_thigh`, `phi_shank`.
+pub(crate) fn leg_points<S: Real>(
+    body: &LegBody,
+    hip: [S; 2],
+    phi_thigh: S,
+    phi_shank: S,
+) -> LegPoints<S> {
+    let (thigh, shank) = (axes(phi_thigh), axes(phi_shank));
+    let knee = below(hip, thigh, body.thigh.length, 0.0);
+    LegPoints {
+        knee,
+        end: below(knee, shank, body.shank.length, 0.0),
+        thigh: below(hip, thigh, body.thigh.along, body.thigh.forward),
+        shank: below(knee, shank, body.shank.along, body.shank.forward),
     }
+}
+
+/// The point of a rigid attachment `part` fixed below `base` on a body at angle `phi`
+/// (its `along` and `forward` offsets).
+pub(crate) fn attached<S: Real>(base: [S; 2], phi: S, part: &Segment) -> [S; 2] {
+    below(base, axes(phi), part.along, part.forward)
 }
 
 impl Kinematics<NQ, NP> for StepFrame<'_> {
@@ -275,18 +295,24 @@ impl Kinematics<NQ, NP> for StepFrame<'_> {
     fn points<S: Real>(&self, q: &[S; NQ]) -> [[S; 2]; NP] {
         let zero = S::from(0.0);
         let mut p = [[zero; 2]; NP];
-        let hip = self.world([q[T_H], q[N_H]]);
+        let world = |x| slope_to_world(self.body.slope, x);
+        let hip = world([q[T_H], q[N_H]]);
         p[Point::Hip.index()] = hip;
         p[Point::BoomHorizontal.index()] = [hip[0], zero];
         p[Point::BoomVertical.index()] = [zero, hip[1]];
         let r = self.body.foot_radius;
         for leg in 0..2 {
-            let (knee, arc, tc, sc) = self.leg_points(q, leg);
-            p[Point::Thigh(leg).index()] = self.world(tc);
-            p[Point::Shank(leg).index()] = self.world(sc);
-            p[Point::Knee(leg).index()] = self.world(knee);
-            p[Point::ArcCentre(leg).index()] = arc;
-            p[Point::Rolling(leg).index()] = [arc[0] - q[shank(leg)] * r, arc[1]];
+            let lp = leg_points(
+                self.leg(leg),
+                [q[T_H], q[N_H]],
+                q[thigh(leg)],
+                q[shank(leg)],
+            );
+            p[Point::Thigh(leg).index()] = world(lp.thigh);
+            p[Point::Shank(leg).index()] = world(lp.shank);
+            p[Point::Knee(leg).index()] = world(lp.knee);
+            p[Point::ArcCentre(leg).index()] = lp.end;
+            p[Point::Rolling(leg).index()] = [lp.end[0] - q[shank(leg)] * r, lp.end[1]];
         }
         p
     }
@@ -308,7 +334,7 @@ impl Rotations<NQ, 4> for StepFrame<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::mechanics::{
         add_rotational_dynamics, angle_states, free_dynamics, kinetic_energy, point_states,

@@ -4,4 +4,5 @@ pub mod five_link;
 pub mod flat_foot;
 pub mod hip_servo;
 pub mod kneed;
+pub mod kneed_flat_foot;
 pub mod simplest;
