@@ -129,6 +129,40 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                 }
             }
         }
+        Some(Metrics::FlatKneed(m)) => {
+            for st in &m.steps {
+                let _ = writeln!(
+                    s,
+                    "step (stance leg {})  period {:.4} s, length {:.4} m, speed {:.4} m/s, Froude {:.4} (l = {} m)",
+                    st.stance_leg, st.period_s, st.length_m, st.speed_m_s, st.froude, m.leg_length_m
+                );
+                let _ = writeln!(s, "  postures       {}", st.postures.join(" → "));
+                let ev: Vec<String> = st
+                    .events
+                    .iter()
+                    .map(|(t, k)| format!("{k} {t:.3}"))
+                    .collect();
+                let _ = writeln!(s, "  events         {}", ev.join(", "));
+                let e = &st.energy;
+                let _ = writeln!(
+                    s,
+                    "  motor work     {:.4} J positive ({:.4} J signed), electrical {:.4} J, solenoid {:.4} J",
+                    st.motor_work_j[1], st.motor_work_j[0], e.motor_electrical_j, e.solenoid_j
+                );
+                let _ = writeln!(
+                    s,
+                    "  CoT            mechanical {:.4}, total {:.4}; impact losses heel strike {:.4} J, knee {:.4} J, other {:.4} J",
+                    e.cot_mechanical, e.cot_total, st.impact_loss_j[0], st.impact_loss_j[1], st.impact_loss_j[2]
+                );
+                if st.scuff_depth_m > 0.0 {
+                    let _ = writeln!(
+                        s,
+                        "  scuffing       the swinging foot dips {:.2} mm below the ground for {:.3} s (permitted by allow_scuffing)",
+                        st.scuff_depth_m * 1e3, st.scuff_time_s
+                    );
+                }
+            }
+        }
         None => {}
     }
     s

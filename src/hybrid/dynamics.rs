@@ -32,12 +32,6 @@ pub trait ContactBody<S: Real, const Q: usize, const P: usize> {
     /// Appends the rows of joint locks that hold in the current mode (linear in `q`, so their
     /// right-hand side is 0 for accelerations and impacts alike); none by default.
     fn joint_rows(&self, _rows: &mut ConstraintRows<S, Q>) {}
-    /// Whether an impact without a consistent simultaneous solution is resolved as a sequence
-    /// of plastic impacts ([`sequential_impact`]) rather than reported as a failure (default:
-    /// reported, the thesis's Ch. 3 rule).
-    fn sequential_impacts(&self) -> bool {
-        false
-    }
     /// Solves the constrained system (the Schur-complement form by default).
     fn solve(
         &self,
@@ -217,9 +211,7 @@ fn consistent<S: Real>(
 /// The post-impact set is the largest subset of `before ∪ {striker}` containing the striker in
 /// which every normal impulse is compressive and every released point separates (normal
 /// velocity ≥ 0): the consistency check of the hybrid model. With no-slip contacts such a
-/// subset need not exist (a released point's tangential row goes with it); a body whose
-/// [`ContactBody::sequential_impacts`] is true then resolves the impact as a sequence of
-/// plastic impacts (see [`sequential_impact`]), otherwise it is an error.
+/// subset need not exist (a released point's tangential row goes with it); that is an error.
 pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
     body: &B,
     q: &[S; Q],
@@ -228,145 +220,14 @@ pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P:
     striker: Option<ContactPoint>,
 ) -> Result<Impact<S, Q>, ContactError> {
     let (pts, free) = body.free(q, &[S::from(0.0); Q]);
-    let stage = ImpactStage {
-        body,
-        pts: &pts,
-        free: &free,
+    let m = &free.mass;
+    let f: [S; Q] =
+        std::array::from_fn(|i| (0..Q).fold(S::from(0.0), |acc, j| acc + m[i][j] * qdot_minus[j]));
+    let (candidates, must) = match striker {
+        Some(p) => (before.with(p), ContactSet::default().with(p)),
+        None => (before, ContactSet::default()),
     };
-    let (candidates, must) = stage.candidates(before, striker);
-    let first = body.first_contact_point();
-    let found = stage.largest(qdot_minus, candidates, must, |set, impulse, qdot| {
-        let separating = |p: ContactPoint| normal_velocity(&pts, first + p.index(), qdot);
-        consistent(set, candidates, impulse, body.weight(), separating)
-    })?;
-    match found {
-        Some((contacts, qdot, normal_impulse)) => Ok(Impact {
-            contacts,
-            qdot,
-            normal_impulse,
-            energy_loss: stage.kinetic_energy(qdot_minus) - stage.kinetic_energy(&qdot),
-        }),
-        None if body.sequential_impacts() => sequential_impact(&stage, qdot_minus, before, striker),
-        None => Err(ContactError::Inconsistent { candidates }),
-    }
-}
-
-/// Most stages of a [`sequential_impact`].
-const MAX_STAGES: usize = 32;
-
-/// An impact resolved as a sequence of plastic impacts: each stage keeps the largest subset of
-/// the candidates (containing the striker) whose normal impulses are all compressive; a
-/// released point that is left moving into the ground strikes next (the fastest first), with
-/// the stage's set as the points in contact. Every stage's impulses are compressive, so their
-/// sum is; kinetic energy falls at every stage. The sequence ends when no released point moves
-/// into the ground.
-pub fn sequential_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
-    stage: &ImpactStage<'_, S, B, Q, P>,
-    qdot_minus: &[S; Q],
-    before: ContactSet,
-    striker: Option<ContactPoint>,
-) -> Result<Impact<S, Q>, ContactError> {
-    let weight = stage.body.weight();
-    let first = stage.body.first_contact_point();
-    let (mut active, mut striker) = (before, striker);
-    let mut qdot = *qdot_minus;
-    let mut total = [S::from(0.0); 4];
-    for _ in 0..MAX_STAGES {
-        let (candidates, must) = stage.candidates(active, striker);
-        let compressive = |set: ContactSet, impulse: &[S; 4], _: &[S; Q]| {
-            consistent(set, ContactSet::default(), impulse, weight, |_| 0.0)
-        };
-        let Some((set, after, impulse)) = stage.largest(&qdot, candidates, must, compressive)?
-        else {
-            return Err(ContactError::Inconsistent { candidates });
-        };
-        for (t, i) in total.iter_mut().zip(impulse) {
-            *t += i;
-        }
-        qdot = after;
-        let into_ground = candidates
-            .points()
-            .filter(|&p| !set.contains(p))
-            .map(|p| (p, normal_velocity(stage.pts, first + p.index(), &qdot)))
-            .filter(|(_, v)| *v < -1e-9)
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        match into_ground {
-            Some((p, _)) => (active, striker) = (set, Some(p)),
-            None => {
-                return Ok(Impact {
-                    contacts: set,
-                    qdot,
-                    normal_impulse: std::array::from_fn(|i| {
-                        if set.contains(ContactPoint(i as u8)) {
-                            total[i]
-                        } else {
-                            S::from(0.0)
-                        }
-                    }),
-                    energy_loss: stage.kinetic_energy(qdot_minus) - stage.kinetic_energy(&qdot),
-                })
-            }
-        }
-    }
-    Err(ContactError::Inconsistent {
-        candidates: before,
-    })
-}
-
-/// Normal velocity of point `k` at generalized velocity `qdot` (real part) \[m/s\].
-fn normal_velocity<S: Real, const Q: usize, const P: usize>(
-    pts: &PointStates<S, Q, P>,
-    k: usize,
-    qdot: &[S; Q],
-) -> f64 {
-    (0..Q).map(|i| re(pts.jac[k][1][i]) * re(qdot[i])).sum()
-}
-
-/// What every stage of an impact shares: the body, its point Jacobians and mass matrix at the
-/// impact configuration.
-pub struct ImpactStage<'a, S, B, const Q: usize, const P: usize> {
-    body: &'a B,
-    pts: &'a PointStates<S, Q, P>,
-    free: &'a FreeDynamics<S, Q>,
-}
-
-impl<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize> ImpactStage<'_, S, B, Q, P> {
-    /// Candidate set and the points it must keep.
-    fn candidates(&self, before: ContactSet, striker: Option<ContactPoint>) -> (ContactSet, ContactSet) {
-        match striker {
-            Some(p) => (before.with(p), ContactSet::default().with(p)),
-            None => (before, ContactSet::default()),
-        }
-    }
-
-    /// The largest subset of `candidates` containing `must` whose plastic impact from
-    /// `qdot_minus` is accepted by `accept(set, normal impulses, q̇⁺)`.
-    #[allow(clippy::type_complexity)]
-    fn largest(
-        &self,
-        qdot_minus: &[S; Q],
-        candidates: ContactSet,
-        must: ContactSet,
-        accept: impl Fn(ContactSet, &[S; 4], &[S; Q]) -> bool,
-    ) -> Result<Option<(ContactSet, [S; Q], [S; 4])>, ContactError> {
-        let m = &self.free.mass;
-        let f: [S; Q] = std::array::from_fn(|i| {
-            (0..Q).fold(S::from(0.0), |acc, j| acc + m[i][j] * qdot_minus[j])
-        });
-        for set in candidates.subsets_containing(must) {
-            let r = PostureRows::new(self.body, self.pts, set, true);
-            let (qdot, lambda) = self.body.solve(m, &f, &r.rows)?;
-            let impulse = r.gather(&lambda, &r.normal);
-            if accept(set, &impulse, &qdot) {
-                return Ok(Some((set, qdot, impulse)));
-            }
-        }
-        Ok(None)
-    }
-
-    /// Kinetic energy `½ q̇ᵀ M q̇` (real part) \[J\].
-    fn kinetic_energy(&self, v: &[S; Q]) -> f64 {
-        let m = &self.free.mass;
+    let ke = |v: &[S; Q]| -> f64 {
         (0..Q)
             .map(|i| {
                 (0..Q)
@@ -374,7 +235,26 @@ impl<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize> ImpactSta
                     .sum::<f64>()
             })
             .sum()
+    };
+    let first = body.first_contact_point();
+    for set in candidates.subsets_containing(must) {
+        let r = PostureRows::new(body, &pts, set, true);
+        let (qdot, lambda) = body.solve(m, &f, &r.rows)?;
+        let impulse = r.gather(&lambda, &r.normal);
+        let separating = |p: ContactPoint| -> f64 {
+            let jac = &pts.jac[first + p.index()][1];
+            (0..Q).map(|i| re(jac[i]) * re(qdot[i])).sum()
+        };
+        if consistent(set, candidates, &impulse, body.weight(), separating) {
+            return Ok(Impact {
+                contacts: set,
+                qdot,
+                normal_impulse: impulse,
+                energy_loss: ke(qdot_minus) - ke(&qdot),
+            });
+        }
     }
+    Err(ContactError::Inconsistent { candidates })
 }
 
 /// The consistent posture among the subsets of `candidates` at a state where all candidate

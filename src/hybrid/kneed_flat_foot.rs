@@ -109,7 +109,7 @@ impl SectionKind {
 
 /// The prototype's knees, hip and controller on flat feet with ankle springs.
 #[derive(Clone, Debug)]
-pub struct FlatFootWalker<S> {
+pub struct FlatKneedWalker<S> {
     /// Body, hip and knees (the body's `foot_radius` is unused).
     pub kneed: KneedWalker<S>,
     /// Both feet.
@@ -135,7 +135,7 @@ pub struct Mode {
 
 /// One step: heel strike to right before the next heel strike.
 #[derive(Clone, Debug)]
-pub struct FlatStep<S> {
+pub struct FlatKneedStep<S> {
     /// Section states right before the next heel strike (in the frame of this step's stance
     /// leg, which is the next step's trailing leg).
     pub next: Section<S>,
@@ -210,9 +210,6 @@ impl<S: Real> ContactBody<S, NQ, NP> for Body<'_> {
             rows.push(knee_row(1), S::from(0.0));
         }
     }
-    fn sequential_impacts(&self) -> bool {
-        true
-    }
     fn solve(
         &self,
         mass: &[[S; NQ]; NQ],
@@ -274,7 +271,7 @@ const TOUCHDOWN: [&str; 4] = [
 ];
 const ANKLE_SWITCH: [&str; 2] = ["ankle1 switch", "ankle2 switch"];
 
-impl<S: Real> FlatFootWalker<S> {
+impl<S: Real> FlatKneedWalker<S> {
     /// The kinematics with physical leg `stance` as leg 0.
     pub fn frame(&self, stance: usize) -> FlatFootFrame<'_> {
         FlatFootFrame::new(&self.kneed.body, &self.foot, stance)
@@ -510,7 +507,7 @@ impl<S: Real> FlatFootWalker<S> {
         ode: &ode::Settings,
         max_time: f64,
         mut observer: Option<&mut StepObserver<'_, S>>,
-    ) -> Result<FlatStep<S>, StepFailure> {
+    ) -> Result<FlatKneedStep<S>, StepFailure> {
         let before = self.frame(1 - landing);
         let pre = self.section_state(1 - landing, u)?;
         let stance_foot = kind.contacts();
@@ -618,7 +615,7 @@ impl<S: Real> FlatFootWalker<S> {
                         qd[foot(1)],
                         y[PSI],
                     ];
-                    return Ok(FlatStep {
+                    return Ok(FlatKneedStep {
                         next,
                         period: t,
                         length: heel(&y, 1) - start_heel,
@@ -756,14 +753,14 @@ enum Guard {
 
 /// The ODE of one mode with its guards.
 struct Phase<'a, S> {
-    walker: &'a FlatFootWalker<S>,
+    walker: &'a FlatKneedWalker<S>,
     frame: FlatFootFrame<'a>,
     mode: Mode,
     guards: Vec<(Guard, Direction)>,
 }
 
 impl<'a, S: Real> Phase<'a, S> {
-    fn new(walker: &'a FlatFootWalker<S>, frame: FlatFootFrame<'a>, mode: Mode) -> Self {
+    fn new(walker: &'a FlatKneedWalker<S>, frame: FlatFootFrame<'a>, mode: Mode) -> Self {
         let mut guards = Vec::with_capacity(20);
         let c = mode.contacts;
         let swinging = !c.touches(Leg::Two);
@@ -865,10 +862,10 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
     }
 }
 
-impl FlatFootWalker<f64> {
+impl FlatKneedWalker<f64> {
     /// The same walker on scalar `T` (parameters as constants).
-    pub fn lift<T: Real>(&self) -> FlatFootWalker<T> {
-        FlatFootWalker {
+    pub fn lift<T: Real>(&self) -> FlatKneedWalker<T> {
+        FlatKneedWalker {
             kneed: self.kneed.lift(),
             foot: self.foot,
             ankles: self.ankles.lift(),
@@ -881,9 +878,9 @@ impl FlatFootWalker<f64> {
 /// physical leg 0 in stance. Implemented on the 6 independent states of a
 /// [`SectionKind::Flat`] section and on the 8 of a [`SectionKind::HeelOff`] one.
 #[derive(Clone, Debug)]
-pub struct FlatFootMap<'a> {
+pub struct FlatKneedMap<'a> {
     /// The walker.
-    pub walker: &'a FlatFootWalker<f64>,
+    pub walker: &'a FlatKneedWalker<f64>,
     /// The stance foot's posture at the section.
     pub kind: SectionKind,
     /// Integrator settings.
@@ -892,9 +889,9 @@ pub struct FlatFootMap<'a> {
     pub max_time: f64,
 }
 
-impl FlatFootMap<'_> {
+impl FlatKneedMap<'_> {
     /// Steps of one return (one or two) from section state `u`.
-    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<FlatStep<S>>, StepFailure> {
+    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<FlatKneedStep<S>>, StepFailure> {
         let walker = self.walker.lift::<S>();
         let first = walker.step(1, self.kind, u, &self.ode, self.max_time, None)?;
         if walker.kneed.body.symmetric() {
@@ -944,14 +941,14 @@ impl FlatFootMap<'_> {
     }
 }
 
-impl ReturnMap<6> for FlatFootMap<'_> {
+impl ReturnMap<6> for FlatKneedMap<'_> {
     type Failure = StepFailure;
     fn apply<S: Real>(&self, u: [S; 6]) -> Result<[S; 6], StepFailure> {
         self.next(u)
     }
 }
 
-impl ReturnMap<8> for FlatFootMap<'_> {
+impl ReturnMap<8> for FlatKneedMap<'_> {
     type Failure = StepFailure;
     fn apply<S: Real>(&self, u: [S; 8]) -> Result<[S; 8], StepFailure> {
         self.next(u)

@@ -7,8 +7,10 @@
 
 use super::{check_solver, Checker, SolverSpec};
 use crate::hybrid::kneed::KneedWalker;
+use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Section, SectionKind};
 use crate::models::hip_servo::{HipActuation, KneeControl};
 use crate::models::kneed::{Boom, KneedBody, LegBody, Segment};
+use crate::models::kneed_flat_foot::{AnkleSprings, FlatFoot};
 use serde::{Deserialize, Serialize};
 
 /// A kneed-walker problem.
@@ -24,8 +26,17 @@ pub struct KneedProblem {
     pub ground: GroundSpec,
     /// Hip point mass \[kg\].
     pub hip_mass: f64,
-    /// Foot radius \[m\] (0: point feet); the arc centre is at the end of the shank.
+    /// Foot radius \[m\] (0: point feet, or flat feet with `[flat_foot]`); the arc centre is
+    /// at the end of the shank.
+    #[serde(default)]
     pub foot_radius: f64,
+    /// Flat feet on compliant ankles at the ends of the shanks instead of round feet (the Ch. 3
+    /// foot on the prototype, Sec. 5.2 future work item 5); needs `[ankle]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flat_foot: Option<FlatFoot>,
+    /// Ankle springs, damper and section of a walker on flat feet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ankle: Option<AnkleSpec>,
     /// Both legs (thigh, shank).
     pub leg: LegBody,
     /// A rigid attachment on physical leg 0's thigh (the prototype's motor, gearbox and encoder
@@ -78,6 +89,32 @@ pub struct KneesSpec {
     /// Solenoid on-time \[s\] (0: the bolt is out again at once).
     #[serde(default)]
     pub solenoid_time: f64,
+}
+
+/// Two-sided ankle springs and damper (Eqs. 3.1, 3.10) and the Poincaré section of a walker on
+/// flat feet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnkleSpec {
+    /// Frontside stiffness `K_ft` \[N·m/rad\].
+    pub stiffness: f64,
+    /// Ratio `r = K_bk / K_ft` (default 1: uniform).
+    #[serde(default = "one")]
+    pub ratio: f64,
+    /// Damping `B_a` \[N·m·s/rad\].
+    pub damping: f64,
+    /// The stance foot's posture at heel strike, where the section is: `"flat"` (default) or
+    /// `"heel_off"` (on its toe).
+    #[serde(default = "flat_section")]
+    pub section: SectionKind,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn flat_section() -> SectionKind {
+    SectionKind::Flat
 }
 
 /// Series-elastic hip and its servo.
@@ -133,19 +170,34 @@ impl ElectricalSpec {
     }
 }
 
-/// Section state guess right after heel strike.
+/// Section state guess: right after heel strike on round feet, right before it on flat feet
+/// (see [`crate::hybrid::kneed_flat_foot`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KneedGuess {
-    /// Stance angle \[rad\] (negative: the landed foot ahead of the hip).
+    /// Stance angle \[rad\] (round feet: negative, the landed foot ahead of the hip; flat
+    /// feet: the stance leg before heel strike, usually positive).
     pub theta1: f64,
     /// Stance rate \[rad/s\].
     pub dtheta1: f64,
     /// Swing rate \[rad/s\].
     pub dtheta2: f64,
-    /// Servo neutral angle \[rad\] (with a hip servo; default `−amplitude`).
+    /// Servo neutral angle \[rad\] (with a hip servo; round feet: default `−amplitude`, flat
+    /// feet: `+amplitude`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub psi: Option<f64>,
+    /// Flat feet: stance foot angle \[rad\] (0 on a flat foot; > 0 on its toe).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi1f: Option<f64>,
+    /// Flat feet: swing foot angle at heel strike \[rad\] (< 0: toe up).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi2f: Option<f64>,
+    /// Flat feet: stance foot rate \[rad/s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dphi1f: Option<f64>,
+    /// Flat feet: swing foot rate \[rad/s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dphi2f: Option<f64>,
 }
 
 impl KneedProblem {
@@ -189,6 +241,58 @@ impl KneedProblem {
             hip,
             knees,
             allow_scuffing: self.allow_scuffing,
+        }
+    }
+
+    /// The walker on flat feet the file describes, with its section kind (`None` on round
+    /// feet).
+    pub fn flat_walker(&self) -> Option<(FlatKneedWalker<f64>, SectionKind)> {
+        let (foot, ankle) = (self.flat_foot?, self.ankle.as_ref()?);
+        let walker = FlatKneedWalker {
+            kneed: self.walker(),
+            foot,
+            ankles: AnkleSprings {
+                stiffness: ankle.stiffness,
+                ratio: ankle.ratio,
+                damping: ankle.damping,
+            },
+        };
+        Some((walker, ankle.section))
+    }
+
+    /// Hip to sole with the knee extended \[m\]: thigh, shank and the foot radius or the
+    /// ankle height.
+    pub fn leg_length(&self) -> f64 {
+        self.leg.length() + self.flat_foot.map_or(self.foot_radius, |f| f.ankle_height)
+    }
+
+    /// The Newton guess on flat feet `(θ1, φ1f, φ2f, θ̇1, φ̇1f, θ̇2, φ̇2f, ψ)`.
+    pub fn flat_guess(&self) -> Section<f64> {
+        let g = &self.guess;
+        let psi = g
+            .psi
+            .or(self.hip.as_ref().map(|h| h.amplitude))
+            .unwrap_or(0.0);
+        [
+            g.theta1,
+            g.phi1f.unwrap_or(0.0),
+            g.phi2f.unwrap_or(0.0),
+            g.dtheta1,
+            g.dphi1f.unwrap_or(0.0),
+            g.dtheta2,
+            g.dphi2f.unwrap_or(0.0),
+            psi,
+        ]
+    }
+
+    /// An error naming the command if the walker is on flat feet, which `what` does not
+    /// support yet.
+    pub fn require_round_feet(&self, what: &str) -> Result<(), String> {
+        match self.flat_foot {
+            Some(_) => Err(format!(
+                "{what} is not available for a kneed walker on flat feet yet (limit-cycle is)"
+            )),
+            None => Ok(()),
         }
     }
 
@@ -274,7 +378,12 @@ impl KneedProblem {
         );
         c.non_negative("electrical.solenoid_voltage", e.solenoid_voltage);
         c.non_negative("electrical.solenoid_current", e.solenoid_current);
-        c.range("guess.theta1", self.guess.theta1, -1.5, -1e-6);
+        self.check_feet(&mut c);
+        if self.flat_foot.is_some() {
+            c.range("guess.theta1", self.guess.theta1, -1.5, 1.5);
+        } else {
+            c.range("guess.theta1", self.guess.theta1, -1.5, -1e-6);
+        }
         c.finite("guess.dtheta1", self.guess.dtheta1);
         c.finite("guess.dtheta2", self.guess.dtheta2);
         if let Some(p) = self.guess.psi {
@@ -286,6 +395,93 @@ impl KneedProblem {
             spec.validate(&self.without_optimise())?;
         }
         Ok(())
+    }
+
+    /// Checks of the feet: round (`foot_radius`) or flat (`[flat_foot]` and `[ankle]`).
+    fn check_feet(&self, c: &mut Checker) {
+        let Some(f) = &self.flat_foot else {
+            if self.ankle.is_some() {
+                c.fail("ankle", "ankle springs need [flat_foot]".into());
+            }
+            for (name, v) in [
+                ("guess.phi1f", self.guess.phi1f),
+                ("guess.phi2f", self.guess.phi2f),
+                ("guess.dphi1f", self.guess.dphi1f),
+                ("guess.dphi2f", self.guess.dphi2f),
+            ] {
+                if v.is_some() {
+                    c.fail(name, "is a flat-foot state; this walker has round feet".into());
+                }
+            }
+            return;
+        };
+        if self.foot_radius != 0.0 {
+            c.fail(
+                "foot_radius",
+                format!(
+                    "a walker has round feet (foot_radius) or [flat_foot], not both; got foot_radius = {}",
+                    self.foot_radius
+                ),
+            );
+        }
+        c.positive("flat_foot.ankle_height", f.ankle_height);
+        c.positive("flat_foot.ankle_to_toe", f.ankle_to_toe);
+        c.non_negative("flat_foot.ankle_to_heel", f.ankle_to_heel);
+        // A massless foot on an ankle spring has no dynamics of its own (zero inertia).
+        c.positive("flat_foot.mass", f.mass);
+        c.finite("flat_foot.com_below_ankle", f.com_below_ankle);
+        c.finite("flat_foot.com_ahead", f.com_ahead);
+        c.positive("flat_foot.inertia", f.inertia);
+        let Some(a) = &self.ankle else {
+            c.fail(
+                "ankle",
+                "a walker on flat feet needs an [ankle] table (stiffness, damping)".into(),
+            );
+            return;
+        };
+        c.non_negative("ankle.stiffness", a.stiffness);
+        c.non_negative("ankle.ratio", a.ratio);
+        c.non_negative("ankle.damping", a.damping);
+        let g = &self.guess;
+        match g.phi2f {
+            None => c.fail(
+                "guess.phi2f",
+                "a walker on flat feet needs the swing foot's angle at heel strike".into(),
+            ),
+            Some(v) => {
+                c.range("guess.phi2f", v, -1.5, 1.5);
+            }
+        }
+        let heel_off = a.section == SectionKind::HeelOff;
+        for (name, v, needed) in [
+            ("guess.phi1f", g.phi1f, heel_off),
+            ("guess.dphi1f", g.dphi1f, heel_off),
+            ("guess.dphi2f", g.dphi2f, false),
+        ] {
+            match v {
+                Some(x) => {
+                    c.finite(name, x);
+                }
+                None if needed => c.fail(name, "a heel-off section needs it".into()),
+                None => {}
+            }
+        }
+        if let Some(x) = g.phi1f {
+            if heel_off {
+                c.range("guess.phi1f", x, 1e-6, 1.5);
+            } else if x != 0.0 {
+                c.fail(
+                    "guess.phi1f",
+                    format!("must be 0 with a flat stance foot (section = \"flat\"), got {x}"),
+                );
+            }
+        }
+        if self.optimise.is_some() {
+            c.fail(
+                "optimise",
+                "optimising a kneed walker on flat feet is not available yet".into(),
+            );
+        }
     }
 
     /// A copy without the `[optimise]` table.

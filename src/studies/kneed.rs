@@ -148,16 +148,9 @@ fn step_metrics(
     let (step, samples) = sample_step(p, walker, stance, u, 8)?;
     let mass = walker.body.walker_mass();
     let g = walker.body.gravity;
-    let leg = p.leg.length() + p.foot_radius;
+    let leg = p.leg_length();
     let speed = step.length / step.period;
-    let eta = p.electrical.drive_efficiency();
-    let electrical = step.motor_work[1] / eta;
-    let solenoid = match walker.knees {
-        KneeControl::Latched { solenoid_time, .. } if walker.hip.is_some() => {
-            p.electrical.solenoid_voltage * p.electrical.solenoid_current * solenoid_time
-        }
-        _ => 0.0,
-    };
+    let budget = EnergyBudget::of(p, walker, step.motor_work[1], mass * g * step.length);
     let mut knee = [f64::INFINITY, f64::NEG_INFINITY];
     let mut min_normal = f64::INFINITY;
     let mut friction: f64 = 0.0;
@@ -194,7 +187,6 @@ fn step_metrics(
             .find(|(_, w)| *w >= 0.98 * total)
             .map_or(1.0, |(t, _)| t / step.period)
     });
-    let weight_distance = mass * g * step.length;
     let m = StepMetrics {
         stance_leg: stance,
         period_s: step.period,
@@ -212,10 +204,10 @@ fn step_metrics(
             .find(|e| e.kind == "knee strike")
             .map(|e| e.t),
         motor_work_j: step.motor_work,
-        motor_electrical_j: electrical,
-        solenoid_j: solenoid,
-        cot_mechanical: step.motor_work[1] / weight_distance,
-        cot_total: (electrical + solenoid) / weight_distance,
+        motor_electrical_j: budget.motor_electrical_j,
+        solenoid_j: budget.solenoid_j,
+        cot_mechanical: budget.cot_mechanical,
+        cot_total: budget.cot_total,
         impact_loss_j: step.impact_losses,
         stance_knee_torque_nm: knee,
         stance_knee_buckling_s: buckling,
@@ -225,6 +217,45 @@ fn step_metrics(
         motor_work_done_at: done,
     };
     Ok((m, step))
+}
+
+/// Electrical energy and cost of transport of one step (Sec. 4.4.5's measures, see the
+/// module docs).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct EnergyBudget {
+    /// Electrical motor input: positive work / (motor × gearbox efficiency) \[J\].
+    pub motor_electrical_j: f64,
+    /// Solenoid energy `V I t_on` \[J\] (0 without a hip servo: a passive walker's latches).
+    pub solenoid_j: f64,
+    /// Mechanical cost of transport.
+    pub cot_mechanical: f64,
+    /// Total (electrical) cost of transport, motor and solenoid.
+    pub cot_total: f64,
+}
+
+impl EnergyBudget {
+    /// The budget of a step in which the motor did `positive_work` \[J\], over
+    /// `weight_distance` = weight × step length \[J\].
+    pub fn of(
+        p: &KneedProblem,
+        walker: &KneedWalker<f64>,
+        positive_work: f64,
+        weight_distance: f64,
+    ) -> Self {
+        let electrical = positive_work / p.electrical.drive_efficiency();
+        let solenoid = match walker.knees {
+            KneeControl::Latched { solenoid_time, .. } if walker.hip.is_some() => {
+                p.electrical.solenoid_voltage * p.electrical.solenoid_current * solenoid_time
+            }
+            _ => 0.0,
+        };
+        EnergyBudget {
+            motor_electrical_j: electrical,
+            solenoid_j: solenoid,
+            cot_mechanical: positive_work / weight_distance,
+            cot_total: (electrical + solenoid) / weight_distance,
+        }
+    }
 }
 
 /// The return map of a problem.
@@ -281,15 +312,18 @@ pub fn metrics(
     };
     Ok(KneedMetrics {
         mass_kg: walker.body.walker_mass(),
-        leg_length_m: p.leg.length() + p.foot_radius,
+        leg_length_m: p.leg_length(),
         steps,
         stride_period_s: period,
         stride_length_m: length,
     })
 }
 
-/// `stride limit-cycle` on a kneed walker.
+/// `stride limit-cycle` on a kneed walker (on round or flat feet).
 pub fn limit_cycle(p: &KneedProblem) -> LimitCycleReport {
+    if let Some((walker, kind)) = p.flat_walker() {
+        return super::kneed_flat_foot::limit_cycle(p, &walker, kind);
+    }
     let start = Instant::now();
     let walker = p.walker();
     let (fp, u) = fixed_point(p, &walker, p.guess_state());

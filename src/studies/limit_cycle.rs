@@ -166,6 +166,8 @@ pub enum Metrics {
     Simplest(SimplestMetrics),
     /// Kneed walker: per-step gait and energy metrics.
     Kneed(super::kneed::KneedMetrics),
+    /// Kneed walker on flat feet: per-step gait, posture and energy metrics.
+    FlatKneed(super::kneed_flat_foot::FlatKneedMetrics),
 }
 
 /// Metrics of the simplest walker, lengths in leg lengths and times in `√(l/g)`.

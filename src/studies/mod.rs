@@ -5,6 +5,7 @@ pub mod census;
 pub mod journal;
 pub mod kneed;
 pub mod kneed_calibrate;
+pub mod kneed_flat_foot;
 pub mod kneed_optimise;
 pub mod limit_cycle;
 pub mod optimise;
