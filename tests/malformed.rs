@@ -66,10 +66,13 @@ const POSITIVE: &[&str] = &[
 /// regularisation weights, the slope (a passive walker walks downhill), a speed bound and
 /// swept values of these (all of them physical magnitudes).
 /// Kneed walkers (`model = "kneed"`): masses and inertias may be zero (point masses, a
-/// massless shank), the slope may be negative (uphill).
+/// massless shank), the slope may be negative (uphill); a flat foot needs a height and a
+/// toe, its heel may sit at the ankle.
 const KNEED_POSITIVE: &[&str] = &[
     "gravity",
     "length",
+    "ankle_height",
+    "ankle_to_toe",
     "time_constant",
     "rtol",
     "atol",
@@ -80,6 +83,8 @@ const KNEED_POSITIVE: &[&str] = &[
 ];
 const KNEED_NON_NEGATIVE: &[&str] = &[
     "hip_mass",
+    "ankle_to_heel",
+    "ratio",
     "foot_radius",
     "mass",
     "inertia",

@@ -151,8 +151,8 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "  CoT            mechanical {:.4}, total {:.4}; impact losses heel strike {:.4} J, knee {:.4} J, other {:.4} J",
-                    e.cot_mechanical, e.cot_total, st.impact_loss_j[0], st.impact_loss_j[1], st.impact_loss_j[2]
+                    "  CoT            mechanical {:.4}, total {:.4}; impact losses heel strike {:.4} J, knee {:.4} J, other {:.4} J; dampers {:.4} J",
+                    e.cot_mechanical, e.cot_total, st.impact_loss_j[0], st.impact_loss_j[1], st.impact_loss_j[2], st.damping_loss_j
                 );
                 if st.scuff_depth_m > 0.0 {
                     let _ = writeln!(

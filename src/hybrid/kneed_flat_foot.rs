@@ -55,14 +55,16 @@ use stride_solvers::ode::{self, Direction, OdeSystem};
 use stride_solvers::{re, Real};
 
 /// Integrated state: `q` (8), `q̇` (8), servo neutral angle `ψ`, controller clock, motor work
-/// (signed, positive part, absolute value) \[J\].
-pub const NX: usize = 2 * NQ + 5;
+/// (signed, positive part, absolute value) \[J\], energy dissipated by the ankle and hip
+/// dampers \[J\].
+pub const NX: usize = 2 * NQ + 6;
 /// Index of `ψ` in the integrated state.
 pub const PSI: usize = 2 * NQ;
 /// Index of the controller clock (time since heel strike).
 pub const CLOCK: usize = 2 * NQ + 1;
 const W_SIGNED: usize = 2 * NQ + 2;
 const W_ABS: usize = 2 * NQ + 4;
+const DAMPED: usize = 2 * NQ + 5;
 
 /// Most events in one step.
 const MAX_EVENTS: usize = 200;
@@ -148,6 +150,8 @@ pub struct FlatKneedStep<S> {
     /// Kinetic energy lost at heel strike, at knee strike and at the other impacts (foot flat,
     /// heel re-strike) \[J\] (real parts).
     pub impact_losses: [f64; 3],
+    /// Energy dissipated by the ankle and hip dampers \[J\].
+    pub damping_loss: S,
     /// Events in time order.
     pub events: Vec<Event>,
     /// Postures and impacts in order (Table 3.1 names, step frame).
@@ -621,6 +625,7 @@ impl<S: Real> FlatKneedWalker<S> {
                         length: heel(&y, 1) - start_heel,
                         motor_work: [y[W_SIGNED], y[W_SIGNED + 1], y[W_ABS]],
                         impact_losses: losses,
+                        damping_loss: y[DAMPED],
                         events,
                         postures,
                         start,
@@ -694,6 +699,21 @@ impl<S: Real> FlatKneedWalker<S> {
         Err(StepFailure::Numerics(format!(
             "more than {MAX_EVENTS} events in one step"
         )))
+    }
+
+    /// Power dissipated by the ankle dampers and the hip's viscous friction at `y` \[W\].
+    fn damping_power(&self, y: &[S; NX]) -> S {
+        let (q, qd) = split(y);
+        let mut p = S::from(0.0);
+        for leg in 0..2 {
+            let rate = AnkleSprings::deflection(&q, &qd, leg).1;
+            p += self.ankles.damping * rate * rate;
+        }
+        if let Some(hip) = &self.kneed.hip {
+            let rate = qd[thigh(0)] - qd[thigh(1)];
+            p += hip.damping * rate * rate;
+        }
+        p
     }
 
     /// Ankle branches from the deflections of state `y`.
@@ -819,6 +839,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
         out[PSI] = d.psi_rate;
         out[CLOCK] = S::from(1.0);
         out[W_SIGNED..=W_ABS].copy_from_slice(&work_rates(d.power));
+        out[DAMPED] = self.walker.damping_power(y);
         Ok(out)
     }
 
@@ -952,5 +973,93 @@ impl ReturnMap<8> for FlatKneedMap<'_> {
     type Failure = StepFailure;
     fn apply<S: Real>(&self, u: [S; 8]) -> Result<[S; 8], StepFailure> {
         self.next(u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{KneedProblem, Problem};
+
+    fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/prototype_flat_foot.toml");
+        let Ok(Problem::Kneed(p)) = Problem::load(Some(std::path::Path::new(path))) else {
+            panic!("the shipped flat-foot prototype loads")
+        };
+        let (w, kind) = p.flat_walker().expect("it is on flat feet");
+        (*p, w, kind)
+    }
+
+    fn heights_and_rates(w: &FlatKneedWalker<f64>, stance: usize, y: &[f64; NX]) -> [[f64; 2]; 4] {
+        let (q, qd) = split(y);
+        let pts = point_states(&w.frame(stance), &q, &qd);
+        std::array::from_fn(|i| {
+            let k = FIRST_CONTACT_POINT + i;
+            [pts.pos[k][1], pts.vel[k][1]]
+        })
+    }
+
+    /// The section state has the stance foot flat and at rest, the swing heel on the ground
+    /// and moving down, the toe above it, both knees straight.
+    #[test]
+    fn section_state_lies_on_the_constraints() {
+        let (p, w, _) = shipped();
+        let y = w.section_state(0, &p.flat_guess()).unwrap();
+        let c = heights_and_rates(&w, 0, &y);
+        for (i, [h, v]) in c.iter().take(2).enumerate() {
+            assert!(h.abs() < 1e-15 && v.abs() < 1e-14, "stance point {i}: {h}, {v}");
+        }
+        assert!(c[2][0].abs() < 1e-15, "swing heel at {}", c[2][0]);
+        assert!(c[2][1] < 0.0, "swing heel approaching");
+        assert!(c[3][0] > 0.0, "swing toe above the ground");
+        for leg in 0..2 {
+            assert_eq!(y[thigh(leg)], y[shank(leg)]);
+            assert_eq!(y[NQ + thigh(leg)], y[NQ + shank(leg)]);
+        }
+    }
+
+    /// Heel strike at the shipped guess: every point in the post-impact set stops, each normal
+    /// impulse pushes, released points separate, and kinetic energy is lost, not gained.
+    #[test]
+    fn heel_strike_obeys_the_impact_laws() {
+        let (p, w, kind) = shipped();
+        let y = w.section_state(0, &p.flat_guess()).unwrap();
+        let frame = w.frame(0);
+        let body = Body {
+            frame,
+            swing_knee_held: true,
+        };
+        let (q, qd) = split(&y);
+        let heel = ContactPoint::heel(Leg::Two);
+        let imp = plastic_impact(&body, &q, &qd, kind.contacts(), Some(heel)).unwrap();
+        assert!(imp.contacts.contains(heel));
+        let pts = point_states(&frame, &q, &imp.qdot);
+        for p in ContactPoint::all() {
+            let v = pts.vel[FIRST_CONTACT_POINT + p.index()];
+            if imp.contacts.contains(p) {
+                assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12, "{p:?} moves: {v:?}");
+                assert!(imp.normal_impulse[p.index()] >= 0.0, "{p:?} pulls");
+            } else if kind.contacts().contains(p) {
+                assert!(v[1] >= -1e-12, "{p:?} released into the ground");
+            }
+        }
+        assert!(imp.energy_loss > 0.0, "loss {}", imp.energy_loss);
+        assert!(imp.normal_impulse[heel.index()] > 0.0);
+    }
+
+    /// Relabelling twice is the identity on states and contact sets, and flips `ψ` once.
+    #[test]
+    fn relabelling_swaps_the_legs() {
+        let y: [f64; NX] = std::array::from_fn(|i| i as f64 * 0.1 + 0.05);
+        let r = relabel(&y);
+        assert_eq!(r[thigh(0)], y[thigh(1)]);
+        assert_eq!(r[NQ + foot(1)], y[NQ + foot(0)]);
+        assert_eq!(r[PSI], -y[PSI]);
+        let rr = relabel(&r);
+        assert_eq!(rr[..=PSI], y[..=PSI]);
+        for bits in 0..16u8 {
+            assert_eq!(swap_legs(swap_legs(ContactSet(bits))), ContactSet(bits));
+        }
+        assert_eq!(swap_legs(ContactSet(0b0001)), ContactSet(0b0100));
     }
 }

@@ -52,6 +52,8 @@ pub struct FlatStepMetrics {
     /// Kinetic energy lost at heel strike, at knee strike and at the other impacts (foot flat,
     /// heel re-strike) \[J\].
     pub impact_loss_j: [f64; 3],
+    /// Energy dissipated by the ankle dampers and hip friction \[J\].
+    pub damping_loss_j: f64,
     /// Deepest point of the swinging foot below the ground \[m\] (0: no scuffing; > 0 only
     /// where scuffing is permitted), sampled at 8 points per integrator step.
     pub scuff_depth_m: f64,
@@ -187,6 +189,7 @@ fn step_metrics(
         motor_work_j: step.motor_work,
         energy: EnergyBudget::of(p, &walker.kneed, step.motor_work[1], mass * g * step.length),
         impact_loss_j: step.impact_losses,
+        damping_loss_j: step.damping_loss,
         scuff_depth_m: scuff[0],
         scuff_time_s: scuff[1],
     }

@@ -1,0 +1,127 @@
+//! The prototype on flat feet (problems/prototype_flat_foot.toml) against physical laws and a
+//! second method: the energy balance of a step (motor work in, impact losses out), contact
+//! points that stay on the ground, the dual-number Jacobian of the stride map against central
+//! differences, and the shipped cycle's energy budget recomputed from its raw numbers.
+
+use stride::hybrid::kneed_flat_foot::{FlatKneedMap, FlatKneedWalker, SectionKind};
+use stride::hybrid::{value_and_jacobian, ReturnMap};
+use stride::mechanics::Kinematics;
+use stride::models::kneed_flat_foot::{Point, NQ};
+use stride::problem::{KneedProblem, Problem};
+use stride::studies::kneed::ode_settings;
+use stride::studies::kneed_flat_foot::{fixed_point, metrics};
+use stride::studies::limit_cycle::{self, Metrics};
+use stride_solvers::{newton, ode};
+
+fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/prototype_flat_foot.toml");
+    match Problem::load(Some(std::path::Path::new(path))).expect("shipped problem loads") {
+        Problem::Kneed(p) => {
+            let (w, kind) = p.flat_walker().expect("on flat feet");
+            (*p, w, kind)
+        }
+        _ => panic!("a kneed problem"),
+    }
+}
+
+fn tight() -> ode::Settings {
+    ode::Settings {
+        rtol: 1e-12,
+        atol: 1e-13,
+        ..ode::Settings::default()
+    }
+}
+
+/// The mechanical energy changes over a step by the motor's signed work minus what the impacts
+/// (heel strike, foot flat, knee strike) and the dampers dissipate; the stance foot's points
+/// stay on the ground (constraint drift) and the step ends with the swing heel on it.
+#[test]
+fn a_step_balances_motor_work_against_impacts_and_dampers() {
+    let (p, w, kind) = shipped();
+    let u = p.flat_guess();
+    let step = w.step(1, kind, &u, &tight(), 3.0, None).expect("a step");
+    let start = w.section_state(0, &u).expect("section");
+    let e0 = w.energy(w.frame(0), &start);
+    let e1 = w.energy(w.frame(1), &step.pre_strike);
+    let losses: f64 = step.impact_losses.iter().sum();
+    let expected = step.motor_work[0] - losses - step.damping_loss;
+    assert!(step.motor_work[1] > 0.1, "the motor did work");
+    assert!(losses > 0.0 && step.impact_losses.iter().all(|l| *l >= 0.0));
+    assert!(step.damping_loss > 0.0);
+    assert!(
+        ((e1 - e0) - expected).abs() < 1e-8 * (1.0 + step.motor_work[2]),
+        "ΔE {} vs W − losses {expected}",
+        e1 - e0
+    );
+    let q: [f64; NQ] = std::array::from_fn(|i| step.pre_strike[i]);
+    let pts = w.frame(1).points(&q);
+    for point in [Point::Heel(0), Point::Toe(0), Point::Heel(1)] {
+        let h = pts[point.index()][1];
+        assert!(h.abs() < 1e-9, "{point:?} at height {h}");
+    }
+}
+
+/// Dual-number Jacobian of the stride map (two different legs, contact sets, servo, timers,
+/// knee strikes) against central differences at the shipped guess.
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn dual_jacobian_matches_central_differences() {
+    let (p, w, kind) = shipped();
+    let map = FlatKneedMap {
+        walker: &w,
+        kind,
+        ode: tight(),
+        max_time: 3.0,
+    };
+    let g = map.project(&p.flat_guess());
+    let u0: [f64; 6] = std::array::from_fn(|i| g[i]);
+    let u = nalgebra::DVector::from_column_slice(&u0);
+    let (_, jac) = value_and_jacobian::<_, 6>(&map, &u).expect("stride map");
+    let h = 1e-6;
+    for c in 0..6 {
+        let (mut a, mut b) = (u0, u0);
+        a[c] += h;
+        b[c] -= h;
+        let fa = <FlatKneedMap as ReturnMap<6>>::apply(&map, a).expect("map");
+        let fb = <FlatKneedMap as ReturnMap<6>>::apply(&map, b).expect("map");
+        for r in 0..6 {
+            let cd = (fa[r] - fb[r]) / (2.0 * h);
+            assert!(
+                (jac[(r, c)] - cd).abs() < 1e-5 * (1.0 + cd.abs()),
+                "∂f{r}/∂u{c}: dual {} vs central difference {cd}",
+                jac[(r, c)]
+            );
+        }
+    }
+}
+
+/// The shipped cycle converges and is stable; each step's cost of transport equals the one
+/// recomputed here from the step's positive motor work, the thesis's efficiencies (0.88 ×
+/// 0.60) and solenoid rating (12 V × 1.4 A × 0.15 s), and weight × step length; each step
+/// starts with a heel strike and contains the foot-flat impact of Ch. 3.
+#[test]
+fn shipped_cycle_is_stable_and_its_energy_budget_adds_up() {
+    let (p, w, kind) = shipped();
+    let (fp, u) = fixed_point(&p, &w, kind, p.flat_guess());
+    assert_eq!(fp.status, newton::Status::Converged);
+    let report = limit_cycle::LimitCycleReport::from_newton("x", &fp, Default::default());
+    assert!(report.stable, "spectral radius {}", report.spectral_radius);
+    let (m, steps) = metrics(&p, &w, kind, &u).expect("the cycle simulates");
+    assert_eq!(steps.len(), 2, "the housing makes the legs differ");
+    for (s, step) in m.steps.iter().zip(&steps) {
+        let weight_distance = m.mass_kg * 9.81 * s.length_m;
+        let electrical = step.motor_work[1] / (0.88 * 0.60);
+        let total = (electrical + 12.0 * 1.4 * 0.15) / weight_distance;
+        assert!((s.energy.cot_total - total).abs() < 1e-12, "{s:?}");
+        assert!((s.energy.cot_mechanical - step.motor_work[1] / weight_distance).abs() < 1e-12);
+        assert!(s.postures[0].contains("HS"), "{:?}", s.postures);
+        assert!(s.postures.iter().any(|n| n.contains("FS")), "{:?}", s.postures);
+        assert!((s.speed_m_s - s.length_m / s.period_s).abs() < 1e-12);
+    }
+    assert!((m.mass_kg - 5.0).abs() < 1e-12, "total mass {}", m.mass_kg);
+    let settings = ode_settings(&p);
+    assert_eq!(settings.rtol, p.solver.rtol);
+    let full = stride::studies::kneed::limit_cycle(&p);
+    assert!(full.converged);
+    assert!(matches!(full.metrics, Some(Metrics::FlatKneed(_))));
+}
