@@ -3,3 +3,4 @@
 pub mod figures;
 pub mod plan_figures;
 pub mod prototype;
+pub mod prototype_flat_foot;

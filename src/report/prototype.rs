@@ -1,6 +1,7 @@
 //! `results/prototype/`: the kneed-walker engine validated on two published walkers, the
 //! thesis's Ch. 4 arithmetic, and the figures of the prototype's gait (Figs. 4.10–4.12).
 
+use super::prototype_flat_foot as flat_foot;
 use super::figures::{
     line_plot, stick_poses, FigureError, Series, SeriesStyle, StickLeg, StickPose,
 };
@@ -645,7 +646,9 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
     )?;
     let write = |name: &str, text: String| -> Result<String, ReportError> {
         let path = dir.join(name);
-        std::fs::create_dir_all(dir).map_err(|e| ReportError::Io(dir.display().to_string(), e))?;
+        let folder = path.parent().unwrap_or(dir);
+        std::fs::create_dir_all(folder)
+            .map_err(|e| ReportError::Io(folder.display().to_string(), e))?;
         std::fs::write(&path, text).map_err(|e| ReportError::Io(path.display().to_string(), e))?;
         Ok(path.display().to_string())
     };
@@ -690,6 +693,27 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
         "motor_work.svg",
     ] {
         files.push(dir.join(f).display().to_string());
+    }
+    let flat = flat_foot::solve(
+        "prototype_flat_foot",
+        kneed(flat_foot::PROTOTYPE_FLAT_FOOT, "problems/prototype_flat_foot.toml")?,
+    )?;
+    let same = solve(
+        "prototype with the flat-foot variant's actuation",
+        flat_foot::same_actuation(&twin.problem, &flat.problem),
+    )?;
+    let flat_dir = dir.join("flat_foot");
+    files.push(write(
+        "flat_foot/comparison.md",
+        format!(
+            "{header}# The prototype on the Ch. 3 compliant-ankle flat feet (future work item 5)\n\n{}",
+            flat_foot::comparison_markdown(&flat, &twin, &same)
+        ),
+    )?);
+    flat_foot::postures_figure(&flat_dir.join("postures.svg"), &flat)?;
+    flat_foot::forces_figure(&flat_dir.join("ground_forces.svg"), &flat)?;
+    for f in ["postures.svg", "ground_forces.svg"] {
+        files.push(flat_dir.join(f).display().to_string());
     }
     Ok(files)
 }
