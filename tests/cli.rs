@@ -86,6 +86,50 @@ fn kneed_limit_cycle_json_has_its_states_and_energy_metrics() {
     }
 }
 
+/// The prototype on flat feet: its section states by name (a flat stance foot: no φ1f), the
+/// Ch. 3 posture sequence and a flat-foot energy budget per step; the commands that do not
+/// support flat feet yet say so and exit 2, and a file mixing both feet is rejected naming the
+/// field.
+#[test]
+fn flat_foot_prototype_reports_its_cycle_and_other_commands_refuse_it() {
+    let file = "problems/prototype_flat_foot.toml";
+    let (code, out, err) = stride(&["limit-cycle", file, "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["model"], "kneed (flat feet)");
+    for key in ["theta1", "phi2f", "dtheta1", "dtheta2", "dphi2f", "psi"] {
+        assert!(v["fixed_point"][key].is_f64(), "fixed_point.{key}");
+    }
+    assert!(v["fixed_point"].get("phi1f").is_none());
+    assert_eq!(v["state"]["q"].as_array().unwrap().len(), 8);
+    assert!(v["postures"][0].as_str().unwrap().contains("HS"));
+    let steps = v["metrics"]["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 2);
+    for s in steps {
+        for key in ["cot_total", "damping_loss_j", "scuff_depth_m", "impact_loss_j"] {
+            assert!(s.get(key).is_some(), "steps[].{key}");
+        }
+    }
+    for command in ["optimise", "calibrate"] {
+        let (code, _, err) = stride(&[command, file]);
+        assert_eq!(code, 2, "{command}: {err}");
+        assert!(err.contains("flat feet"), "{command}: {err}");
+    }
+    let text = std::fs::read_to_string(file).unwrap();
+    assert_rejected(
+        "limit-cycle",
+        &[],
+        &text,
+        &[
+            ("both_feet.toml", "hip_mass = 2.25", "hip_mass = 2.25\nfoot_radius = 0.05", "foot_radius"),
+            ("no_ankle.toml", "[ankle]", "[ankle_missing]", "ankle"),
+            ("no_phi2f.toml", "phi2f = -0.281", "", "guess.phi2f"),
+            ("heel_off_no_phi1f.toml", "section = \"flat\"", "section = \"heel_off\"", "guess.phi1f"),
+            ("massless_foot.toml", "mass = 0.1 ", "mass = 0.0 ", "flat_foot.mass"),
+        ],
+    );
+}
+
 /// Each `(file, from, to, field)` turns `base` (`from` replaced by `to`) into a problem file
 /// that `stride COMMAND FILE ARGS…` must reject with exit status 2, naming `field`, without a
 /// panic. File names are unique across tests (the folder is per process).

@@ -61,6 +61,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     let p = match Problem::load(o.problem)? {
         Problem::FlatFoot(p) => p,
         Problem::Kneed(k) => {
+            k.require_round_feet("optimise").map_err(CommandError::Input)?;
             let origin = o.problem.map_or(String::new(), |p| p.display().to_string());
             let (spinner, progress) = progress_line();
             let mut k = *k;
