@@ -207,3 +207,33 @@ fn prototype_optimisation_claims_follow_from_their_json() {
         }
     }
 }
+
+/// The README's numbers for the prototype on flat feet follow from
+/// `results/prototype/flat_foot/limit_cycle.json` (spectral radius, mean step length, period,
+/// speed and total CoT at the README's precision), and the cycle there still converges from the
+/// shipped file (regression: the JSON is the shipped file's output).
+#[test]
+fn flat_foot_prototype_claims_follow_from_their_json() {
+    let readme = read("README.md");
+    let v: serde_json::Value =
+        serde_json::from_str(&read("results/prototype/flat_foot/limit_cycle.json"))
+            .expect("limit_cycle.json parses");
+    assert_eq!(v["converged"], true);
+    let num = |x: &serde_json::Value| x.as_f64().expect("a number");
+    let steps = v["metrics"]["steps"].as_array().expect("steps");
+    let mean = |key: &str| steps.iter().map(|s| num(&s[key])).sum::<f64>() / steps.len() as f64;
+    let claims = [
+        format!("stable stride cycle (ρ {:.2})", num(&v["spectral_radius"])),
+        format!("{:.3} m steps in", mean("length_m")),
+        format!("{:.2} s, {:.2} m/s", mean("period_s"), mean("speed_m_s")),
+        format!("total CoT {:.3}", mean("cot_total")),
+        format!("dampers take {:.2} J per step", mean("damping_loss_j")),
+    ];
+    for c in claims {
+        assert!(readme.contains(&c), "README lacks `{c}`");
+    }
+    let comparison = read("results/prototype/flat_foot/comparison.md");
+    let radius = format!("spectral radius {:.4}, stable", num(&v["spectral_radius"]));
+    assert!(comparison.contains(&radius), "comparison.md lacks `{radius}`");
+}
+

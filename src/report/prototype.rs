@@ -710,6 +710,11 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
             flat_foot::comparison_markdown(&flat, &twin, &same)
         ),
     )?);
+    let cycle = crate::studies::kneed::limit_cycle(&flat.problem);
+    files.push(write(
+        "flat_foot/limit_cycle.json",
+        serde_json::to_string_pretty(&cycle).expect("a report serializes") + "\n",
+    )?);
     flat_foot::postures_figure(&flat_dir.join("postures.svg"), &flat)?;
     flat_foot::forces_figure(&flat_dir.join("ground_forces.svg"), &flat)?;
     for f in ["postures.svg", "ground_forces.svg"] {
