@@ -420,6 +420,8 @@ pub struct ScanPoint {
     pub length_m: f64,
     /// Spectral radius of the stride map.
     pub spectral_radius: f64,
+    /// Mean total cost of transport.
+    pub cot_total: f64,
 }
 
 /// Natural-parameter continuation of the cycle in `set(problem, value)` over `values` (in
@@ -454,6 +456,7 @@ pub fn scan(
                 period_s: m.mean(|s| s.period_s),
                 length_m: m.mean(|s| s.length_m),
                 spectral_radius: rho,
+                cot_total: m.mean(|s| s.cot_total),
             }),
             Err(e) => return (out, Some(format!("at {v}: {e}"))),
         }
@@ -462,16 +465,23 @@ pub fn scan(
     (out, None)
 }
 
-fn scan_table(name: &str, unit: &str, points: &[ScanPoint], stop: &Option<String>) -> String {
-    let mut s = format!("| {name} {unit} | step period [s] | step length [m] | speed [m/s] | spectral radius |\n|---|---|---|---|---|\n");
+/// A continuation scan as a Markdown table, with why it stopped.
+pub(crate) fn scan_table(
+    name: &str,
+    unit: &str,
+    points: &[ScanPoint],
+    stop: &Option<String>,
+) -> String {
+    let mut s = format!("| {name} {unit} | step period [s] | step length [m] | speed [m/s] | total CoT | spectral radius |\n|---|---|---|---|---|---|\n");
     for p in points {
         let _ = writeln!(
             s,
-            "| {:.3} | {:.4} | {:.4} | {:.4} | {:.3}{} |",
+            "| {:.3} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3}{} |",
             p.value,
             p.period_s,
             p.length_m,
             p.length_m / p.period_s,
+            p.cot_total,
             p.spectral_radius,
             if p.spectral_radius < 1.0 {
                 ""

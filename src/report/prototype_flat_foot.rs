@@ -3,7 +3,7 @@
 //! and the ground forces under heel and toe over a stride.
 
 use super::figures::{line_plot, stick_poses, Series, SeriesStyle, StickLeg, StickPose};
-use super::prototype::{ReportError, Solved};
+use super::prototype::{scan_table, ReportError, ScanPoint, Solved};
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Mode, Section, SectionKind, NX};
 use crate::mechanics::Kinematics;
 use crate::models::kneed::{leg_points, shank, slope_to_world, thigh, N_H, T_H};
@@ -159,8 +159,67 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let time = f.steps.iter().map(|x| x.scuff_time_s).fold(0.0, f64::max);
     let heel_off = f.steps.iter().any(|x| x.heel_off);
     let _ = writeln!(s, "\nSingle-support heel-off: {}. Section: right before heel strike, stance foot {}. Scuffing: the swinging foot dips at most {:.3} mm below the ground, for {:.3} s per step (permitted in this file, Ch. 3's assumption (b)).\n", if heel_off { "yes" } else { "no" }, match flat.kind { SectionKind::Flat => "flat", SectionKind::HeelOff => "on its toe" }, depth * 1e3, time);
-    let _ = writeln!(s, "Figures: `postures.svg` (the stance leg's step at its contact events), `ground_forces.svg` (normal force under each heel and toe over the stride).");
+    let _ = writeln!(s, "Figures: `postures.svg` (the stance leg's step at its contact events), `ground_forces.svg` (normal force under each heel and toe over the stride).\n");
+    let _ = writeln!(s, "## Two-sided ankle stiffness\n\nNatural-parameter continuation of the cycle in the ratio r = K_bk / K_ft of Eq. 3.1 (the file's r = 1 is uniform), from the file's cycle upwards and downwards in steps of 0.025, each solve warm-started at the last cycle; every other parameter as in the file.\n");
+    let base = flat.problem.ankle.as_ref().map_or(1.0, |a| a.ratio);
+    let up: Vec<f64> = (1..=40).map(|i| base + 0.025 * i as f64).collect();
+    let down: Vec<f64> = (1..=40).map(|i| base - 0.025 * i as f64).filter(|r| *r > 0.0).collect();
+    let (mut below, stop_below) = scan_ratio(flat, &down);
+    let (above, stop_above) = scan_ratio(flat, &up);
+    below.reverse();
+    below.push(ScanPoint {
+        value: base,
+        period_s: f.mean(|x| x.period_s),
+        length_m: f.mean(|x| x.length_m),
+        spectral_radius: flat.spectral_radius,
+        cot_total: f.mean(|x| x.energy.cot_total),
+    });
+    below.extend(above);
+    s += &scan_table("r", "", &below, &None);
+    for (side, stop) in [("Downwards", stop_below), ("Upwards", stop_above)] {
+        if let Some(why) = stop {
+            let _ = writeln!(s, "\n{side} the continuation stops {why}.");
+        }
+    }
+    let best = below.iter().filter(|p| p.spectral_radius < 1.0).min_by(|a, b| a.cot_total.total_cmp(&b.cot_total));
+    if let Some(b) = best {
+        let _ = writeln!(s, "\nLowest total CoT among the stable cycles: {:.4} at r = {:.3} (the file's r = {base}: {:.4}).", b.cot_total, b.value, f.mean(|x| x.energy.cot_total));
+    }
     s
+}
+
+/// Continuation of the cycle in the ankle stiffness ratio over `values` (in order), warm
+/// started at the last cycle; stops at the first value without a cycle, saying why.
+fn scan_ratio(flat: &SolvedFlat, values: &[f64]) -> (Vec<ScanPoint>, Option<String>) {
+    let mut u = flat.u;
+    let mut out = Vec::new();
+    for &r in values {
+        let mut p = flat.problem.clone();
+        if let Some(a) = p.ankle.as_mut() {
+            a.ratio = r;
+        }
+        let Some((w, kind)) = p.flat_walker() else {
+            return (out, Some("without flat feet".into()));
+        };
+        let (fp, next) = fixed_point(&p, &w, kind, u);
+        if fp.status != Status::Converged {
+            let why = crate::studies::limit_cycle::LimitCycleStatus::of_newton(&fp.status);
+            return (out, Some(format!("at r = {r:.3}: {why}")));
+        }
+        let (_, rho) = floquet(&fp);
+        match metrics(&p, &w, kind, &next) {
+            Ok((m, _)) => out.push(ScanPoint {
+                value: r,
+                period_s: m.mean(|x| x.period_s),
+                length_m: m.mean(|x| x.length_m),
+                spectral_radius: rho,
+                cot_total: m.mean(|x| x.energy.cot_total),
+            }),
+            Err(e) => return (out, Some(format!("at r = {r:.3}: {e}"))),
+        }
+        u = next;
+    }
+    (out, None)
 }
 
 /// The walker on flat feet drawn at state `y` (physical leg `stance` in stance).
