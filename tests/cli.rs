@@ -106,7 +106,12 @@ fn flat_foot_prototype_reports_its_cycle_and_other_commands_refuse_it() {
     let steps = v["metrics"]["steps"].as_array().unwrap();
     assert_eq!(steps.len(), 2);
     for s in steps {
-        for key in ["cot_total", "damping_loss_j", "scuff_depth_m", "impact_loss_j"] {
+        for key in [
+            "cot_total",
+            "damping_loss_j",
+            "scuff_depth_m",
+            "impact_loss_j",
+        ] {
             assert!(s.get(key).is_some(), "steps[].{key}");
         }
     }
@@ -121,11 +126,26 @@ fn flat_foot_prototype_reports_its_cycle_and_other_commands_refuse_it() {
         &[],
         &text,
         &[
-            ("both_feet.toml", "hip_mass = 2.25", "hip_mass = 2.25\nfoot_radius = 0.05", "foot_radius"),
+            (
+                "both_feet.toml",
+                "hip_mass = 2.25",
+                "hip_mass = 2.25\nfoot_radius = 0.05",
+                "foot_radius",
+            ),
             ("no_ankle.toml", "[ankle]", "[ankle_missing]", "ankle"),
             ("no_phi2f.toml", "phi2f = -0.281", "", "guess.phi2f"),
-            ("heel_off_no_phi1f.toml", "section = \"flat\"", "section = \"heel_off\"", "guess.phi1f"),
-            ("massless_foot.toml", "mass = 0.1 ", "mass = 0.0 ", "flat_foot.mass"),
+            (
+                "heel_off_no_phi1f.toml",
+                "section = \"flat\"",
+                "section = \"heel_off\"",
+                "guess.phi1f",
+            ),
+            (
+                "massless_foot.toml",
+                "mass = 0.1 ",
+                "mass = 0.0 ",
+                "flat_foot.mass",
+            ),
         ],
     );
 }

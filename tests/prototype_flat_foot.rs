@@ -14,7 +14,10 @@ use stride::studies::limit_cycle::{self, Metrics};
 use stride_solvers::{newton, ode};
 
 fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/prototype_flat_foot.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/problems/prototype_flat_foot.toml"
+    );
     match Problem::load(Some(std::path::Path::new(path))).expect("shipped problem loads") {
         Problem::Kneed(p) => {
             let (w, kind) = p.flat_walker().expect("on flat feet");
@@ -115,7 +118,11 @@ fn shipped_cycle_is_stable_and_its_energy_budget_adds_up() {
         assert!((s.energy.cot_total - total).abs() < 1e-12, "{s:?}");
         assert!((s.energy.cot_mechanical - step.motor_work[1] / weight_distance).abs() < 1e-12);
         assert!(s.postures[0].contains("HS"), "{:?}", s.postures);
-        assert!(s.postures.iter().any(|n| n.contains("FS")), "{:?}", s.postures);
+        assert!(
+            s.postures.iter().any(|n| n.contains("FS")),
+            "{:?}",
+            s.postures
+        );
         assert!((s.speed_m_s - s.length_m / s.period_s).abs() < 1e-12);
     }
     assert!((m.mass_kg - 5.0).abs() < 1e-12, "total mass {}", m.mass_kg);

@@ -234,6 +234,8 @@ fn flat_foot_prototype_claims_follow_from_their_json() {
     }
     let comparison = read("results/prototype/flat_foot/comparison.md");
     let radius = format!("spectral radius {:.4}, stable", num(&v["spectral_radius"]));
-    assert!(comparison.contains(&radius), "comparison.md lacks `{radius}`");
+    assert!(
+        comparison.contains(&radius),
+        "comparison.md lacks `{radius}`"
+    );
 }
-

@@ -14,7 +14,8 @@ pub fn run(problem: &Path, write: bool, report: Option<&Path>) -> Result<String,
     let p = match Problem::load(Some(problem))? {
         Problem::FlatFoot(p) => p,
         Problem::Kneed(k) => {
-            k.require_round_feet("calibrate").map_err(CommandError::Input)?;
+            k.require_round_feet("calibrate")
+                .map_err(CommandError::Input)?;
             if write {
                 return Err(CommandError::Input(format!(
                     "{}: --write records fitted values only in flat_foot problems; for a kneed walker the fit is a report (no measured gait is reached)",

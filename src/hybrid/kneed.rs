@@ -27,8 +27,8 @@
 //! `(θ1, θ̇1, θ̇2)` and, with a hip servo, its neutral angle `ψ`. The stance foot's arc centre
 //! starts at `t = r θ1` (rolling point at the origin).
 
-use super::controller::{Controller, TIMER_MOTOR, TIMER_PULL, TIMER_SOLENOID};
 pub use super::controller::SwingKnee;
+use super::controller::{Controller, TIMER_MOTOR, TIMER_PULL, TIMER_SOLENOID};
 use super::ReturnMap;
 use crate::mechanics::{
     add_rotational_dynamics, angle_states, free_dynamics, gravity_energy, kinetic_energy,

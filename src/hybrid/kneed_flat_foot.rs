@@ -248,7 +248,11 @@ fn swap_legs(set: ContactSet) -> ContactSet {
 fn relabel<S: Real>(y: &[S; NX]) -> [S; NX] {
     let mut out = *y;
     for base in [0, NQ] {
-        for (a, b) in [(thigh(0), thigh(1)), (shank(0), shank(1)), (foot(0), foot(1))] {
+        for (a, b) in [
+            (thigh(0), thigh(1)),
+            (shank(0), shank(1)),
+            (foot(0), foot(1)),
+        ] {
             out[base + a] = y[base + b];
             out[base + b] = y[base + a];
         }
@@ -598,7 +602,9 @@ impl<S: Real> FlatKneedWalker<S> {
                     self.settle(frame, &mut mode, contacts.without(p), &y, tr)?;
                     events.push(Event::at(tr, LIFT_OFF[p.index()]));
                 }
-                Guard::Touchdown(p) if p == ContactPoint::heel(Leg::Two) && !contacts.touches(Leg::Two) => {
+                Guard::Touchdown(p)
+                    if p == ContactPoint::heel(Leg::Two) && !contacts.touches(Leg::Two) =>
+                {
                     mode.ctl.check_heel_strike(tr)?;
                     if contacts != stance_foot {
                         return Err(StepFailure::Section(format!(
@@ -643,7 +649,12 @@ impl<S: Real> FlatKneedWalker<S> {
                     postures.push(after.impact_name(p.leg(), Leg::One));
                     events.push(Event::at(tr, TOUCHDOWN[p.index()]));
                 }
-                Guard::Scuff(_) => return Err(StepFailure::Scuff { t: tr, ahead: false }),
+                Guard::Scuff(_) => {
+                    return Err(StepFailure::Scuff {
+                        t: tr,
+                        ahead: false,
+                    })
+                }
                 Guard::Dip(p) => {
                     let (q, _) = split(&y);
                     let pos = crate::mechanics::Kinematics::points(&frame, &q);
@@ -870,9 +881,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
                 Guard::KneeStrike => q[shank(1)] - q[thigh(1)],
                 Guard::StopLeft => d.ev.joint[1],
                 Guard::Timer(i) => timers[i],
-                Guard::Fall => {
-                    q[N_H] - (w.foot.ankle_height + 0.5 * self.frame.leg_length(0))
-                }
+                Guard::Fall => q[N_H] - (w.foot.ankle_height + 0.5 * self.frame.leg_length(0)),
             };
         }
         Ok(())
@@ -982,7 +991,10 @@ mod tests {
     use crate::problem::{KneedProblem, Problem};
 
     fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/prototype_flat_foot.toml");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/prototype_flat_foot.toml"
+        );
         let Ok(Problem::Kneed(p)) = Problem::load(Some(std::path::Path::new(path))) else {
             panic!("the shipped flat-foot prototype loads")
         };
@@ -1007,7 +1019,10 @@ mod tests {
         let y = w.section_state(0, &p.flat_guess()).unwrap();
         let c = heights_and_rates(&w, 0, &y);
         for (i, [h, v]) in c.iter().take(2).enumerate() {
-            assert!(h.abs() < 1e-15 && v.abs() < 1e-14, "stance point {i}: {h}, {v}");
+            assert!(
+                h.abs() < 1e-15 && v.abs() < 1e-14,
+                "stance point {i}: {h}, {v}"
+            );
         }
         assert!(c[2][0].abs() < 1e-15, "swing heel at {}", c[2][0]);
         assert!(c[2][1] < 0.0, "swing heel approaching");
@@ -1037,7 +1052,10 @@ mod tests {
         for p in ContactPoint::all() {
             let v = pts.vel[FIRST_CONTACT_POINT + p.index()];
             if imp.contacts.contains(p) {
-                assert!(v[0].abs() < 1e-12 && v[1].abs() < 1e-12, "{p:?} moves: {v:?}");
+                assert!(
+                    v[0].abs() < 1e-12 && v[1].abs() < 1e-12,
+                    "{p:?} moves: {v:?}"
+                );
                 assert!(imp.normal_impulse[p.index()] >= 0.0, "{p:?} pulls");
             } else if kind.contacts().contains(p) {
                 assert!(v[1] >= -1e-12, "{p:?} released into the ground");

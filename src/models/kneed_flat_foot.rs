@@ -155,14 +155,7 @@ impl<S: Real> AnkleSprings<S> {
     ) {
         for (leg, branch) in branches.iter().enumerate() {
             let (d, rate) = Self::deflection(q, qdot, leg);
-            let tau = ankle_torque(
-                self.stiffness,
-                self.ratio,
-                self.damping,
-                *branch,
-                d,
-                rate,
-            );
+            let tau = ankle_torque(self.stiffness, self.ratio, self.damping, *branch, d, rate);
             f[shank(leg)] += tau;
             f[foot(leg)] -= tau;
         }
@@ -317,7 +310,16 @@ mod tests {
         let frame = FlatFootFrame::new(&body, &f, 0);
         let l = frame.leg_length(0);
         let th: f64 = 0.2;
-        let q = [l * th.sin(), f.ankle_height + l * th.cos(), th, th, -0.1, 0.0, 0.0, 0.3];
+        let q = [
+            l * th.sin(),
+            f.ankle_height + l * th.cos(),
+            th,
+            th,
+            -0.1,
+            0.0,
+            0.0,
+            0.3,
+        ];
         let p = frame.points(&q);
         let (heel, toe, ankle) = (
             p[Point::Heel(0).index()],
@@ -374,9 +376,8 @@ mod tests {
         };
         for q6 in [0.1, -0.15] {
             let q = [0.0, 0.5, 0.1, 0.05, -0.2, -0.1, q6, -0.3];
-            let branches = [0, 1].map(|l| {
-                AnkleBranch::of(AnkleSprings::deflection(&q, &[0.0; NQ], l).0)
-            });
+            let branches =
+                [0, 1].map(|l| AnkleBranch::of(AnkleSprings::deflection(&q, &[0.0; NQ], l).0));
             let mut f = [0.0; NQ];
             springs.add_forces(&q, &[0.0; NQ], branches, &mut f);
             for i in 0..NQ {

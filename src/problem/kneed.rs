@@ -410,7 +410,10 @@ impl KneedProblem {
                 ("guess.dphi2f", self.guess.dphi2f),
             ] {
                 if v.is_some() {
-                    c.fail(name, "is a flat-foot state; this walker has round feet".into());
+                    c.fail(
+                        name,
+                        "is a flat-foot state; this walker has round feet".into(),
+                    );
                 }
             }
             return;

@@ -1,10 +1,10 @@
 //! `results/prototype/`: the kneed-walker engine validated on two published walkers, the
 //! thesis's Ch. 4 arithmetic, and the figures of the prototype's gait (Figs. 4.10–4.12).
 
-use super::prototype_flat_foot as flat_foot;
 use super::figures::{
     line_plot, stick_poses, FigureError, Series, SeriesStyle, StickLeg, StickPose,
 };
+use super::prototype_flat_foot as flat_foot;
 use crate::hybrid::kneed::{KneedStep, KneedWalker, NX, PSI, W_POSITIVE};
 use crate::mechanics::Kinematics;
 use crate::models::kneed::thigh;
@@ -706,7 +706,10 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
     }
     let flat = flat_foot::solve(
         "prototype_flat_foot",
-        kneed(flat_foot::PROTOTYPE_FLAT_FOOT, "problems/prototype_flat_foot.toml")?,
+        kneed(
+            flat_foot::PROTOTYPE_FLAT_FOOT,
+            "problems/prototype_flat_foot.toml",
+        )?,
     )?;
     let same = solve(
         "prototype with the flat-foot variant's actuation",

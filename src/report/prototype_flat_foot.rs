@@ -82,18 +82,29 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let (mp, ml) = (measured.period_s.mid(), measured.length_m.mid());
     let mut s = String::new();
     let _ = writeln!(s, "Variant: `problems/prototype_flat_foot.toml` (its header lists the choices and what differs from the twin). Stride map of two steps; Floquet multipliers {} (spectral radius {:.4}, {}).\n", format_multipliers(&flat.multipliers), flat.spectral_radius, if flat.spectral_radius < 1.0 { "stable" } else { "unstable" });
-    let hip = |p: &KneedProblem| p.hip.as_ref().map_or((0.0, 0.0), |h| (h.amplitude, h.motor_delay));
+    let hip = |p: &KneedProblem| {
+        p.hip
+            .as_ref()
+            .map_or((0.0, 0.0), |h| (h.amplitude, h.motor_delay))
+    };
     let ((ta, td), (fa, fd)) = (hip(&twin.problem), hip(&flat.problem));
     let _ = writeln!(
         s,
         "| quantity | robot (per-step reading) | round-foot twin (A {ta} rad, motor at {td} s) | round feet, A {fa} rad, motor at {fd} s | flat-foot variant (A {fa} rad, motor at {fd} s) | flat / round at the same actuation |\n|---|---|---|---|---|---|"
     );
-    type Of<'a> = (&'a dyn Fn(&crate::studies::kneed::StepMetrics) -> f64, &'a dyn Fn(&crate::studies::kneed_flat_foot::FlatStepMetrics) -> f64);
+    type Of<'a> = (
+        &'a dyn Fn(&crate::studies::kneed::StepMetrics) -> f64,
+        &'a dyn Fn(&crate::studies::kneed_flat_foot::FlatStepMetrics) -> f64,
+    );
     let rows: [(&str, f64, Of<'_>); 7] = [
         ("step period [s]", mp, (&|x| x.period_s, &|x| x.period_s)),
         ("step length [m]", ml, (&|x| x.length_m, &|x| x.length_m)),
         ("speed [m/s]", ml / mp, (&|x| x.speed_m_s, &|x| x.speed_m_s)),
-        ("Froude number", measured.froude.mid(), (&|x| x.froude, &|x| x.froude)),
+        (
+            "Froude number",
+            measured.froude.mid(),
+            (&|x| x.froude, &|x| x.froude),
+        ),
         (
             "motor electrical energy per step [J]",
             measured.motor_electrical_j.mid(),
@@ -112,7 +123,11 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     ];
     for (name, robot, (round, flat_of)) in rows {
         let (a, b, c) = (t.mean(round), r.mean(round), f.mean(flat_of));
-        let _ = writeln!(s, "| {name} | {robot:.4} | {a:.4} | {b:.4} | {c:.4} | {:.2} |", c / b);
+        let _ = writeln!(
+            s,
+            "| {name} | {robot:.4} | {a:.4} | {b:.4} | {c:.4} | {:.2} |",
+            c / b
+        );
     }
     let _ = writeln!(
         s,
@@ -127,20 +142,47 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
         verdict(same.spectral_radius), same.spectral_radius, verdict(flat.spectral_radius), flat.spectral_radius,
         f.mean(|x| x.length_m) / r.mean(|x| x.length_m), f.mean(|x| x.speed_m_s) / r.mean(|x| x.speed_m_s),
         f.mean(|x| x.energy.cot_total) / r.mean(|x| x.cot_total));
-    let _ = writeln!(s, "## Where the energy goes, per step (mean of the two steps)\n");
+    let _ = writeln!(
+        s,
+        "## Where the energy goes, per step (mean of the two steps)\n"
+    );
     let _ = writeln!(s, "| | round-foot twin [J] | round feet, same actuation [J] | flat-foot variant [J] |\n|---|---|---|---|");
     let fm = |g: &dyn Fn(&crate::studies::kneed_flat_foot::FlatStepMetrics) -> f64| f.mean(g);
     let rows: [(&str, Of<'_>); 7] = [
-        ("motor positive work", (&|x| x.motor_work_j[1], &|x| x.motor_work_j[1])),
-        ("motor electrical input", (&|x| x.motor_electrical_j, &|x| x.energy.motor_electrical_j)),
+        (
+            "motor positive work",
+            (&|x| x.motor_work_j[1], &|x| x.motor_work_j[1]),
+        ),
+        (
+            "motor electrical input",
+            (&|x| x.motor_electrical_j, &|x| x.energy.motor_electrical_j),
+        ),
         ("solenoid", (&|x| x.solenoid_j, &|x| x.energy.solenoid_j)),
-        ("lost at heel strike", (&|x| x.impact_loss_j[1], &|x| x.impact_loss_j[0])),
-        ("lost at knee strike", (&|x| x.impact_loss_j[0], &|x| x.impact_loss_j[1])),
-        ("lost at foot flat and other impacts", (&|_| 0.0, &|x| x.impact_loss_j[2])),
-        ("dissipated by the ankle dampers", (&|_| 0.0, &|x| x.damping_loss_j)),
+        (
+            "lost at heel strike",
+            (&|x| x.impact_loss_j[1], &|x| x.impact_loss_j[0]),
+        ),
+        (
+            "lost at knee strike",
+            (&|x| x.impact_loss_j[0], &|x| x.impact_loss_j[1]),
+        ),
+        (
+            "lost at foot flat and other impacts",
+            (&|_| 0.0, &|x| x.impact_loss_j[2]),
+        ),
+        (
+            "dissipated by the ankle dampers",
+            (&|_| 0.0, &|x| x.damping_loss_j),
+        ),
     ];
     for (name, (round, flat_of)) in rows {
-        let _ = writeln!(s, "| {name} | {:.4} | {:.4} | {:.4} |", t.mean(round), r.mean(round), fm(flat_of));
+        let _ = writeln!(
+            s,
+            "| {name} | {:.4} | {:.4} | {:.4} |",
+            t.mean(round),
+            r.mean(round),
+            fm(flat_of)
+        );
     }
     let _ = writeln!(s, "\nOn level ground the motor's signed work equals what the impacts and dampers take over a cycle (checked by `tests/prototype_flat_foot.rs` for one step: ΔE = W − losses to 1e-8).\n");
     let _ = writeln!(s, "## The gait\n");
@@ -163,7 +205,10 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let _ = writeln!(s, "## Two-sided ankle stiffness\n\nNatural-parameter continuation of the cycle in the ratio r = K_bk / K_ft of Eq. 3.1 (the file's r = 1 is uniform), from the file's cycle upwards and downwards in steps of 0.025, each solve warm-started at the last cycle; every other parameter as in the file.\n");
     let base = flat.problem.ankle.as_ref().map_or(1.0, |a| a.ratio);
     let up: Vec<f64> = (1..=40).map(|i| base + 0.025 * i as f64).collect();
-    let down: Vec<f64> = (1..=40).map(|i| base - 0.025 * i as f64).filter(|r| *r > 0.0).collect();
+    let down: Vec<f64> = (1..=40)
+        .map(|i| base - 0.025 * i as f64)
+        .filter(|r| *r > 0.0)
+        .collect();
     let (mut below, stop_below) = scan_ratio(flat, &down);
     let (above, stop_above) = scan_ratio(flat, &up);
     below.reverse();
@@ -181,7 +226,10 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
             let _ = writeln!(s, "\n{side} the continuation stops {why}.");
         }
     }
-    let best = below.iter().filter(|p| p.spectral_radius < 1.0).min_by(|a, b| a.cot_total.total_cmp(&b.cot_total));
+    let best = below
+        .iter()
+        .filter(|p| p.spectral_radius < 1.0)
+        .min_by(|a, b| a.cot_total.total_cmp(&b.cot_total));
     if let Some(b) = best {
         let _ = writeln!(s, "\nLowest total CoT among the stable cycles: {:.4} at r = {:.3} (the file's r = {base}: {:.4}).", b.cot_total, b.value, f.mean(|x| x.energy.cot_total));
     }
@@ -229,7 +277,12 @@ fn pose(walker: &FlatKneedWalker<f64>, stance: usize, y: &[f64; NX]) -> StickPos
     let p = frame.points(&q);
     let world = |a: [f64; 2]| slope_to_world(walker.kneed.body.slope, a);
     let leg = |l: usize| {
-        let lp = leg_points(frame.legs.leg(l), [q[T_H], q[N_H]], q[thigh(l)], q[shank(l)]);
+        let lp = leg_points(
+            frame.legs.leg(l),
+            [q[T_H], q[N_H]],
+            q[thigh(l)],
+            q[shank(l)],
+        );
         let (ankle, heel, toe) = (
             p[Point::Ankle(l).index()],
             p[Point::Heel(l).index()],

@@ -16,12 +16,12 @@ use crate::hybrid::kneed_flat_foot::{
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::Leg;
 use crate::models::kneed_flat_foot::{Point, NQ};
-use stride_solvers::ode;
 use crate::problem::KneedProblem;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
 use stride_solvers::newton::{FixedPoint, Status};
+use stride_solvers::ode;
 
 /// Metrics of one step on flat feet.
 #[derive(Clone, Debug, Serialize)]
