@@ -3,8 +3,10 @@
 //! limit, dual-number Jacobians against central differences, the motor's work against the
 //! change of mechanical energy.
 
+mod common;
+use common::assert_jacobian_matches_central_differences;
 use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
-use stride::hybrid::{value_and_jacobian, ReturnMap};
+
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
 use stride::models::kneed::{Boom, KneedBody, LegBody, Point, Segment, NQ};
@@ -193,26 +195,7 @@ fn dual_jacobian_matches_central_differences() {
         ode: tight(),
         max_time: 5.0,
     };
-    let u0 = [-0.24, 1.1, 0.06, -0.3];
-    let u = nalgebra::DVector::from_column_slice(&u0);
-    let (_, jac) = value_and_jacobian::<_, 4>(&map, &u).expect("stride map");
-    let h = 1e-6;
-    for c in 0..4 {
-        let mut a = u0;
-        let mut b = u0;
-        a[c] += h;
-        b[c] -= h;
-        let fa = <KneedMap as ReturnMap<4>>::apply(&map, a).expect("map");
-        let fb = <KneedMap as ReturnMap<4>>::apply(&map, b).expect("map");
-        for r in 0..4 {
-            let cd = (fa[r] - fb[r]) / (2.0 * h);
-            assert!(
-                (jac[(r, c)] - cd).abs() < 1e-6 * (1.0 + cd.abs()),
-                "∂f{r}/∂u{c}: dual {} vs central difference {cd}",
-                jac[(r, c)]
-            );
-        }
-    }
+    assert_jacobian_matches_central_differences(&map, [-0.24, 1.1, 0.06, -0.3], 1e-6, 1e-6);
 }
 
 /// With the servo running, the mechanical energy changes by the motor's work, minus what the

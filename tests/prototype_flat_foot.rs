@@ -3,8 +3,9 @@
 //! points that stay on the ground, the dual-number Jacobian of the stride map against central
 //! differences, and the shipped cycle's energy budget recomputed from its raw numbers.
 
+mod common;
+use common::assert_jacobian_matches_central_differences;
 use stride::hybrid::kneed_flat_foot::{FlatKneedMap, FlatKneedWalker, SectionKind};
-use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::mechanics::Kinematics;
 use stride::models::kneed_flat_foot::{Point, NQ};
 use stride::problem::{KneedProblem, Problem};
@@ -78,24 +79,7 @@ fn dual_jacobian_matches_central_differences() {
     };
     let g = map.project(&p.flat_guess());
     let u0: [f64; 6] = std::array::from_fn(|i| g[i]);
-    let u = nalgebra::DVector::from_column_slice(&u0);
-    let (_, jac) = value_and_jacobian::<_, 6>(&map, &u).expect("stride map");
-    let h = 1e-6;
-    for c in 0..6 {
-        let (mut a, mut b) = (u0, u0);
-        a[c] += h;
-        b[c] -= h;
-        let fa = <FlatKneedMap as ReturnMap<6>>::apply(&map, a).expect("map");
-        let fb = <FlatKneedMap as ReturnMap<6>>::apply(&map, b).expect("map");
-        for r in 0..6 {
-            let cd = (fa[r] - fb[r]) / (2.0 * h);
-            assert!(
-                (jac[(r, c)] - cd).abs() < 1e-5 * (1.0 + cd.abs()),
-                "∂f{r}/∂u{c}: dual {} vs central difference {cd}",
-                jac[(r, c)]
-            );
-        }
-    }
+    assert_jacobian_matches_central_differences(&map, u0, 1e-6, 1e-5);
 }
 
 /// The shipped cycle converges and is stable; each step's cost of transport equals the one

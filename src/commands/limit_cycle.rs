@@ -100,12 +100,7 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                     "step (stance leg {})  period {:.4} s, length {:.4} m, speed {:.4} m/s, Froude {:.4} (l = {} m)",
                     st.stance_leg, st.period_s, st.length_m, st.speed_m_s, st.froude, m.leg_length_m
                 );
-                let ev: Vec<String> = st
-                    .events
-                    .iter()
-                    .map(|(t, k)| format!("{k} {t:.3}"))
-                    .collect();
-                let _ = writeln!(s, "  events         {}", ev.join(", "));
+                let _ = writeln!(s, "  events         {}", event_line(&st.events));
                 let _ = writeln!(
                     s,
                     "  motor work     {:.4} J positive ({:.4} J signed, {:.4} J absolute), electrical {:.4} J, solenoid {:.4} J",
@@ -137,12 +132,7 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
                     st.stance_leg, st.period_s, st.length_m, st.speed_m_s, st.froude, m.leg_length_m
                 );
                 let _ = writeln!(s, "  postures       {}", st.postures.join(" → "));
-                let ev: Vec<String> = st
-                    .events
-                    .iter()
-                    .map(|(t, k)| format!("{k} {t:.3}"))
-                    .collect();
-                let _ = writeln!(s, "  events         {}", ev.join(", "));
+                let _ = writeln!(s, "  events         {}", event_line(&st.events));
                 let e = &st.energy;
                 let _ = writeln!(
                     s,
@@ -166,4 +156,10 @@ pub fn text_summary(r: &LimitCycleReport) -> String {
         None => {}
     }
     s
+}
+
+/// Events `(t [s], what)` as `what t, …`.
+fn event_line(events: &[(f64, String)]) -> String {
+    let ev: Vec<String> = events.iter().map(|(t, k)| format!("{k} {t:.3}")).collect();
+    ev.join(", ")
 }

@@ -175,6 +175,16 @@ impl Event {
     pub(crate) fn at(t: f64, kind: &'static str) -> Self {
         Event { t, kind }
     }
+
+    /// The events as `(t [s], what)` pairs, for reports.
+    pub fn log(events: &[Event]) -> Vec<(f64, String)> {
+        events.iter().map(|e| (e.t, e.kind.to_string())).collect()
+    }
+
+    /// Time of the first event of kind `kind` \[s\].
+    pub fn first(events: &[Event], kind: &str) -> Option<f64> {
+        events.iter().find(|e| e.kind == kind).map(|e| e.t)
+    }
 }
 
 /// One step from the section.

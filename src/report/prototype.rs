@@ -357,8 +357,6 @@ fn pose(walker: &KneedWalker<f64>, stance: usize, y: &[f64; NX]) -> StickPose {
 pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
     let (step, pts) = trajectory(solved, 0, &solved.u)?;
-    let mut poses = Vec::new();
-    let mut labels = Vec::new();
     // Heel strike, the postures at the controller's and the knee's events, the next heel strike;
     // events closer than 5 % of the step to the last one drawn are folded into its label.
     let mut times: Vec<(f64, String)> = vec![(0.0, "heel strike".to_string())];
@@ -377,30 +375,11 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         }
     }
     times.push((step.period, "heel strike".to_string()));
-    for (t, name) in &times {
-        let Some((_, _, y)) = pts
-            .iter()
+    let (poses, labels) = in_a_row(&times, |t| {
+        pts.iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-        else {
-            continue;
-        };
-        // Postures side by side as in Fig. 4.7: each shifted 0.3 m further than its true place.
-        let dx = 0.3 * poses.len() as f64;
-        let mut pose = pose(w, 0, y);
-        let shift = |p: &mut [f64; 2]| p[0] += dx;
-        shift(&mut pose.hip);
-        for leg in pose.legs.iter_mut() {
-            leg.lines.iter_mut().flatten().for_each(shift);
-            leg.dots.iter_mut().for_each(|d| shift(&mut d.0));
-        }
-        // Alternate label heights so that neighbouring labels do not overlap.
-        let lift = 0.02 + 0.04 * (labels.len() % 2) as f64;
-        labels.push((
-            [pose.hip[0], pose.hip[1] + lift],
-            format!("{name} ({t:.2} s)"),
-        ));
-        poses.push(pose);
-    }
+            .map(|(_, _, y)| pose(w, 0, y))
+    });
     stick_poses(
         path,
         &poses,
@@ -408,6 +387,39 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         "Postures at the events of one step, 0.3 m apart (cf. Fig. 4.7)",
     )?;
     Ok(())
+}
+
+/// Text labels of a figure: position \[m\] and text.
+pub(crate) type Labels = Vec<([f64; 2], String)>;
+
+/// Postures side by side as in Fig. 4.7: the pose `pose_at(t)` of each labelled time, each
+/// shifted 0.3 m further than its true place, with its label `name (t s)` above the hip at
+/// alternating heights so that neighbouring labels do not overlap.
+pub(crate) fn in_a_row(
+    times: &[(f64, String)],
+    pose_at: impl Fn(f64) -> Option<StickPose>,
+) -> (Vec<StickPose>, Labels) {
+    let mut poses = Vec::new();
+    let mut labels = Vec::new();
+    for (t, name) in times {
+        let Some(mut pose) = pose_at(*t) else {
+            continue;
+        };
+        let dx = 0.3 * poses.len() as f64;
+        let shift = |p: &mut [f64; 2]| p[0] += dx;
+        shift(&mut pose.hip);
+        for leg in pose.legs.iter_mut() {
+            leg.lines.iter_mut().flatten().for_each(shift);
+            leg.dots.iter_mut().for_each(|d| shift(&mut d.0));
+        }
+        let lift = 0.02 + 0.04 * (labels.len() % 2) as f64;
+        labels.push((
+            [pose.hip[0], pose.hip[1] + lift],
+            format!("{name} ({t:.2} s)"),
+        ));
+        poses.push(pose);
+    }
+    (poses, labels)
 }
 
 /// One point of a continuation scan of the prototype's cycle in one parameter.

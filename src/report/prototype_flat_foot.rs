@@ -3,7 +3,7 @@
 //! and the ground forces under heel and toe over a stride.
 
 use super::figures::{line_plot, stick_poses, Series, SeriesStyle, StickLeg, StickPose};
-use super::prototype::{scan_table, ReportError, ScanPoint, Solved};
+use super::prototype::{in_a_row, scan_table, ReportError, ScanPoint, Solved};
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Mode, Section, SectionKind, NX};
 use crate::mechanics::Kinematics;
 use crate::models::kneed::{leg_points, shank, slope_to_world, thigh, N_H, T_H};
@@ -353,27 +353,11 @@ pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError
         times.push((e.t, name.to_string()));
     }
     times.push((step.period, "next heel strike".into()));
-    let mut poses = Vec::new();
-    let mut labels = Vec::new();
-    for (t, name) in &times {
-        let Some((_, _, y)) = pts
-            .iter()
+    let (poses, labels) = in_a_row(&times, |t| {
+        pts.iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-        else {
-            continue;
-        };
-        let dx = 0.3 * poses.len() as f64;
-        let mut p = pose(&flat.walker, 1, y);
-        let shift = |a: &mut [f64; 2]| a[0] += dx;
-        shift(&mut p.hip);
-        for leg in p.legs.iter_mut() {
-            leg.lines.iter_mut().flatten().for_each(shift);
-            leg.dots.iter_mut().for_each(|d| shift(&mut d.0));
-        }
-        let lift = 0.02 + 0.04 * (labels.len() % 2) as f64;
-        labels.push(([p.hip[0], p.hip[1] + lift], format!("{name} ({t:.2} s)")));
-        poses.push(p);
-    }
+            .map(|(_, _, y)| pose(&flat.walker, 1, y))
+    });
     stick_poses(
         path,
         &poses,

@@ -14,7 +14,7 @@
 
 use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
 use crate::hybrid::kneed::{
-    KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
+    Event, KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
 };
 use crate::models::hip_servo::KneeControl;
 use crate::problem::KneedProblem;
@@ -193,16 +193,8 @@ fn step_metrics(
         length_m: step.length,
         speed_m_s: speed,
         froude: speed / (g * leg).sqrt(),
-        events: step
-            .events
-            .iter()
-            .map(|e| (e.t, e.kind.to_string()))
-            .collect(),
-        knee_strike_s: step
-            .events
-            .iter()
-            .find(|e| e.kind == "knee strike")
-            .map(|e| e.t),
+        events: Event::log(&step.events),
+        knee_strike_s: Event::first(&step.events, "knee strike"),
         motor_work_j: step.motor_work,
         motor_electrical_j: budget.motor_electrical_j,
         solenoid_j: budget.solenoid_j,

@@ -9,7 +9,7 @@
 
 use super::kneed::{ode_settings, EnergyBudget};
 use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
-use crate::hybrid::kneed::StepFailure;
+use crate::hybrid::kneed::{Event, StepFailure};
 use crate::hybrid::kneed_flat_foot::{
     FlatKneedMap, FlatKneedStep, FlatKneedWalker, Mode, Section, SectionKind, NX, PSI,
 };
@@ -176,16 +176,8 @@ fn step_metrics(
         froude: speed / (g * p.leg_length()).sqrt(),
         heel_off: postures.iter().any(|n| n == "SSP:L1HO:L2S"),
         postures,
-        events: step
-            .events
-            .iter()
-            .map(|e| (e.t, e.kind.to_string()))
-            .collect(),
-        knee_strike_s: step
-            .events
-            .iter()
-            .find(|e| e.kind == "knee strike")
-            .map(|e| e.t),
+        events: Event::log(&step.events),
+        knee_strike_s: Event::first(&step.events, "knee strike"),
         motor_work_j: step.motor_work,
         energy: EnergyBudget::of(p, &walker.kneed, step.motor_work[1], mass * g * step.length),
         impact_loss_j: step.impact_losses,

@@ -3,6 +3,7 @@
 use std::process::Command;
 
 /// Runs the `stride` binary; returns (exit status, stdout, stderr).
+#[allow(dead_code)] // not every test binary that shares this module runs the binary
 pub fn stride(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_stride"))
         .args(args)
@@ -13,4 +14,35 @@ pub fn stride(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+/// Asserts that the dual-number Jacobian of `map` at `u0` equals central differences with step
+/// `h`, entry by entry to `tol · (1 + |cd|)`.
+#[allow(dead_code)] // not every test binary that shares this module checks a Jacobian
+pub fn assert_jacobian_matches_central_differences<M, const D: usize>(
+    map: &M,
+    u0: [f64; D],
+    h: f64,
+    tol: f64,
+) where
+    M: stride::hybrid::ReturnMap<D>,
+    M::Failure: std::fmt::Debug,
+{
+    let u = nalgebra::DVector::from_column_slice(&u0);
+    let (_, jac) = stride::hybrid::value_and_jacobian::<_, D>(map, &u).expect("map");
+    for c in 0..D {
+        let (mut a, mut b) = (u0, u0);
+        a[c] += h;
+        b[c] -= h;
+        let fa = map.apply(a).expect("map");
+        let fb = map.apply(b).expect("map");
+        for r in 0..D {
+            let cd = (fa[r] - fb[r]) / (2.0 * h);
+            assert!(
+                (jac[(r, c)] - cd).abs() < tol * (1.0 + cd.abs()),
+                "∂f{r}/∂u{c}: dual {} vs central difference {cd}",
+                jac[(r, c)]
+            );
+        }
+    }
 }
