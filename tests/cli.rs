@@ -148,6 +148,13 @@ fn flat_foot_prototype_reports_its_cycle_and_other_commands_refuse_it() {
             ),
         ],
     );
+    let round = std::fs::read_to_string("problems/prototype.toml").unwrap();
+    assert_rejected(
+        "limit-cycle",
+        &[],
+        &round,
+        &[("no_feet.toml", "foot_radius = 0.05\n", "", "foot_radius")],
+    );
 }
 
 /// Each `(file, from, to, field)` turns `base` (`from` replaced by `to`) into a problem file

@@ -26,10 +26,10 @@ pub struct KneedProblem {
     pub ground: GroundSpec,
     /// Hip point mass \[kg\].
     pub hip_mass: f64,
-    /// Foot radius \[m\] (0: point feet, or flat feet with `[flat_foot]`); the arc centre is
-    /// at the end of the shank.
-    #[serde(default)]
-    pub foot_radius: f64,
+    /// Foot radius \[m\] (0: point feet); the arc centre is at the end of the shank. Required
+    /// for round feet, absent with `[flat_foot]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub foot_radius: Option<f64>,
     /// Flat feet on compliant ankles at the ends of the shanks instead of round feet (the Ch. 3
     /// foot on the prototype, Sec. 5.2 future work item 5); needs `[ankle]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -210,7 +210,7 @@ impl KneedProblem {
         let body = KneedBody {
             hip_mass: self.hip_mass,
             legs,
-            foot_radius: self.foot_radius,
+            foot_radius: self.foot_radius.unwrap_or(0.0),
             boom: self.boom,
             gravity: self.ground.gravity,
             slope: self.ground.slope,
@@ -263,7 +263,10 @@ impl KneedProblem {
     /// Hip to sole with the knee extended \[m\]: thigh, shank and the foot radius or the
     /// ankle height.
     pub fn leg_length(&self) -> f64 {
-        self.leg.length() + self.flat_foot.map_or(self.foot_radius, |f| f.ankle_height)
+        self.leg.length()
+            + self
+                .flat_foot
+                .map_or(self.foot_radius.unwrap_or(0.0), |f| f.ankle_height)
     }
 
     /// The Newton guess on flat feet `(θ1, φ1f, φ2f, θ̇1, φ̇1f, θ̇2, φ̇2f, ψ)`.
@@ -317,7 +320,9 @@ impl KneedProblem {
         c.positive("ground.gravity", self.ground.gravity);
         c.range("ground.slope", self.ground.slope, -0.3, 0.3);
         c.non_negative("hip_mass", self.hip_mass);
-        c.non_negative("foot_radius", self.foot_radius);
+        if let Some(r) = self.foot_radius {
+            c.non_negative("foot_radius", r);
+        }
         let segment = |c: &mut Checker, name: &str, s: &Segment, needs_length: bool| {
             if needs_length {
                 c.positive(&format!("{name}.length"), s.length);
@@ -339,13 +344,12 @@ impl KneedProblem {
         if total <= 0.0 {
             c.fail("hip_mass", "the walker has no mass at all".into());
         }
-        if self.foot_radius >= self.leg.length() {
+        if let Some(r) = self.foot_radius.filter(|r| *r >= self.leg.length()) {
             c.fail(
                 "foot_radius",
                 format!(
-                    "must be shorter than the leg ({} m), got {}",
-                    self.leg.length(),
-                    self.foot_radius
+                    "must be shorter than the leg ({} m), got {r}",
+                    self.leg.length()
                 ),
             );
         }
@@ -400,6 +404,13 @@ impl KneedProblem {
     /// Checks of the feet: round (`foot_radius`) or flat (`[flat_foot]` and `[ankle]`).
     fn check_feet(&self, c: &mut Checker) {
         let Some(f) = &self.flat_foot else {
+            if self.foot_radius.is_none() {
+                c.fail(
+                    "foot_radius",
+                    "round feet need foot_radius (0 for point feet); flat feet need [flat_foot]"
+                        .into(),
+                );
+            }
             if self.ankle.is_some() {
                 c.fail("ankle", "ankle springs need [flat_foot]".into());
             }
@@ -418,12 +429,11 @@ impl KneedProblem {
             }
             return;
         };
-        if self.foot_radius != 0.0 {
+        if let Some(r) = self.foot_radius {
             c.fail(
                 "foot_radius",
                 format!(
-                    "a walker has round feet (foot_radius) or [flat_foot], not both; got foot_radius = {}",
-                    self.foot_radius
+                    "a walker has round feet (foot_radius) or [flat_foot], not both; got foot_radius = {r}"
                 ),
             );
         }
