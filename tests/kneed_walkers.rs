@@ -4,33 +4,17 @@
 //! change of mechanical energy.
 
 mod common;
-use common::assert_jacobian_matches_central_differences;
+use common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
 use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
 
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
 use stride::models::kneed::{Boom, KneedBody, LegBody, Point, Segment, NQ};
 use stride::models::simplest::SimplestWalker;
-use stride::problem::{KneedProblem, Problem};
+
 use stride::studies::kneed::{fixed_point, metrics};
 use stride::studies::limit_cycle::solve_with;
 use stride_solvers::{newton, ode};
-
-fn load(name: &str) -> KneedProblem {
-    let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    match Problem::load(Some(std::path::Path::new(&path))).expect("shipped problem loads") {
-        Problem::Kneed(p) => *p,
-        _ => panic!("{name} is not a kneed-walker problem"),
-    }
-}
-
-fn tight() -> ode::Settings {
-    ode::Settings {
-        rtol: 1e-12,
-        atol: 1e-13,
-        ..ode::Settings::default()
-    }
-}
 
 /// On a passive period-one cycle the walker descends `L sin γ` per step and the impacts lose
 /// exactly that potential energy: `ΔE_impacts = m g L sin γ` (no other dissipation).

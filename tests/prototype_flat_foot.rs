@@ -4,36 +4,20 @@
 //! differences, and the shipped cycle's energy budget recomputed from its raw numbers.
 
 mod common;
-use common::assert_jacobian_matches_central_differences;
+use common::{assert_jacobian_matches_central_differences, kneed_problem, tight};
 use stride::hybrid::kneed_flat_foot::{FlatKneedMap, FlatKneedWalker, SectionKind};
 use stride::mechanics::Kinematics;
 use stride::models::kneed_flat_foot::{Point, NQ};
-use stride::problem::{KneedProblem, Problem};
+use stride::problem::KneedProblem;
 use stride::studies::kneed::ode_settings;
 use stride::studies::kneed_flat_foot::{fixed_point, metrics};
 use stride::studies::limit_cycle::{self, Metrics};
-use stride_solvers::{newton, ode};
+use stride_solvers::newton;
 
 fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/problems/prototype_flat_foot.toml"
-    );
-    match Problem::load(Some(std::path::Path::new(path))).expect("shipped problem loads") {
-        Problem::Kneed(p) => {
-            let (w, kind) = p.flat_walker().expect("on flat feet");
-            (*p, w, kind)
-        }
-        _ => panic!("a kneed problem"),
-    }
-}
-
-fn tight() -> ode::Settings {
-    ode::Settings {
-        rtol: 1e-12,
-        atol: 1e-13,
-        ..ode::Settings::default()
-    }
+    let p = kneed_problem("prototype_flat_foot");
+    let (w, kind) = p.flat_walker().expect("on flat feet");
+    (p, w, kind)
 }
 
 /// The mechanical energy changes over a step by the motor's signed work minus what the impacts

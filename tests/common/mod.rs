@@ -46,3 +46,25 @@ pub fn assert_jacobian_matches_central_differences<M, const D: usize>(
         }
     }
 }
+
+/// A shipped kneed-walker problem, `problems/{name}.toml`.
+#[allow(dead_code)] // not every test binary that shares this module loads one
+pub fn kneed_problem(name: &str) -> stride::problem::KneedProblem {
+    let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    match stride::problem::Problem::load(Some(std::path::Path::new(&path)))
+        .expect("shipped problem loads")
+    {
+        stride::problem::Problem::Kneed(p) => *p,
+        _ => panic!("{name} is not a kneed-walker problem"),
+    }
+}
+
+/// Integrator settings tight enough for derivative and energy checks.
+#[allow(dead_code)] // not every test binary that shares this module integrates
+pub fn tight() -> stride_solvers::ode::Settings {
+    stride_solvers::ode::Settings {
+        rtol: 1e-12,
+        atol: 1e-13,
+        ..stride_solvers::ode::Settings::default()
+    }
+}
