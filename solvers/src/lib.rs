@@ -9,6 +9,7 @@
 //! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
 //! * [`sqp`]: stabilised SQP for degenerate constraints: primal–dual regularised QPs solved by
 //!   Clarabel, augmented-Lagrangian line search, Newton–KKT local phase.
+//! * [`root`]: damped Newton for square sparse systems (faer sparse LU), e.g. collocated BVPs.
 //! * [`collocation`]: trapezoidal and Hermite–Simpson transcription of `ẋ = f(x, u, p)`.
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
@@ -23,6 +24,7 @@ pub mod least_squares;
 pub mod newton;
 pub mod nlp;
 pub mod ode;
+pub mod root;
 pub mod scalar;
 pub mod sqp;
 

@@ -51,10 +51,29 @@ pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, String> {
     }
     let omega = gradient(&theta, h);
     let alpha = gradient(&omega, h);
+    let tau: Vec<[f64; NL]> = (0..=n)
+        .map(|k| model.inverse_dynamics(&theta[k], &omega[k], &alpha[k]))
+        .collect();
+    assemble(nlp, &theta, &omega, &tau)
+}
+
+/// The NLP vector of the motion `θ_k`, `θ̇_k`, `τ_k` at the nodes `k = 0..N`: work slacks as
+/// the positive and negative parts of the joint powers; HS midpoints with
+/// `τ_m = (τ_k + τ_{k+1})/2` and slacks from `τ_m ∘ Bᵀ(ω_k + ω_{k+1})/2`.
+pub fn assemble(
+    nlp: &GaitNlp,
+    theta: &[[f64; NL]],
+    omega: &[[f64; NL]],
+    taus: &[[f64; NL]],
+) -> Result<Vec<f64>, String> {
+    let spec = nlp.spec();
+    let n = spec.intervals;
+    if theta.len() != n + 1 || omega.len() != n + 1 || taus.len() != n + 1 {
+        return Err(format!("a motion on {} nodes for N = {n}", theta.len()));
+    }
     let mut w = vec![0.0; nlp.num_variables()];
-    let mut taus = Vec::with_capacity(n + 1);
     for k in 0..=n {
-        let tau = model.inverse_dynamics(&theta[k], &omega[k], &alpha[k]);
+        let tau = taus[k];
         let rates = joint_rates(&omega[k]);
         for i in 0..NL {
             w[nlp.theta(k, i)] = theta[k][i];
@@ -64,7 +83,6 @@ pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, String> {
             w[nlp.pos_work(k, i)] = power.max(0.0);
             w[nlp.neg_work(k, i)] = (-power).max(0.0);
         }
-        taus.push(tau);
     }
     if spec.scheme == Scheme::Hs {
         for k in 0..n {
@@ -80,7 +98,7 @@ pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, String> {
         }
     }
     if w.iter().any(|v| !v.is_finite()) {
-        return Err("non-finite initial guess".into());
+        return Err("non-finite entries in the NLP start point".into());
     }
     Ok(w)
 }

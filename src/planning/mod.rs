@@ -19,6 +19,7 @@
 //! Units are SI throughout (m, s, kg, rad, N, N·m, J); the conventions are those of
 //! [`crate::models::five_link`].
 
+pub mod gcipm;
 pub mod guess;
 pub mod metrics;
 pub mod nlp;
