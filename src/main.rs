@@ -36,6 +36,13 @@ enum Command {
         #[arg(long, default_value = "results/prototype")]
         out: PathBuf,
     },
+    /// Regenerate results/five_link/gcipm.md: the thesis's framework planner (GCIPM, Sec. 2.2)
+    /// on its two cases, Eq. 2.23 through the impact map, and the NLP from both starts.
+    GcipmReport {
+        /// Output folder.
+        #[arg(long, default_value = "results/five_link")]
+        out: PathBuf,
+    },
     /// Simulate N steps and write the trajectory, the event log and figures.
     Simulate {
         /// Problem file (TOML).
@@ -116,6 +123,14 @@ enum Command {
         /// same scheme and N) instead of the benchmark's Sec. 7 guess.
         #[arg(long, value_name = "SUMMARY.json")]
         warm_start: Option<PathBuf>,
+        /// Start the SQP from the thesis's framework gait (the problem's `[framework]` table)
+        /// on the NLP's grid instead of the Sec. 7 guess.
+        #[arg(long)]
+        from_gcipm: bool,
+        /// Planner: the NLP (minimum cost of transport, our SQP) or the thesis's GCIPM
+        /// framework of Sec. 2.2 (a BVP, inverse kinematics, inverse dynamics).
+        #[arg(long, value_enum, default_value = "nlp")]
+        method: commands::plan::Method,
         /// Summary format.
         #[arg(long, value_enum, default_value = "text")]
         format: Format,
@@ -150,6 +165,7 @@ fn main() {
             out,
         } => commands::simulate::run(problem, *steps, out),
         Command::PrototypeReport { out } => commands::prototype_report::run(out),
+        Command::GcipmReport { out } => commands::gcipm_report::run(out),
         Command::Sweep {
             problem,
             out,
@@ -193,6 +209,8 @@ fn main() {
             clearance_profile,
             max_iterations,
             warm_start,
+            from_gcipm,
+            method,
             format,
             out,
         } => commands::plan::run(&commands::plan::PlanOptions {
@@ -203,6 +221,8 @@ fn main() {
             clearance_profile: *clearance_profile,
             max_iterations: *max_iterations,
             warm_start: warm_start.as_deref(),
+            from_gcipm: *from_gcipm,
+            method: *method,
             format: *format,
             out,
         }),

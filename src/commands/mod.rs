@@ -3,10 +3,12 @@
 //! solver or model failure (finished results are written first).
 
 pub mod calibrate;
+pub mod gcipm_report;
 pub mod limit_cycle;
 pub mod optimise;
 pub mod optimise_kneed;
 pub mod plan;
+pub mod plan_gcipm;
 pub mod prototype_report;
 pub mod simulate;
 pub mod sweep;

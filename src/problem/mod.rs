@@ -17,7 +17,7 @@ pub use kneed::KneedProblem;
 
 use crate::models::five_link::FiveLink;
 use crate::models::flat_foot::{Actuation, Geometry};
-use crate::planning::{default_settings, ClearanceProfile, GaitSpec, Objective, Scheme};
+use crate::planning::{default_settings, gcipm, ClearanceProfile, GaitSpec, Objective, Scheme};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -595,6 +595,86 @@ impl Default for PlanSolverTable {
     }
 }
 
+/// The task velocity right before touchdown of the framework planner (`[framework]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PreImpactVelocity {
+    /// Given values `(Ẋ_hip, Ż_hip, ẋ_ankle, ż_ankle, θ̇_3)` \[m/s, rad/s\] (Table 2.3's by
+    /// default).
+    Given([f64; 5]),
+    /// `"impact_map"`: derived from the initial velocity through the model's plastic impact
+    /// (Eq. 2.23).
+    Keyword(String),
+}
+
+/// Keyword of [`PreImpactVelocity::Keyword`].
+pub const IMPACT_MAP: &str = "impact_map";
+
+/// The `[framework]` table: the thesis's GCIPM planner (`stride plan --method gcipm`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrameworkTable {
+    /// `𝕏̇(0) = (Ẋ_hip, Ż_hip, ẋ_ankle, ż_ankle, θ̇_3)` \[m/s, rad/s\] (Eq. 2.25).
+    pub initial_velocity: [f64; 5],
+    /// `𝕏̇(T⁻)`: values, or `"impact_map"`.
+    pub pre_impact_velocity: PreImpactVelocity,
+    /// Number of Hermite–Simpson intervals of the BVP (even).
+    pub nodes: usize,
+}
+
+impl Default for FrameworkTable {
+    /// Eq. 2.25's initial velocity, Table 2.3's pre-impact velocity, 200 intervals.
+    fn default() -> Self {
+        Self {
+            initial_velocity: gcipm::THESIS_INITIAL_VELOCITY,
+            pre_impact_velocity: PreImpactVelocity::Given(gcipm::THESIS_PRE_IMPACT_VELOCITY),
+            nodes: gcipm::DEFAULT_INTERVALS,
+        }
+    }
+}
+
+impl FrameworkTable {
+    fn validate(&self, c: &mut Checker) {
+        let check = |c: &mut Checker, name: &str, v: &[f64; 5]| {
+            for (i, x) in v.iter().enumerate() {
+                c.finite(&format!("framework.{name}[{i}]"), *x);
+            }
+            for i in [0, 2] {
+                if v[i] == 0.0 {
+                    c.fail(
+                        &format!("framework.{name}[{i}]"),
+                        "must be nonzero: the path slope Ż/Ẋ needs a horizontal velocity".into(),
+                    );
+                }
+            }
+            if v[4] != 0.0 {
+                c.fail(
+                    &format!("framework.{name}[4]"),
+                    format!(
+                        "(θ̇_3) must be 0: the framework keeps the torso upright (Eq. 2.10), got {}",
+                        v[4]
+                    ),
+                );
+            }
+        };
+        check(c, "initial_velocity", &self.initial_velocity);
+        match &self.pre_impact_velocity {
+            PreImpactVelocity::Given(v) => check(c, "pre_impact_velocity", v),
+            PreImpactVelocity::Keyword(k) if k == IMPACT_MAP => {}
+            PreImpactVelocity::Keyword(k) => c.fail(
+                "framework.pre_impact_velocity",
+                format!("must be five numbers or \"{IMPACT_MAP}\", got \"{k}\""),
+            ),
+        }
+        if self.nodes < 4 || !self.nodes.is_multiple_of(2) || self.nodes > 4000 {
+            c.fail(
+                "framework.nodes",
+                format!("must be even and in [4, 4000], got {}", self.nodes),
+            );
+        }
+    }
+}
+
 /// A gait-planning problem for the five-link biped of Chapter 2 (`model = "five_link"`), the
 /// input of `stride plan`. Only `[gait]` is required; the other tables default to the
 /// benchmark's values (`shared/benchmarks/five_link_nlp.md`). Validation errors name the field
@@ -630,6 +710,9 @@ pub struct PlanProblem {
     /// SQP settings.
     #[serde(default)]
     pub solver: PlanSolverTable,
+    /// The framework planner's velocities and grid (`stride plan --method gcipm`).
+    #[serde(default)]
+    pub framework: FrameworkTable,
 }
 
 impl PlanProblem {
@@ -689,6 +772,20 @@ impl PlanProblem {
         }
     }
 
+    /// The framework planner's specification.
+    pub fn framework_spec(&self) -> gcipm::FrameworkSpec {
+        let f = &self.framework;
+        gcipm::FrameworkSpec {
+            gait: self.spec(),
+            initial_velocity: f.initial_velocity,
+            pre_impact_velocity: match f.pre_impact_velocity {
+                PreImpactVelocity::Given(v) => Some(v),
+                PreImpactVelocity::Keyword(_) => None,
+            },
+            intervals: f.nodes,
+        }
+    }
+
     fn validate(&self) -> Result<(), (String, String)> {
         let mut c = Checker::default();
         if let Err((field, message)) = self.spec().validate() {
@@ -700,6 +797,7 @@ impl PlanProblem {
         }
         c.positive("solver.tol_constraint", s.tol_constraint);
         c.positive("solver.tol_stationarity", s.tol_stationarity);
+        self.framework.validate(&mut c);
         c.result()
     }
 }

@@ -1,6 +1,7 @@
 //! Writers and figures.
 
 pub mod figures;
+pub mod gcipm;
 pub mod plan_figures;
 pub mod prototype;
 pub mod prototype_flat_foot;

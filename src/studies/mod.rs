@@ -11,5 +11,6 @@ pub mod limit_cycle;
 pub mod optimise;
 pub mod sensitivity;
 pub mod sweep;
+pub mod thesis_ch2;
 pub mod thesis_ch4;
 pub mod thesis_tables;

@@ -219,3 +219,22 @@ pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
         },
     })
 }
+
+/// A start point for the NLP of `nlp` from the framework gait of `spec`: the framework solved
+/// on the NLP's grid (its `N` intervals, so the nodes coincide), its angles, rates and
+/// torques assembled as by [`super::guess::assemble`] (work slacks from the joint powers, HS
+/// midpoint torques averaged).
+pub fn nlp_start(nlp: &super::nlp::GaitNlp, spec: &FrameworkSpec) -> Result<Vec<f64>, String> {
+    let on_grid = FrameworkSpec {
+        intervals: nlp.spec().intervals,
+        ..spec.clone()
+    };
+    let gait = plan(&on_grid).map_err(|e| format!("the framework gait: {e}"))?;
+    let pick = |f: fn(&Point) -> [f64; NL]| gait.points.iter().map(f).collect::<Vec<_>>();
+    super::guess::assemble(
+        nlp,
+        &pick(|p| p.theta),
+        &pick(|p| p.omega),
+        &pick(|p| p.tau),
+    )
+}
