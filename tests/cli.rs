@@ -582,3 +582,106 @@ fn plan_warm_start_continues_from_a_summary_and_refuses_a_mismatch() {
         );
     }
 }
+
+#[test]
+fn plan_gcipm_writes_the_framework_gait_and_refuses_nlp_options() {
+    let out = fresh_dir("gcipm");
+    let (code, stdout, err) = stride(&[
+        "plan",
+        "--method",
+        "gcipm",
+        "--format",
+        "json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["method"], "gcipm");
+    assert_eq!(json["converged"], true);
+    let a = json["profiles"]["zmp"][0].as_f64().unwrap();
+    assert!((a - 0.14).abs() < 0.005, "X_zmp slope {a}");
+    assert_eq!(json["bvp"]["unknowns"], 5 * 201 + 4);
+    for f in [
+        "nodes.csv",
+        "framework.csv",
+        "report.md",
+        "summary.json",
+        "gcipm_zmp.svg",
+        "gcipm_momentum.svg",
+        "zmp_cmp.svg",
+        "grf.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("framework.csv")).unwrap();
+    assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 1 + 201);
+
+    for args in [
+        vec!["--scheme", "hs"],
+        vec!["--max-iterations", "3"],
+        vec!["--from-gcipm"],
+        vec!["--nodes", "7"],
+    ] {
+        let mut all = vec!["plan", "--method", "gcipm"];
+        all.extend(&args);
+        let (code, _, err) = stride(&all);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(args[0]), "{args:?}: {err}");
+    }
+    let (code, _, err) = stride(&["plan", "--from-gcipm", "--warm-start", "x.json"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--from-gcipm") && err.contains("--warm-start"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plan_gcipm_reports_a_failed_bvp_and_rejects_bad_framework_tables() {
+    let text = ch2().replace(
+        "pre_impact_velocity = [-0.02, -0.03, -0.01, 0.0, 0.0]",
+        "pre_impact_velocity = \"impact_map\"",
+    );
+    assert!(text.contains("\"impact_map\""));
+    let out = fresh_dir("gcipm-map");
+    let file = temp_problem("gcipm_map.toml", &text);
+    let (code, _, err) = stride(&[
+        "plan",
+        file.to_str().unwrap(),
+        "--method",
+        "gcipm",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("BVP did not converge"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "failed");
+
+    for (from, to, field) in [
+        (
+            "pre_impact_velocity = [-0.02, -0.03, -0.01, 0.0, 0.0]",
+            "pre_impact_velocity = \"mapped\"",
+            "framework.pre_impact_velocity",
+        ),
+        (
+            "initial_velocity = [0.01, 0.01, 0.05, 0.05, 0.0]",
+            "initial_velocity = [0.01, 0.01, 0.05, 0.05, 0.3]",
+            "framework.initial_velocity[4]",
+        ),
+        (
+            "initial_velocity = [0.01, 0.01, 0.05, 0.05, 0.0]",
+            "initial_velocity = [0.0, 0.01, 0.05, 0.05, 0.0]",
+            "framework.initial_velocity[0]",
+        ),
+    ] {
+        let text = ch2().replace(from, to);
+        assert!(text.contains(to), "{to}");
+        let file = temp_problem("gcipm_bad.toml", &text);
+        let (code, _, err) = stride(&["plan", file.to_str().unwrap(), "--method", "gcipm"]);
+        assert_eq!(code, 2, "{to}: {err}");
+        assert!(err.contains(field), "{to}: {err}");
+    }
+}
