@@ -1,9 +1,10 @@
 //! Gait-planning hot paths on the benchmark NLP (`ref_T1.5`): building the NLP and its
 //! initial guess, the derivative evaluations one SQP iteration needs, one SQP iteration from
-//! the Sec. 7 guess, and the whole solve of the trapezoidal N = 20 case from that guess.
+//! the Sec. 7 guess, the whole solve of the trapezoidal N = 20 case from that guess, and the
+//! thesis's framework planner (GCIPM BVP, inverse kinematics and dynamics on 200 intervals).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use stride::planning::{self, guess, nlp::GaitNlp, GaitSpec, Scheme};
+use stride::planning::{self, gcipm, guess, nlp::GaitNlp, GaitSpec, Scheme};
 use stride_solvers::nlp::Nlp;
 use stride_solvers::sqp;
 
@@ -57,6 +58,16 @@ fn benches(c: &mut Criterion) {
         })
     });
     group.finish();
+    // The thesis's framework planner: BVP, inverse kinematics and dynamics on 200 intervals.
+    let framework = gcipm::FrameworkSpec {
+        gait: GaitSpec::reference(40, Scheme::Trap),
+        initial_velocity: gcipm::THESIS_INITIAL_VELOCITY,
+        pre_impact_velocity: Some(gcipm::THESIS_PRE_IMPACT_VELOCITY),
+        intervals: gcipm::DEFAULT_INTERVALS,
+    };
+    c.bench_function("plan/gcipm_framework_n200", |b| {
+        b.iter(|| gcipm::plan(&framework).expect("framework gait").profiles)
+    });
 }
 
 criterion_group!(plan_benches, benches);
