@@ -239,3 +239,59 @@ fn flat_foot_prototype_claims_follow_from_their_json() {
         "comparison.md lacks `{radius}`"
     );
 }
+
+#[test]
+fn framework_planner_claims_follow_from_their_json() {
+    let readme = read("README.md");
+    let report = read("results/five_link/gcipm.md");
+    let c: serde_json::Value =
+        serde_json::from_str(&read("results/five_link/gcipm/comparison.json"))
+            .expect("comparison.json parses");
+    let num = |x: &serde_json::Value| x.as_f64().expect("a number");
+    let rm = &c["reference_metrics"];
+    let nm = &c["nlp"][0]["metrics"];
+    let p = &c["reference_profiles"];
+    let foot = num(&c["foot"]["biped_cover_length"]);
+    let readme_claims = [
+        format!("Eq. 2.26's ZMP slope {:.3} (0.14)", num(&p["zmp"][0])),
+        format!("offset {:.3} (−0.09)", num(&p["zmp"][1])),
+        format!("Froude {:.3} (0.08)", num(&rm["froude"])),
+        format!(
+            "{:.3} per 2 S_L, {:.3} per S_L",
+            num(&rm["cot_mech"]),
+            num(&rm["cot_mech_hipdist"])
+        ),
+        format!("needs a {foot:.3} m foot"),
+        format!("{:.0} % more", 100.0 * (foot / 0.25 - 1.0)),
+        format!(
+            "costs {:.0}× its CoT",
+            num(&rm["cot_mech"]) / num(&nm["cot_mech"])
+        ),
+        format!(
+            "needs {} SQP iterations against\n{} from the Sec. 7 guess",
+            c["nlp"][1]["iterations"], c["nlp"][0]["iterations"]
+        ),
+    ];
+    for claim in readme_claims {
+        assert!(readme.contains(&claim), "README lacks `{claim}`");
+    }
+    let report_claims = [
+        format!(
+            "| the Sec. 7 guess | {} | {} |",
+            c["nlp"][0]["status"].as_str().unwrap(),
+            c["nlp"][0]["iterations"]
+        ),
+        format!("| foot covering the ZMP with the ankle in place [m] | {foot:.3}"),
+        format!(
+            "torso rate θ̇₃ = {:.3} rad/s",
+            num(&c["impact_map"]["pre_impact_velocity"][4])
+        ),
+    ];
+    for claim in report_claims {
+        assert!(report.contains(&claim), "gcipm.md lacks `{claim}`");
+    }
+    // The case folder's summary is the same gait.
+    let s: serde_json::Value =
+        serde_json::from_str(&read("results/five_link/gcipm/ref_T1.5/summary.json")).unwrap();
+    assert_eq!(s["profiles"], c["reference_profiles"]);
+}

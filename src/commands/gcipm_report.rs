@@ -351,14 +351,14 @@ fn markdown(c: &Comparison, rg: &FrameworkGait) -> String {
         .collect();
     let _ = writeln!(
         s,
-        "Eq. 2.26 at its printed precision: {} reproduced, {} missed. Table 2.3's velocities at T⁻ are printed with two decimals; over the 3⁴ grid of the ±{} m/s box around them ({} BVPs on 100 intervals) the coefficients range over {}. The thesis's values of the missed coefficients lie {} those ranges, so {} explains the misses. The GCIPM masses (torso at the hip, each leg at its ankle, as Fig. 2.3 says) are our reading.\n",
+        "Eq. 2.26 at its printed precision: {} reproduced, {} missed. Table 2.3's velocities at T⁻ are printed with two decimals; over the 3⁴ grid of the ±{} m/s box around them ({} BVPs on 100 intervals) the coefficients range over {}. The thesis's values of the missed coefficients lie {} those ranges, so {}. The GCIPM masses (torso at the hip, each leg at its ankle, as Fig. 2.3 says) are our reading.\n",
         (0..4).filter(|i| !missed.contains(i)).map(|i| names[i]).collect::<Vec<_>>().join(", "),
         if missed.is_empty() { "none".to_string() } else { missed.iter().map(|&i| names[i]).collect::<Vec<_>>().join(", ") },
         r.half_width,
         r.solved,
         (0..4).map(|i| format!("{} ∈ [{:.4}, {:.4}]", names[i], r.lo[i], r.hi[i])).collect::<Vec<_>>().join(", "),
         if missed.iter().all(|&i| (r.lo[i] - half..=r.hi[i] + half).contains(&thesis_ch2::EQ_2_26[i])) { "within (at printed precision)" } else { "outside some of" },
-        if missed.iter().all(|&i| (r.lo[i] - half..=r.hi[i] + half).contains(&thesis_ch2::EQ_2_26[i])) { "that rounding" } else { "that rounding alone no longer" },
+        if missed.iter().all(|&i| (r.lo[i] - half..=r.hi[i] + half).contains(&thesis_ch2::EQ_2_26[i])) { "Table 2.3's rounding can explain the misses" } else { "Table 2.3's rounding does not explain them all" },
     );
     let cot_counts = [rm.cot_mech, rm.cot_mech_hipdist, rm.cot_positive_work];
     let _ = writeln!(
