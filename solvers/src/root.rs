@@ -255,10 +255,10 @@ mod tests {
         }
         fn constraints(&self, y: &[f64], c: &mut [f64]) {
             let h = 1.0 / (self.n + 1) as f64;
-            for i in 0..self.n {
+            for (i, ci) in c.iter_mut().enumerate().take(self.n) {
                 let left = if i > 0 { y[i - 1] } else { 0.0 };
-                let right = if i + 1 < self.n { y[i + 1] } else { 0.0 };
-                c[i] = (left - 2.0 * y[i] + right) / (h * h) + self.lambda * y[i].exp();
+                let right = y.get(i + 1).copied().unwrap_or(0.0);
+                *ci = (left - 2.0 * y[i] + right) / (h * h) + self.lambda * y[i].exp();
             }
         }
         fn jacobian_structure(&self) -> Vec<(usize, usize)> {
@@ -273,10 +273,10 @@ mod tests {
         fn jacobian_values(&self, y: &[f64], vals: &mut [f64]) {
             let h2 = 1.0 / ((self.n + 1) as f64).powi(2);
             let mut k = 0;
-            for i in 0..self.n {
+            for (i, yi) in y.iter().enumerate().take(self.n) {
                 for j in i.saturating_sub(1)..(i + 2).min(self.n) {
                     vals[k] = if i == j {
-                        -2.0 / h2 + self.lambda * y[i].exp()
+                        -2.0 / h2 + self.lambda * yi.exp()
                     } else {
                         1.0 / h2
                     };

@@ -101,9 +101,9 @@ fn rounding_scan(spec: &FrameworkSpec) -> Result<RoundingScan, CommandError> {
                 g.profiles.momentum_rate[0],
                 g.profiles.momentum_rate[1],
             ];
-            for i in 0..4 {
-                scan.lo[i] = scan.lo[i].min(p[i]);
-                scan.hi[i] = scan.hi[i].max(p[i]);
+            for (i, v) in p.iter().enumerate() {
+                scan.lo[i] = scan.lo[i].min(*v);
+                scan.hi[i] = scan.hi[i].max(*v);
             }
             scan.solved += 1;
         }
@@ -486,11 +486,11 @@ fn markdown(c: &Comparison, rg: &FrameworkGait) -> String {
     for (name, a, b, limit) in rows {
         let _ = writeln!(s, "| {name} | {a:.4} | {b:.4} | {limit} |");
     }
-    for j in 0..NL {
+    for (j, name) in TORQUE_NAMES.iter().enumerate() {
         let _ = writeln!(
             s,
             "| {} \\|work\\| [J] / peak \\|τ\\| [N·m] | {:.4} / {:.3} | {:.4} / {:.3} | — |",
-            TORQUE_NAMES[j].replace('_', " "),
+            name.replace('_', " "),
             rm.joint_abs_work[j],
             rm.joint_torque_peak[j],
             nm.joint_abs_work[j],

@@ -269,7 +269,8 @@ impl<S: Real> FrameworkMatrices<S> {
 /// `m x = rhs` by Cramer's rule, `None` if `m` is singular (determinant below 1e-12).
 fn solve_2x2<S: Real>(m: &[[S; 2]; 2], rhs: [S; 2]) -> Option<[S; 2]> {
     let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-    if !(stride_solvers::re(det).abs() > 1e-12) {
+    let d = stride_solvers::re(det).abs();
+    if d.is_nan() || d <= 1e-12 {
         return None;
     }
     Some([
