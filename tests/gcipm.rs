@@ -242,3 +242,68 @@ fn eq_2_23_through_the_impact_map_contradicts_the_upright_torso() {
     // Impact laws at that touchdown: the landing foot stops, the impulse pushes.
     assert!(given.impulse[1] > 0.0 && given.old_stance_velocity[1] >= 0.0);
 }
+
+/// Tables 2.3 and 2.4: the positions and the t = 0 velocities are the thesis's to its printed
+/// digits; Table 2.4's angles at A and B within 0.01 rad (θ2, θ5 at A print 0.007 and 0.006
+/// off the knee-forward posture of Table 2.1), its rates at A to the printed digit, and at B
+/// within what the two-decimal rounding of Table 2.3's T⁻ velocities allows.
+#[test]
+fn tables_2_3_and_2_4_within_their_printed_digits() {
+    let gait = reference();
+    for r in thesis_ch2::table_2_3(&gait) {
+        assert!(r.reproduced, "{r:?}");
+    }
+    let rows = thesis_ch2::table_2_4(&gait);
+    let allowance = thesis_ch2::rate_rounding_halfwidths(&gait);
+    for (i, r) in rows.iter().enumerate() {
+        let tolerance = match i {
+            0..=3 | 8..=11 => 0.01,
+            4..=7 => 0.005,
+            _ => allowance[i - 12],
+        };
+        assert!(
+            r.difference.abs() <= tolerance,
+            "{} off by {}",
+            r.quantity,
+            r.difference
+        );
+    }
+    // The allowance is a real bound: the rates at B miss their printed digit.
+    assert!(rows[12..].iter().any(|r| !r.reproduced));
+}
+
+/// The same collocated BVP handed to the SQP as a feasibility problem (zero objective, BFGS)
+/// lands on the profiles Newton finds: two solvers, one transcription.
+#[test]
+fn the_sqp_solves_the_framework_bvp_as_a_feasibility_problem() {
+    let gait = gcipm::plan(&spec(1.5, 20)).unwrap();
+    let g = &gait.spec.gait;
+    let bvp = FrameworkBvp::new(
+        Gcipm::of(&g.model),
+        gait.paths,
+        &gait.boundary,
+        g.period,
+        20,
+    );
+    let sol = stride_solvers::sqp::solve(
+        &bvp,
+        &bvp.initial_guess(),
+        &stride_solvers::sqp::Settings::default(),
+    );
+    assert!(
+        sol.constraint_violation < 1e-8,
+        "{:?}: {}",
+        sol.status,
+        sol.constraint_violation
+    );
+    let newton = [
+        gait.profiles.zmp[0],
+        gait.profiles.zmp[1],
+        gait.profiles.momentum_rate[0],
+        gait.profiles.momentum_rate[1],
+    ];
+    for (i, v) in newton.iter().enumerate() {
+        let s = sol.x[bvp.parameter(i)];
+        assert!((s - v).abs() < 1e-6, "coefficient {i}: SQP {s}, Newton {v}");
+    }
+}

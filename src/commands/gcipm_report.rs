@@ -316,6 +316,27 @@ fn markdown(c: &Comparison, rg: &FrameworkGait) -> String {
     );
     let _ = writeln!(
         s,
+        "| task velocity | Table 2.3 at T⁻ | ours at T⁻ by Eq. 2.23 (impact map) | difference | Table 2.3's T⁻ after impact and relabelling | 𝕏̇(0) (Eq. 2.25) | difference |\n|---|---|---|---|---|---|---|"
+    );
+    for (i, name) in boundary::TASK_RATE_NAMES.iter().enumerate() {
+        let (t, d) = (
+            gcipm::THESIS_PRE_IMPACT_VELOCITY[i],
+            im.pre_impact_velocity[i],
+        );
+        let (a, z) = (
+            c.table_velocities_after_impact[i],
+            rg.boundary.start.velocity[i],
+        );
+        let _ = writeln!(
+            s,
+            "| {name} | {t:.3} | {d:.4} | {:+.4} | {a:.4} | {z:.3} | {:+.4} |",
+            d - t,
+            a - z
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
         "Table 2.3 prints 𝕏̇(T⁻) = {}. Through the model's impact and relabelling these become {}, not 𝕏̇(0): the swing foot lands almost at rest (impulse ({:.2e}, {:.2e}) N·s), so the hip keeps moving backwards and the new swing ankle starts at rest. **The thesis's gait is therefore not periodic through a plastic impact of this model; its matrix A of Eq. 2.22 is not this impact.** To reproduce the thesis's planner we impose Table 2.3's velocities at T⁻ (`[framework] pre_impact_velocity` in the problem files; `\"impact_map\"` selects the derivation above).\n",
         v5(&gcipm::THESIS_PRE_IMPACT_VELOCITY),
         v5(&c.table_velocities_after_impact),

@@ -22,8 +22,14 @@ use nalgebra::{SMatrix, SVector};
 use num_dual::DualSVec64;
 use serde::Serialize;
 
-/// Names of the task-space variables, in order.
-pub const TASK_NAMES: [&str; NL] = ["X_hip", "Z_hip", "x_ankle", "z_ankle", "θ3"];
+/// Names and units of the task-space velocities, in order.
+pub const TASK_RATE_NAMES: [&str; NL] = [
+    "Ẋ_hip [m/s]",
+    "Ż_hip [m/s]",
+    "ẋ_ankle [m/s]",
+    "ż_ankle [m/s]",
+    "θ̇3 [rad/s]",
+];
 
 /// Task-space position and velocity at one instant \[m, rad; m/s, rad/s\].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -205,45 +205,31 @@ impl<S: Real> FrameworkMatrices<S> {
             zmp,
             hdot,
         );
-        // First derivatives in each acceleration.
+        // Each coordinate's acceleration seeded in a first-order dual number, its velocity in a
+        // second-order one; everything else constant.
         let d = |which: usize| {
-            let c = |v: S| Dual::<S>::from_re(v);
-            let seed = |j: usize| {
-                if j == which {
-                    Dual::<S>::from_re(zero).derivative()
-                } else {
-                    c(zero)
-                }
-            };
-            gcipm
-                .residuals(
-                    paths,
-                    &[c(hip_x), c(zero), seed(0)],
-                    &[c(ankle_x), c(zero), seed(1)],
-                    c(zmp),
-                    c(hdot),
-                )
-                .map(|r| r.eps)
+            seeded(
+                gcipm,
+                paths,
+                [hip_x, ankle_x],
+                [zmp, hdot],
+                Dual::<S>::from_re,
+                which,
+                2,
+            )
+            .map(|r| r.eps)
         };
-        // Second derivatives in each velocity.
         let dd = |which: usize| {
-            let c = |v: S| Dual2::<S>::from_re(v);
-            let seed = |j: usize| {
-                if j == which {
-                    Dual2::<S>::from_re(zero).derivative()
-                } else {
-                    c(zero)
-                }
-            };
-            gcipm
-                .residuals(
-                    paths,
-                    &[c(hip_x), seed(0), c(zero)],
-                    &[c(ankle_x), seed(1), c(zero)],
-                    c(zmp),
-                    c(hdot),
-                )
-                .map(|r| r.v2 * 0.5)
+            seeded(
+                gcipm,
+                paths,
+                [hip_x, ankle_x],
+                [zmp, hdot],
+                Dual2::<S>::from_re,
+                which,
+                1,
+            )
+            .map(|r| r.v2 * 0.5)
         };
         let (m0, m1) = (d(0), d(1));
         let (c0, c1) = (dd(0), dd(1));
@@ -263,6 +249,53 @@ impl<S: Real> FrameworkMatrices<S> {
                 + self.g[i])
         });
         solve_2x2(&self.m, rhs)
+    }
+}
+
+/// The residuals at positions `inputs`, zero velocities and accelerations, lifted into the
+/// dual type `D` with a unit seed on slot `slot` (1 velocity, 2 acceleration) of coordinate
+/// `which` (0 hip, 1 swing ankle).
+fn seeded<S: Real, D: Real + Seed>(
+    gcipm: &Gcipm,
+    paths: &Paths,
+    inputs: [S; 2],
+    profiles: [S; 2],
+    lift: impl Fn(S) -> D,
+    which: usize,
+    slot: usize,
+) -> [D; 2] {
+    let zero = S::from(0.0);
+    let jet = |k: usize| {
+        let mut j = [lift(inputs[k]), lift(zero), lift(zero)];
+        if k == which {
+            j[slot] = D::unit(lift(zero));
+        }
+        j
+    };
+    gcipm.residuals(
+        paths,
+        &jet(0),
+        &jet(1),
+        lift(profiles[0]),
+        lift(profiles[1]),
+    )
+}
+
+/// A dual number type whose first derivative part can be seeded with 1.
+trait Seed {
+    /// `x` with its first derivative part set to 1.
+    fn unit(x: Self) -> Self;
+}
+
+impl<S: Real> Seed for Dual<S> {
+    fn unit(x: Self) -> Self {
+        x.derivative()
+    }
+}
+
+impl<S: Real> Seed for Dual2<S> {
+    fn unit(x: Self) -> Self {
+        x.derivative()
     }
 }
 
