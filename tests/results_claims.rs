@@ -262,6 +262,10 @@ fn framework_planner_claims_follow_from_their_json() {
             num(&rm["cot_mech_hipdist"])
         ),
         format!("needs a {foot:.3} m foot"),
+        format!(
+            "swing-ankle path to\n{:.2} m below the ground",
+            -num(&c["impact_map"]["ankle_path_lowest"][1])
+        ),
         format!("{:.0} % more", 100.0 * (foot / 0.25 - 1.0)),
         format!(
             "costs {:.0}× its CoT",

@@ -11,6 +11,7 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 use stride::models::five_link::{NL, TORQUE_NAMES};
+use stride::planning::gcipm::paths::AnklePath;
 use stride::planning::gcipm::{self, boundary, FrameworkGait, FrameworkSpec};
 use stride::planning::metrics::{self, PlanMetrics};
 use stride::planning::prepare;
@@ -38,6 +39,8 @@ struct ImpactMapAttempt {
     pre_impact_velocity: [f64; NL],
     pre_impact_rates: [f64; NL],
     outcome: String,
+    /// Lowest point `(x, z)` of the swing-ankle quartic through these end slopes \[m\].
+    ankle_path_lowest: [f64; 2],
 }
 
 /// Everything `comparison.json` holds.
@@ -215,10 +218,25 @@ fn impact_map_attempt(spec: &FrameworkSpec) -> Result<ImpactMapAttempt, CommandE
         ),
         Err(e) => e.to_string(),
     };
+    let (start, end) = (&bc.start.velocity, &bc.before_impact.velocity);
+    let path = AnklePath::new(
+        g.step_length,
+        g.clearance,
+        start[3] / start[2],
+        end[3] / end[2],
+    )
+    .ok_or_else(|| CommandError::Failed("the ankle path is undefined".into()))?;
+    let ankle_path_lowest = (0..=1000)
+        .map(|k| {
+            let x = g.step_length * (2.0 * k as f64 / 1000.0 - 1.0);
+            [x, path.height(x)]
+        })
+        .fold([0.0, f64::INFINITY], |a, b| if b[1] < a[1] { b } else { a });
     Ok(ImpactMapAttempt {
         pre_impact_velocity: bc.before_impact.velocity,
         pre_impact_rates: bc.joint_before_impact.rates,
         outcome,
+        ankle_path_lowest,
     })
 }
 
@@ -306,12 +324,18 @@ fn markdown(c: &Comparison, rg: &FrameworkGait) -> String {
     let im = &c.impact_map;
     let _ = writeln!(
         s,
-        "Eq. 2.23 maps 𝕏̇(0) = {} back through the impact and the relabelling. With the model's plastic impact (benchmark Sec. 2.4; the map is invertible at the touchdown posture) the unique pre-impact state is 𝕏̇(T⁻) = {} (Ẋ_hip, Ż_hip, ẋ_ankle, ż_ankle, θ̇₃), i.e. joint rates {} rad/s. Its torso rate θ̇₃ = {:.3} rad/s contradicts the upright torso of Eq. 2.10, and the swing ankle would land at {:.3} m/s downwards. The BVP from these conditions: {}.\n",
+        "Eq. 2.23 maps 𝕏̇(0) = {} back through the impact and the relabelling. With the model's plastic impact (benchmark Sec. 2.4; the map is invertible at the touchdown posture) the unique pre-impact state is 𝕏̇(T⁻) = {} (Ẋ_hip, Ż_hip, ẋ_ankle, ż_ankle, θ̇₃), i.e. joint rates {} rad/s. Its torso rate θ̇₃ = {:.3} rad/s contradicts the upright torso of Eq. 2.10, and the swing ankle would land at {:.3} m/s downwards. Its end slope ż/ẋ = {:.1} bends the swing-ankle quartic (Eq. 2.13) down to z = {:.3} m at x = {:.3} m, {} the ground and {} of a {:.1} m leg, so no framework gait can follow these conditions whatever the BVP does. The BVP from them: {}.\n",
         v5(&rg.boundary.start.velocity),
         v5(&im.pre_impact_velocity),
         v5(&im.pre_impact_rates),
         im.pre_impact_velocity[4],
         -im.pre_impact_velocity[3],
+        im.pre_impact_velocity[3] / im.pre_impact_velocity[2],
+        im.ankle_path_lowest[1],
+        im.ankle_path_lowest[0],
+        if im.ankle_path_lowest[1] < 0.0 { "below" } else { "above" },
+        if rg.spec.gait.model.posture([0.0, rg.spec.gait.hip_height], im.ankle_path_lowest).is_none() { "out of reach" } else { "within reach" },
+        rg.spec.gait.model.leg_length(),
         im.outcome
     );
     let _ = writeln!(
