@@ -90,14 +90,15 @@ pub fn rows_table(rows: &[Row]) -> String {
     s
 }
 
-/// How many of the computed (not imposed) `rows` are reproduced, as "k of n".
+/// How many of the computed (not imposed) `rows` are reproduced, as "k of n computed values
+/// reproduced".
 pub fn tally(rows: &[Row]) -> String {
     let computed: Vec<&Row> = rows.iter().filter(|r| !r.imposed).collect();
     if computed.is_empty() {
-        return "all inputs".into();
+        return "every value an input".into();
     }
     format!(
-        "{} of {} computed values",
+        "{} of {} computed values reproduced",
         computed.iter().filter(|r| r.reproduced).count(),
         computed.len()
     )
@@ -112,13 +113,13 @@ pub fn thesis_tables(gait: &FrameworkGait, metrics: &PlanMetrics) -> String {
     let numbers = thesis_ch2::gait_numbers(gait, metrics);
     let _ = writeln!(
         s,
-        "### Table 2.3: boundary conditions ({} reproduced)\n\n{}",
+        "### Table 2.3: boundary conditions ({})\n\n{}",
         tally(&t23),
         rows_table(&t23)
     );
     let _ = writeln!(
         s,
-        "### Table 2.4: joint states at A (t = 0) and B (t = T⁻) ({} reproduced)\n\n{}",
+        "### Table 2.4: joint states at A (t = 0) and B (t = T⁻) ({})\n\n{}",
         tally(&t24),
         rows_table(&t24)
     );
@@ -138,7 +139,7 @@ pub fn thesis_tables(gait: &FrameworkGait, metrics: &PlanMetrics) -> String {
     );
     let _ = writeln!(
         s,
-        "### Eq. 2.26 and the gait's numbers ({} reproduced)\n\n{}",
+        "### Eq. 2.26 and the gait's numbers ({})\n\n{}",
         tally(&numbers),
         rows_table(&numbers)
     );
