@@ -88,6 +88,15 @@ fn bvp_solution_agrees_with_single_shooting() {
     );
 }
 
+/// An odd grid is refused (Simpson's rule on the nodes needs an even one).
+#[test]
+fn an_odd_grid_is_refused() {
+    assert_eq!(
+        gcipm::plan(&spec(1.5, 7)).unwrap_err(),
+        gcipm::FrameworkError::Intervals(7)
+    );
+}
+
 /// Hermite–Simpson on 100 and 200 intervals give the same profiles (fourth order).
 #[test]
 fn profiles_converge_under_grid_refinement() {

@@ -40,7 +40,7 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
     });
     let mut spec = problem.framework_spec();
     if let Some(n) = o.nodes {
-        if n < 4 || n % 2 != 0 || n > 4000 {
+        if n < 4 || !n.is_multiple_of(2) || n > 4000 {
             return Err(CommandError::Input(format!(
                 "--nodes must be even and in [4, 4000] for the framework BVP, got {n}"
             )));

@@ -131,10 +131,7 @@ impl FrameworkBvp {
     /// Column of the boundary row `i`.
     fn boundary_column(&self, i: usize) -> usize {
         let n = self.intervals();
-        let (node, state) = match i {
-            0..=4 => (0, [0, 1, 2, 3, 4][i]),
-            _ => (n, [0, 1, 2, 3][i - 5]),
-        };
+        let (node, state) = if i < NX { (0, i) } else { (n, i - NX) };
         self.transcription.state(node).start + state
     }
 

@@ -88,6 +88,11 @@ pub enum FrameworkError {
         /// Name of the largest row.
         row: String,
     },
+    /// The number of intervals is odd or below 2.
+    #[error(
+        "the BVP needs an even number of intervals ≥ 2 (Simpson's rule on the nodes), got {0}"
+    )]
+    Intervals(usize),
     /// The five-link dynamics failed at a node.
     #[error("five-link dynamics: {0}")]
     Dynamics(String),
@@ -149,6 +154,9 @@ pub struct FrameworkGait {
 
 /// Designs the framework gait of `spec` (the five steps of the [module](self)).
 pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
+    if spec.intervals < 2 || !spec.intervals.is_multiple_of(2) {
+        return Err(FrameworkError::Intervals(spec.intervals));
+    }
     let g = &spec.gait;
     let model = &g.model;
     let bc = boundary_conditions(
