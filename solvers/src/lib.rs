@@ -10,6 +10,8 @@
 //! * [`sqp`]: stabilised SQP for degenerate constraints: primal–dual regularised QPs solved by
 //!   Clarabel, augmented-Lagrangian line search, Newton–KKT local phase.
 //! * [`root`]: damped Newton for square sparse systems (faer sparse LU), e.g. collocated BVPs.
+//! * [`continuation`]: pseudo-arclength continuation of map fixed points with fold, flip (and
+//!   period-two branch switching) and Neimark–Sacker detection.
 //! * [`collocation`]: trapezoidal and Hermite–Simpson transcription of `ẋ = f(x, u, p)`.
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
@@ -19,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod collocation;
+pub mod continuation;
 mod dop853;
 pub mod least_squares;
 pub mod newton;
