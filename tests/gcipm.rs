@@ -39,12 +39,7 @@ fn bvp_solution_agrees_with_single_shooting() {
         g.period,
         200,
     );
-    let p = [
-        gait.profiles.zmp[0],
-        gait.profiles.zmp[1],
-        gait.profiles.momentum_rate[0],
-        gait.profiles.momentum_rate[1],
-    ];
+    let p = gait.profiles.coefficients();
     let (s, e) = (&gait.boundary.start, &gait.boundary.before_impact);
     let mut y = [
         s.position[0],
@@ -102,12 +97,8 @@ fn an_odd_grid_is_refused() {
 fn profiles_converge_under_grid_refinement() {
     let fine = reference();
     let coarse = gcipm::plan(&spec(1.5, 100)).unwrap();
-    let d = [
-        fine.profiles.zmp[0] - coarse.profiles.zmp[0],
-        fine.profiles.zmp[1] - coarse.profiles.zmp[1],
-        fine.profiles.momentum_rate[0] - coarse.profiles.momentum_rate[0],
-        fine.profiles.momentum_rate[1] - coarse.profiles.momentum_rate[1],
-    ];
+    let (f, c) = (fine.profiles.coefficients(), coarse.profiles.coefficients());
+    let d: [f64; 4] = std::array::from_fn(|i| f[i] - c[i]);
     assert!(d.iter().all(|x| x.abs() < 1e-7), "{d:?}");
 }
 
@@ -118,12 +109,7 @@ fn profiles_converge_under_grid_refinement() {
 #[test]
 fn eq_2_26_slope_reproduced_and_the_documented_misses_stay_missed() {
     let gait = reference();
-    let ours = [
-        gait.profiles.zmp[0],
-        gait.profiles.zmp[1],
-        gait.profiles.momentum_rate[0],
-        gait.profiles.momentum_rate[1],
-    ];
+    let ours = gait.profiles.coefficients();
     assert!((ours[0] - EQ_2_26[0]).abs() <= 0.005, "a = {}", ours[0]);
     for i in 1..4 {
         assert!(
@@ -305,12 +291,7 @@ fn the_sqp_solves_the_framework_bvp_as_a_feasibility_problem() {
         sol.status,
         sol.constraint_violation
     );
-    let newton = [
-        gait.profiles.zmp[0],
-        gait.profiles.zmp[1],
-        gait.profiles.momentum_rate[0],
-        gait.profiles.momentum_rate[1],
-    ];
+    let newton = gait.profiles.coefficients();
     for (i, v) in newton.iter().enumerate() {
         let s = sol.x[bvp.parameter(i)];
         assert!((s - v).abs() < 1e-6, "coefficient {i}: SQP {s}, Newton {v}");

@@ -98,12 +98,7 @@ fn rounding_scan(spec: &FrameworkSpec) -> Result<RoundingScan, CommandError> {
             ..spec.clone()
         });
         if let Ok(g) = gait {
-            let p = [
-                g.profiles.zmp[0],
-                g.profiles.zmp[1],
-                g.profiles.momentum_rate[0],
-                g.profiles.momentum_rate[1],
-            ];
+            let p = g.profiles.coefficients();
             for (i, v) in p.iter().enumerate() {
                 scan.lo[i] = scan.lo[i].min(*v);
                 scan.hi[i] = scan.hi[i].max(*v);
@@ -209,13 +204,10 @@ fn impact_map_attempt(spec: &FrameworkSpec) -> Result<ImpactMapAttempt, CommandE
         pre_impact_velocity: None,
         ..spec.clone()
     }) {
-        Ok(gait) => format!(
-            "the BVP converged: X_zmp = {:.4} t {:+.4}, Ḣ = {:.4} t {:+.4}",
-            gait.profiles.zmp[0],
-            gait.profiles.zmp[1],
-            gait.profiles.momentum_rate[0],
-            gait.profiles.momentum_rate[1]
-        ),
+        Ok(gait) => {
+            let [a, b, c, d] = gait.profiles.coefficients();
+            format!("the BVP converged: X_zmp = {a:.4} t {b:+.4}, Ḣ = {c:.4} t {d:+.4}")
+        }
         Err(e) => e.to_string(),
     };
     let (start, end) = (&bc.start.velocity, &bc.before_impact.velocity);
@@ -383,13 +375,14 @@ fn markdown(c: &Comparison, rg: &FrameworkGait) -> String {
         rg.bvp.unknowns,
         1e3 * rg.bvp.solve_time_s,
         1e3 * rg.bvp.joint_space_time_s,
-        [p.zmp[0] - q.zmp[0], p.zmp[1] - q.zmp[1], p.momentum_rate[0] - q.momentum_rate[0], p.momentum_rate[1] - q.momentum_rate[1]]
+        p.coefficients()
             .iter()
-            .fold(0.0f64, |a, b| a.max(b.abs()))
+            .zip(q.coefficients())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
     );
     let r = &c.rounding;
     let names = ["a", "b", "c", "d"];
-    let ours = [p.zmp[0], p.zmp[1], p.momentum_rate[0], p.momentum_rate[1]];
+    let ours = p.coefficients();
     let half = 0.5 * 10f64.powi(-thesis_ch2::DECIMALS);
     let missed: Vec<usize> = (0..4)
         .filter(|&i| (ours[i] - thesis_ch2::EQ_2_26[i]).abs() > half)

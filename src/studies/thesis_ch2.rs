@@ -187,7 +187,7 @@ pub fn table_2_4(gait: &FrameworkGait) -> Vec<Row> {
 pub fn gait_numbers(gait: &FrameworkGait, metrics: &PlanMetrics) -> Vec<Row> {
     let p = &gait.profiles;
     let t_end = gait.spec.gait.period;
-    let ours = [p.zmp[0], p.zmp[1], p.momentum_rate[0], p.momentum_rate[1]];
+    let ours = p.coefficients();
     let names = [
         "a of X_zmp = a t + b [m/s]",
         "b [m]",

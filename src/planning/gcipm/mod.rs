@@ -108,6 +108,15 @@ pub struct Profiles {
 }
 
 impl Profiles {
+    /// `(a, b, c, d)`, the BVP's four unknowns in their order.
+    pub fn coefficients(&self) -> [f64; 4] {
+        [
+            self.zmp[0],
+            self.zmp[1],
+            self.momentum_rate[0],
+            self.momentum_rate[1],
+        ]
+    }
     /// `X_zmp(t)` \[m\].
     pub fn zmp_at(&self, t: f64) -> f64 {
         self.zmp[0] * t + self.zmp[1]
