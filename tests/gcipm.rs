@@ -26,19 +26,25 @@ fn reference() -> FrameworkGait {
     gcipm::plan(&spec(1.5, 200)).expect("the reference framework gait")
 }
 
+/// The collocated BVP of `gait` on its own grid.
+fn bvp_of(gait: &FrameworkGait) -> FrameworkBvp {
+    let g = &gait.spec.gait;
+    FrameworkBvp::new(
+        Gcipm::of(&g.model),
+        gait.paths,
+        &gait.boundary,
+        g.period,
+        gait.spec.intervals,
+    )
+}
+
 /// Single shooting: RK4 from the t = 0 conditions with the BVP's profile coefficients lands on
 /// the t = T⁻ conditions, and passes through the collocation nodes.
 #[test]
 fn bvp_solution_agrees_with_single_shooting() {
     let gait = reference();
+    let bvp = bvp_of(&gait);
     let g = &gait.spec.gait;
-    let bvp = FrameworkBvp::new(
-        Gcipm::of(&g.model),
-        gait.paths,
-        &gait.boundary,
-        g.period,
-        200,
-    );
     let p = gait.profiles.coefficients();
     let (s, e) = (&gait.boundary.start, &gait.boundary.before_impact);
     let mut y = [
@@ -272,14 +278,7 @@ fn tables_2_3_and_2_4_within_their_printed_digits() {
 #[test]
 fn the_sqp_solves_the_framework_bvp_as_a_feasibility_problem() {
     let gait = gcipm::plan(&spec(1.5, 20)).unwrap();
-    let g = &gait.spec.gait;
-    let bvp = FrameworkBvp::new(
-        Gcipm::of(&g.model),
-        gait.paths,
-        &gait.boundary,
-        g.period,
-        20,
-    );
+    let bvp = bvp_of(&gait);
     let sol = stride_solvers::sqp::solve(
         &bvp,
         &bvp.initial_guess(),

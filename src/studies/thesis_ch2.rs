@@ -5,6 +5,7 @@
 //! of its last printed digit (`0.14` is `[0.135, 0.145]`); otherwise the row says by how much
 //! it is missed. "About 0.50" is read at its two printed decimals.
 
+use super::thesis_ch4::Interval;
 use crate::models::five_link::NL;
 use crate::planning::gcipm::FrameworkGait;
 use crate::planning::metrics::PlanMetrics;
@@ -96,13 +97,12 @@ pub struct Row {
 impl Row {
     /// Compares `ours` with a value printed with `decimals` decimals.
     pub fn new(quantity: impl Into<String>, thesis: f64, decimals: i32, ours: f64) -> Self {
-        let half = 0.5 * 10f64.powi(-decimals);
         Self {
             quantity: quantity.into(),
             thesis,
             ours,
             difference: ours - thesis,
-            reproduced: (ours - thesis).abs() <= half * (1.0 + 1e-9),
+            reproduced: Interval::printed(thesis, decimals).meets(Interval::exact(ours)),
             imposed: false,
         }
     }

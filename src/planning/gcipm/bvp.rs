@@ -14,7 +14,7 @@
 use super::boundary::BoundaryConditions;
 use super::pendulum::{Gcipm, Paths};
 use num_dual::DualSVec64;
-use stride_solvers::collocation::{Scheme, Transcription};
+use stride_solvers::collocation::{Rhs, Scheme, Transcription};
 use stride_solvers::nlp::Nlp;
 use stride_solvers::{re, Real};
 
@@ -126,6 +126,11 @@ impl FrameworkBvp {
                 jac[r * N + c] = d.map_or(0.0, |d| d[c]);
             }
         }
+    }
+
+    /// [`Self::callback`] as the collocation's right-hand side.
+    fn rhs_callback(&self) -> Box<Rhs<'_>> {
+        Box::new(|x, u, p, f, j| self.callback(x, u, p, f, j))
     }
 
     /// Column of the boundary row `i`.
@@ -285,12 +290,10 @@ impl Nlp for FrameworkBvp {
     }
     fn constraints(&self, w: &[f64], c: &mut [f64]) {
         let nd = self.transcription.num_defects();
-        let mut rhs = |x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], j: Option<&mut [f64]>| {
-            self.callback(x, u, p, f, j)
-        };
+        let mut rhs = self.rhs_callback();
         if self
             .transcription
-            .defects(w, &self.h(), &mut rhs, &mut c[..nd])
+            .defects(w, &self.h(), rhs.as_mut(), &mut c[..nd])
             .is_err()
         {
             c.fill(f64::NAN);
@@ -308,12 +311,10 @@ impl Nlp for FrameworkBvp {
     }
     fn jacobian_values(&self, w: &[f64], vals: &mut [f64]) {
         let nnz = self.transcription.intervals() * self.transcription.jacobian_nnz_per_interval();
-        let mut rhs = |x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], j: Option<&mut [f64]>| {
-            self.callback(x, u, p, f, j)
-        };
+        let mut rhs = self.rhs_callback();
         if self
             .transcription
-            .jacobian_values(w, &self.h(), &mut rhs, &mut vals[..nnz])
+            .jacobian_values(w, &self.h(), rhs.as_mut(), &mut vals[..nnz])
             .is_err()
         {
             vals.fill(f64::NAN);

@@ -20,6 +20,7 @@
 //! printed entries are test oracles (four of them are misprinted, see the tests).
 
 use super::paths::{AnklePath, HipPath};
+use crate::mechanics::Square;
 use crate::models::five_link::FiveLink;
 use num_dual::{Dual, Dual2};
 use stride_solvers::Real;
@@ -299,17 +300,10 @@ impl<S: Real> Seed for Dual2<S> {
     }
 }
 
-/// `m x = rhs` by Cramer's rule, `None` if `m` is singular (determinant below 1e-12).
-fn solve_2x2<S: Real>(m: &[[S; 2]; 2], rhs: [S; 2]) -> Option<[S; 2]> {
-    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-    let d = stride_solvers::re(det).abs();
-    if d.is_nan() || d <= 1e-12 {
-        return None;
-    }
-    Some([
-        (rhs[0] * m[1][1] - rhs[1] * m[0][1]) / det,
-        (rhs[1] * m[0][0] - rhs[0] * m[1][0]) / det,
-    ])
+/// `m x = rhs` by [`Square::lu_solve`], `None` if `m` is singular.
+fn solve_2x2<S: Real>(m: &[[S; 2]; 2], mut rhs: [S; 2]) -> Option<[S; 2]> {
+    Square::<S, 2> { n: 2, a: *m }.lu_solve(&mut rhs).ok()?;
+    Some(rhs)
 }
 
 #[cfg(test)]
