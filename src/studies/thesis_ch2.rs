@@ -260,3 +260,19 @@ pub fn gcipm_cmp_zmp_ratio(gait: &FrameworkGait) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Row;
+
+    #[test]
+    fn a_value_is_reproduced_when_it_rounds_to_the_printed_digits() {
+        assert!(Row::new("a", 0.14, 2, 0.1383).reproduced);
+        assert!(Row::new("a", 0.14, 2, 0.1449).reproduced);
+        assert!(!Row::new("a", 0.14, 2, 0.1451).reproduced);
+        assert!(!Row::new("b", -0.09, 2, -0.1003).reproduced);
+        assert!(Row::new("x", -0.075, 3, -0.07500001).reproduced);
+        let r = Row::new("c", -0.09, 2, -0.1121);
+        assert!((r.difference + 0.0221).abs() < 1e-12 && !r.imposed && r.imposed().imposed);
+    }
+}
