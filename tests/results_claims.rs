@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use stride::problem::{FlatFootProblem, Problem};
 use stride::studies::census::{census, failure_table, first_posture_table, FailureKind};
 use stride::studies::sweep::PointResult;
+use stride::studies::family::Settlement;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -47,7 +48,7 @@ fn committed_census_files_match_their_points() {
 }
 
 /// Issue 10 counted the 12 failures of the stiffness-ratio study by hand: 10 Newton iteration
-/// limits, 1 running (r 7.5, K_ft 0.30), 1 posture change; `results/bench/sweep.md` must quote
+/// limits, 1 running (r 7.5, K_ft 0.30), 1 posture change, all settled since issue 13; `results/bench/sweep.md` must quote
 /// the generated table that says so.
 #[test]
 fn sweep_bench_quotes_the_failure_census() {
@@ -58,21 +59,34 @@ fn sweep_bench_quotes_the_failure_census() {
             .filter(|p| !p.converged && FailureKind::of(&p.status) == k)
             .count()
     };
-    assert_eq!(count(FailureKind::IterationLimit), 10);
-    assert_eq!(count(FailureKind::Running), 1);
-    assert_eq!(count(FailureKind::PostureChange), 1);
+    // Issue 13: every failed point is settled by arclength continuation: ten lie beyond a fold
+    // of their family, two where the families end in running.
+    assert_eq!(count(FailureKind::Fold), 10);
+    assert_eq!(count(FailureKind::Running), 2);
     assert_eq!(points.iter().filter(|p| !p.converged).count(), 12);
-    let running = points
+    for p in points.iter().filter(|p| !p.converged) {
+        assert!(!p.settled.is_empty(), "{:?} not settled", p.parameters);
+        let k = p.parameters[1].1;
+        for s in &p.settled {
+            match s {
+                // The fold lies between the point and the neighbour traced from.
+                Settlement::Fold { from, at } => assert!(
+                    (at - k) * (at - from) < 0.0,
+                    "fold at {at} not between {k} and {from}"
+                ),
+                Settlement::Ends { from, at, reason } => {
+                    assert!((at - k) * (at - from) < 0.0 && reason.contains("running"))
+                }
+                other => panic!("{:?}: {other:?}", p.parameters),
+            }
+        }
+    }
+    let running: Vec<_> = points
         .iter()
-        .find(|p| !p.converged && FailureKind::of(&p.status) == FailureKind::Running)
-        .expect("one running point");
-    assert_eq!(
-        running.parameters,
-        vec![
-            ("actuation.ratio".to_string(), 7.5),
-            ("actuation.k_ft".to_string(), 0.3)
-        ]
-    );
+        .filter(|p| !p.converged && FailureKind::of(&p.status) == FailureKind::Running)
+        .map(|p| (p.parameters[0].1, p.parameters[1].1))
+        .collect();
+    assert_eq!(running, vec![(7.5, 0.3), (10.0, 0.23)]);
     let bench = read("results/bench/sweep.md");
     let table = failure_table(&points);
     assert!(

@@ -83,11 +83,13 @@ pub struct Settings {
     pub lambda_min: f64,
     /// See `lambda_min`.
     pub lambda_max: f64,
+    /// Stop at the first fold (when only the branch up to its turning point matters).
+    pub stop_at_fold: bool,
 }
 
 impl Default for Settings {
     /// Step 0.01 in `[1e-6, 0.1]`, 200 points, tolerance 1e-10, 8 corrector iterations, λ
-    /// unbounded.
+    /// unbounded, through folds.
     fn default() -> Self {
         Self {
             initial_step: 0.01,
@@ -98,6 +100,7 @@ impl Default for Settings {
             max_corrector: 8,
             lambda_min: f64::NEG_INFINITY,
             lambda_max: f64::INFINITY,
+            stop_at_fold: false,
         }
     }
 }
@@ -148,6 +151,8 @@ pub enum Stop {
     MaxPoints,
     /// λ left its range.
     LambdaRange,
+    /// The first fold was passed and [`Settings::stop_at_fold`] is set.
+    Fold,
     /// The step fell below `min_step` (last failure's message).
     StepTooSmall(String),
     /// The first point is not on a branch (the corrector failed there).
@@ -391,7 +396,8 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
                         u,
                     }
                 };
-                if a0 * a1 < 0.0 {
+                let fold = a0 * a1 < 0.0;
+                if fold {
                     bifurcations.push(place(BifurcationKind::Fold, a0, a1));
                 }
                 if f0 * f1 < 0.0
@@ -418,6 +424,9 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
                 (y, e, t) = (y1, e1, t1);
                 if out {
                     break Stop::LambdaRange;
+                }
+                if fold && settings.stop_at_fold {
+                    break Stop::Fold;
                 }
                 if iterations <= 3 {
                     h = (h * 1.3).min(settings.max_step);
@@ -513,6 +522,15 @@ mod tests {
             .bifurcations
             .iter()
             .all(|f| f.kind == BifurcationKind::Fold));
+        // Asked to stop there, the branch ends at the first point past the fold.
+        let stopped = Settings {
+            stop_at_fold: true,
+            ..settings
+        };
+        let b = continue_branch(&map, &DVector::from_element(1, 0.5), 0.25, false, &stopped);
+        assert_eq!(b.stop, Stop::Fold);
+        assert_eq!(b.bifurcations.len(), 1);
+        assert_eq!(b.bifurcations[0].after, b.points.len() - 1);
     }
 
     /// Logistic map `x ↦ r x (1 − x)`: the fixed point `1 − 1/r` flips at `r = 3`; the

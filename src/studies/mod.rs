@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod census;
+pub mod family;
 pub mod journal;
 pub mod kneed;
 pub mod kneed_calibrate;

@@ -125,7 +125,7 @@ impl Sensitivity {
 }
 
 /// `actuation` lifted to scalar `S`, with parameter `names[k]` replaced by `seed(k, value)`.
-fn seeded<S: Real>(
+pub(crate) fn seeded<S: Real>(
     actuation: &Actuation<f64>,
     names: &[String],
     seed: impl Fn(usize, f64) -> S,

@@ -20,8 +20,11 @@ use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
 use crate::hybrid::ReturnMap;
 use crate::problem::FlatFootProblem;
+use crate::studies::family::{settle, Family, Settlement};
 use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
+use std::collections::BTreeMap;
 use stride_solvers::newton::Status;
 use stride_solvers::Real;
 
@@ -389,6 +392,10 @@ pub struct PointResult {
     pub newton_iterations: usize,
     /// Smallest stance-heel force in flat-foot single support (period-one gaits).
     pub heel_margin: Option<step_map::HeelMargin>,
+    /// Where natural-parameter continuation failed: what arclength continuation from the
+    /// converged neighbours along the continuation axis found (one entry per neighbour traced).
+    #[serde(default)]
+    pub settled: Vec<Settlement>,
 }
 
 /// Secant `(du/dσ, direction)` between two converged points (None if they coincide).
@@ -666,6 +673,7 @@ fn record(
         } else {
             None
         },
+        settled: Vec::new(),
     }
 }
 
@@ -712,6 +720,7 @@ fn failed_point(
         metrics: None,
         newton_iterations: 0,
         heel_margin: None,
+        settled: Vec::new(),
     }
 }
 
@@ -767,6 +776,9 @@ fn classify(
 }
 
 /// Runs one branch; `emit` receives each finished point (in the order they finish).
+///
+/// Points where natural-parameter continuation fails are held until the branch has been swept
+/// both ways and then settled ([`settle_failures`]) from their converged neighbours.
 pub fn run_branch(
     base: &FlatFootProblem,
     grid: &Grid,
@@ -774,6 +786,124 @@ pub fn run_branch(
     fixed: &[f64],
     done: &dyn Fn(usize) -> Option<PointResult>,
     emit: &(dyn Fn(PointResult) + Sync),
+) {
+    let converged: RefCell<BTreeMap<usize, [f64; 3]>> = RefCell::default();
+    let held: RefCell<Vec<PointResult>> = RefCell::default();
+    let resumed = |i: usize| done(i).is_some();
+    let emit_in_branch = |r: PointResult| {
+        if r.converged && r.period == 1 {
+            converged.borrow_mut().insert(r.index, r.fixed_point);
+        }
+        if r.converged || resumed(r.index) {
+            emit(r);
+        } else {
+            held.borrow_mut().push(r);
+        }
+    };
+    sweep_branch(base, grid, fixed, branch, done, &emit_in_branch);
+    let params_of = |i: usize| -> Vec<f64> {
+        let mut v = fixed.to_vec();
+        v.push(grid.continuation_values()[i]);
+        v
+    };
+    for r in settle_failures(
+        base,
+        grid,
+        branch,
+        &params_of,
+        &converged.into_inner(),
+        held.into_inner(),
+    ) {
+        emit(r);
+    }
+}
+
+/// Settles the failed points `held` of a branch: for each, the families through the nearest
+/// converged period-one neighbours below and above (`converged`: index → fixed point) are traced
+/// by arclength continuation towards it (one trace per neighbour and side, shared by the failed
+/// points behind it). A family that passes the point gives its cycle (corrected by Newton
+/// there); otherwise the point keeps its failure, prefixed by what each trace found (a fold, a
+/// flip, the family's end).
+fn settle_failures(
+    base: &FlatFootProblem,
+    grid: &Grid,
+    branch: usize,
+    params_of: &dyn Fn(usize) -> Vec<f64>,
+    converged: &BTreeMap<usize, [f64; 3]>,
+    held: Vec<PointResult>,
+) -> Vec<PointResult> {
+    let names = &grid.names;
+    let cname = names.last().expect("grid has a continuation axis");
+    let cvals = grid.continuation_values();
+    // Neighbour (index, side) → the failed points it answers for.
+    let mut groups: BTreeMap<(usize, bool), Vec<usize>> = BTreeMap::new();
+    for r in &held {
+        let i = r.index;
+        if let Some((&j, _)) = converged.range(..i).next_back() {
+            groups.entry((j, true)).or_default().push(i);
+        }
+        if let Some((&j, _)) = converged.range(i + 1..).next() {
+            groups.entry((j, false)).or_default().push(i);
+        }
+    }
+    let mut verdicts: BTreeMap<usize, Vec<(Settlement, Option<[f64; 3]>)>> = BTreeMap::new();
+    for ((j, _), targets) in &groups {
+        let Ok(p) = problem_at(base, names, &params_of(*j)) else {
+            continue;
+        };
+        let Ok(family) = Family::new(&p, cname) else {
+            continue;
+        };
+        let lambdas: Vec<f64> = targets.iter().map(|&i| cvals[i]).collect();
+        let (found, _) = settle(&family, converged[j], cvals[*j], &lambdas);
+        for (&i, v) in targets.iter().zip(found) {
+            verdicts.entry(i).or_default().push(v);
+        }
+    }
+    held.into_iter()
+        .map(|mut r| {
+            let mut notes = Vec::new();
+            for (s, u) in verdicts.remove(&r.index).unwrap_or_default() {
+                if let (Settlement::Found { .. }, Some(u)) = (&s, u) {
+                    let target = params_of(r.index);
+                    let named = names.iter().cloned().zip(target.iter().copied()).collect();
+                    let solved = problem_at(base, names, &target)
+                        .map_err(|e| e.to_string())
+                        .and_then(|p| newton_at(&p, u).map(|sol| (p, sol)));
+                    match solved {
+                        Ok((p, sol)) => {
+                            let mut found =
+                                record(&p, branch, r.index, named, &sol, 1, sol.iterations);
+                            found.status = format!("converged ({})", s.describe(cname));
+                            found.settled = vec![s];
+                            return found;
+                        }
+                        Err(e) => notes.push(format!(
+                            "{}, but Newton there fails: {e}",
+                            s.describe(cname)
+                        )),
+                    }
+                } else {
+                    notes.push(s.describe(cname));
+                }
+                r.settled.push(s);
+            }
+            if !notes.is_empty() {
+                r.status = format!("{}; natural continuation: {}", notes.join("; "), r.status);
+            }
+            r
+        })
+        .collect()
+}
+
+/// Natural-parameter continuation of one branch, up from the start point and then down.
+fn sweep_branch(
+    base: &FlatFootProblem,
+    grid: &Grid,
+    fixed: &[f64],
+    branch: usize,
+    done: &dyn Fn(usize) -> Option<PointResult>,
+    emit: &dyn Fn(PointResult),
 ) {
     let names = &grid.names;
     let cvals = grid.continuation_values();
