@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use stride::problem::{FlatFootProblem, Problem};
 use stride::studies::census::{census, failure_table, first_posture_table, FailureKind};
-use stride::studies::sweep::PointResult;
 use stride::studies::family::Settlement;
+use stride::studies::sweep::PointResult;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

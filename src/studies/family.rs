@@ -47,8 +47,12 @@ impl<'a> Family<'a> {
 
     /// The problem with the free parameter set to `lambda`, validated like a problem file.
     pub fn problem_at(&self, lambda: f64) -> Result<FlatFootProblem, String> {
-        crate::studies::sweep::problem_at(self.problem, &[self.parameter.clone()], &[lambda])
-            .map_err(|e| e.to_string())
+        crate::studies::sweep::problem_at(
+            self.problem,
+            std::slice::from_ref(&self.parameter),
+            &[lambda],
+        )
+        .map_err(|e| e.to_string())
     }
 
     /// Posture sequence of one step from `u` at `lambda`, or why the step fails.
@@ -247,9 +251,13 @@ fn settle_settings(from: f64, farthest: f64) -> Settings {
     }
 }
 
+/// What a trace says about a grid point, with the cycle state interpolated there when the
+/// family passes it (a start for Newton).
+pub type Verdict = (Settlement, Option<[f64; 3]>);
+
 /// What a trace from `from` says about `target`, with the cycle state interpolated at
 /// `target` when the family passes it (a start for Newton there).
-fn verdict(tr: &Trace, from: f64, target: f64) -> (Settlement, Option<[f64; 3]>) {
+fn verdict(tr: &Trace, from: f64, target: f64) -> Verdict {
     let side = |l: f64| (l - target).signum();
     let start_side = side(from);
     let crossing = (1..tr.points.len()).find(|&i| side(tr.points[i].lambda) != start_side);
@@ -299,7 +307,7 @@ pub fn settle(
     u0: [f64; 3],
     from: f64,
     targets: &[f64],
-) -> (Vec<(Settlement, Option<[f64; 3]>)>, Trace) {
+) -> (Vec<Verdict>, Trace) {
     let farthest = targets
         .iter()
         .copied()

@@ -20,7 +20,7 @@ use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
 use crate::hybrid::ReturnMap;
 use crate::problem::FlatFootProblem;
-use crate::studies::family::{settle, Family, Settlement};
+use crate::studies::family::{settle, Family, Settlement, Verdict};
 use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -846,7 +846,7 @@ fn settle_failures(
             groups.entry((j, false)).or_default().push(i);
         }
     }
-    let mut verdicts: BTreeMap<usize, Vec<(Settlement, Option<[f64; 3]>)>> = BTreeMap::new();
+    let mut verdicts: BTreeMap<usize, Vec<Verdict>> = BTreeMap::new();
     for ((j, _), targets) in &groups {
         let Ok(p) = problem_at(base, names, &params_of(*j)) else {
             continue;
