@@ -778,7 +778,8 @@ fn classify(
 /// Runs one branch; `emit` receives each finished point (in the order they finish).
 ///
 /// Points where natural-parameter continuation fails are held until the branch has been swept
-/// both ways and then settled ([`settle_failures`]) from their converged neighbours.
+/// both ways and then settled from their converged neighbours by arclength continuation
+/// ([`crate::studies::family::settle`]).
 pub fn run_branch(
     base: &FlatFootProblem,
     grid: &Grid,

@@ -1,0 +1,230 @@
+//! The figure style shared by every family: canvas size, fonts, the Okabe–Ito palette,
+//! axis ranges and tick labels, titles, and rendering to an SVG file.
+
+use super::*;
+
+// ---------------------------------------------------------------------------------------------
+// Style constants.
+
+/// Default canvas width \[px\].
+pub(in crate::report) const WIDTH: u32 = 800;
+/// Default canvas height \[px\].
+pub(super) const HEIGHT: u32 = 600;
+/// Font family of all text.
+pub(super) const FONT: &str = "sans-serif";
+/// Plotters font sizes; the SVG backend writes `size / 1.24` px.
+pub(super) const TITLE_SIZE: f64 = 30.0;
+pub(super) const AXIS_DESC_SIZE: f64 = 24.0;
+pub(super) const TICK_LABEL_SIZE: f64 = 20.0;
+pub(super) const LEGEND_SIZE: f64 = 20.0;
+/// Outer margin \[px\].
+pub(super) const MARGIN: u32 = 15;
+/// Height of the x tick-label + axis-description area \[px\].
+pub(super) const X_LABEL_AREA: u32 = 60;
+/// Width of the y tick-label + axis-description area \[px\].
+pub(super) const Y_LABEL_AREA: u32 = 85;
+
+/// Okabe–Ito colours, ordered for line plots (yellow last: weak contrast on white).
+pub(super) const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+    RGBColor(0, 0, 0),       // black
+    RGBColor(240, 228, 66),  // yellow
+];
+/// Leg 1 (Okabe–Ito blue) and its lighter companion (sky blue).
+pub(in crate::report) const LEG1: RGBColor = PALETTE[0];
+pub(super) const LEG1_LIGHT: RGBColor = PALETTE[5];
+/// Leg 2 (Okabe–Ito vermillion) and its lighter companion (orange).
+pub(in crate::report) const LEG2: RGBColor = PALETTE[1];
+pub(super) const LEG2_LIGHT: RGBColor = PALETTE[4];
+/// Grid and shading greys.
+pub(super) const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
+pub(super) const GRID_LIGHT: RGBColor = RGBColor(240, 240, 240);
+pub(super) const DSP_SHADE: RGBColor = RGBColor(222, 222, 222);
+pub(in crate::report) const GROUND: RGBColor = RGBColor(90, 90, 90);
+
+pub(super) fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared helpers.
+
+/// Finite minimum and maximum of `values`, `None` if there is no finite value.
+pub(in crate::report) fn finite_extent(
+    values: impl IntoIterator<Item = f64>,
+) -> Option<(f64, f64)> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+}
+
+/// The range `[lo, hi]` widened by 5 % on each side; a (near) zero-width range is first
+/// widened to ±10 % of its magnitude (±1 around 0).
+pub(in crate::report) fn padded(lo: f64, hi: f64, what: &str) -> Result<Range<f64>, FigureError> {
+    let (mut lo, mut hi) = (lo, hi);
+    let scale = lo.abs().max(hi.abs());
+    if hi - lo <= 1e-12 * scale.max(f64::MIN_POSITIVE) {
+        let half = if scale > 0.0 { 0.1 * scale } else { 1.0 };
+        let mid = 0.5 * (lo + hi);
+        lo = mid - half;
+        hi = mid + half;
+    }
+    let pad = 0.05 * (hi - lo);
+    let range = (lo - pad)..(hi + pad);
+    if range.start.is_finite() && range.end.is_finite() && range.end > range.start {
+        Ok(range)
+    } else {
+        Err(FigureError::InvalidArgument(format!(
+            "{what} values too large for a finite axis range"
+        )))
+    }
+}
+
+/// Splits a point sequence into maximal runs of finite points.
+pub(super) fn finite_runs(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = Vec::new();
+    let mut current = Vec::new();
+    for (x, y) in points {
+        if x.is_finite() && y.is_finite() {
+            current.push((x, y));
+        } else if !current.is_empty() {
+            runs.push(std::mem::take(&mut current));
+        }
+    }
+    if !current.is_empty() {
+        runs.push(current);
+    }
+    runs
+}
+
+/// Renders an SVG document of `size` px with `draw`; returns it with `draw`'s result.
+pub(super) fn render_svg<F, R>(size: (u32, u32), draw: F) -> Result<(String, R), FigureError>
+where
+    F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<R, FigureError>,
+{
+    let mut svg = String::new();
+    let result = {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let result = draw(&root)?;
+        root.present()?;
+        result
+    };
+    Ok((svg, result))
+}
+
+/// Renders with `draw`, then writes the SVG to `path`.
+pub(in crate::report) fn render<F>(
+    path: &Path,
+    size: (u32, u32),
+    draw: F,
+) -> Result<(), FigureError>
+where
+    F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), FigureError>,
+{
+    let (svg, ()) = render_svg(size, draw)?;
+    write_file(path, &svg)
+}
+
+pub(super) fn write_file(path: &Path, contents: &str) -> Result<(), FigureError> {
+    let io_err = |e: std::io::Error| FigureError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    if let Some(parent) = path.parent() {
+        if !parent.as_os_str().is_empty() && !parent.exists() {
+            std::fs::create_dir_all(parent).map_err(io_err)?;
+        }
+    }
+    std::fs::write(path, contents).map_err(io_err)
+}
+
+/// Draws `title` (if not empty) centred at the top of `root`; returns the area below it.
+pub(in crate::report) fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, FigureError> {
+    if title.is_empty() {
+        return Ok(root.clone());
+    }
+    Ok(root.margin(10, 0, 0, 0).titled(title, (FONT, TITLE_SIZE))?)
+}
+
+/// A chart builder with the common margins and label areas.
+pub(in crate::report) fn chart_builder<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA);
+    builder
+}
+
+pub(super) type Chart2d<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Tick-label formatter for an axis spanning `range`: plain decimals with just enough digits
+/// for the tick spacing (which plotters picks as 1, 2 or 5 × 10^k, at most ~10 ticks), or
+/// scientific notation for very large or very small magnitudes; never prints `-0`.
+pub(super) fn tick_formatter(range: &Range<f64>) -> impl Fn(&f64) -> String {
+    let span = (range.end - range.start).abs();
+    let magnitude = range.start.abs().max(range.end.abs());
+    // Exponent of the smallest tick spacing plotters may choose.
+    let k = (span / 10.0).log10().floor();
+    let k = if k.is_finite() { k as i32 } else { 0 };
+    let scientific = magnitude >= 1e5 || (magnitude > 0.0 && magnitude < 1e-3);
+    let lead = if magnitude > 0.0 {
+        magnitude.log10().floor() as i32
+    } else {
+        0
+    };
+    move |v: &f64| {
+        let v = if v.abs() <= 1e-9 * span { 0.0 } else { *v };
+        if scientific {
+            let digits = (lead - k).clamp(0, 6) as usize;
+            return format!("{v:.digits$e}");
+        }
+        let decimals = (-k).clamp(0, 9) as usize;
+        let mut text = format!("{v:.decimals$}");
+        if text.contains('.') {
+            let trimmed = text.trim_end_matches('0').trim_end_matches('.').len();
+            text.truncate(trimmed);
+        }
+        if text == "-0" {
+            text = "0".into();
+        }
+        text
+    }
+}
+
+/// Draws grid, axes, tick labels and axis descriptions.
+pub(in crate::report) fn draw_mesh<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart2d<'a, DB>,
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), FigureError> {
+    let x_fmt = tick_formatter(&chart.x_range());
+    let y_fmt = tick_formatter(&chart.y_range());
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .label_style((FONT, TICK_LABEL_SIZE))
+        .axis_desc_style((FONT, AXIS_DESC_SIZE))
+        .bold_line_style(GRID_BOLD)
+        .light_line_style(GRID_LIGHT)
+        .draw()?;
+    Ok(())
+}
