@@ -75,6 +75,23 @@ enum Command {
         /// different problem or by a different stride version.
         #[arg(long, requires = "resume")]
         force: bool,
+        /// Compute only shard K of N (1 ≤ K ≤ N): the branches b with b % N = K − 1, written
+        /// as a journal to the output folder for `stride merge`.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<stride::studies::journal::Shard>,
+    },
+    /// Combine the output folders of `stride sweep --shard K/N` (all N of them) into the files
+    /// an unsharded `stride sweep` writes.
+    Merge {
+        /// The shards' output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Output format of the summary.
+        #[arg(long, value_enum, default_value = "text")]
+        format: Format,
     },
     /// Co-optimise ankle and hip stiffness (default: the embedded reference walker) for cost of
     /// transport, speed or stability, subject to a stable limit cycle.
@@ -173,6 +190,7 @@ fn main() {
             format,
             resume,
             force,
+            shard,
         } => commands::sweep::run(&commands::sweep::SweepOptions {
             problem,
             out,
@@ -180,7 +198,9 @@ fn main() {
             format: *format,
             resume: *resume,
             force: *force,
+            shard: *shard,
         }),
+        Command::Merge { dirs, out, format } => commands::merge::run(dirs, out, *format),
         Command::Optimise {
             problem,
             objective,

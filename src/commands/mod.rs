@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod gcipm_report;
 pub mod limit_cycle;
+pub mod merge;
 pub mod optimise;
 pub mod optimise_kneed;
 pub mod plan;

@@ -1,4 +1,5 @@
-//! `stride sweep PROBLEM.toml [--out DIR] [--threads N] [--format text|json] [--resume]`.
+//! `stride sweep PROBLEM.toml [--out DIR] [--threads N] [--format text|json] [--resume]
+//! [--shard K/N]`.
 //!
 //! Runs the `[sweep]` study of a problem file. Points are appended to `points.jsonl` (a journal,
 //! one JSON object per line) and `points.csv` as they finish, so an interrupted run loses
@@ -8,6 +9,12 @@
 //! version unless `--force` is given. At the end the
 //! files are rewritten in grid order (`points.csv`, `points.json`), so they are identical for any
 //! number of threads and for resumed runs, and the figures are drawn.
+//!
+//! With `--shard K/N` only the branches of that shard are computed ([`Shard`]) and only the
+//! journal is written, its header extended by a [`ShardRecord`] (the shard, the grid's size,
+//! the problem and its path); `--resume` works per shard. `stride merge`
+//! ([`super::merge`]) checks a complete set of shard journals and writes the final files
+//! through the same [`write_outputs`] as the unsharded run, so they are byte-identical to it.
 
 use super::{write_file, CommandError, Format};
 use rayon::prelude::*;
@@ -19,7 +26,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use stride::problem::{FlatFootProblem, Problem};
 use stride::report::figures::{self, Series, SeriesStyle};
-use stride::studies::journal::JournalHeader;
+use stride::studies::journal::{Journal, JournalHeader, Shard, ShardRecord};
 use stride::studies::sweep::{run_branch, Grid, PointResult};
 
 /// Options of the sweep command.
@@ -37,6 +44,8 @@ pub struct SweepOptions<'a> {
     /// With `resume`: merge the journal's points even when it was written for another problem
     /// or by another code version.
     pub force: bool,
+    /// Compute only this shard's branches and write only its journal.
+    pub shard: Option<Shard>,
 }
 
 const CSV_HEADER: &str = "branch,index,parameters,converged,status,period,theta1,theta2,dtheta1,spectral_radius,stable,heel_off,postures,step_length,step_period,froude,w_act,cot,plain_step_length_m,plain_step_period_s,plain_froude,plain_cot,newton_iterations";
@@ -104,19 +113,30 @@ pub fn load(problem: &Path) -> Result<(FlatFootProblem, Grid), CommandError> {
     Ok((*p, grid))
 }
 
-/// Runs the sweep.
+/// Runs the sweep, or with `shard` its share of the branches.
 pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
     let (p, grid) = load(o.problem)?;
     let start = Instant::now();
     std::fs::create_dir_all(o.out).map_err(io_err(o.out))?;
     let journal = o.out.join("points.jsonl");
-    let csv_path = o.out.join("points.csv");
+    // A shard writes its journal only; the unsharded run also appends to points.csv.
+    let csv_path = o.shard.is_none().then(|| o.out.join("points.csv"));
+    let branches = grid.branches();
+    let owns = |b: usize| o.shard.is_none_or(|s| s.owns(b));
+    let mut header = JournalHeader::of(&p);
+    header.shard = o.shard.map(|shard| ShardRecord {
+        shard,
+        branches: branches.len(),
+        points: grid.len(),
+        problem_path: o.problem.display().to_string(),
+        problem: p.clone(),
+    });
     let mut previous: BTreeMap<(usize, usize), PointResult> = BTreeMap::new();
-    let header = JournalHeader::of(&p);
     if o.resume && journal.exists() {
         let text = std::fs::read_to_string(&journal).map_err(io_err(&journal))?;
-        let found = text.lines().next().and_then(JournalHeader::parse);
-        let mismatch = match &found {
+        let found = Journal::parse(&text)
+            .map_err(|e| CommandError::Input(format!("{}: {e}", journal.display())))?;
+        let mismatch = match &found.header {
             Some(h) => h.mismatch(&header),
             None => Some("it has no header naming its problem and code version (written by an older stride, or cut before its first line)".into()),
         };
@@ -129,79 +149,60 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
             }
             eprintln!("warning: --force: resuming although {why}");
         }
-        let mut kept = header.line() + "\n";
-        for (n, line) in text
-            .lines()
-            .enumerate()
-            .skip(usize::from(found.is_some()))
-            .filter(|(_, l)| !l.trim().is_empty())
-        {
-            match serde_json::from_str::<PointResult>(line) {
-                Ok(r) => {
-                    previous.insert((r.branch, r.index), r);
-                    kept.push_str(line);
-                    kept.push('\n');
-                }
-                // A line cut by the interruption is recomputed.
-                Err(e) if n + 1 == text.lines().count() => {
-                    eprintln!("note: ignoring an incomplete last journal line ({e})")
-                }
-                Err(e) => {
-                    return Err(CommandError::Input(format!(
-                        "{}: line {}: {e}",
-                        journal.display(),
-                        n + 1
-                    )))
-                }
-            }
+        if let Some(e) = &found.cut {
+            // The cut point is recomputed.
+            eprintln!("note: ignoring an incomplete last journal line ({e})");
         }
-        // Drop the cut line so that new points append after complete records.
-        std::fs::write(&journal, kept).map_err(io_err(&journal))?;
+        previous = found.points;
+        previous.retain(|&(b, _), _| owns(b));
+        // Drop the cut line (and points of branches this run does not own) so that new points
+        // append after complete records.
+        let kept: Vec<&PointResult> = previous.values().collect();
+        std::fs::write(&journal, Journal::text(&header, &kept)).map_err(io_err(&journal))?;
     } else {
         std::fs::write(&journal, header.line() + "\n").map_err(io_err(&journal))?;
-        std::fs::write(&csv_path, format!("{CSV_HEADER}\n")).map_err(io_err(&csv_path))?;
+        if let Some(csv_path) = &csv_path {
+            write_file(csv_path, &format!("{CSV_HEADER}\n"))?;
+        }
     }
-    let total = grid.len();
+    let total = (0..branches.len()).filter(|&b| owns(b)).count() * grid.continuation_values().len();
     let progress = Progress::new(total, previous.len());
+    let append = |path: &Path| {
+        std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(path)
+            .map_err(io_err(path))
+    };
     let sink = Mutex::new(Sink {
-        journal: std::fs::OpenOptions::new()
-            .append(true)
-            .create(true)
-            .open(&journal)
-            .map_err(io_err(&journal))?,
-        csv: std::fs::OpenOptions::new()
-            .append(true)
-            .create(true)
-            .open(&csv_path)
-            .map_err(io_err(&csv_path))?,
+        journal: append(&journal)?,
+        csv: csv_path.as_deref().map(append).transpose()?,
         results: BTreeMap::new(),
         error: None,
     });
-    let branches = grid.branches();
     let work = || {
-        branches.par_iter().enumerate().for_each(|(b, fixed)| {
-            let done = |i: usize| previous.get(&(b, i)).cloned();
-            let emit = |r: PointResult| {
-                // Compare serialized forms: NaN fields make `==` false for equal records.
-                let resumed = previous.get(&(r.branch, r.index)).is_some_and(|p| {
-                    serde_json::to_string(p).ok() == serde_json::to_string(&r).ok()
-                });
-                let mut s = sink.lock().expect("sink lock");
-                if !resumed {
-                    let line = serde_json::to_string(&r).expect("point serializes");
-                    let res = writeln!(s.journal, "{line}")
-                        .and_then(|_| writeln!(s.csv, "{}", csv_row(&r)))
-                        .and_then(|_| s.journal.flush())
-                        .and_then(|_| s.csv.flush());
-                    if let Err(e) = res {
-                        s.error.get_or_insert(e.to_string());
+        branches
+            .par_iter()
+            .enumerate()
+            .filter(|&(b, _)| owns(b))
+            .for_each(|(b, fixed)| {
+                let done = |i: usize| previous.get(&(b, i)).cloned();
+                let emit = |r: PointResult| {
+                    // Compare serialized forms: NaN fields make `==` false for equal records.
+                    let resumed = previous.get(&(r.branch, r.index)).is_some_and(|p| {
+                        serde_json::to_string(p).ok() == serde_json::to_string(&r).ok()
+                    });
+                    let mut s = sink.lock().expect("sink lock");
+                    if !resumed {
+                        if let Err(e) = s.record(&r) {
+                            s.error.get_or_insert(e.to_string());
+                        }
+                        progress.point(&r);
                     }
-                    progress.point(&r);
-                }
-                s.results.insert((r.branch, r.index), r);
-            };
-            run_branch(&p, &grid, b, fixed, &done, &emit);
-        })
+                    s.results.insert((r.branch, r.index), r);
+                };
+                run_branch(&p, &grid, b, fixed, &done, &emit);
+            })
     };
     match o.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
@@ -220,14 +221,75 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         });
     }
     let results: Vec<PointResult> = sink.results.into_values().collect();
-    let stamp = format!("# generated by `{}`", stamp_command(o));
-    let mut csv = format!("{stamp}\n{CSV_HEADER}\n");
-    for r in &results {
+    let wrote = match o.shard {
+        Some(s) => {
+            format!("the journal of shard {s} (combine the shards with `stride merge`)")
+        }
+        None => {
+            write_outputs(
+                o.out,
+                &p,
+                &grid,
+                &results,
+                &stamp_command(o.problem.display(), o.out),
+            )?;
+            "points.csv, points.json, census.md and figures".to_string()
+        }
+    };
+    let wall = start.elapsed().as_secs_f64();
+    Ok(summary(o.format, &results, wall, o.out, &wrote))
+}
+
+/// The summary a sweep or a merge prints: points, failures, wall time and what was written.
+pub fn summary(
+    format: Format,
+    results: &[PointResult],
+    wall: f64,
+    out: &Path,
+    wrote: &str,
+) -> String {
+    let failed = results.iter().filter(|r| !r.converged).count();
+    match format {
+        Format::Json => {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "points": results.len(),
+                "failed": failed,
+                "wall_time_s": wall,
+                "out": out.display().to_string(),
+            }))
+            .expect("serializes")
+                + "\n"
+        }
+        Format::Text => format!(
+            "{} points ({} failed) in {:.2} s; wrote {wrote} to {}\n",
+            results.len(),
+            failed,
+            wall,
+            out.display()
+        ),
+    }
+}
+
+/// Writes the final files of a complete sweep of `p` over `grid` into `out`: `points.csv` and
+/// `points.json` (in grid order), the figures and their `README.md`, `census.md`, and
+/// `comparison.md` when the grid compares with Tables 3.3/3.4. Every file depends only on the
+/// problem, the points and `command` (the `generated by` stamp), never on threads, shards or
+/// timing, so the unsharded sweep and `stride merge` write the same bytes through it.
+pub fn write_outputs(
+    out: &Path,
+    p: &FlatFootProblem,
+    grid: &Grid,
+    results: &[PointResult],
+    command: &str,
+) -> Result<(), CommandError> {
+    let header = JournalHeader::of(p);
+    let mut csv = format!("# generated by `{command}`\n{CSV_HEADER}\n");
+    for r in results {
         let _ = writeln!(csv, "{}", csv_row(r));
     }
-    write_file(&csv_path, &csv)?;
+    write_file(&out.join("points.csv"), &csv)?;
     let json = serde_json::json!({
-        "generated_by": stamp_command(o),
+        "generated_by": command,
         "stride_version": env!("CARGO_PKG_VERSION"),
         "code_version": header.code_version,
         "problem_fingerprint": header.problem_fingerprint,
@@ -236,57 +298,49 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         "points": results,
     });
     write_file(
-        &o.out.join("points.json"),
+        &out.join("points.json"),
         &(serde_json::to_string_pretty(&json).expect("serializes") + "\n"),
     )?;
-    draw_figures(o.out, &grid, &results, &stamp_command(o))?;
+    draw_figures(out, grid, results, command)?;
     write_file(
-        &o.out.join("census.md"),
-        &stride::studies::census::census(&p, &results, &stamp_command(o)),
+        &out.join("census.md"),
+        &stride::studies::census::census(p, results, command),
     )?;
     if grid.compare.is_some() {
-        let md = stride::studies::thesis_tables::comparison(&results, &stamp_command(o))
+        let md = stride::studies::thesis_tables::comparison(results, command)
             + "\n"
-            + &stride::studies::thesis_tables::conclusions(&results);
-        write_file(&o.out.join("comparison.md"), &md)?;
+            + &stride::studies::thesis_tables::conclusions(results);
+        write_file(&out.join("comparison.md"), &md)?;
     }
-    let wall = start.elapsed().as_secs_f64();
-    let failed = results.iter().filter(|r| !r.converged).count();
-    Ok(match o.format {
-        Format::Json => {
-            serde_json::to_string_pretty(&serde_json::json!({
-                "points": results.len(),
-                "failed": failed,
-                "wall_time_s": wall,
-                "out": o.out.display().to_string(),
-            }))
-            .expect("serializes")
-                + "\n"
-        }
-        Format::Text => format!(
-            "{} points ({} failed) in {:.2} s; wrote points.csv, points.json, census.md and figures to {}\n",
-            results.len(),
-            failed,
-            wall,
-            o.out.display()
-        ),
-    })
+    Ok(())
 }
 
-/// The regenerating command without `--resume` and `--threads` (which do not change results).
-fn stamp_command(o: &SweepOptions<'_>) -> String {
-    format!(
-        "stride sweep {} --out {}",
-        o.problem.display(),
-        o.out.display()
-    )
+/// The regenerating command of an unsharded run of `problem` into `out`, without `--resume`
+/// and `--threads` (which do not change results).
+pub fn stamp_command(problem: impl std::fmt::Display, out: &Path) -> String {
+    format!("stride sweep {problem} --out {}", out.display())
 }
 
+/// Where finished points go: the journal, the unsharded run's progress CSV, and memory.
 struct Sink {
     journal: std::fs::File,
-    csv: std::fs::File,
+    csv: Option<std::fs::File>,
     results: BTreeMap<(usize, usize), PointResult>,
     error: Option<String>,
+}
+
+impl Sink {
+    /// Appends a point to the journal (and the CSV) and flushes both.
+    fn record(&mut self, r: &PointResult) -> std::io::Result<()> {
+        let line = serde_json::to_string(r).expect("point serializes");
+        writeln!(self.journal, "{line}")?;
+        self.journal.flush()?;
+        if let Some(csv) = &mut self.csv {
+            writeln!(csv, "{}", csv_row(r))?;
+            csv.flush()?;
+        }
+        Ok(())
+    }
 }
 
 /// Progress: an indicatif bar on a terminal, plain lines otherwise.
