@@ -10,28 +10,13 @@ mod common;
 use common::stride;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("stride-shard-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("shard", name)
 }
 
 /// `problems/stiffness_ratio.toml` cut to K_ft ∈ {0.19, 0.20} × r ∈ {1, 2.5, 5}: three
 /// branches of two points (with `compare`, so comparison.md is written too).
 fn small_problem(d: &Path) -> PathBuf {
-    let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
-        .unwrap()
-        .replace(
-            "from = 0.10\nto = 0.30\nstep = 0.01",
-            "from = 0.19\nto = 0.20\nstep = 0.01",
-        )
-        .replace(
-            "values = [1.0, 2.5, 5.0, 7.5, 10.0]",
-            "values = [1.0, 2.5, 5.0]",
-        );
-    let path = d.join("small.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    common::small_stiffness_ratio(d, "0.19", "0.20", "[1.0, 2.5, 5.0]")
 }
 
 /// Starts `stride ARGS` in `cwd`.

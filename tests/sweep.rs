@@ -9,24 +9,12 @@ use stride::studies::limit_cycle::{self, Metrics};
 use stride::studies::sweep::{set_parameter, PointResult};
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("stride-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("sweep", name)
 }
 
 /// A six-point study: K_ft ∈ {0.19, 0.20, 0.21} × r ∈ {1, 2.5}.
 fn small_problem(d: &Path) -> PathBuf {
-    let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
-        .unwrap()
-        .replace(
-            "from = 0.10\nto = 0.30\nstep = 0.01",
-            "from = 0.19\nto = 0.21\nstep = 0.01",
-        )
-        .replace("values = [1.0, 2.5, 5.0, 7.5, 10.0]", "values = [1.0, 2.5]");
-    let path = d.join("small.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    common::small_stiffness_ratio(d, "0.19", "0.21", "[1.0, 2.5]")
 }
 
 /// A three-point branch in the hip torque τ_hip ∈ {0, 0.45, 0.5} N·m (continuation down from the

@@ -1,6 +1,35 @@
 //! Helpers shared by the integration tests.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// A fresh, empty temporary folder `stride-{suite}-{pid}-{name}`.
+#[allow(dead_code)] // not every test binary that shares this module writes files
+pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("stride-{suite}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `problems/stiffness_ratio.toml` cut to K_ft from `from` to `to` (step 0.01) and the stiffness
+/// ratios `ratios` (a TOML list), written to `d/small.toml`.
+#[allow(dead_code)] // not every test binary that shares this module sweeps
+pub fn small_stiffness_ratio(d: &Path, from: &str, to: &str, ratios: &str) -> PathBuf {
+    let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
+        .unwrap()
+        .replace(
+            "from = 0.10\nto = 0.30\nstep = 0.01",
+            &format!("from = {from}\nto = {to}\nstep = 0.01"),
+        )
+        .replace(
+            "values = [1.0, 2.5, 5.0, 7.5, 10.0]",
+            &format!("values = {ratios}"),
+        );
+    let path = d.join("small.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
 
 /// Runs the `stride` binary; returns (exit status, stdout, stderr).
 #[allow(dead_code)] // not every test binary that shares this module runs the binary
