@@ -26,6 +26,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use stride::problem::{FlatFootProblem, Problem};
 use stride::report::figures::{self, Series, SeriesStyle};
+use stride::studies::family::Settlement;
 use stride::studies::journal::{Journal, JournalHeader, Shard, ShardRecord};
 use stride::studies::sweep::{run_branch, Grid, PointResult};
 
@@ -453,6 +454,7 @@ fn draw_figures(
             Some((r.parameters.last()?.1, get(r.metrics.as_ref()?)))
         };
         let (mut heel, mut unstable, mut failed) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut folds, mut ends, mut period_two) = (Vec::new(), Vec::new(), Vec::new());
         for pts in by_branch.values() {
             let mut pts = pts.clone();
             pts.sort_by(|a, b| {
@@ -474,6 +476,14 @@ fn draw_figures(
                 line,
                 SeriesStyle::LineAndMarkers,
             ));
+            // The value of the converged point at `k` on this branch.
+            let value_at = |k: f64| {
+                pts.iter()
+                    .filter(|r| r.converged)
+                    .find(|r| r.parameters.last().is_some_and(|p| p.1 == k))
+                    .and_then(|r| xy(r))
+                    .map(|p| p.1)
+            };
             let mut last = None;
             for r in &pts {
                 if r.converged {
@@ -485,6 +495,23 @@ fn draw_figures(
                         if !r.stable {
                             unstable.push(p);
                         }
+                        if r.period == 2 {
+                            period_two.push(p);
+                        }
+                    }
+                } else if !r.settled.is_empty() {
+                    // Where the family turns back or ends, at the traced neighbour's value.
+                    for s in &r.settled {
+                        let (list, from, at) = match s {
+                            Settlement::Fold { from, at } => (&mut folds, *from, *at),
+                            Settlement::Ends { from, at, .. } => (&mut ends, *from, *at),
+                            _ => continue,
+                        };
+                        if let Some(y) = value_at(from) {
+                            if !list.contains(&(at, y)) {
+                                list.push((at, y));
+                            }
+                        }
                     }
                 } else if let (Some(y), Some(x)) = (last, r.parameters.last()) {
                     failed.push((x.1, y));
@@ -494,6 +521,17 @@ fn draw_figures(
         for (label, pts, style) in [
             ("single-support heel-off", heel, SeriesStyle::Markers),
             ("unstable", unstable, SeriesStyle::OpenMarkers),
+            ("period two", period_two, SeriesStyle::Markers),
+            (
+                "fold: the family turns back (at the last cycle's value)",
+                folds,
+                SeriesStyle::Crosses,
+            ),
+            (
+                "the family ends: running or contact loss",
+                ends,
+                SeriesStyle::Crosses,
+            ),
             (
                 "no limit cycle (at the branch's last value)",
                 failed,
