@@ -1,5 +1,6 @@
 //! Studies built on the models: limit cycles, calibration, parameter sweeps.
 
+pub mod boundaries;
 pub mod calibrate;
 pub mod census;
 pub mod family;
