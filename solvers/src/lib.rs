@@ -23,6 +23,7 @@
 pub mod collocation;
 pub mod continuation;
 mod dop853;
+mod dopri5;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
@@ -30,5 +31,6 @@ pub mod ode;
 pub mod root;
 pub mod scalar;
 pub mod sqp;
+mod tableau;
 
 pub use scalar::{re, Real};

@@ -11,61 +11,19 @@
 //! sensitivities as well.
 //!
 //! Two pairs are available through [`Settings::method`]: [`Method::Dop853`] (default; 8th order,
-//! the cheapest at tight tolerances) and [`Method::Dopri5`] (5th order).
+//! the cheapest at tight tolerances) and [`Method::Dopri5`] (5th order). Both run through one
+//! embedded Runge–Kutta driver (stage loop, error norm, dense-output builder) over their
+//! Butcher tableaux (`crate::tableau::Tableau`, coefficients in `dopri5.rs` and `dop853.rs`).
 //!
 //! Time is in seconds (any consistent unit works); `t_end` is absolute, not a duration.
 
-use crate::dop853 as d8;
 use crate::scalar::{re, Real};
+use crate::tableau::{ErrorEstimate, Row, Tableau};
+use crate::{dop853, dopri5};
 use thiserror::Error;
 
-// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, `dopri5`).
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const B1: f64 = 35.0 / 384.0;
-const B3: f64 = 500.0 / 1113.0;
-const B4: f64 = 125.0 / 192.0;
-const B5: f64 = -2187.0 / 6784.0;
-const B6: f64 = 11.0 / 84.0;
-// Error coefficients: 5th-order minus embedded 4th-order weights.
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
-// Continuous extension of order 4 (Shampine / Hairer `dopri5` dense output).
-const D1: f64 = -12715105075.0 / 11282082432.0;
-const D3: f64 = 87487479700.0 / 32700410799.0;
-const D4: f64 = -10690763975.0 / 1880347072.0;
-const D5: f64 = 701980252875.0 / 199316789632.0;
-const D6: f64 = -1453857185.0 / 822651844.0;
-const D7: f64 = 69997945.0 / 29380423.0;
-
+/// Safety factor of the step-size controller (both pairs, as in `dopri5.f` and `dop853.f`).
 const SAFETY: f64 = 0.9;
-/// DOPRI5 step-size factor bounds (`dopri5.f`: 0.2 and 10).
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 10.0;
-/// DOP853 step-size factor bounds (`dop853.f`: 0.333 and 6).
-const FAC_MIN_853: f64 = 0.333;
-const FAC_MAX_853: f64 = 6.0;
 /// Step-size factor after a trial step with non-finite values (both methods).
 const FAC_NON_FINITE: f64 = 0.2;
 /// Maximum number of bracketing iterations when locating one event root.
@@ -180,7 +138,7 @@ pub trait OdeSystem<S: Real, const N: usize> {
 }
 
 /// Maximum number of coefficient arrays of a [`Segment`] (8 for DOP853, 5 for DOPRI5).
-const MAX_COEF: usize = 8;
+pub(crate) const MAX_COEF: usize = 8;
 
 /// One accepted step with its continuous extension: 7th order for [`Method::Dop853`], 4th order
 /// for [`Method::Dopri5`].
@@ -202,19 +160,6 @@ pub struct Segment<S, const N: usize> {
 }
 
 impl<S: Real, const N: usize> Segment<S, N> {
-    fn from_coef<const L: usize>(t0: S, t1: S, h: f64, c: [[S; N]; L]) -> Self {
-        let mut coef = [[S::from(0.0); N]; MAX_COEF];
-        let len = L.min(MAX_COEF);
-        coef[..len].copy_from_slice(&c[..len]);
-        Self {
-            t0,
-            t1,
-            h,
-            len,
-            coef,
-        }
-    }
-
     /// Start time of the segment (seconds).
     pub fn t0(&self) -> S {
         self.t0
@@ -370,23 +315,6 @@ fn all_finite<S: Real>(v: &[S]) -> bool {
     v.iter().all(|x| re(*x).is_finite())
 }
 
-/// `y + h·Σ a_j k_j`.
-#[inline(always)]
-fn combo<S: Real, const N: usize, const M: usize>(
-    y: &[S; N],
-    h: f64,
-    a: [f64; M],
-    k: [&[S; N]; M],
-) -> [S; N] {
-    std::array::from_fn(|i| {
-        let mut acc = k[0][i] * a[0];
-        for (aj, kj) in a.iter().zip(k.iter()).skip(1) {
-            acc += kj[i] * *aj;
-        }
-        y[i] + acc * h
-    })
-}
-
 fn validate(settings: &Settings, t0: f64, t_end: f64) -> Result<(), &'static str> {
     let s = settings;
     if !(s.rtol >= 0.0 && s.atol >= 0.0 && s.rtol.is_finite() && s.atol.is_finite()) {
@@ -434,7 +362,7 @@ fn initial_step<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
         (dny / dnf).sqrt() * 0.01
     }
     .min(settings.h_max);
-    let y1 = combo(y, h0, [1.0], [f0]);
+    let y1: [S; N] = std::array::from_fn(|i| y[i] + f0[i] * h0);
     stats.rhs_evals += 1;
     let f1 = match sys.rhs(t + h0, &y1) {
         Ok(f1) if all_finite(&f1) => f1,
@@ -553,16 +481,41 @@ impl<S: Real, const N: usize, Sys: OdeSystem<S, N>> EventProbe<'_, S, N, Sys> {
     }
 }
 
-/// `h·Σ a_j k_j`.
+/// `Σ_j w_j k_j[i]` over a sparse row, summed in the row's order.
 #[inline(always)]
-fn lin<S: Real, const N: usize, const M: usize>(h: f64, a: [f64; M], k: [&[S; N]; M]) -> [S; N] {
-    std::array::from_fn(|i| {
-        let mut acc = k[0][i] * a[0];
-        for (aj, kj) in a.iter().zip(k.iter()).skip(1) {
-            acc += kj[i] * *aj;
-        }
-        acc * h
-    })
+fn weighted<S: Real, const N: usize, const K: usize>(row: Row, k: &[[S; N]; K], i: usize) -> S {
+    let ((j0, w0), rest) = row.split_first().expect("tableau rows are not empty");
+    let mut acc = k[*j0][i] * *w0;
+    for &(j, w) in rest {
+        acc += k[j][i] * w;
+    }
+    acc
+}
+
+/// `Σ_j w_j re(k_j[i])` over a sparse row, summed in the row's order.
+#[inline(always)]
+fn weighted_re<S: Real, const N: usize, const K: usize>(
+    row: Row,
+    k: &[[S; N]; K],
+    i: usize,
+) -> f64 {
+    let ((j0, w0), rest) = row.split_first().expect("tableau rows are not empty");
+    let mut acc = w0 * re(k[*j0][i]);
+    for &(j, w) in rest {
+        acc += w * re(k[j][i]);
+    }
+    acc
+}
+
+/// Argument `y + h·Σ_j w_j k_j` of a stage (or the new state, for the weights `b`).
+#[inline(always)]
+fn stage_state<S: Real, const N: usize, const K: usize>(
+    y: &[S; N],
+    h: f64,
+    row: Row,
+    k: &[[S; N]; K],
+) -> [S; N] {
+    std::array::from_fn(|i| y[i] + weighted(row, k, i) * h)
 }
 
 /// Error scale `atol + rtol·max(|y0_i|, |y1_i|)` on real parts.
@@ -571,471 +524,115 @@ fn err_scale<S: Real>(settings: &Settings, y0: S, y1: S) -> f64 {
     settings.atol + settings.rtol * re(y0).abs().max(re(y1).abs())
 }
 
-/// Calls the right-hand side, mapping a model error.
+/// Real error norm of a trial step of size `h` from `y` to `y1` with stages `k`, as described by
+/// [`ErrorEstimate`] (≤ 1: accept; non-finite stages give a non-finite norm).
+fn error_norm<S: Real, const N: usize, const K: usize>(
+    tab: &Tableau<K>,
+    settings: &Settings,
+    h: f64,
+    y: &[S; N],
+    y1: &[S; N],
+    k: &[[S; N]; K],
+) -> f64 {
+    let n = N.max(1) as f64;
+    match tab.error {
+        ErrorEstimate::Single(e) => {
+            let mut err_sq = 0.0;
+            for i in 0..N {
+                let ei = h * weighted_re(e, k, i);
+                err_sq += (ei / err_scale(settings, y[i], y1[i])).powi(2);
+            }
+            (err_sq / n).sqrt()
+        }
+        ErrorEstimate::Combined { er, bhh } => {
+            let (mut err5, mut err3) = (0.0, 0.0);
+            for i in 0..N {
+                let sk = err_scale(settings, y[i], y1[i]);
+                let mut e3 = weighted_re(tab.b(), k, i);
+                for &(j, w) in bhh {
+                    e3 -= w * re(k[j][i]);
+                }
+                let e5 = weighted_re(er, k, i);
+                err3 += (e3 / sk).powi(2);
+                err5 += (e5 / sk).powi(2);
+            }
+            let mut deno = err5 + 0.01 * err3;
+            if deno <= 0.0 {
+                deno = 1.0;
+            }
+            h * err5 / (n * deno).sqrt()
+        }
+    }
+}
+
+/// Calls the right-hand side, counting the evaluation and mapping a model error.
 #[inline(always)]
 fn f<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     sys: &mut Sys,
     t: S,
     y: &[S; N],
+    stats: &mut Stats,
 ) -> Result<[S; N], OdeError<Sys::Error>> {
+    stats.rhs_evals += 1;
     sys.rhs(t, y).map_err(OdeError::Model)
 }
 
-/// One trial step of an embedded Runge–Kutta pair: its stages, what it needs to finish an
-/// accepted step (FSAL derivative) and to build its dense output.
-trait Pair<S: Real, const N: usize>: Sized {
-    /// Exponent of the error norm in the step-size factor, `1/(q + 1)`.
-    const EXPO: f64;
-    /// Bounds of the step-size factor after an accepted step.
-    const FAC_MIN: f64;
-    const FAC_MAX: f64;
-    /// Exponent of the initial-step heuristic, `1/order`.
-    const HINIT_EXPO: f64;
-
-    /// Stages of the trial step of real size `hs` from `(t, y)` with `k1 = f(t, y)`; `t_new` is
-    /// the step end. Returns the stages, the new state and the real error norm (≤ 1: accept;
-    /// non-finite values are reported through a non-finite norm or state).
-    #[allow(clippy::too_many_arguments)]
-    fn trial<Sys: OdeSystem<S, N>>(
-        sys: &mut Sys,
-        t: S,
-        y: &[S; N],
-        k1: &[S; N],
-        hs: f64,
-        t_new: S,
-        settings: &Settings,
-        stats: &mut Stats,
-    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>>;
-
-    /// `f(t_new, y1)` for a step that passed the error test (the next step's first stage).
-    fn end_derivative<Sys: OdeSystem<S, N>>(
-        &mut self,
-        sys: &mut Sys,
-        t_new: S,
-        y1: &[S; N],
-        stats: &mut Stats,
-    ) -> Result<[S; N], OdeError<Sys::Error>>;
-
-    /// Dense output of the step (after [`Pair::end_derivative`]); `None` if extra stages were
-    /// not finite.
-    #[allow(clippy::too_many_arguments)]
-    fn segment<Sys: OdeSystem<S, N>>(
-        &self,
-        sys: &mut Sys,
-        t: S,
-        t_new: S,
-        hs: f64,
-        y: &[S; N],
-        y1: &[S; N],
-        k1: &[S; N],
-        stats: &mut Stats,
-    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>>;
+/// Evaluates the stages `first..last` of a step of real size `h` from `(t, y)` into `k` (the
+/// stages before `first` are already in `k`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn stages<S: Real, const N: usize, const K: usize, Sys: OdeSystem<S, N>>(
+    tab: &Tableau<K>,
+    sys: &mut Sys,
+    t: S,
+    y: &[S; N],
+    h: f64,
+    k: &mut [[S; N]; K],
+    range: std::ops::Range<usize>,
+    stats: &mut Stats,
+) -> Result<(), OdeError<Sys::Error>> {
+    for i in range {
+        let yi = stage_state(y, h, tab.a[i], k);
+        k[i] = f(sys, t + tab.c[i] * h, &yi, stats)?;
+    }
+    Ok(())
 }
 
-/// Stages 3–7 of a DOPRI5 step (stage 7 is the FSAL derivative at the step end).
-struct Dopri5<S, const N: usize> {
-    k3: [S; N],
-    k4: [S; N],
-    k5: [S; N],
-    k6: [S; N],
-    k7: [S; N],
-}
-
-impl<S: Real, const N: usize> Pair<S, N> for Dopri5<S, N> {
-    const EXPO: f64 = 0.2;
-    const FAC_MIN: f64 = FAC_MIN;
-    const FAC_MAX: f64 = FAC_MAX;
-    const HINIT_EXPO: f64 = 0.2;
-
-    fn trial<Sys: OdeSystem<S, N>>(
-        sys: &mut Sys,
-        t: S,
-        y: &[S; N],
-        k1: &[S; N],
-        hs: f64,
-        t_new: S,
-        settings: &Settings,
-        stats: &mut Stats,
-    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>> {
-        let k2 = f(sys, t + C2 * hs, &combo(y, hs, [A21], [k1]))?;
-        let k3 = f(sys, t + C3 * hs, &combo(y, hs, [A31, A32], [k1, &k2]))?;
-        let k4 = f(
-            sys,
-            t + C4 * hs,
-            &combo(y, hs, [A41, A42, A43], [k1, &k2, &k3]),
-        )?;
-        let k5 = f(
-            sys,
-            t + C5 * hs,
-            &combo(y, hs, [A51, A52, A53, A54], [k1, &k2, &k3, &k4]),
-        )?;
-        let k6 = f(
-            sys,
-            t + hs,
-            &combo(y, hs, [A61, A62, A63, A64, A65], [k1, &k2, &k3, &k4, &k5]),
-        )?;
-        let y1 = combo(y, hs, [B1, B3, B4, B5, B6], [k1, &k3, &k4, &k5, &k6]);
-        let k7 = f(sys, t_new, &y1)?;
-        stats.rhs_evals += 6;
-
-        let mut err_sq = 0.0;
-        for i in 0..N {
-            let e = hs
-                * (E1 * re(k1[i])
-                    + E3 * re(k3[i])
-                    + E4 * re(k4[i])
-                    + E5 * re(k5[i])
-                    + E6 * re(k6[i])
-                    + E7 * re(k7[i]));
-            err_sq += (e / err_scale(settings, y[i], y1[i])).powi(2);
-        }
-        let mut err = (err_sq / N.max(1) as f64).sqrt();
-        if !all_finite(&k7) {
-            err = f64::NAN;
-        }
-        Ok((Self { k3, k4, k5, k6, k7 }, y1, err))
+/// Dense output of an accepted step of real size `h` from `(t, y)` to `(t_new, y1)` with the
+/// stages `k` of the step and its FSAL stage; evaluates the extra dense-output stages into `k`.
+/// `None` if one of them is not finite.
+#[allow(clippy::too_many_arguments)]
+fn segment<S: Real, const N: usize, const K: usize, Sys: OdeSystem<S, N>>(
+    tab: &Tableau<K>,
+    sys: &mut Sys,
+    t: S,
+    t_new: S,
+    h: f64,
+    y: &[S; N],
+    y1: &[S; N],
+    k: &mut [[S; N]; K],
+    stats: &mut Stats,
+) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>> {
+    let extra = tab.fsal + 1..K;
+    stages(tab, sys, t, y, h, k, extra.clone(), stats)?;
+    if !k[extra].iter().all(|ki| all_finite(ki)) {
+        return Ok(None);
     }
-
-    fn end_derivative<Sys: OdeSystem<S, N>>(
-        &mut self,
-        _sys: &mut Sys,
-        _t_new: S,
-        _y1: &[S; N],
-        _stats: &mut Stats,
-    ) -> Result<[S; N], OdeError<Sys::Error>> {
-        Ok(self.k7)
+    let mut coef = [[S::from(0.0); N]; MAX_COEF];
+    coef[0] = *y;
+    coef[1] = std::array::from_fn(|i| y1[i] - y[i]);
+    coef[2] = std::array::from_fn(|i| k[0][i] * h - coef[1][i]);
+    coef[3] = std::array::from_fn(|i| coef[1][i] - k[tab.fsal][i] * h - coef[2][i]);
+    for (c, &row) in coef[4..].iter_mut().zip(tab.dense) {
+        *c = std::array::from_fn(|i| weighted(row, k, i) * h);
     }
-
-    fn segment<Sys: OdeSystem<S, N>>(
-        &self,
-        _sys: &mut Sys,
-        t: S,
-        t_new: S,
-        hs: f64,
-        y: &[S; N],
-        y1: &[S; N],
-        k1: &[S; N],
-        _stats: &mut Stats,
-    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>> {
-        let Self { k3, k4, k5, k6, k7 } = self;
-        let h = hs;
-        let c1: [S; N] = std::array::from_fn(|i| y1[i] - y[i]);
-        let c2: [S; N] = std::array::from_fn(|i| k1[i] * h - c1[i]);
-        let c3: [S; N] = std::array::from_fn(|i| c1[i] - k7[i] * h - c2[i]);
-        let c4: [S; N] = std::array::from_fn(|i| {
-            (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6 + k7[i] * D7) * h
-        });
-        Ok(Some(Segment::from_coef(t, t_new, h, [*y, c1, c2, c3, c4])))
-    }
-}
-
-/// Stages 6–13 of a DOP853 step (stage 13 is the FSAL derivative at the step end, filled in by
-/// [`Pair::end_derivative`]); stages 2–5 are not needed after the trial.
-struct Dop853<S, const N: usize> {
-    k6: [S; N],
-    k7: [S; N],
-    k8: [S; N],
-    k9: [S; N],
-    k10: [S; N],
-    k11: [S; N],
-    k12: [S; N],
-    k13: [S; N],
-}
-
-impl<S: Real, const N: usize> Pair<S, N> for Dop853<S, N> {
-    const EXPO: f64 = 0.125;
-    const FAC_MIN: f64 = FAC_MIN_853;
-    const FAC_MAX: f64 = FAC_MAX_853;
-    const HINIT_EXPO: f64 = 0.125;
-
-    fn trial<Sys: OdeSystem<S, N>>(
-        sys: &mut Sys,
-        t: S,
-        y: &[S; N],
-        k1: &[S; N],
-        hs: f64,
-        _t_new: S,
-        settings: &Settings,
-        stats: &mut Stats,
-    ) -> Result<(Self, [S; N], f64), OdeError<Sys::Error>> {
-        let h = hs;
-        let k2 = f(sys, t + d8::C2 * h, &combo(y, h, [d8::A21], [k1]))?;
-        let k3 = f(
-            sys,
-            t + d8::C3 * h,
-            &combo(y, h, [d8::A31, d8::A32], [k1, &k2]),
-        )?;
-        let k4 = f(
-            sys,
-            t + d8::C4 * h,
-            &combo(y, h, [d8::A41, d8::A43], [k1, &k3]),
-        )?;
-        let k5 = f(
-            sys,
-            t + d8::C5 * h,
-            &combo(y, h, [d8::A51, d8::A53, d8::A54], [k1, &k3, &k4]),
-        )?;
-        let k6 = f(
-            sys,
-            t + d8::C6 * h,
-            &combo(y, h, [d8::A61, d8::A64, d8::A65], [k1, &k4, &k5]),
-        )?;
-        let k7 = f(
-            sys,
-            t + d8::C7 * h,
-            &combo(
-                y,
-                h,
-                [d8::A71, d8::A74, d8::A75, d8::A76],
-                [k1, &k4, &k5, &k6],
-            ),
-        )?;
-        let k8 = f(
-            sys,
-            t + d8::C8 * h,
-            &combo(
-                y,
-                h,
-                [d8::A81, d8::A84, d8::A85, d8::A86, d8::A87],
-                [k1, &k4, &k5, &k6, &k7],
-            ),
-        )?;
-        let k9 = f(
-            sys,
-            t + d8::C9 * h,
-            &combo(
-                y,
-                h,
-                [d8::A91, d8::A94, d8::A95, d8::A96, d8::A97, d8::A98],
-                [k1, &k4, &k5, &k6, &k7, &k8],
-            ),
-        )?;
-        let k10 = f(
-            sys,
-            t + d8::C10 * h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A101,
-                    d8::A104,
-                    d8::A105,
-                    d8::A106,
-                    d8::A107,
-                    d8::A108,
-                    d8::A109,
-                ],
-                [k1, &k4, &k5, &k6, &k7, &k8, &k9],
-            ),
-        )?;
-        let k11 = f(
-            sys,
-            t + d8::C11 * h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A111,
-                    d8::A114,
-                    d8::A115,
-                    d8::A116,
-                    d8::A117,
-                    d8::A118,
-                    d8::A119,
-                    d8::A1110,
-                ],
-                [k1, &k4, &k5, &k6, &k7, &k8, &k9, &k10],
-            ),
-        )?;
-        let k12 = f(
-            sys,
-            t + h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A121,
-                    d8::A124,
-                    d8::A125,
-                    d8::A126,
-                    d8::A127,
-                    d8::A128,
-                    d8::A129,
-                    d8::A1210,
-                    d8::A1211,
-                ],
-                [k1, &k4, &k5, &k6, &k7, &k8, &k9, &k10, &k11],
-            ),
-        )?;
-        stats.rhs_evals += 11;
-        let y1 = combo(
-            y,
-            h,
-            [
-                d8::B1,
-                d8::B6,
-                d8::B7,
-                d8::B8,
-                d8::B9,
-                d8::B10,
-                d8::B11,
-                d8::B12,
-            ],
-            [k1, &k6, &k7, &k8, &k9, &k10, &k11, &k12],
-        );
-
-        // dop853.f: err = h·‖e5‖² / sqrt(N (‖e5‖² + 0.01‖e3‖²)), norms scaled by `err_scale`.
-        let (mut err5, mut err3) = (0.0, 0.0);
-        for i in 0..N {
-            let sk = err_scale(settings, y[i], y1[i]);
-            let (r1, r6, r7, r8) = (re(k1[i]), re(k6[i]), re(k7[i]), re(k8[i]));
-            let (r9, r10, r11, r12) = (re(k9[i]), re(k10[i]), re(k11[i]), re(k12[i]));
-            let bsum = d8::B1 * r1
-                + d8::B6 * r6
-                + d8::B7 * r7
-                + d8::B8 * r8
-                + d8::B9 * r9
-                + d8::B10 * r10
-                + d8::B11 * r11
-                + d8::B12 * r12;
-            let e3 = bsum - d8::BHH1 * r1 - d8::BHH2 * r9 - d8::BHH3 * r12;
-            let e5 = d8::ER1 * r1
-                + d8::ER6 * r6
-                + d8::ER7 * r7
-                + d8::ER8 * r8
-                + d8::ER9 * r9
-                + d8::ER10 * r10
-                + d8::ER11 * r11
-                + d8::ER12 * r12;
-            err3 += (e3 / sk).powi(2);
-            err5 += (e5 / sk).powi(2);
-        }
-        let mut deno = err5 + 0.01 * err3;
-        if deno <= 0.0 {
-            deno = 1.0;
-        }
-        let err = h * err5 / (N.max(1) as f64 * deno).sqrt();
-        let k13 = [S::from(0.0); N];
-        let stages = Self {
-            k6,
-            k7,
-            k8,
-            k9,
-            k10,
-            k11,
-            k12,
-            k13,
-        };
-        Ok((stages, y1, err))
-    }
-
-    fn end_derivative<Sys: OdeSystem<S, N>>(
-        &mut self,
-        sys: &mut Sys,
-        t_new: S,
-        y1: &[S; N],
-        stats: &mut Stats,
-    ) -> Result<[S; N], OdeError<Sys::Error>> {
-        self.k13 = f(sys, t_new, y1)?;
-        stats.rhs_evals += 1;
-        Ok(self.k13)
-    }
-
-    fn segment<Sys: OdeSystem<S, N>>(
-        &self,
-        sys: &mut Sys,
-        t: S,
-        t_new: S,
-        hs: f64,
-        y: &[S; N],
-        y1: &[S; N],
-        k1: &[S; N],
-        stats: &mut Stats,
-    ) -> Result<Option<Segment<S, N>>, OdeError<Sys::Error>> {
-        let h = hs;
-        let Self {
-            k6,
-            k7,
-            k8,
-            k9,
-            k10,
-            k11,
-            k12,
-            k13,
-        } = self;
-        let k14 = f(
-            sys,
-            t + d8::C14 * h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A141,
-                    d8::A147,
-                    d8::A148,
-                    d8::A149,
-                    d8::A1410,
-                    d8::A1411,
-                    d8::A1412,
-                    d8::A1413,
-                ],
-                [k1, k7, k8, k9, k10, k11, k12, k13],
-            ),
-        )?;
-        let k15 = f(
-            sys,
-            t + d8::C15 * h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A151,
-                    d8::A156,
-                    d8::A157,
-                    d8::A158,
-                    d8::A1511,
-                    d8::A1512,
-                    d8::A1513,
-                    d8::A1514,
-                ],
-                [k1, k6, k7, k8, k11, k12, k13, &k14],
-            ),
-        )?;
-        let k16 = f(
-            sys,
-            t + d8::C16 * h,
-            &combo(
-                y,
-                h,
-                [
-                    d8::A161,
-                    d8::A166,
-                    d8::A167,
-                    d8::A168,
-                    d8::A169,
-                    d8::A1613,
-                    d8::A1614,
-                    d8::A1615,
-                ],
-                [k1, k6, k7, k8, k9, k13, &k14, &k15],
-            ),
-        )?;
-        stats.rhs_evals += 3;
-        if !(all_finite(&k14) && all_finite(&k15) && all_finite(&k16)) {
-            return Ok(None);
-        }
-        let c1: [S; N] = std::array::from_fn(|i| y1[i] - y[i]);
-        let c2: [S; N] = std::array::from_fn(|i| k1[i] * h - c1[i]);
-        let c3: [S; N] = std::array::from_fn(|i| c1[i] - k13[i] * h - c2[i]);
-        let ks = [k1, k6, k7, k8, k9, k10, k11, k12, k13, &k14, &k15, &k16];
-        let [c4, c5, c6, c7] = d8::D.map(|d| lin(h, d, ks));
-        Ok(Some(Segment::from_coef(
-            t,
-            t_new,
-            h,
-            [*y, c1, c2, c3, c4, c5, c6, c7],
-        )))
-    }
+    Ok(Some(Segment {
+        t0: t,
+        t1: t_new,
+        h,
+        len: 4 + tab.dense.len(),
+        coef,
+    }))
 }
 
 /// Integrates `sys` from `(t0, y0)` until the real time reaches `t_end` (seconds, absolute,
@@ -1064,7 +661,8 @@ impl<S: Real, const N: usize> Pair<S, N> for Dop853<S, N> {
 ///   With DOP853 an observer costs 3 extra right-hand-side evaluations per step.
 /// * `Outcome::last_step` is the controller's proposal for a following step (see there).
 ///
-/// No heap allocation per step; event buffers are allocated once per call.
+/// Both pairs run through one driver over their [`Tableau`]s. No heap allocation per step; the
+/// stages live in a fixed array, event buffers are allocated once per call.
 pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     sys: &mut Sys,
     t0: S,
@@ -1074,13 +672,14 @@ pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     observer: Option<&mut Observer<'_, S, N>>,
 ) -> Result<Outcome<S, N>, OdeError<Sys::Error>> {
     match settings.method {
-        Method::Dopri5 => run::<S, N, Sys, Dopri5<S, N>>(sys, t0, y0, t_end, settings, observer),
-        Method::Dop853 => run::<S, N, Sys, Dop853<S, N>>(sys, t0, y0, t_end, settings, observer),
+        Method::Dopri5 => run(&dopri5::TABLEAU, sys, t0, y0, t_end, settings, observer),
+        Method::Dop853 => run(&dop853::TABLEAU, sys, t0, y0, t_end, settings, observer),
     }
 }
 
-/// [`integrate`] with the pair `M`.
-fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
+/// [`integrate`] with the pair `tab`.
+fn run<S: Real, const N: usize, const K: usize, Sys: OdeSystem<S, N>>(
+    tab: &Tableau<K>,
     sys: &mut Sys,
     t0: S,
     y0: [S; N],
@@ -1125,16 +724,21 @@ fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
         });
     }
 
-    stats.rhs_evals += 1;
-    let mut k1 = sys.rhs(t, &y).map_err(OdeError::Model)?;
-    if !all_finite(&k1) {
+    // Stages of the current step; k[0] = f(t, y) (the previous step's FSAL stage).
+    let mut k = [[S::from(0.0); N]; K];
+    k[0] = f(sys, t, &y, &mut stats)?;
+    if !all_finite(&k[0]) {
         return Err(OdeError::NonFinite { t: re(t) });
     }
     let mut h = match settings.h_init {
         Some(h) => h.min(settings.h_max),
-        None => initial_step(sys, t, &y, &k1, settings, M::HINIT_EXPO, &mut stats),
+        None => initial_step(sys, t, &y, &k[0], settings, tab.hinit_expo, &mut stats),
     };
     let mut last_rejected = false;
+    // Whether the FSAL stage is evaluated before the error test (DOPRI5) or only for a step
+    // that passed it (DOP853).
+    let fsal = tab.fsal;
+    let fsal_in_error = tab.error.uses(fsal);
 
     loop {
         let t_re = re(t);
@@ -1162,18 +766,25 @@ fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
             }};
         }
 
-        let (mut stages, y1, err) = M::trial(sys, t, &y, &k1, hs, t_new, settings, &mut stats)?;
+        stages(tab, sys, t, &y, hs, &mut k, 1..fsal, &mut stats)?;
+        let y1 = stage_state(&y, hs, tab.b(), &k);
+        if fsal_in_error {
+            k[fsal] = f(sys, t_new, &y1, &mut stats)?;
+        }
+        let err = error_norm(tab, settings, hs, &y, &y1, &k);
         if !(err.is_finite() && all_finite(&y1)) {
             reject_non_finite!();
         }
         if err > 1.0 {
             stats.rejected += 1;
             last_rejected = true;
-            h = hs * (SAFETY * err.powf(-M::EXPO)).clamp(M::FAC_MIN, 1.0);
+            h = hs * (SAFETY * err.powf(-tab.expo)).clamp(tab.fac_min, 1.0);
             continue;
         }
-        let k_end = stages.end_derivative(sys, t_new, &y1, &mut stats)?;
-        if !all_finite(&k_end) {
+        if !fsal_in_error {
+            k[fsal] = f(sys, t_new, &y1, &mut stats)?;
+        }
+        if !all_finite(&k[fsal]) {
             reject_non_finite!();
         }
 
@@ -1189,7 +800,7 @@ fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
             crossing = (0..m).any(|i| armed[i] && directions[i].crossed(g_prev[i], re(g_buf[i])));
         }
         let segment = if crossing || observer.is_some() {
-            match stages.segment(sys, t, t_new, hs, &y, &y1, &k1, &mut stats)? {
+            match segment(tab, sys, t, t_new, hs, &y, &y1, &mut k, &mut stats)? {
                 Some(seg) => Some(seg),
                 None => reject_non_finite!(),
             }
@@ -1199,8 +810,8 @@ fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
 
         // Accepted step.
         stats.accepted += 1;
-        let fac_free = SAFETY * err.powf(-M::EXPO);
-        let mut fac = fac_free.clamp(M::FAC_MIN, M::FAC_MAX);
+        let fac_free = SAFETY * err.powf(-tab.expo);
+        let mut fac = fac_free.clamp(tab.fac_min, tab.fac_max);
         if last_rejected {
             fac = fac.min(1.0);
         }
@@ -1279,7 +890,7 @@ fn run<S: Real, const N: usize, Sys: OdeSystem<S, N>, M: Pair<S, N>>(
         }
         t = t_new;
         y = y1;
-        k1 = k_end;
+        k[0] = k[fsal];
         if hits_end {
             return Ok(Outcome {
                 t,
@@ -1459,150 +1070,6 @@ mod tests {
     fn default_method_is_dop853() {
         assert_eq!(Settings::default().method, Method::Dop853);
         assert_eq!(Method::default(), Method::Dop853);
-    }
-
-    #[test]
-    fn dop853_tableau_is_consistent() {
-        use crate::dop853 as d;
-        let rows: [(f64, &[f64]); 15] = [
-            (d::C2, &[d::A21]),
-            (d::C3, &[d::A31, d::A32]),
-            (d::C4, &[d::A41, d::A43]),
-            (d::C5, &[d::A51, d::A53, d::A54]),
-            (d::C6, &[d::A61, d::A64, d::A65]),
-            (d::C7, &[d::A71, d::A74, d::A75, d::A76]),
-            (d::C8, &[d::A81, d::A84, d::A85, d::A86, d::A87]),
-            (d::C9, &[d::A91, d::A94, d::A95, d::A96, d::A97, d::A98]),
-            (
-                d::C10,
-                &[
-                    d::A101,
-                    d::A104,
-                    d::A105,
-                    d::A106,
-                    d::A107,
-                    d::A108,
-                    d::A109,
-                ],
-            ),
-            (
-                d::C11,
-                &[
-                    d::A111,
-                    d::A114,
-                    d::A115,
-                    d::A116,
-                    d::A117,
-                    d::A118,
-                    d::A119,
-                    d::A1110,
-                ],
-            ),
-            (
-                1.0,
-                &[
-                    d::A121,
-                    d::A124,
-                    d::A125,
-                    d::A126,
-                    d::A127,
-                    d::A128,
-                    d::A129,
-                    d::A1210,
-                    d::A1211,
-                ],
-            ),
-            (
-                d::C14,
-                &[
-                    d::A141,
-                    d::A147,
-                    d::A148,
-                    d::A149,
-                    d::A1410,
-                    d::A1411,
-                    d::A1412,
-                    d::A1413,
-                ],
-            ),
-            (
-                d::C15,
-                &[
-                    d::A151,
-                    d::A156,
-                    d::A157,
-                    d::A158,
-                    d::A1511,
-                    d::A1512,
-                    d::A1513,
-                    d::A1514,
-                ],
-            ),
-            (
-                d::C16,
-                &[
-                    d::A161,
-                    d::A166,
-                    d::A167,
-                    d::A168,
-                    d::A169,
-                    d::A1613,
-                    d::A1614,
-                    d::A1615,
-                ],
-            ),
-            (
-                1.0,
-                &[d::B1, d::B6, d::B7, d::B8, d::B9, d::B10, d::B11, d::B12],
-            ),
-        ];
-        for (i, (c, a)) in rows.iter().enumerate() {
-            let sum: f64 = a.iter().sum();
-            assert!((sum - c).abs() < 1e-14, "row {i}: {sum} vs {c}");
-        }
-        // Quadrature conditions Σ b_j c_j^(k−1) = 1/k up to order 8.
-        let b = [
-            (d::B1, 0.0),
-            (d::B6, d::C6),
-            (d::B7, d::C7),
-            (d::B8, d::C8),
-            (d::B9, d::C9),
-            (d::B10, d::C10),
-            (d::B11, d::C11),
-            (d::B12, 1.0),
-        ];
-        for k in 1..=8 {
-            let q: f64 = b.iter().map(|(bj, cj)| bj * cj.powi(k - 1)).sum();
-            assert!((q - 1.0 / f64::from(k)).abs() < 1e-14, "order {k}: {q}");
-        }
-        let er = [
-            d::ER1,
-            d::ER6,
-            d::ER7,
-            d::ER8,
-            d::ER9,
-            d::ER10,
-            d::ER11,
-            d::ER12,
-        ];
-        // The embedded 5th-order weights b − er satisfy the quadrature conditions to order 5
-        // (and not 6); the 3rd-order weights on stages 1, 9, 12 to order 3.
-        for k in 1..=6 {
-            let q: f64 = er
-                .iter()
-                .zip(&b)
-                .map(|(e, (_, cj))| e * cj.powi(k - 1))
-                .sum();
-            if k <= 5 {
-                assert!(q.abs() < 1e-14, "er order {k}: {q}");
-            } else {
-                assert!(q.abs() > 1e-6, "er order {k}: {q}");
-            }
-        }
-        for k in 1..=3 {
-            let q = d::BHH1 * 0f64.powi(k - 1) + d::BHH2 * d::C9.powi(k - 1) + d::BHH3;
-            assert!((q - 1.0 / f64::from(k)).abs() < 1e-15, "bhh order {k}: {q}");
-        }
     }
 
     #[test]
