@@ -57,31 +57,34 @@ pub fn solve_constrained<S: Real, const N: usize>(
 ) -> Result<([S; N], [S; MAX_ROWS]), SolveError> {
     let mut chol = Square { n: N, a: *mass };
     chol.cholesky_in_place()?;
-    let mut z = *f;
-    chol.cholesky_solve(&mut z);
+    // With M = L Lᵀ: w = L⁻¹ f and V = L⁻¹ Aᵀ (row i of A as v[i]), so that the Schur
+    // complement is A M⁻¹ Aᵀ = Vᵀ V, its right-hand side b − A M⁻¹ f = b − Vᵀ w, and
+    // x = L⁻ᵀ (w + V λ): one forward substitution a row and one back substitution in all.
+    let mut w = *f;
+    chol.forward_substitute(&mut w);
     let k = rows.len;
     let zero = S::from(0.0);
     let mut lambda = [zero; MAX_ROWS];
     if k == 0 {
-        return Ok((z, lambda));
+        chol.back_substitute(&mut w);
+        return Ok((w, lambda));
     }
-    // Y = M⁻¹ Aᵀ, column i stored as y[i].
-    let mut y = [[zero; N]; MAX_ROWS];
+    let mut v = [[zero; N]; MAX_ROWS];
     for i in 0..k {
-        y[i] = rows.a[i];
-        chol.cholesky_solve(&mut y[i]);
+        v[i] = rows.a[i];
+        chol.forward_substitute(&mut v[i]);
     }
     let mut schur = Square::<S, MAX_ROWS>::zeros(k);
     for i in 0..k {
         let mut r = rows.b[i];
         for c in 0..N {
-            r -= rows.a[i][c] * z[c];
+            r -= v[i][c] * w[c];
         }
         lambda[i] = r;
         for j in i..k {
             let mut s = zero;
             for c in 0..N {
-                s += rows.a[i][c] * y[j][c];
+                s += v[i][c] * v[j][c];
             }
             schur.a[i][j] = s;
             schur.a[j][i] = s;
@@ -89,14 +92,13 @@ pub fn solve_constrained<S: Real, const N: usize>(
     }
     schur.cholesky_in_place()?;
     schur.cholesky_solve(&mut lambda);
-    let mut x = [zero; N];
-    for c in 0..N {
-        let mut s = z[c];
+    let mut x = w;
+    for (c, xc) in x.iter_mut().enumerate() {
         for i in 0..k {
-            s += y[i][c] * lambda[i];
+            *xc += v[i][c] * lambda[i];
         }
-        x[c] = s;
     }
+    chol.back_substitute(&mut x);
     Ok((x, lambda))
 }
 

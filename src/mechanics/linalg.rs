@@ -72,6 +72,13 @@ impl<S: Real, const D: usize> Square<S, D> {
     /// With `self` holding a Cholesky factor (see [`Self::cholesky_in_place`]), overwrites `b`
     /// (length ≥ n) with `A⁻¹ b`.
     pub fn cholesky_solve(&self, b: &mut [S]) {
+        self.forward_substitute(b);
+        self.back_substitute(b);
+    }
+
+    /// With `self` holding a Cholesky factor `L` (see [`Self::cholesky_in_place`]), overwrites
+    /// `b` (length ≥ n) with `L⁻¹ b`.
+    pub fn forward_substitute(&self, b: &mut [S]) {
         let n = self.n;
         for i in 0..n {
             let mut s = b[i];
@@ -80,6 +87,12 @@ impl<S: Real, const D: usize> Square<S, D> {
             }
             b[i] = s / self.a[i][i];
         }
+    }
+
+    /// With `self` holding a Cholesky factor `L` (see [`Self::cholesky_in_place`]), overwrites
+    /// `b` (length ≥ n) with `L⁻ᵀ b`.
+    pub fn back_substitute(&self, b: &mut [S]) {
+        let n = self.n;
         for i in (0..n).rev() {
             let mut s = b[i];
             for k in (i + 1)..n {
