@@ -138,39 +138,6 @@ impl<S: Real, const Q: usize> PostureRows<S, Q> {
     }
 }
 
-/// The part of an [`Evaluation`] that the constrained solve produces (everything but the point
-/// kinematics), same units.
-struct Constrained<S, const Q: usize> {
-    qddot: [S; Q],
-    normal: [S; 4],
-    tangential: [S; 4],
-    joint: [S; 2],
-}
-
-/// Constrained accelerations, contact forces and joint torques of posture `set` from the point
-/// kinematics and free dynamics at the state, under the generalized forces `forces`.
-///
-/// Takes the kinematics by reference so that the integrator's right-hand side
-/// ([`accelerations`]) does not copy them into an [`Evaluation`] it would drop: for dual
-/// scalars they are kilobytes a call.
-fn constrained<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
-    body: &B,
-    points: &PointStates<S, Q, P>,
-    free: &FreeDynamics<S, Q>,
-    set: ContactSet,
-    forces: &[S; Q],
-) -> Result<Constrained<S, Q>, SolveError> {
-    let f: [S; Q] = std::array::from_fn(|i| forces[i] - free.bias[i]);
-    let r = PostureRows::new(body, points, set, false);
-    let (qddot, lambda) = body.solve(&free.mass, &f, &r.rows)?;
-    Ok(Constrained {
-        qddot,
-        normal: r.gather(&lambda, &r.normal),
-        tangential: r.gather(&lambda, &r.tangent),
-        joint: r.joint(&lambda),
-    })
-}
-
 /// Constrained accelerations, contact forces and joint torques of posture `set` at `(q, q̇)`
 /// under the generalized forces `forces`.
 pub fn posture_dynamics<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
@@ -181,13 +148,15 @@ pub fn posture_dynamics<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const 
     forces: &[S; Q],
 ) -> Result<Evaluation<S, Q, P>, SolveError> {
     let (points, free) = body.free(q, qdot);
-    let c = constrained(body, &points, &free, set, forces)?;
+    let f: [S; Q] = std::array::from_fn(|i| forces[i] - free.bias[i]);
+    let r = PostureRows::new(body, &points, set, false);
+    let (qddot, lambda) = body.solve(&free.mass, &f, &r.rows)?;
     Ok(Evaluation {
         points,
-        qddot: c.qddot,
-        normal: c.normal,
-        tangential: c.tangential,
-        joint: c.joint,
+        qddot,
+        normal: r.gather(&lambda, &r.normal),
+        tangential: r.gather(&lambda, &r.tangent),
+        joint: r.joint(&lambda),
     })
 }
 
@@ -354,10 +323,7 @@ pub fn accelerations<S: Real>(
     set: ContactSet,
     branches: [AnkleBranch; 2],
 ) -> Result<([S; NQ], [S; 4]), SolveError> {
-    let forces = generalized_forces(act, q, qdot, branches, set.swing_leg());
-    let (points, free) = geo.free(q, qdot);
-    let c = constrained(geo, &points, &free, set, &forces)?;
-    Ok((c.qddot, c.normal))
+    evaluate(geo, act, q, qdot, set, branches).map(|ev| (ev.qddot, ev.normal))
 }
 
 /// Plastic impact (Eqs. 3.16–3.17) of the flat-foot biped when `striker` lands while `before`
