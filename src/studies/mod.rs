@@ -4,6 +4,7 @@ pub mod boundaries;
 pub mod calibrate;
 pub mod census;
 pub mod family;
+pub mod fold_curve;
 pub mod journal;
 pub mod kneed;
 pub mod kneed_calibrate;

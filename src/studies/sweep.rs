@@ -60,6 +60,11 @@ pub struct SweepSpec {
     /// `actuation.ratio` and `actuation.k_ft`).
     #[serde(default)]
     pub compare: Option<String>,
+    /// Also trace the fold curve in the plane of a two-axis sweep by two-parameter
+    /// continuation ([`crate::studies::fold_curve`]; both axes must be differentiable actuation
+    /// parameters). Costs about 5 s of CPU per curve point.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fold_curve: bool,
 }
 
 fn default_min_fraction() -> f64 {
@@ -167,6 +172,8 @@ pub struct Grid {
     pub min_step_fraction: f64,
     /// Published data to compare with, if any.
     pub compare: Option<String>,
+    /// Trace the fold curve in the plane (two-axis grids).
+    pub fold_curve: bool,
 }
 
 impl Grid {
@@ -288,11 +295,25 @@ impl Grid {
                 ));
             }
         }
+        if spec.fold_curve {
+            let differentiable =
+                |n: &String| crate::studies::sensitivity::DIFFERENTIABLE.contains(&n.as_str());
+            if names.len() != 2 || !names.iter().all(differentiable) {
+                return Err((
+                    "sweep.fold_curve".into(),
+                    format!(
+                        "needs exactly two axes, both among {}",
+                        crate::studies::sensitivity::DIFFERENTIABLE.join(", ")
+                    ),
+                ));
+            }
+        }
         Ok(Grid {
             names,
             values,
             min_step_fraction: spec.min_step_fraction,
             compare: spec.compare.clone(),
+            fold_curve: spec.fold_curve,
         })
     }
 
