@@ -32,7 +32,7 @@ fn benches(c: &mut Criterion) {
         ],
         min_step_fraction: 0.25,
         compare: None,
-        fold_curve: false,
+        curves: Vec::new(),
     };
     let grid = Grid::new(&spec).expect("valid grid");
     c.bench_function("sweep/branch_5_points", |b| {

@@ -466,7 +466,7 @@ impl SweepBuilder<'_> {
             axes: self.axis.into_iter().collect(),
             min_step_fraction: self.min_step_fraction.unwrap_or(0.25),
             compare: None,
-            fold_curve: false,
+            curves: Vec::new(),
         };
         let grid = Grid::new(&spec).map_err(|(field, message)| ProblemError::Invalid {
             origin: "sweep".into(),

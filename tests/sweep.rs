@@ -191,14 +191,14 @@ fn bad_grids_are_named_and_exit_2() {
             "fold_curve.toml",
             base.replace(
                 "continuation = \"actuation.k_ft\"",
-                "continuation = \"actuation.k_ft\"\nfold_curve = true",
+                "continuation = \"actuation.k_ft\"\ncurves = [\"fold\"]",
             )
             .replace(
                 "parameter = \"actuation.ratio\"\nvalues = [1.0, 2.5, 5.0, 7.5, 10.0]",
                 "parameter = \"geometry.ankle_to_toe\"\nvalues = [0.07, 0.08]",
             )
             .replace("compare = \"tables_3_3_3_4\"", ""),
-            "sweep.fold_curve",
+            "sweep.curves",
         ),
         // A tiny step would build 2·10¹¹ values (old code: capacity-overflow panic).
         (

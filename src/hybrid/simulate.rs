@@ -21,7 +21,7 @@
 //!
 //! Running (the vertical ground force vanishing, i.e. no contact left) is a failure too.
 
-use super::contact::{ContactPoint, ContactSet, PostureName};
+use super::contact::{ContactPoint, ContactSet, FootStatus, PostureName};
 use super::dynamics::{accelerations, consistent_contacts, impact, point_index, ContactError};
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Actuation, AnkleBranch, Geometry, Leg, NQ, THETA, THETA_F};
@@ -181,6 +181,11 @@ pub struct SimSettings {
     pub max_step_time: f64,
     /// Most events per step before giving up.
     pub max_events: usize,
+    /// Hold the heel of a flat stance foot in single support bilaterally: its lift-off guard
+    /// is dropped, so the heel force may turn negative (a tensile, inadmissible contact). Off
+    /// for every walk; on only to continue the heel-force margin through zero, which locates
+    /// the onset of single-support heel-off as a smooth zero.
+    pub hold_stance_heel: bool,
 }
 
 impl Default for SimSettings {
@@ -189,6 +194,7 @@ impl Default for SimSettings {
             ode: ode::Settings::default(),
             max_step_time: 10.0,
             max_events: 200,
+            hold_stance_heel: false,
         }
     }
 }
@@ -216,11 +222,19 @@ struct Phase<'a, S> {
 }
 
 impl<'a, S: Real> Phase<'a, S> {
-    fn new(walker: &'a Walker<S>, mode: Mode) -> Self {
+    /// The phase of `mode`; `hold_stance_heel` as in [`SimSettings`].
+    fn new(walker: &'a Walker<S>, mode: Mode, hold_stance_heel: bool) -> Self {
         let mut guards = Vec::with_capacity(16);
         let c = mode.contacts;
         let swing = c.swing_leg();
+        let held = swing
+            .map(|l| l.other())
+            .filter(|&stance| hold_stance_heel && c.foot(stance) == FootStatus::Flat)
+            .map(ContactPoint::heel);
         for p in ContactPoint::all() {
+            if held == Some(p) {
+                continue;
+            }
             if c.contains(p) {
                 guards.push((Guard::LiftOff(p), Direction::Falling));
             } else if mode.armed[p.index()] {
@@ -429,7 +443,7 @@ pub fn run_step<S: Real>(
     // Each segment starts with the step size the previous one proposed.
     let mut ode_settings = settings.ode;
     for _ in 0..settings.max_events {
-        let mut phase = Phase::new(walker, state.mode);
+        let mut phase = Phase::new(walker, state.mode, settings.hold_stance_heel);
         let t_end = t_start + settings.max_step_time;
         let mut wrapped;
         let obs: Option<&mut ode::Observer<'_, S, NX>> = match observer.as_mut() {
@@ -614,13 +628,13 @@ mod tests {
             })
         };
         let (a, b) = (seeded(THETA), seeded(NQ + THETA));
-        let mut warm = Phase::new(&walker, mode);
+        let mut warm = Phase::new(&walker, mode, false);
         warm.rhs(Dual64::from(0.0), &a).unwrap();
         let n = warm.event_count();
         let mut after_a = vec![Dual64::from(0.0); n];
         warm.events(Dual64::from(0.0), &b, &mut after_a).unwrap();
         let mut fresh = vec![Dual64::from(0.0); n];
-        Phase::new(&walker, mode)
+        Phase::new(&walker, mode, false)
             .events(Dual64::from(0.0), &b, &mut fresh)
             .unwrap();
         let mut lift_offs = 0;
@@ -631,7 +645,7 @@ mod tests {
                 lift_offs += 1;
                 // The check has teeth: the two seeds give different force derivatives.
                 let mut along_a = vec![Dual64::from(0.0); n];
-                Phase::new(&walker, mode)
+                Phase::new(&walker, mode, false)
                     .events(Dual64::from(0.0), &a, &mut along_a)
                     .unwrap();
                 assert_ne!(along_a[i].eps, fresh[i].eps, "{g:?}");

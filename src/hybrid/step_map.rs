@@ -321,47 +321,125 @@ pub struct HeelMargin {
     pub ankle_torque: f64,
 }
 
-/// Samples the stance heel force along single support of one step (40 points per integration
-/// segment) and returns its minimum; `None` if the step has no `SSP:L1F:L2S` or fails.
+/// The least normal force at the stance heel during single support on the flat stance foot
+/// (`SSP:L1F:L2S`) of one step, over the total weight, with the state there.
+#[derive(Clone, Copy, Debug)]
+pub struct HeelForceMinimum<S> {
+    /// Normal force at the stance heel over the total weight (0 at single-support heel-off).
+    pub force_ratio: S,
+    /// Configuration there.
+    pub q: [S; NQ],
+    /// Mode there.
+    pub mode: Mode,
+}
+
+/// The stance heel's normal force over the total weight at `t` within `seg` of single support
+/// on a flat stance foot (`None` in other modes or where the contact forces fail).
+fn heel_force_ratio<S: Real>(
+    walker: &Walker<S>,
+    seg: &ode::Segment<S, NX>,
+    mode: &Mode,
+    t: S,
+) -> Option<(S, [S; NQ])> {
+    let y = seg.eval(t);
+    let q: [S; NQ] = std::array::from_fn(|i| y[i]);
+    let qd: [S; NQ] = std::array::from_fn(|i| y[NQ + i]);
+    let ev = super::dynamics::evaluate(
+        &walker.geometry,
+        &walker.actuation,
+        &q,
+        &qd,
+        mode.contacts,
+        mode.branches,
+    )
+    .ok()?;
+    let weight = walker.geometry.total_mass() * walker.geometry.gravity;
+    Some((ev.normal[ContactPoint::heel(Leg::One).index()] / weight, q))
+}
+
+/// The stance heel's least normal force in `SSP:L1F:L2S` of the step from `u`: sampled at 41
+/// points per integration segment, then refined by golden-section search on the dense output
+/// around the least sample (to 1e-10 of the segment). Its derivatives, for dual `S`, are those
+/// at that point of the segment (whose ends carry the event times' derivatives): exact where
+/// the minimum is interior (the force is stationary there) or at an end of the phase. `None`
+/// if the step has no `SSP:L1F:L2S` or fails.
+pub fn heel_force_minimum<S: Real>(
+    walker: &Walker<S>,
+    u: &[S; 3],
+    settings: &SimSettings,
+) -> Option<HeelForceMinimum<S>> {
+    const SAMPLES: usize = 40;
+    let single_flat = section_contacts().without(ContactPoint::toe(Leg::Two));
+    // Least sample: (segment, mode, fraction of the segment, real force ratio).
+    let mut best: Option<(ode::Segment<S, NX>, Mode, f64, f64)> = None;
+    let at = |seg: &ode::Segment<S, NX>, s: f64| seg.t0() + (seg.t1() - seg.t0()) * S::from(s);
+    let mut observe = |seg: &ode::Segment<S, NX>, mode: &Mode| {
+        if mode.contacts != single_flat {
+            return;
+        }
+        for k in 0..=SAMPLES {
+            let s = k as f64 / SAMPLES as f64;
+            let Some((f, _)) = heel_force_ratio(walker, seg, mode, at(seg, s)) else {
+                continue;
+            };
+            if best.is_none_or(|b| re(f) < b.3) {
+                best = Some((*seg, *mode, s, re(f)));
+            }
+        }
+    };
+    step(walker, u, settings, Some(&mut observe)).ok()?;
+    let (seg, mode, s, _) = best?;
+    let force = |s: f64| heel_force_ratio(walker, &seg, &mode, at(&seg, s)).map(|(f, _)| re(f));
+    let half = 1.0 / SAMPLES as f64;
+    let s = golden_section_minimum(
+        |s| force(s).unwrap_or(f64::INFINITY),
+        ((s - half).max(0.0), (s + half).min(1.0)),
+        1e-10,
+    );
+    let (force_ratio, q) = heel_force_ratio(walker, &seg, &mode, at(&seg, s))?;
+    Some(HeelForceMinimum {
+        force_ratio,
+        q,
+        mode,
+    })
+}
+
+/// The minimiser of a unimodal `f` on `[a, b]`, to `tol`, by golden-section search.
+fn golden_section_minimum(f: impl Fn(f64) -> f64, (mut a, mut b): (f64, f64), tol: f64) -> f64 {
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - ratio * (b - a), a + ratio * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > tol {
+        if fc <= fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - ratio * (b - a);
+            fc = f(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + ratio * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// How close single support comes to lifting the stance heel ([`heel_force_minimum`] in `f64`);
+/// `None` if the step has no `SSP:L1F:L2S` or fails.
 pub fn heel_margin(
     walker: &Walker<f64>,
     u: &[f64; 3],
     settings: &SimSettings,
 ) -> Option<HeelMargin> {
-    use super::dynamics::evaluate;
     use crate::models::flat_foot::AnkleBranch;
-    let geo = &walker.geometry;
+    let m = heel_force_minimum(walker, u, settings)?;
     let act = &walker.actuation;
-    let weight = geo.total_mass() * geo.gravity;
-    let single_flat = section_contacts().without(ContactPoint::toe(Leg::Two));
-    let mut best: Option<HeelMargin> = None;
-    let mut observe = |seg: &ode::Segment<f64, NX>, mode: &Mode| {
-        if mode.contacts != single_flat {
-            return;
-        }
-        for k in 0..=40 {
-            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / 40.0;
-            let y = seg.eval(t);
-            let q: [f64; NQ] = std::array::from_fn(|i| y[i]);
-            let qd: [f64; NQ] = std::array::from_fn(|i| y[NQ + i]);
-            let Ok(ev) = evaluate(geo, act, &q, &qd, mode.contacts, mode.branches) else {
-                continue;
-            };
-            let ratio = ev.normal[ContactPoint::heel(Leg::One).index()] / weight;
-            if best.is_none_or(|b| ratio < b.min_force_ratio) {
-                let d = q[THETA] - q[THETA_F];
-                let k = match mode.branches[0] {
-                    AnkleBranch::Front => act.k_ft,
-                    AnkleBranch::Back => act.k_ft * act.ratio,
-                };
-                best = Some(HeelMargin {
-                    min_force_ratio: ratio,
-                    theta1: q[THETA],
-                    ankle_torque: k * d,
-                });
-            }
-        }
+    let k = match m.mode.branches[0] {
+        AnkleBranch::Front => act.k_ft,
+        AnkleBranch::Back => act.k_ft * act.ratio,
     };
-    step(walker, u, settings, Some(&mut observe)).ok()?;
-    best
+    Some(HeelMargin {
+        min_force_ratio: m.force_ratio,
+        theta1: m.q[THETA],
+        ankle_torque: k * (m.q[THETA] - m.q[THETA_F]),
+    })
 }

@@ -189,6 +189,7 @@ pub fn sim_settings(s: &SolverSpec) -> SimSettings {
         ode: ode_settings(s),
         max_step_time: s.max_step_time,
         max_events: 200,
+        hold_stance_heel: false,
     }
 }
 

@@ -1,10 +1,10 @@
 //! Studies built on the models: limit cycles, calibration, parameter sweeps.
 
 pub mod boundaries;
+pub mod boundary_curve;
 pub mod calibrate;
 pub mod census;
 pub mod family;
-pub mod fold_curve;
 pub mod journal;
 pub mod kneed;
 pub mod kneed_calibrate;

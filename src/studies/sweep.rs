@@ -20,6 +20,7 @@ use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
 use crate::hybrid::ReturnMap;
 use crate::problem::FlatFootProblem;
+use crate::studies::boundary_curve::CurveKind;
 use crate::studies::family::{settle, Family, Settlement, Verdict};
 use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
 use serde::{Deserialize, Serialize};
@@ -60,11 +61,12 @@ pub struct SweepSpec {
     /// `actuation.ratio` and `actuation.k_ft`).
     #[serde(default)]
     pub compare: Option<String>,
-    /// Also trace the fold curve in the plane of a two-axis sweep by two-parameter
-    /// continuation ([`crate::studies::fold_curve`]; both axes must be differentiable actuation
-    /// parameters). Costs about 5 s of CPU per curve point.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub fold_curve: bool,
+    /// Boundaries of a two-axis sweep to trace as curves in its plane by two-parameter
+    /// continuation (`"fold"`, `"heel_off_onset"`; [`crate::studies::boundary_curve`]); both
+    /// axes must be differentiable actuation parameters. A fold-curve point costs about 5 s
+    /// of CPU, a heel-off point about 1 s.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curves: Vec<CurveKind>,
 }
 
 fn default_min_fraction() -> f64 {
@@ -172,8 +174,8 @@ pub struct Grid {
     pub min_step_fraction: f64,
     /// Published data to compare with, if any.
     pub compare: Option<String>,
-    /// Trace the fold curve in the plane (two-axis grids).
-    pub fold_curve: bool,
+    /// Boundaries to trace as curves in the plane (two-axis grids).
+    pub curves: Vec<CurveKind>,
 }
 
 impl Grid {
@@ -295,12 +297,12 @@ impl Grid {
                 ));
             }
         }
-        if spec.fold_curve {
+        if !spec.curves.is_empty() {
             let differentiable =
                 |n: &String| crate::studies::sensitivity::DIFFERENTIABLE.contains(&n.as_str());
             if names.len() != 2 || !names.iter().all(differentiable) {
                 return Err((
-                    "sweep.fold_curve".into(),
+                    "sweep.curves".into(),
                     format!(
                         "needs exactly two axes, both among {}",
                         crate::studies::sensitivity::DIFFERENTIABLE.join(", ")
@@ -313,7 +315,7 @@ impl Grid {
             values,
             min_step_fraction: spec.min_step_fraction,
             compare: spec.compare.clone(),
-            fold_curve: spec.fold_curve,
+            curves: spec.curves.clone(),
         })
     }
 

@@ -444,7 +444,7 @@ fn coarse_grid(ev: &Evaluator<'_>, progress: &(dyn Fn(&str) + Sync)) -> (Vec<Des
             .collect(),
         min_step_fraction: 0.125,
         compare: None,
-        fold_curve: false,
+        curves: Vec::new(),
     };
     let total = grid.len();
     let points = Mutex::new(Vec::new());

@@ -1,0 +1,214 @@
+//! The heel-off onset curve: cycles whose least stance-heel force in single support on the
+//! flat foot (`SSP:L1F:L2S`) is zero, `g = min_t F_heel / (m g)`.
+//!
+//! Beyond the onset the heel lifts and the posture sequence changes, so `g` of the real step
+//! map stops at zero; the condition is therefore evaluated with the stance heel held
+//! bilaterally ([`SimSettings::hold_stance_heel`]), which leaves the step map unchanged where
+//! `g > 0` and continues `g` smoothly through zero. One step on dual numbers over the three
+//! states and both parameters gives `∂f/∂(u, x, y)` and `∂g/∂(u, x, y)` (the latter at the
+//! minimising instant, see [`step_map::heel_force_minimum`]).
+
+use super::{walker_at, Condition, Start};
+use crate::hybrid::simulate::SimSettings;
+use crate::hybrid::step_map;
+use crate::problem::FlatFootProblem;
+use crate::studies::limit_cycle::sim_settings;
+use crate::studies::sensitivity::seeded;
+use crate::studies::sweep::PointResult;
+use nalgebra::{Const, DMatrix, DVector, U1};
+use num_dual::DualSVec64;
+use stride_solvers::continuation::{Evaluation, ParametrisedMap};
+use stride_solvers::newton::{self, solve_fixed_point, Status};
+
+/// Directions: the three states, `x`, `y`.
+type D = DualSVec64<5>;
+
+/// The heel-off onset condition of a problem's cycles in the parameters `x` and `y`.
+pub struct HeelOffCondition<'a> {
+    problem: &'a FlatFootProblem,
+    names: [String; 2],
+    settings: SimSettings,
+}
+
+impl<'a> HeelOffCondition<'a> {
+    /// The condition for `problem` with free parameters `x` and `y`.
+    pub fn new(problem: &'a FlatFootProblem, x: &str, y: &str) -> Result<Self, String> {
+        let names = [x.to_string(), y.to_string()];
+        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)
+            .map_err(|e| e.to_string())?;
+        Ok(Self {
+            problem,
+            names,
+            settings: SimSettings {
+                hold_stance_heel: true,
+                ..sim_settings(&problem.solver)
+            },
+        })
+    }
+}
+
+fn gradient(v: &D) -> [f64; 5] {
+    let e = v.eps.unwrap_generic(Const::<5>, U1);
+    std::array::from_fn(|i| e[i])
+}
+
+impl Condition for HeelOffCondition<'_> {
+    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
+        let walker = walker_at(self.problem, &self.names, (w[3], y), |k, v| {
+            D::from_re(v).derivative(3 + k)
+        })?;
+        let us: [D; 3] = std::array::from_fn(|i| D::from_re(w[i]).derivative(i));
+        let st = step_map::step(&walker, &us, &self.settings, None).map_err(|e| e.to_string())?;
+        let g = step_map::heel_force_minimum(&walker, &us, &self.settings)
+            .ok_or("the step has no single support on a flat stance foot")?
+            .force_ratio;
+        let mut value = DVector::zeros(4);
+        let mut jac_u = DMatrix::zeros(4, 4);
+        let mut jac_lambda = DVector::zeros(4);
+        let rows = st
+            .u_next
+            .iter()
+            .map(|v| (v.re, gradient(v)))
+            .chain([(g.re, gradient(&g))]);
+        for (r, (v, d)) in rows.enumerate() {
+            value[r] = v - if r < 3 { w[r] } else { 0.0 };
+            for j in 0..4 {
+                jac_u[(r, j)] = d[j] - f64::from(r == j && r < 3);
+            }
+            jac_lambda[r] = d[4];
+        }
+        Ok(Evaluation {
+            value,
+            jac_u,
+            jac_lambda,
+        })
+    }
+}
+
+impl HeelOffCondition<'_> {
+    /// The cycle of the held-heel step map at `(x, y)` by Newton's method from `u`, with its
+    /// margin `g`; `None` if Newton does not converge.
+    fn held_cycle(&self, x: f64, y: f64, u: [f64; 3]) -> Option<([f64; 3], f64)> {
+        let residual =
+            |v: &DVector<f64>| self.residual(&DVector::from_row_slice(&[v[0], v[1], v[2], x]), y);
+        let found = solve_fixed_point(
+            |v: &DVector<f64>, _| {
+                residual(v).map(|e| {
+                    let f = v + e.value.rows(0, 3);
+                    let h = DMatrix::identity(3, 3) + e.jac_u.view((0, 0), (3, 3));
+                    (f, Some(h))
+                })
+            },
+            DVector::from_row_slice(&u),
+            &newton::Settings::default(),
+        );
+        (found.status == Status::Converged).then_some(())?;
+        let g = residual(&found.u).ok()?.value[3];
+        Some(([found.u[0], found.u[1], found.u[2]], g))
+    }
+
+    /// The onset at `y` between the cycle `u` at `x_from` (no heel-off) and `x_to` (heel-off):
+    /// the held family is followed in eight steps until its margin changes sign, then
+    /// `R(·, y) = 0` is solved by Newton's method from the last positive point with `x`
+    /// interpolated linearly. A description of the failure otherwise.
+    fn onset_between(
+        &self,
+        y: f64,
+        x_from: f64,
+        x_to: f64,
+        u: [f64; 3],
+    ) -> Result<([f64; 3], f64), String> {
+        const STEPS: usize = 8;
+        let mut last = (x_from, u, f64::NAN);
+        for k in 0..=STEPS {
+            let x = x_from + (x_to - x_from) * k as f64 / STEPS as f64;
+            let (u, g) = self
+                .held_cycle(x, y, last.1)
+                .ok_or_else(|| format!("no held-heel cycle at {x:.5}"))?;
+            if g > 0.0 {
+                last = (x, u, g);
+                continue;
+            }
+            if k == 0 {
+                return Err(format!("the margin is not positive at {x:.5}"));
+            }
+            let x0 = last.0 + last.2 / (last.2 - g) * (x - last.0);
+            let w0 = DVector::from_row_slice(&[last.1[0], last.1[1], last.1[2], x0]);
+            let map = super::Zeros(self);
+            let found = solve_fixed_point(
+                |w: &DVector<f64>, _| map.evaluate(w, y).map(|e| (e.value, Some(e.jac_u))),
+                w0,
+                &newton::Settings::default(),
+            );
+            if found.status != Status::Converged {
+                return Err(format!(
+                    "Newton's method for the onset between {:.5} and {x:.5}: {:?} after {} iterations (residual {:.2e})",
+                    last.0, found.status, found.iterations, found.residual
+                ));
+            }
+            let w = found.u;
+            return Ok(([w[0], w[1], w[2]], w[3]));
+        }
+        Err(format!("the margin stays positive up to {x_to:.5}"))
+    }
+}
+
+/// The first point of the heel-off onset curve of a sweep: between a pair of converged
+/// neighbours on a branch, one with single-support heel-off and one without, the onset is
+/// located by [`HeelOffCondition::onset_between`]; pairs are tried by the distance of their
+/// `y` from `middle` until one succeeds.
+pub(crate) fn start<'a>(
+    base: &'a FlatFootProblem,
+    [x_name, y_name]: &[String; 2],
+    points: &[PointResult],
+    middle: f64,
+) -> Option<Result<Start<'a>, String>> {
+    let y_of = |p: &PointResult| p.parameters[0].1;
+    let x_of = |p: &PointResult| p.parameters[1].1;
+    let mut cycles: Vec<&PointResult> = points
+        .iter()
+        .filter(|p| p.converged && p.period == 1)
+        .collect();
+    cycles.sort_by(|a, b| a.branch.cmp(&b.branch).then(x_of(a).total_cmp(&x_of(b))));
+    let mut pairs: Vec<(&PointResult, &PointResult)> = cycles
+        .windows(2)
+        .filter(|ab| ab[0].branch == ab[1].branch && ab[0].heel_off != ab[1].heel_off)
+        .map(|ab| {
+            if ab[0].heel_off {
+                (ab[1], ab[0])
+            } else {
+                (ab[0], ab[1])
+            }
+        })
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    pairs.sort_by(|a, b| {
+        (y_of(a.0) - middle)
+            .abs()
+            .total_cmp(&(y_of(b.0) - middle).abs())
+    });
+    Some((|| {
+        let condition = HeelOffCondition::new(base, x_name, y_name)?;
+        let mut failures = Vec::new();
+        for (without, with) in pairs {
+            let y = y_of(without);
+            match condition.onset_between(y, x_of(without), x_of(with), without.fixed_point) {
+                Ok((u, x)) => {
+                    return Ok(Start {
+                        condition: Box::new(condition),
+                        u,
+                        x,
+                        y,
+                    })
+                }
+                Err(e) => failures.push(format!("at {y_name} = {y}: {e}")),
+            }
+        }
+        Err(format!(
+            "no heel-off onset located ({})",
+            failures.join("; ")
+        ))
+    })())
+}
