@@ -1,11 +1,15 @@
 //! Hot paths of the limit-cycle engine: one step map on f64, one step map with its dual
-//! Jacobian, and a full Newton–Poincaré solve from a guess perturbed by 1e-2.
+//! Jacobian, and a full Newton–Poincaré solve from a guess perturbed by 1e-2; and, as measured
+//! alternatives to the one `DualSVec64<3>` pass of the Jacobian, three passes on the flat
+//! first-order `Dual64` and one on a single-direction `DualSVec64<1>` (the cost of num-dual's
+//! `Option`-wrapped vector derivative).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
+use num_dual::{Dual64, DualSVec64};
 use std::hint::black_box;
 use stride::hybrid::step_map::{self, FlatFootMap};
-use stride::hybrid::value_and_jacobian;
+use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::problem::Problem;
 use stride::studies::limit_cycle;
 
@@ -40,6 +44,24 @@ fn benches(c: &mut Criterion) {
     let uv = DVector::from_column_slice(&u);
     g.bench_function("step_map_dual_jacobian", |b| {
         b.iter(|| value_and_jacobian(&map, black_box(&uv)).expect("step"))
+    });
+    g.bench_function("step_map_jacobian_three_dual64_passes", |b| {
+        b.iter(|| {
+            (0..3)
+                .map(|i| {
+                    let seeded: [Dual64; 3] =
+                        std::array::from_fn(|j| Dual64::new(u[j], f64::from(i == j)));
+                    map.apply(black_box(seeded)).expect("step")
+                })
+                .count()
+        })
+    });
+    g.bench_function("step_map_one_direction_dualsvec64_1", |b| {
+        b.iter(|| {
+            let seeded: [DualSVec64<1>; 3] =
+                std::array::from_fn(|j| DualSVec64::<1>::from_re(u[j]).derivative(0));
+            map.apply(black_box(seeded)).expect("step")
+        })
     });
     let guess = [u[0] + 1e-2, u[1] - 1e-2, u[2] + 1e-2];
     g.bench_function("newton_solve_perturbed_1e-2", |b| {

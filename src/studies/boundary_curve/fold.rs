@@ -5,13 +5,11 @@
 //! part the states and both parameters (giving `∂f/∂(u, x, y)` and `∂H/∂(u, x, y)`), with
 //! Jacobi's formula `d det A = tr(adj(A) dA)`.
 
-use super::{walker_at, Condition, Start};
-use crate::hybrid::simulate::SimSettings;
+use super::{Condition, Plane, Start};
 use crate::hybrid::step_map;
 use crate::problem::FlatFootProblem;
 use crate::studies::family::{trace, Family, Settlement};
 use crate::studies::limit_cycle::sim_settings;
-use crate::studies::sensitivity::seeded;
 use crate::studies::sweep::{problem_at, PointResult};
 use nalgebra::{Const, DMatrix, DVector, Matrix3, RowSVector, Vector3};
 use num_dual::{Derivative, HyperDualSVec64};
@@ -21,11 +19,7 @@ use stride_solvers::continuation::{BifurcationKind, Evaluation, Settings};
 type Hd = HyperDualSVec64<3, 5>;
 
 /// The fold condition of a problem's cycles in the parameters `x` (the family's) and `y`.
-pub struct FoldCondition<'a> {
-    problem: &'a FlatFootProblem,
-    names: [String; 2],
-    settings: SimSettings,
-}
+pub struct FoldCondition<'a>(Plane<'a>);
 
 /// Adjugate of a 3 × 3 matrix (transposed cofactors; defined also where `a` is singular).
 fn adjugate(a: &Matrix3<f64>) -> Matrix3<f64> {
@@ -40,22 +34,15 @@ fn adjugate(a: &Matrix3<f64>) -> Matrix3<f64> {
 impl<'a> FoldCondition<'a> {
     /// The condition for `problem` with free parameters `x` (continued family) and `y`.
     pub fn new(problem: &'a FlatFootProblem, x: &str, y: &str) -> Result<Self, String> {
-        let names = [x.to_string(), y.to_string()];
-        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)
-            .map_err(|e| e.to_string())?;
-        Ok(Self {
-            problem,
-            names,
-            settings: sim_settings(&problem.solver),
-        })
+        Plane::new(problem, x, y, sim_settings(&problem.solver)).map(Self)
     }
 }
 
 impl Condition for FoldCondition<'_> {
     fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
-        let walker = walker_at(self.problem, &self.names, (w[3], y), |k, v| {
-            Hd::from_re(v).derivative2(3 + k)
-        })?;
+        let walker = self
+            .0
+            .walker((w[3], y), |k, v| Hd::from_re(v).derivative2(3 + k))?;
         let us: [Hd; 3] = std::array::from_fn(|i| {
             Hd::new(
                 w[i],
@@ -64,7 +51,7 @@ impl Condition for FoldCondition<'_> {
                 Derivative::none(),
             )
         });
-        let st = step_map::step(&walker, &us, &self.settings, None).map_err(|e| e.to_string())?;
+        let st = step_map::step(&walker, &us, &self.0.settings, None).map_err(|e| e.to_string())?;
         // H, ∂f/∂(u, x, y) and ∂H/∂(u, x, y)_j.
         let mut h = Matrix3::zeros();
         let mut df = [[0.0; 5]; 3];

@@ -8,12 +8,11 @@
 //! states and both parameters gives `∂f/∂(u, x, y)` and `∂g/∂(u, x, y)` (the latter at the
 //! minimising instant, see [`step_map::heel_force_minimum`]).
 
-use super::{walker_at, Condition, Start};
+use super::{Condition, Plane, Start};
 use crate::hybrid::simulate::SimSettings;
 use crate::hybrid::step_map;
 use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::sim_settings;
-use crate::studies::sensitivity::seeded;
 use crate::studies::sweep::PointResult;
 use nalgebra::{Const, DMatrix, DVector, U1};
 use num_dual::DualSVec64;
@@ -24,26 +23,16 @@ use stride_solvers::newton::{self, solve_fixed_point, Status};
 type D = DualSVec64<5>;
 
 /// The heel-off onset condition of a problem's cycles in the parameters `x` and `y`.
-pub struct HeelOffCondition<'a> {
-    problem: &'a FlatFootProblem,
-    names: [String; 2],
-    settings: SimSettings,
-}
+pub struct HeelOffCondition<'a>(Plane<'a>);
 
 impl<'a> HeelOffCondition<'a> {
     /// The condition for `problem` with free parameters `x` and `y`.
     pub fn new(problem: &'a FlatFootProblem, x: &str, y: &str) -> Result<Self, String> {
-        let names = [x.to_string(), y.to_string()];
-        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)
-            .map_err(|e| e.to_string())?;
-        Ok(Self {
-            problem,
-            names,
-            settings: SimSettings {
-                hold_stance_heel: true,
-                ..sim_settings(&problem.solver)
-            },
-        })
+        let settings = SimSettings {
+            hold_stance_heel: true,
+            ..sim_settings(&problem.solver)
+        };
+        Plane::new(problem, x, y, settings).map(Self)
     }
 }
 
@@ -54,12 +43,12 @@ fn gradient(v: &D) -> [f64; 5] {
 
 impl Condition for HeelOffCondition<'_> {
     fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
-        let walker = walker_at(self.problem, &self.names, (w[3], y), |k, v| {
-            D::from_re(v).derivative(3 + k)
-        })?;
+        let walker = self
+            .0
+            .walker((w[3], y), |k, v| D::from_re(v).derivative(3 + k))?;
         let us: [D; 3] = std::array::from_fn(|i| D::from_re(w[i]).derivative(i));
-        let st = step_map::step(&walker, &us, &self.settings, None).map_err(|e| e.to_string())?;
-        let g = step_map::heel_force_minimum(&walker, &us, &self.settings)
+        let st = step_map::step(&walker, &us, &self.0.settings, None).map_err(|e| e.to_string())?;
+        let g = step_map::heel_force_minimum(&walker, &us, &self.0.settings)
             .ok_or("the step has no single support on a flat stance foot")?
             .force_ratio;
         let mut value = DVector::zeros(4);

@@ -12,7 +12,7 @@
 pub mod fold;
 pub mod heel_off;
 
-use crate::hybrid::simulate::Walker;
+use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::problem::FlatFootProblem;
 use crate::studies::sensitivity::seeded;
 use crate::studies::sweep::{problem_at, PointResult};
@@ -62,21 +62,48 @@ impl CurveKind {
     }
 }
 
-/// The walker of `problem` at `(x, y)` (the parameters `names`), its actuation seeded by
-/// `seed(k, value)` for parameter `k` (0: `x`, 1: `y`).
-pub(crate) fn walker_at<S: Real>(
-    problem: &FlatFootProblem,
-    names: &[String; 2],
-    (x, y): (f64, f64),
-    seed: impl Fn(usize, f64) -> S,
-) -> Result<Walker<S>, String> {
-    let p = problem_at(problem, names, &[x, y]).map_err(|e| e.to_string())?;
-    let actuation = seeded(&p.actuation.actuation(), names, seed).map_err(|e| e.to_string())?;
-    Ok(Walker {
-        geometry: p.geometry.clone(),
-        actuation,
-        fall_angle: p.fall_angle_deg.to_radians(),
-    })
+/// A problem's walkers in the plane of two of its actuation parameters `(x, y)`, simulated
+/// with `settings`.
+pub(crate) struct Plane<'a> {
+    problem: &'a FlatFootProblem,
+    names: [String; 2],
+    settings: SimSettings,
+}
+
+impl<'a> Plane<'a> {
+    /// The plane of `x` and `y` (differentiable actuation parameters, else an error).
+    pub(crate) fn new(
+        problem: &'a FlatFootProblem,
+        x: &str,
+        y: &str,
+        settings: SimSettings,
+    ) -> Result<Self, String> {
+        let names = [x.to_string(), y.to_string()];
+        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)
+            .map_err(|e| e.to_string())?;
+        Ok(Self {
+            problem,
+            names,
+            settings,
+        })
+    }
+
+    /// The walker at `(x, y)`, its actuation seeded by `seed(k, value)` for parameter `k`
+    /// (0: `x`, 1: `y`).
+    pub(crate) fn walker<S: Real>(
+        &self,
+        (x, y): (f64, f64),
+        seed: impl Fn(usize, f64) -> S,
+    ) -> Result<Walker<S>, String> {
+        let p = problem_at(self.problem, &self.names, &[x, y]).map_err(|e| e.to_string())?;
+        let actuation =
+            seeded(&p.actuation.actuation(), &self.names, seed).map_err(|e| e.to_string())?;
+        Ok(Walker {
+            geometry: p.geometry.clone(),
+            actuation,
+            fall_angle: p.fall_angle_deg.to_radians(),
+        })
+    }
 }
 
 /// A point of a boundary curve.
