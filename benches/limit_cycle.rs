@@ -1,8 +1,8 @@
 //! Hot paths of the limit-cycle engine: one step map on f64, one step map with its dual
-//! Jacobian, and a full Newton–Poincaré solve from a guess perturbed by 1e-2; and, as measured
-//! alternatives to the one `DualSVec64<3>` pass of the Jacobian, three passes on the flat
-//! first-order `Dual64` and one on a single-direction `DualSVec64<1>` (the cost of num-dual's
-//! `Option`-wrapped vector derivative).
+//! Jacobian (one pass on `FlatDual<3>`), and a full Newton–Poincaré solve from a guess perturbed
+//! by 1e-2; and, as measured alternatives to that pass, one pass on num-dual's `DualSVec64<3>`
+//! (derivative in an `Option<SVector>`), three passes on the first-order `Dual64` and one on a
+//! single-direction `DualSVec64<1>`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
@@ -44,6 +44,13 @@ fn benches(c: &mut Criterion) {
     let uv = DVector::from_column_slice(&u);
     g.bench_function("step_map_dual_jacobian", |b| {
         b.iter(|| value_and_jacobian(&map, black_box(&uv)).expect("step"))
+    });
+    g.bench_function("step_map_jacobian_dualsvec64_3", |b| {
+        b.iter(|| {
+            let seeded: [DualSVec64<3>; 3] =
+                std::array::from_fn(|j| DualSVec64::<3>::from_re(u[j]).derivative(j));
+            map.apply(black_box(seeded)).expect("step")
+        })
     });
     g.bench_function("step_map_jacobian_three_dual64_passes", |b| {
         b.iter(|| {

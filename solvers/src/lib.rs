@@ -2,6 +2,8 @@
 //!
 //! * [`scalar`]: the [`Real`] scalar abstraction (`f64` or a `num-dual` number over `f64`), so
 //!   that every routine can also propagate forward-mode sensitivities.
+//! * [`flat_dual`]: [`FlatDual`], a first-order dual number with an always-present `[f64; N]`
+//!   derivative (no `Option` branch per operation, unlike `DualSVec64<N>`).
 //! * [`ode`]: Dormand–Prince 8(5,3) (default) or 5(4) integration of fixed-size systems with
 //!   dense output and exact, sensitivity-aware event location.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
@@ -24,6 +26,7 @@ pub mod collocation;
 pub mod continuation;
 mod dop853;
 mod dopri5;
+pub mod flat_dual;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
@@ -33,4 +36,5 @@ pub mod scalar;
 pub mod sqp;
 mod tableau;
 
+pub use flat_dual::FlatDual;
 pub use scalar::{re, Real};

@@ -9,9 +9,8 @@ pub mod kneed_flat_foot;
 pub mod simulate;
 pub mod step_map;
 
-use nalgebra::{Const, DMatrix, DVector, U1};
-use num_dual::DualSVec64;
-use stride_solvers::Real;
+use nalgebra::{DMatrix, DVector};
+use stride_solvers::{FlatDual, Real};
 
 /// A Poincaré return map on `D` independent states, generic over the scalar so that its
 /// Jacobian comes from dual numbers propagated through the integrator and the events.
@@ -22,21 +21,15 @@ pub trait ReturnMap<const D: usize> {
     fn apply<S: Real>(&self, u: [S; D]) -> Result<[S; D], Self::Failure>;
 }
 
-/// `f(u)` and its Jacobian `H = ∂f/∂u` by forward-mode AD with `D` directions.
+/// `f(u)` and its Jacobian `H = ∂f/∂u` by forward-mode AD with `D` directions, on
+/// [`FlatDual<D>`] (derivative array always present, no per-operation `Option` branch).
 pub fn value_and_jacobian<M: ReturnMap<D>, const D: usize>(
     map: &M,
     u: &DVector<f64>,
 ) -> Result<(DVector<f64>, DMatrix<f64>), M::Failure> {
-    let seeded: [DualSVec64<D>; D] =
-        std::array::from_fn(|i| DualSVec64::<D>::from_re(u[i]).derivative(i));
+    let seeded: [FlatDual<D>; D] = std::array::from_fn(|i| FlatDual::variable(u[i], i));
     let out = map.apply(seeded)?;
     let value = DVector::from_iterator(D, out.iter().map(|x| x.re));
-    let mut jac = DMatrix::zeros(D, D);
-    for (r, x) in out.iter().enumerate() {
-        let d = x.eps.unwrap_generic(Const::<D>, U1);
-        for c in 0..D {
-            jac[(r, c)] = d[c];
-        }
-    }
+    let jac = DMatrix::from_fn(D, D, |r, c| out[r].eps[c]);
     Ok((value, jac))
 }

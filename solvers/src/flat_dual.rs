@@ -1,0 +1,855 @@
+//! [`FlatDual`]: a first-order forward-mode dual number with `N` directions stored as a plain,
+//! always-present `[f64; N]`.
+//!
+//! `num_dual::DualSVec64<N>` keeps its derivative as `Option<SVector<f64, N>>` so that a constant
+//! (`from_re`) costs no derivative storage; every operation then branches on the option and moves
+//! the vector around. `FlatDual<N>` trades that for a fixed layout: `re` and `eps` are always
+//! there (a constant has `eps = [0.0; N]`), and every operation is a straight-line loop over `N`.
+//!
+//! Conventions, identical to num-dual's first-order duals over `f64`:
+//! * `x = re + Σ eps[i] εᵢ` with `εᵢ εⱼ = 0`; `eps[i]` is the derivative along seed direction `i`.
+//! * `DualNum::NDERIV = 1`, `Primitive = f64`, `InnerDual = f64`; `DualStruct::re()` is `re`.
+//! * `==`, `<`, … compare real parts only (so code takes the same branches as on `f64`).
+//! * Elementary functions use the chain rule `f(x) = f(re) + f'(re)·eps`, with `f'` evaluated by
+//!   the same formulas num-dual uses (so results agree with `DualSVec64<N>` to round-off, usually
+//!   bit for bit); `tan`, `tanh` are quotients `sin/cos`, `sinh/cosh`; `atan2(y, x)` is
+//!   `atan(y/x)` with the real part replaced by `re.atan2(other.re)`.
+//! * `%` (which num-dual leaves unimplemented) is `a − trunc(a/b)·b` with `trunc` treated as a
+//!   constant, i.e. `∂(a % b) = ∂a − trunc(a/b)·∂b`.
+//! * `abs`/`signum` follow the sign of `re` (`signum` is a constant, `abs` of `0` keeps `eps`).
+//!
+//! It nests inside num-dual types (`Dual<FlatDual<N>>`, `Dual2<FlatDual<N>>`, …) like any other
+//! `DualNum<f64>`.
+
+use num_dual::{DualNum, DualStruct, Mappable};
+use num_traits::{FromPrimitive, Inv, Num, One, Signed, Zero};
+use std::fmt;
+use std::iter::{Product, Sum};
+use std::ops::{
+    Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Rem, RemAssign, Sub, SubAssign,
+};
+
+/// First-order dual number `re + Σ eps[i] εᵢ` with a fixed, always-present derivative array.
+///
+/// See the [module documentation](self) for the conventions.
+#[derive(Clone, Copy, Debug)]
+pub struct FlatDual<const N: usize> {
+    /// Real part.
+    pub re: f64,
+    /// Derivative part: `eps[i]` is the derivative along seed direction `i`.
+    pub eps: [f64; N],
+}
+
+impl<const N: usize> FlatDual<N> {
+    /// A dual number from its parts.
+    #[inline]
+    pub const fn new(re: f64, eps: [f64; N]) -> Self {
+        Self { re, eps }
+    }
+
+    /// A constant: real part `re`, all derivative parts zero.
+    #[inline]
+    pub const fn constant(re: f64) -> Self {
+        Self { re, eps: [0.0; N] }
+    }
+
+    /// The independent variable number `index`: real part `re`, derivative the unit vector
+    /// `e_index`. Panics if `index >= N`.
+    #[inline]
+    pub fn variable(re: f64, index: usize) -> Self {
+        let mut eps = [0.0; N];
+        eps[index] = 1.0;
+        Self { re, eps }
+    }
+
+    /// `f0 + f1·eps`: the result of a function with value `f0` and derivative `f1` at `re`.
+    #[inline(always)]
+    fn chain(&self, f0: f64, f1: f64) -> Self {
+        Self {
+            re: f0,
+            eps: self.eps.map(|e| e * f1),
+        }
+    }
+
+    /// Element-wise `eps` combination `g(self.eps[i], other.eps[i])`.
+    #[inline(always)]
+    fn zip_eps(&self, other: &Self, g: impl Fn(f64, f64) -> f64) -> [f64; N] {
+        std::array::from_fn(|i| g(self.eps[i], other.eps[i]))
+    }
+}
+
+impl<const N: usize> Default for FlatDual<N> {
+    #[inline]
+    fn default() -> Self {
+        Self::constant(0.0)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Arithmetic with Self. The core implementations take references; the owned/mixed forms forward.
+
+#[inline(always)]
+fn add_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
+    FlatDual::new(a.re + b.re, a.zip_eps(b, |x, y| x + y))
+}
+
+#[inline(always)]
+fn sub_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
+    FlatDual::new(a.re - b.re, a.zip_eps(b, |x, y| x - y))
+}
+
+/// Product rule `(a b)' = a' b + b' a`.
+#[inline(always)]
+fn mul_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
+    let (ar, br) = (a.re, b.re);
+    FlatDual::new(ar * br, a.zip_eps(b, |x, y| x * br + y * ar))
+}
+
+/// Quotient rule `(a / b)' = (a' b − b' a) / b²`, evaluated as `(a' b − b' a)·inv·inv`.
+#[inline(always)]
+fn div_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
+    let inv = b.re.recip();
+    let (ar, br) = (a.re, b.re);
+    FlatDual::new(ar * inv, a.zip_eps(b, |x, y| (x * br - y * ar) * inv * inv))
+}
+
+/// `a % b = a − trunc(a/b)·b`, `trunc` held constant.
+#[inline(always)]
+fn rem_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
+    let q = (a.re / b.re).trunc();
+    FlatDual::new(a.re % b.re, a.zip_eps(b, |x, y| x - q * y))
+}
+
+macro_rules! binop {
+    ($trt:ident, $mth:ident, $core:ident, $atrt:ident, $amth:ident) => {
+        impl<const N: usize> $trt<&FlatDual<N>> for &FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(self, rhs: &FlatDual<N>) -> FlatDual<N> {
+                $core(self, rhs)
+            }
+        }
+        impl<const N: usize> $trt<FlatDual<N>> for &FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(self, rhs: FlatDual<N>) -> FlatDual<N> {
+                $core(self, &rhs)
+            }
+        }
+        impl<const N: usize> $trt<&FlatDual<N>> for FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(self, rhs: &FlatDual<N>) -> FlatDual<N> {
+                $core(&self, rhs)
+            }
+        }
+        impl<const N: usize> $trt<FlatDual<N>> for FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(self, rhs: FlatDual<N>) -> FlatDual<N> {
+                $core(&self, &rhs)
+            }
+        }
+        impl<const N: usize> $atrt<FlatDual<N>> for FlatDual<N> {
+            #[inline]
+            fn $amth(&mut self, rhs: FlatDual<N>) {
+                *self = $core(self, &rhs);
+            }
+        }
+        impl<const N: usize> $atrt<&FlatDual<N>> for FlatDual<N> {
+            #[inline]
+            fn $amth(&mut self, rhs: &FlatDual<N>) {
+                *self = $core(self, rhs);
+            }
+        }
+    };
+}
+
+binop!(Add, add, add_ref, AddAssign, add_assign);
+binop!(Sub, sub, sub_ref, SubAssign, sub_assign);
+binop!(Mul, mul, mul_ref, MulAssign, mul_assign);
+binop!(Div, div, div_ref, DivAssign, div_assign);
+binop!(Rem, rem, rem_ref, RemAssign, rem_assign);
+
+// ---------------------------------------------------------------------------------------------
+// Arithmetic with f64 (the primitive). `x + c`, `x - c` leave `eps` alone; `x * c`, `x / c`
+// scale it (division divides each part, as num-dual does, rather than multiplying by 1/c).
+
+impl<const N: usize> AddAssign<f64> for FlatDual<N> {
+    #[inline]
+    fn add_assign(&mut self, c: f64) {
+        self.re += c;
+    }
+}
+
+impl<const N: usize> SubAssign<f64> for FlatDual<N> {
+    #[inline]
+    fn sub_assign(&mut self, c: f64) {
+        self.re -= c;
+    }
+}
+
+impl<const N: usize> MulAssign<f64> for FlatDual<N> {
+    #[inline]
+    fn mul_assign(&mut self, c: f64) {
+        self.re *= c;
+        for e in &mut self.eps {
+            *e *= c;
+        }
+    }
+}
+
+impl<const N: usize> DivAssign<f64> for FlatDual<N> {
+    #[inline]
+    fn div_assign(&mut self, c: f64) {
+        self.re /= c;
+        for e in &mut self.eps {
+            *e /= c;
+        }
+    }
+}
+
+impl<const N: usize> RemAssign<f64> for FlatDual<N> {
+    /// `x % c` with `c` constant: the derivative passes through unchanged.
+    #[inline]
+    fn rem_assign(&mut self, c: f64) {
+        self.re %= c;
+    }
+}
+
+macro_rules! scalar_op {
+    ($trt:ident, $mth:ident, $amth:ident) => {
+        impl<const N: usize> $trt<f64> for FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(mut self, c: f64) -> FlatDual<N> {
+                self.$amth(c);
+                self
+            }
+        }
+        impl<const N: usize> $trt<f64> for &FlatDual<N> {
+            type Output = FlatDual<N>;
+            #[inline]
+            fn $mth(self, c: f64) -> FlatDual<N> {
+                let mut out = *self;
+                out.$amth(c);
+                out
+            }
+        }
+    };
+}
+
+scalar_op!(Add, add, add_assign);
+scalar_op!(Sub, sub, sub_assign);
+scalar_op!(Mul, mul, mul_assign);
+scalar_op!(Div, div, div_assign);
+scalar_op!(Rem, rem, rem_assign);
+
+impl<const N: usize> Neg for FlatDual<N> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        Self::new(-self.re, self.eps.map(|e| -e))
+    }
+}
+
+impl<const N: usize> Neg for &FlatDual<N> {
+    type Output = FlatDual<N>;
+    #[inline]
+    fn neg(self) -> FlatDual<N> {
+        -*self
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// num-traits plumbing.
+
+impl<const N: usize> Zero for FlatDual<N> {
+    #[inline]
+    fn zero() -> Self {
+        Self::constant(0.0)
+    }
+    /// Real part only, as num-dual.
+    #[inline]
+    fn is_zero(&self) -> bool {
+        self.re == 0.0
+    }
+}
+
+impl<const N: usize> One for FlatDual<N> {
+    #[inline]
+    fn one() -> Self {
+        Self::constant(1.0)
+    }
+}
+
+impl<const N: usize> Num for FlatDual<N> {
+    type FromStrRadixErr = <f64 as Num>::FromStrRadixErr;
+    /// Parses the real part; the result is a constant.
+    fn from_str_radix(s: &str, radix: u32) -> Result<Self, Self::FromStrRadixErr> {
+        <f64 as Num>::from_str_radix(s, radix).map(Self::constant)
+    }
+}
+
+impl<const N: usize> Signed for FlatDual<N> {
+    /// `x` if `re` is positive (incl. `+0`), else `−x`.
+    #[inline]
+    fn abs(&self) -> Self {
+        if self.is_positive() {
+            *self
+        } else {
+            -*self
+        }
+    }
+    #[inline]
+    fn abs_sub(&self, other: &Self) -> Self {
+        if self.re > other.re {
+            self - other
+        } else {
+            Self::zero()
+        }
+    }
+    /// A constant `1`, `0` or `−1` from the sign of `re`.
+    #[inline]
+    fn signum(&self) -> Self {
+        if self.is_positive() {
+            Self::one()
+        } else if self.is_zero() {
+            Self::zero()
+        } else {
+            -Self::one()
+        }
+    }
+    #[inline]
+    fn is_positive(&self) -> bool {
+        Signed::is_positive(&self.re)
+    }
+    #[inline]
+    fn is_negative(&self) -> bool {
+        Signed::is_negative(&self.re)
+    }
+}
+
+impl<const N: usize> Inv for FlatDual<N> {
+    type Output = Self;
+    #[inline]
+    fn inv(self) -> Self {
+        DualNum::recip(&self)
+    }
+}
+
+impl<const N: usize> Sum for FlatDual<N> {
+    #[inline]
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::zero(), |acc, x| acc + x)
+    }
+}
+
+impl<'a, const N: usize> Sum<&'a FlatDual<N>> for FlatDual<N> {
+    #[inline]
+    fn sum<I: Iterator<Item = &'a FlatDual<N>>>(iter: I) -> Self {
+        iter.fold(Self::zero(), |acc, x| acc + x)
+    }
+}
+
+impl<const N: usize> Product for FlatDual<N> {
+    #[inline]
+    fn product<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::one(), |acc, x| acc * x)
+    }
+}
+
+impl<'a, const N: usize> Product<&'a FlatDual<N>> for FlatDual<N> {
+    #[inline]
+    fn product<I: Iterator<Item = &'a FlatDual<N>>>(iter: I) -> Self {
+        iter.fold(Self::one(), |acc, x| acc * x)
+    }
+}
+
+macro_rules! from_primitive {
+    ($($mth:ident: $t:ty),*) => {
+        impl<const N: usize> FromPrimitive for FlatDual<N> {
+            $(
+                #[inline]
+                fn $mth(n: $t) -> Option<Self> {
+                    f64::$mth(n).map(Self::constant)
+                }
+            )*
+        }
+    };
+}
+
+from_primitive!(
+    from_isize: isize, from_i8: i8, from_i16: i16, from_i32: i32, from_i64: i64,
+    from_i128: i128, from_usize: usize, from_u8: u8, from_u16: u16, from_u32: u32,
+    from_u64: u64, from_u128: u128, from_f32: f32, from_f64: f64
+);
+
+impl<const N: usize> From<f64> for FlatDual<N> {
+    #[inline]
+    fn from(re: f64) -> Self {
+        Self::constant(re)
+    }
+}
+
+/// Comparisons look at real parts only, as num-dual's.
+impl<const N: usize> PartialEq for FlatDual<N> {
+    #[inline]
+    fn eq(&self, other: &Self) -> bool {
+        self.re == other.re
+    }
+}
+
+impl<const N: usize> PartialEq<f64> for FlatDual<N> {
+    #[inline]
+    fn eq(&self, other: &f64) -> bool {
+        self.re == *other
+    }
+}
+
+impl<const N: usize> PartialOrd for FlatDual<N> {
+    #[inline]
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        self.re.partial_cmp(&other.re)
+    }
+}
+
+impl<const N: usize> PartialOrd<f64> for FlatDual<N> {
+    #[inline]
+    fn partial_cmp(&self, other: &f64) -> Option<std::cmp::Ordering> {
+        self.re.partial_cmp(other)
+    }
+}
+
+/// `re + [eps₀, …]ε`, like num-dual's vector duals.
+impl<const N: usize> fmt::Display for FlatDual<N> {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "{} + [", self.re)?;
+        for (i, e) in self.eps.iter().enumerate() {
+            if i > 0 {
+                write!(f, ", ")?;
+            }
+            write!(f, "{e}")?;
+        }
+        write!(f, "]ε")
+    }
+}
+
+impl<const N: usize> DualStruct for FlatDual<N> {
+    type Real = f64;
+    type Inner = f64;
+    #[inline]
+    fn re(&self) -> f64 {
+        self.re
+    }
+    #[inline]
+    fn from_inner(inner: &f64) -> Self {
+        Self::constant(*inner)
+    }
+}
+
+impl<const N: usize> Mappable<Self> for FlatDual<N> {
+    type Output<O> = O;
+    #[inline]
+    fn map_dual<G: Fn(Self) -> O, O>(self, g: G) -> O {
+        g(self)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Elementary functions.
+
+/// `fn name(&self) -> Self { let x = self.re; chain(f0, f1) }` for each `name => |x| (f0, f1)`.
+macro_rules! chain_fns {
+    ($($name:ident => |$x:ident| $body:block)*) => {
+        $(
+            #[inline]
+            fn $name(&self) -> Self {
+                let $x = self.re;
+                let (f0, f1): (f64, f64) = $body;
+                self.chain(f0, f1)
+            }
+        )*
+    };
+}
+
+impl<const N: usize> DualNum for FlatDual<N> {
+    type Primitive = f64;
+    const NDERIV: usize = 1;
+    type InnerDual = f64;
+
+    #[inline]
+    fn from_re(re: f64) -> Self {
+        Self::constant(re)
+    }
+
+    #[inline]
+    fn scale(self, factor: &f64) -> Self {
+        self * *factor
+    }
+
+    #[inline]
+    fn powi(&self, n: i32) -> Self {
+        match n {
+            0 => Self::one(),
+            1 => *self,
+            2 => self * self,
+            _ => {
+                let x = self.re;
+                let p3 = x.powi(n - 3);
+                self.chain(p3 * x * x * x, p3 * x * x * f64::from(n))
+            }
+        }
+    }
+
+    #[inline]
+    fn powf(&self, n: f64) -> Self {
+        if n == 0.0 {
+            Self::one()
+        } else if n == 1.0 {
+            *self
+        } else if (n - 2.0).abs() < f64::EPSILON {
+            self * self
+        } else {
+            let x = self.re;
+            let p3 = x.powf(n - 3.0);
+            self.chain(p3 * x * x * x, p3 * x * x * n)
+        }
+    }
+
+    chain_fns! {
+        recip => |x| { let r = x.recip(); (r, -r * r) }
+        sqrt => |x| { let s = x.sqrt(); (s, s * x.recip() * 0.5) }
+        cbrt => |x| { let c = x.cbrt(); (c, c * x.recip() * (1.0 / 3.0)) }
+        exp => |x| { let e = x.exp(); (e, e) }
+        exp2 => |x| { let e = x.exp2(); (e, e * std::f64::consts::LN_2) }
+        exp_m1 => |x| { (x.exp_m1(), x.exp()) }
+        ln => |x| { (x.ln(), x.recip()) }
+        log2 => |x| { (x.log2(), x.recip() / std::f64::consts::LN_2) }
+        log10 => |x| { (x.log10(), x.recip() / std::f64::consts::LN_10) }
+        ln_1p => |x| { (x.ln_1p(), (x + 1.0).recip()) }
+        sin => |x| { x.sin_cos() }
+        cos => |x| { let (s, c) = x.sin_cos(); (c, -s) }
+        asin => |x| { (x.asin(), (1.0 - x * x).recip().sqrt()) }
+        acos => |x| { (x.acos(), -(1.0 - x * x).recip().sqrt()) }
+        atan => |x| { (x.atan(), (1.0 + x * x).recip()) }
+        sinh => |x| { (x.sinh(), x.cosh()) }
+        cosh => |x| { (x.cosh(), x.sinh()) }
+        asinh => |x| { (x.asinh(), (1.0 + x * x).recip().sqrt()) }
+        acosh => |x| { (x.acosh(), (x * x - 1.0).recip().sqrt()) }
+        atanh => |x| { (x.atanh(), (1.0 - x * x).recip()) }
+    }
+
+    #[inline]
+    fn log(&self, base: f64) -> Self {
+        let x = self.re;
+        self.chain(x.log(base), x.recip() / base.ln())
+    }
+
+    #[inline]
+    fn sin_cos(&self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (self.chain(s, c), self.chain(c, -s))
+    }
+
+    #[inline]
+    fn tan(&self) -> Self {
+        let (s, c) = self.sin_cos();
+        s / c
+    }
+
+    #[inline]
+    fn tanh(&self) -> Self {
+        self.sinh() / self.cosh()
+    }
+
+    #[inline]
+    fn atan2(&self, other: Self) -> Self {
+        let mut out = (self / other).atan();
+        out.re = self.re.atan2(other.re);
+        out
+    }
+
+    #[inline]
+    fn sph_j0(&self) -> Self {
+        if self.re.abs() < f64::EPSILON {
+            Self::one() - self * self / 6.0
+        } else {
+            self.sin() / self
+        }
+    }
+
+    #[inline]
+    fn sph_j1(&self) -> Self {
+        if self.re.abs() < f64::EPSILON {
+            *self / 3.0
+        } else {
+            let (s, c) = self.sin_cos();
+            (s - self * c) / (self * self)
+        }
+    }
+
+    #[inline]
+    fn sph_j2(&self) -> Self {
+        if self.re.abs() < f64::EPSILON {
+            self * self / 15.0
+        } else {
+            let (s, c) = self.sin_cos();
+            let x2 = self * self;
+            ((s - self * c) * 3.0 - x2 * s) / (x2 * self)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Const, U1};
+    use num_dual::{Dual, Dual2, DualSVec64};
+
+    type F3 = FlatDual<3>;
+    type V3 = DualSVec64<3>;
+
+    /// The same number as a `FlatDual<3>` and a `DualSVec64<3>`, with a full derivative vector.
+    fn pair(re: f64, eps: [f64; 3]) -> (F3, V3) {
+        let v = V3::new(
+            re,
+            num_dual::Derivative::some(nalgebra::SVector::from(eps)),
+        );
+        (F3::new(re, eps), v)
+    }
+
+    fn close(a: f64, b: f64, what: &str) {
+        let tol = 1e-14 * a.abs().max(b.abs()).max(1e-300);
+        assert!(
+            (a - b).abs() <= tol || (a.is_nan() && b.is_nan()),
+            "{what}: {a:e} vs {b:e}"
+        );
+    }
+
+    fn same(f: F3, v: V3, what: &str) {
+        close(f.re, v.re, &format!("{what} re"));
+        let d = v.eps.unwrap_generic(Const::<3>, U1);
+        for i in 0..3 {
+            close(f.eps[i], d[i], &format!("{what} eps[{i}]"));
+        }
+    }
+
+    const EPS: [f64; 3] = [1.0, -0.37, 2.5];
+
+    #[test]
+    fn unary_functions_match_dual_svec() {
+        type Case = (&'static str, fn(F3) -> F3, fn(V3) -> V3, &'static [f64]);
+        let general: &[f64] = &[-2.3, -0.7, 0.3, 1.1, 4.2];
+        let positive: &[f64] = &[0.05, 0.3, 1.1, 4.2, 17.0];
+        let unit: &[f64] = &[-0.9, -0.3, 0.2, 0.75];
+        let above_one: &[f64] = &[1.05, 2.0, 7.5];
+        let cases: &[Case] = &[
+            ("recip", |x| x.recip(), |x| x.recip(), general),
+            ("inv", |x| x.inv(), |x| x.inv(), general),
+            ("sqrt", |x| x.sqrt(), |x| x.sqrt(), positive),
+            ("cbrt", |x| x.cbrt(), |x| x.cbrt(), general),
+            ("exp", |x| x.exp(), |x| x.exp(), general),
+            ("exp2", |x| x.exp2(), |x| x.exp2(), general),
+            ("exp_m1", |x| x.exp_m1(), |x| x.exp_m1(), general),
+            ("ln", |x| x.ln(), |x| x.ln(), positive),
+            ("log2", |x| x.log2(), |x| x.log2(), positive),
+            ("log10", |x| x.log10(), |x| x.log10(), positive),
+            ("log3.7", |x| x.log(3.7), |x| x.log(3.7), positive),
+            ("ln_1p", |x| x.ln_1p(), |x| x.ln_1p(), unit),
+            ("sin", |x| x.sin(), |x| x.sin(), general),
+            ("cos", |x| x.cos(), |x| x.cos(), general),
+            ("tan", |x| x.tan(), |x| x.tan(), general),
+            ("sin_cos.0", |x| x.sin_cos().0, |x| x.sin_cos().0, general),
+            ("sin_cos.1", |x| x.sin_cos().1, |x| x.sin_cos().1, general),
+            ("asin", |x| x.asin(), |x| x.asin(), unit),
+            ("acos", |x| x.acos(), |x| x.acos(), unit),
+            ("atan", |x| x.atan(), |x| x.atan(), general),
+            ("sinh", |x| x.sinh(), |x| x.sinh(), general),
+            ("cosh", |x| x.cosh(), |x| x.cosh(), general),
+            ("tanh", |x| x.tanh(), |x| x.tanh(), general),
+            ("asinh", |x| x.asinh(), |x| x.asinh(), general),
+            ("acosh", |x| x.acosh(), |x| x.acosh(), above_one),
+            ("atanh", |x| x.atanh(), |x| x.atanh(), unit),
+            ("sph_j0", |x| x.sph_j0(), |x| x.sph_j0(), general),
+            ("sph_j1", |x| x.sph_j1(), |x| x.sph_j1(), general),
+            ("sph_j2", |x| x.sph_j2(), |x| x.sph_j2(), general),
+            ("powi0", |x| x.powi(0), |x| x.powi(0), general),
+            ("powi1", |x| x.powi(1), |x| x.powi(1), general),
+            ("powi2", |x| x.powi(2), |x| x.powi(2), general),
+            ("powi3", |x| x.powi(3), |x| x.powi(3), general),
+            ("powi5", |x| x.powi(5), |x| x.powi(5), general),
+            ("powi-1", |x| x.powi(-1), |x| x.powi(-1), general),
+            ("powi-3", |x| x.powi(-3), |x| x.powi(-3), general),
+            ("powf0", |x| x.powf(0.0), |x| x.powf(0.0), positive),
+            ("powf1", |x| x.powf(1.0), |x| x.powf(1.0), positive),
+            ("powf2", |x| x.powf(2.0), |x| x.powf(2.0), positive),
+            ("powf2.5", |x| x.powf(2.5), |x| x.powf(2.5), positive),
+            ("powf-0.3", |x| x.powf(-0.3), |x| x.powf(-0.3), positive),
+            ("abs", |x| x.abs(), |x| x.abs(), general),
+            ("signum", |x| x.signum(), |x| x.signum(), general),
+            ("neg", |x| -x, |x| -x, general),
+            ("scale", |x| x.scale(&-1.7), |x| x.scale(&-1.7), general),
+            ("x+c", |x| x + 0.4, |x| x + 0.4, general),
+            ("x-c", |x| x - 0.4, |x| x - 0.4, general),
+            ("x*c", |x| x * 0.4, |x| x * 0.4, general),
+            ("x/c", |x| x / 0.4, |x| x / 0.4, general),
+            ("mul_add", |x| x.mul_add(x, x), |x| x.mul_add(x, x), general),
+        ];
+        for (name, f, v, points) in cases {
+            for &p in *points {
+                let (a, b) = pair(p, EPS);
+                same(f(a), v(b), &format!("{name}({p})"));
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_are_the_analytic_ones() {
+        // Independent of num-dual: a few derivatives written out by hand.
+        let x = 0.7;
+        let d = F3::variable(x, 1);
+        assert_eq!(d.eps, [0.0, 1.0, 0.0]);
+        close(d.sin().eps[1], x.cos(), "sin'");
+        close(d.sqrt().eps[1], 0.5 / x.sqrt(), "sqrt'");
+        close(d.atan().eps[1], 1.0 / (1.0 + x * x), "atan'");
+        close(d.powf(2.5).eps[1], 2.5 * x.powf(1.5), "powf'");
+        close(d.tanh().eps[1], 1.0 - x.tanh().powi(2), "tanh'");
+        close(d.powi(-2).eps[1], -2.0 / (x * x * x), "powi'");
+        assert_eq!(d.sin().eps[0], 0.0);
+        assert_eq!(d.sin().eps[2], 0.0);
+    }
+
+    #[test]
+    fn binary_operations_match_dual_svec() {
+        let points = [(-1.3, 0.4), (0.2, 2.7), (3.1, -0.8), (0.9, 0.9)];
+        let eps_b = [-0.6, 1.9, 0.05];
+        for (p, q) in points {
+            let (a, va) = pair(p, EPS);
+            let (b, vb) = pair(q, eps_b);
+            same(a + b, va + vb, "add");
+            same(a - b, va - vb, "sub");
+            same(a * b, va * vb, "mul");
+            same(a / b, va / vb, "div");
+            same(&a * &b, &va * &vb, "mul ref");
+            same(a.atan2(b), va.atan2(vb), "atan2");
+            same(a.powd(b.abs()), va.powd(vb.abs()), "powd");
+            same(a.mul_add(b, a), va.mul_add(vb, va), "mul_add");
+            let mut c = a;
+            c += b;
+            c *= b;
+            c -= a;
+            c /= b;
+            c += 1.5;
+            c *= -2.0;
+            c -= 0.25;
+            c /= 3.0;
+            let mut vc = va;
+            vc += vb;
+            vc *= vb;
+            vc -= va;
+            vc /= vb;
+            vc += 1.5;
+            vc *= -2.0;
+            vc -= 0.25;
+            vc /= 3.0;
+            same(c, vc, "assign ops");
+            same([a, b, a].into_iter().sum(), [va, vb, va].into_iter().sum(), "sum");
+            same(
+                [a, b, a].iter().product(),
+                [va, vb, va].iter().product(),
+                "product",
+            );
+        }
+    }
+
+    #[test]
+    fn remainder_differentiates_as_a_minus_trunc_times_b() {
+        let a = FlatDual::<2>::new(7.3, [1.0, 0.0]);
+        let b = FlatDual::<2>::new(2.0, [0.0, 1.0]);
+        let r = a % b;
+        close(r.re, 7.3 % 2.0, "rem re");
+        assert_eq!(r.eps, [1.0, -3.0]);
+        assert_eq!((a % 2.0).eps, [1.0, 0.0]);
+    }
+
+    #[test]
+    fn conventions() {
+        let a = F3::new(1.0, [1.0, 2.0, 3.0]);
+        let b = F3::new(1.0, [0.0, 0.0, 0.0]);
+        // Real-part comparisons, as num-dual.
+        assert!(a == b);
+        assert!(a == 1.0);
+        assert!(a < 2.0);
+        assert!(F3::constant(0.5) < a);
+        assert_eq!(<F3 as DualNum>::NDERIV, 1);
+        assert_eq!(DualStruct::re(&a), 1.0);
+        assert_eq!(F3::from(2.5).eps, [0.0; 3]);
+        assert_eq!(F3::from_f64(2.5).expect("finite").re, 2.5);
+        assert_eq!(F3::from_i32(-3).expect("int").re, -3.0);
+        assert_eq!(F3::from_str_radix("1.5", 10).expect("parse").re, 1.5);
+        assert_eq!(format!("{a}"), "1 + [1, 2, 3]ε");
+        assert!(F3::zero().is_zero() && F3::one().is_one());
+    }
+
+    /// f(x, y) = sin(x y) + x² ln y + sqrt(x + y²) and its second derivatives by hand.
+    fn f<S: DualNum + Copy>(x: S, y: S) -> S {
+        (x * y).sin() + x * x * y.ln() + (x + y * y).sqrt()
+    }
+
+    fn hessian(x: f64, y: f64) -> [[f64; 2]; 2] {
+        let (s, c) = (x * y).sin_cos();
+        let r = x + y * y;
+        let fxx = -y * y * s + 2.0 * y.ln() - 0.25 * r.powf(-1.5);
+        let fxy = c - x * y * s + 2.0 * x / y - 0.5 * y * r.powf(-1.5);
+        let fyy = -x * x * s - x * x / (y * y) + r.powf(-0.5) - y * y * r.powf(-1.5);
+        [[fxx, fxy], [fxy, fyy]]
+    }
+
+    #[test]
+    fn nested_in_dual_gives_mixed_second_derivatives() {
+        for (x0, y0) in [(0.7, 1.3), (-0.4, 2.2), (1.9, 0.6)] {
+            let h = hessian(x0, y0);
+            for (k, row) in h.iter().enumerate() {
+                // Outer direction: along variable k; inner FlatDual<2>: both variables.
+                let x = Dual::new(
+                    FlatDual::<2>::variable(x0, 0),
+                    FlatDual::constant(f64::from(k == 0)),
+                );
+                let y = Dual::new(
+                    FlatDual::<2>::variable(y0, 1),
+                    FlatDual::constant(f64::from(k == 1)),
+                );
+                let out = f(x, y);
+                close(out.re.re, f(x0, y0), "value");
+                for (j, hkj) in row.iter().enumerate() {
+                    let d2 = out.eps.eps[j];
+                    assert!(
+                        (d2 - hkj).abs() <= 1e-13 * hkj.abs().max(1.0),
+                        "∂²f/∂{k}∂{j} at ({x0}, {y0}): {d2} vs {hkj}"
+                    );
+                }
+                // Mixed partials are symmetric: the inner first derivative agrees with the outer.
+                close(out.eps.re, out.re.eps[k], "first derivative, inner vs outer");
+            }
+        }
+    }
+
+    #[test]
+    fn nested_in_dual2_gives_second_derivative_gradient() {
+        // Dual2 along x (as in point_states), FlatDual<2> inside: ∂/∂(x, y) of ∂²f/∂x².
+        let (x0, y0) = (0.8, 1.4);
+        let x = Dual2::new(
+            FlatDual::<2>::variable(x0, 0),
+            FlatDual::one(),
+            FlatDual::zero(),
+        );
+        let y = Dual2::from_re(FlatDual::<2>::variable(y0, 1));
+        let out = f(x, y);
+        // v2 of Dual2 is the second derivative (not halved) in num-dual 0.15.
+        close(out.v2.re, hessian(x0, y0)[0][0], "f_xx");
+        let h = 1e-5;
+        let fxx_y = (hessian(x0, y0 + h)[0][0] - hessian(x0, y0 - h)[0][0]) / (2.0 * h);
+        assert!((out.v2.eps[1] - fxx_y).abs() < 1e-8, "{} vs {fxx_y}", out.v2.eps[1]);
+    }
+}
