@@ -612,10 +612,7 @@ mod tests {
 
     /// The same number as a `FlatDual<3>` and a `DualSVec64<3>`, with a full derivative vector.
     fn pair(re: f64, eps: [f64; 3]) -> (F3, V3) {
-        let v = V3::new(
-            re,
-            num_dual::Derivative::some(nalgebra::SVector::from(eps)),
-        );
+        let v = V3::new(re, num_dual::Derivative::some(nalgebra::SVector::from(eps)));
         (F3::new(re, eps), v)
     }
 
@@ -754,7 +751,11 @@ mod tests {
             vc -= 0.25;
             vc /= 3.0;
             same(c, vc, "assign ops");
-            same([a, b, a].into_iter().sum(), [va, vb, va].into_iter().sum(), "sum");
+            same(
+                [a, b, a].into_iter().sum(),
+                [va, vb, va].into_iter().sum(),
+                "sum",
+            );
             same(
                 [a, b, a].iter().product(),
                 [va, vb, va].iter().product(),
@@ -830,7 +831,11 @@ mod tests {
                     );
                 }
                 // Mixed partials are symmetric: the inner first derivative agrees with the outer.
-                close(out.eps.re, out.re.eps[k], "first derivative, inner vs outer");
+                close(
+                    out.eps.re,
+                    out.re.eps[k],
+                    "first derivative, inner vs outer",
+                );
             }
         }
     }
@@ -850,6 +855,10 @@ mod tests {
         close(out.v2.re, hessian(x0, y0)[0][0], "f_xx");
         let h = 1e-5;
         let fxx_y = (hessian(x0, y0 + h)[0][0] - hessian(x0, y0 - h)[0][0]) / (2.0 * h);
-        assert!((out.v2.eps[1] - fxx_y).abs() < 1e-8, "{} vs {fxx_y}", out.v2.eps[1]);
+        assert!(
+            (out.v2.eps[1] - fxx_y).abs() < 1e-8,
+            "{} vs {fxx_y}",
+            out.v2.eps[1]
+        );
     }
 }

@@ -4,7 +4,7 @@
 
 use super::contact::{ContactPoint, ContactSet, FootStatus};
 use crate::mechanics::{
-    constrained::MAX_ROWS, free_dynamics, point_states, solve_constrained, ConstraintRows,
+    constrained::MAX_ROWS, free_dynamics, point_states_into, solve_constrained, ConstraintRows,
     FreeDynamics, PointStates, SolveError,
 };
 use crate::models::flat_foot::{
@@ -27,8 +27,9 @@ pub trait ContactBody<S: Real, const Q: usize, const P: usize> {
     fn weight(&self) -> f64;
     /// Index of heel 1 among the points.
     fn first_contact_point(&self) -> usize;
-    /// Point states and free dynamics (mass matrix, bias) at `(q, q̇)`.
-    fn free(&self, q: &[S; Q], qdot: &[S; Q]) -> (PointStates<S, Q, P>, FreeDynamics<S, Q>);
+    /// Point states (written into `pts`) and free dynamics (mass matrix, bias) at `(q, q̇)`.
+    fn free(&self, q: &[S; Q], qdot: &[S; Q], pts: &mut PointStates<S, Q, P>)
+        -> FreeDynamics<S, Q>;
     /// Appends the rows of joint locks that hold in the current mode (linear in `q`, so their
     /// right-hand side is 0 for accelerations and impacts alike); none by default.
     fn joint_rows(&self, _rows: &mut ConstraintRows<S, Q>) {}
@@ -147,17 +148,24 @@ pub fn posture_dynamics<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const 
     set: ContactSet,
     forces: &[S; Q],
 ) -> Result<Evaluation<S, Q, P>, SolveError> {
-    let (points, free) = body.free(q, qdot);
+    let zero = S::from(0.0);
+    // Built in place: the point states are the bulk of an evaluation (kilobytes on duals).
+    let mut ev = Evaluation {
+        points: PointStates::zeros(),
+        qddot: [zero; Q],
+        normal: [zero; 4],
+        tangential: [zero; 4],
+        joint: [zero; 2],
+    };
+    let free = body.free(q, qdot, &mut ev.points);
     let f: [S; Q] = std::array::from_fn(|i| forces[i] - free.bias[i]);
-    let r = PostureRows::new(body, &points, set, false);
+    let r = PostureRows::new(body, &ev.points, set, false);
     let (qddot, lambda) = body.solve(&free.mass, &f, &r.rows)?;
-    Ok(Evaluation {
-        points,
-        qddot,
-        normal: r.gather(&lambda, &r.normal),
-        tangential: r.gather(&lambda, &r.tangent),
-        joint: r.joint(&lambda),
-    })
+    ev.qddot = qddot;
+    ev.normal = r.gather(&lambda, &r.normal);
+    ev.tangential = r.gather(&lambda, &r.tangent);
+    ev.joint = r.joint(&lambda);
+    Ok(ev)
 }
 
 /// Outcome of a plastic impact.
@@ -219,7 +227,8 @@ pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P:
     before: ContactSet,
     striker: Option<ContactPoint>,
 ) -> Result<Impact<S, Q>, ContactError> {
-    let (pts, free) = body.free(q, &[S::from(0.0); Q]);
+    let mut pts = PointStates::zeros();
+    let free = body.free(q, &[S::from(0.0); Q], &mut pts);
     let m = &free.mass;
     let f: [S; Q] =
         std::array::from_fn(|i| (0..Q).fold(S::from(0.0), |acc, j| acc + m[i][j] * qdot_minus[j]));
@@ -293,10 +302,14 @@ impl<S: Real> ContactBody<S, NQ, NP> for Geometry {
     fn first_contact_point(&self) -> usize {
         FIRST_CONTACT_POINT
     }
-    fn free(&self, q: &[S; NQ], qdot: &[S; NQ]) -> (PointStates<S, NQ, NP>, FreeDynamics<S, NQ>) {
-        let pts = point_states(self, q, qdot);
-        let free = free_dynamics(self, &pts);
-        (pts, free)
+    fn free(
+        &self,
+        q: &[S; NQ],
+        qdot: &[S; NQ],
+        pts: &mut PointStates<S, NQ, NP>,
+    ) -> FreeDynamics<S, NQ> {
+        point_states_into(self, q, qdot, pts);
+        free_dynamics(self, pts)
     }
 }
 

@@ -42,8 +42,8 @@ use super::kneed::{Event, KneedWalker, StepFailure};
 use super::ReturnMap;
 use crate::mechanics::{
     add_rotational_dynamics, angle_states, constrained::MAX_ROWS, free_dynamics, gravity_energy,
-    kinetic_energy, point_states, rotational_energy, solve_saddle, ConstraintRows, FreeDynamics,
-    PointStates, SolveError,
+    kinetic_energy, point_states, point_states_into, rotational_energy, solve_saddle,
+    ConstraintRows, FreeDynamics, PointStates, SolveError,
 };
 use crate::models::flat_foot::{AnkleBranch, Leg};
 use crate::models::hip_servo::work_rates;
@@ -200,12 +200,17 @@ impl<S: Real> ContactBody<S, NQ, NP> for Body<'_> {
     fn first_contact_point(&self) -> usize {
         FIRST_CONTACT_POINT
     }
-    fn free(&self, q: &[S; NQ], qdot: &[S; NQ]) -> (PointStates<S, NQ, NP>, FreeDynamics<S, NQ>) {
-        let pts = point_states(&self.frame, q, qdot);
+    fn free(
+        &self,
+        q: &[S; NQ],
+        qdot: &[S; NQ],
+        pts: &mut PointStates<S, NQ, NP>,
+    ) -> FreeDynamics<S, NQ> {
+        point_states_into(&self.frame, q, qdot, pts);
         let angles = angle_states(&self.frame, q, qdot);
-        let mut free = free_dynamics(&self.frame, &pts);
+        let mut free = free_dynamics(&self.frame, pts);
         add_rotational_dynamics(&self.frame, &angles, &mut free);
-        (pts, free)
+        free
     }
     /// The stance knee's latch, then the swing knee's stop or latch when it holds.
     fn joint_rows(&self, rows: &mut ConstraintRows<S, NQ>) {

@@ -61,22 +61,43 @@ pub struct PointStates<S, const N: usize, const P: usize> {
     pub jdot_qdot: [[S; 2]; P],
 }
 
+impl<S: Real, const N: usize, const P: usize> PointStates<S, N, P> {
+    /// All entries zero.
+    pub fn zeros() -> Self {
+        let zero = S::from(0.0);
+        Self {
+            pos: [[zero; 2]; P],
+            jac: [[[zero; N]; 2]; P],
+            vel: [[zero; 2]; P],
+            jdot_qdot: [[zero; 2]; P],
+        }
+    }
+}
+
 /// Evaluates [`PointStates`] by automatic differentiation of [`Kinematics::points`].
 pub fn point_states<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize>(
     model: &K,
     q: &[S; N],
     qdot: &[S; N],
 ) -> PointStates<S, N, P> {
+    let mut out = PointStates::zeros();
+    point_states_into(model, q, qdot, &mut out);
+    out
+}
+
+/// [`point_states`] written into `out` (every entry is overwritten), for callers that keep the
+/// point states inside a larger result and would otherwise copy them there.
+pub fn point_states_into<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize>(
+    model: &K,
+    q: &[S; N],
+    qdot: &[S; N],
+    out: &mut PointStates<S, N, P>,
+) {
     let zero = S::from(0.0);
     let one = S::from(1.0);
     let along: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], zero));
     let pv = model.points(&along);
-    let mut out = PointStates {
-        pos: [[zero; 2]; P],
-        jac: [[[zero; N]; 2]; P],
-        vel: [[zero; 2]; P],
-        jdot_qdot: [[zero; 2]; P],
-    };
+    out.jac = [[[zero; N]; 2]; P];
     for k in 0..P {
         for c in 0..2 {
             out.pos[k][c] = pv[k][c].re;
@@ -103,7 +124,6 @@ pub fn point_states<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize
             }
         }
     }
-    out
 }
 
 /// Mass matrix and bias of the free (unconstrained) system at one state.
