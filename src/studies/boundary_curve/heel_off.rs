@@ -14,13 +14,13 @@ use crate::hybrid::step_map;
 use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::sim_settings;
 use crate::studies::sweep::PointResult;
-use nalgebra::{Const, DMatrix, DVector, U1};
-use num_dual::DualSVec64;
+use nalgebra::{DMatrix, DVector};
 use stride_solvers::continuation::{Evaluation, ParametrisedMap};
 use stride_solvers::newton::{self, solve_fixed_point, Status};
+use stride_solvers::FlatDual;
 
 /// Directions: the three states, `x`, `y`.
-type D = DualSVec64<5>;
+type D = FlatDual<5>;
 
 /// The heel-off onset condition of a problem's cycles in the parameters `x` and `y`.
 pub struct HeelOffCondition<'a>(Plane<'a>);
@@ -36,17 +36,10 @@ impl<'a> HeelOffCondition<'a> {
     }
 }
 
-fn gradient(v: &D) -> [f64; 5] {
-    let e = v.eps.unwrap_generic(Const::<5>, U1);
-    std::array::from_fn(|i| e[i])
-}
-
 impl Condition for HeelOffCondition<'_> {
     fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
-        let walker = self
-            .0
-            .walker((w[3], y), |k, v| D::from_re(v).derivative(3 + k))?;
-        let us: [D; 3] = std::array::from_fn(|i| D::from_re(w[i]).derivative(i));
+        let walker = self.0.walker((w[3], y), |k, v| D::variable(v, 3 + k))?;
+        let us: [D; 3] = std::array::from_fn(|i| D::variable(w[i], i));
         let st = step_map::step(&walker, &us, &self.0.settings, None).map_err(|e| e.to_string())?;
         let g = step_map::heel_force_minimum(&walker, &us, &self.0.settings)
             .ok_or("the step has no single support on a flat stance foot")?
@@ -57,8 +50,8 @@ impl Condition for HeelOffCondition<'_> {
         let rows = st
             .u_next
             .iter()
-            .map(|v| (v.re, gradient(v)))
-            .chain([(g.re, gradient(&g))]);
+            .map(|v| (v.re, v.eps))
+            .chain([(g.re, g.eps)]);
         for (r, (v, d)) in rows.enumerate() {
             value[r] = v - if r < 3 { w[r] } else { 0.0 };
             for j in 0..4 {
