@@ -170,6 +170,18 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
+    // Figures name the command that made them (program name normalised to `stride`).
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .map(|a| {
+            if a.contains(char::is_whitespace) {
+                format!("'{a}'")
+            } else {
+                a
+            }
+        })
+        .collect();
+    stride::report::figures::set_command(format!("stride {}", args.join(" ")));
     let result = match &cli.command {
         Command::LimitCycle {
             problem,

@@ -9,6 +9,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
+use stride::problem::parameters::{self, axis_label};
 use stride::problem::{FlatFootProblem, Problem};
 use stride::report::figures::{self, Series, SeriesStyle};
 use stride::studies::limit_cycle::{self, sim_settings, walker, Metrics};
@@ -255,9 +256,9 @@ fn figures_of(
         .collect();
     figures::line_plot(
         &out.join("objective.svg"),
-        "Objective versus iteration",
-        "iteration",
-        "objective",
+        "Objective versus SQP iteration",
+        "SQP iteration [–]",
+        &objective_label(opt.objective),
         &series,
     )
     .map_err(err)?;
@@ -283,7 +284,17 @@ fn figures_of(
     Ok(())
 }
 
-/// Objective along each design variable through the optimum, x scaled to the bound interval.
+/// The axis label of an objective as minimised.
+fn objective_label(objective: Objective) -> String {
+    match objective {
+        Objective::Cot => axis_label("cot"),
+        Objective::Speed => "−v (Froude number, negated) [–]".to_string(),
+        Objective::Stability => axis_label("spectral_radius"),
+    }
+}
+
+/// Objective along each design variable through the optimum, x scaled to the bound interval;
+/// where the cycle was lost before a bound, the legend says so and a cross marks the place.
 fn slice_figure(
     path: &Path,
     opt: &Optimum,
@@ -291,15 +302,32 @@ fn slice_figure(
 ) -> Result<(), figures::FigureError> {
     let mut series = Vec::new();
     let mut violating = Vec::new();
+    let mut lost = Vec::new();
     for (sl, v) in opt.slices.iter().zip(&spec.variables) {
         let scaled = |x: f64| (x - v.lower) / (v.upper - v.lower);
-        let pts = sl
+        let pts: Vec<(f64, f64)> = sl
             .points
             .iter()
             .map(|p| (scaled(p.value), p.objective))
             .collect();
+        let symbol = parameters::lookup(&sl.variable).map_or(sl.variable.as_str(), |m| m.symbol);
+        let lost_note = match (sl.lost_below, sl.lost_above) {
+            (None, None) => String::new(),
+            (Some(a), None) => format!(" (cycle lost below {a:.4})"),
+            (None, Some(b)) => format!(" (cycle lost above {b:.4})"),
+            (Some(a), Some(b)) => format!(" (cycle lost below {a:.4} and above {b:.4})"),
+        };
+        // A cross where the cycle was lost, at the objective of the nearest slice point.
+        for at in [sl.lost_below, sl.lost_above].into_iter().flatten() {
+            let nearest = pts
+                .iter()
+                .min_by(|a, b| (a.0 - scaled(at)).abs().total_cmp(&(b.0 - scaled(at)).abs()));
+            if let Some(&(_, y)) = nearest {
+                lost.push((scaled(at), y));
+            }
+        }
         series.push(Series::new(
-            format!("{} ∈ [{}, {}]", sl.variable, v.lower, v.upper),
+            format!("{symbol} ∈ [{}, {}]{lost_note}", v.lower, v.upper),
             pts,
             SeriesStyle::LineAndMarkers,
         ));
@@ -326,12 +354,15 @@ fn slice_figure(
             )
         })
         .collect();
-    series.push(Series::new("optimiser's result", at, SeriesStyle::Crosses));
+    series.push(Series::new("optimiser's result", at, SeriesStyle::Triangles));
+    if !lost.is_empty() {
+        series.push(Series::new("cycle lost", lost, SeriesStyle::Crosses));
+    }
     figures::line_plot(
         path,
         "Slices through the optimiser's result (other variables held there)",
-        "position within the bounds (0 = lower, 1 = upper)",
-        "objective",
+        "position within the bounds (0 = lower, 1 = upper) [–]",
+        &objective_label(opt.objective),
         &series,
     )
 }

@@ -114,13 +114,13 @@ fn change(a: f64, b: f64) -> f64 {
 fn objective_name(objective: Objective, spec: &KneedOptimiseSpec) -> &'static str {
     match (objective, spec.cot) {
         (Objective::Cot, CotKind::Total) => {
-            "total cost of transport (electrical motor input and solenoid)"
+            "total cost of transport (motor input and solenoid) [–]"
         }
         (Objective::Cot, CotKind::Mechanical) => {
-            "mechanical cost of transport (motor positive work)"
+            "mechanical cost of transport (motor positive work) [–]"
         }
-        (Objective::Speed, _) => "speed [m/s] (maximised)",
-        (Objective::Stability, _) => "spectral radius of the return map",
+        (Objective::Speed, _) => "speed, maximised [m/s]",
+        (Objective::Stability, _) => "spectral radius of the return map [–]",
     }
 }
 
@@ -256,7 +256,7 @@ fn figures_of(
     figures::line_plot(
         &out.join("slices.svg"),
         "Slices through the optimum (other variables held there)",
-        "position within the bounds (0 = lower, 1 = upper)",
+        "position within the bounds (0 = lower, 1 = upper) [–]",
         objective_name(objective, spec),
         &series,
     )
@@ -281,8 +281,8 @@ fn figures_of(
     figures::line_plot(
         &out.join("searches.svg"),
         "Best merit versus limit-cycle evaluations, per compass search",
-        "evaluation",
-        "best merit so far",
+        "limit-cycle evaluations [–]",
+        "best merit so far [–]",
         &searches,
     )
     .map_err(err)

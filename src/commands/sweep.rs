@@ -24,10 +24,10 @@ use std::io::{IsTerminal, Write};
 use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
-use stride::problem::{FlatFootProblem, Problem};
+use stride::problem::{parameters, FlatFootProblem, Problem};
 use stride::report::figures::{self, Series, SeriesStyle};
+use stride::report::study;
 use stride::studies::boundary_curve::CurveKind;
-use stride::studies::family::Settlement;
 use stride::studies::journal::{Journal, JournalHeader, Shard, ShardRecord};
 use stride::studies::sweep::{run_branch, Grid, PointResult};
 
@@ -361,9 +361,13 @@ fn draw_plane(
     let path = out.join("plane.svg");
     figures::line_plot(
         &path,
-        &format!("Boundaries in the ({x_name}, {y_name}) plane"),
-        x_name,
-        y_name,
+        &format!(
+            "Boundaries in the ({}, {}) plane",
+            parameters::lookup(x_name).map_or(x_name.as_str(), |m| m.symbol),
+            parameters::lookup(y_name).map_or(y_name.as_str(), |m| m.symbol)
+        ),
+        &parameters::axis_label(x_name),
+        &parameters::axis_label(y_name),
         &series,
     )
     .map_err(|e| CommandError::Output {
@@ -537,138 +541,15 @@ fn draw_figures(
     command: &str,
 ) -> Result<(), CommandError> {
     let x_name = grid.names.last().cloned().unwrap_or_default();
-    let branch_label = |r: &PointResult| -> String {
-        r.parameters[..r.parameters.len() - 1]
-            .iter()
-            .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    type Quantity = (
-        &'static str,
-        &'static str,
-        fn(&stride::gait::GaitMetrics) -> f64,
-    );
-    let quantities: [Quantity; 5] = [
-        ("step_length", "normalized step length (stride / l)", |m| {
-            m.step_length
-        }),
-        ("step_period", "normalized step period T / √(l/g)", |m| {
-            m.step_period
-        }),
-        ("froude", "Froude number", |m| m.froude),
-        ("w_act", "active work per step W_act [J]", |m| m.w_act),
-        ("cot", "active cost of transport", |m| m.cot),
-    ];
-    for (name, label, get) in quantities {
-        let mut series = Vec::new();
-        let mut by_branch: BTreeMap<usize, Vec<&PointResult>> = BTreeMap::new();
-        for r in results {
-            by_branch.entry(r.branch).or_default().push(r);
-        }
-        let xy = |r: &PointResult| -> Option<(f64, f64)> {
-            Some((r.parameters.last()?.1, get(r.metrics.as_ref()?)))
-        };
-        let (mut heel, mut unstable, mut failed) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut folds, mut ends, mut period_two) = (Vec::new(), Vec::new(), Vec::new());
-        for pts in by_branch.values() {
-            let mut pts = pts.clone();
-            pts.sort_by(|a, b| {
-                let xa = a.parameters.last().map_or(0.0, |p| p.1);
-                let xb = b.parameters.last().map_or(0.0, |p| p.1);
-                xa.total_cmp(&xb)
-            });
-            let line: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|r| {
-                    r.converged
-                        .then(|| xy(r))
-                        .flatten()
-                        .unwrap_or((f64::NAN, f64::NAN))
-                })
-                .collect();
-            series.push(Series::new(
-                branch_label(pts[0]),
-                line,
-                SeriesStyle::LineAndMarkers,
-            ));
-            // The value of the converged point at `k` on this branch.
-            let value_at = |k: f64| {
-                pts.iter()
-                    .filter(|r| r.converged)
-                    .find(|r| r.parameters.last().is_some_and(|p| p.1 == k))
-                    .and_then(|r| xy(r))
-                    .map(|p| p.1)
-            };
-            let mut last = None;
-            for r in &pts {
-                if r.converged {
-                    last = xy(r).map(|p| p.1);
-                    if let Some(p) = xy(r) {
-                        if r.heel_off {
-                            heel.push(p);
-                        }
-                        if !r.stable {
-                            unstable.push(p);
-                        }
-                        if r.period == 2 {
-                            period_two.push(p);
-                        }
-                    }
-                } else if !r.settled.is_empty() {
-                    // Where the family turns back or ends, at the traced neighbour's value.
-                    for s in &r.settled {
-                        let (list, from, at) = match s {
-                            Settlement::Fold { from, at } => (&mut folds, *from, *at),
-                            Settlement::Ends { from, at, .. } => (&mut ends, *from, *at),
-                            _ => continue,
-                        };
-                        if let Some(y) = value_at(from) {
-                            if !list.contains(&(at, y)) {
-                                list.push((at, y));
-                            }
-                        }
-                    }
-                } else if let (Some(y), Some(x)) = (last, r.parameters.last()) {
-                    failed.push((x.1, y));
-                }
+    for quantity in &study::QUANTITIES {
+        let series = study::study_series(results, quantity);
+        let (title, x_label, y_label) = study::labels(quantity.0, &x_name);
+        let path = out.join(format!("{}.svg", quantity.0));
+        figures::line_plot(&path, &title, &x_label, &y_label, &series).map_err(|e| {
+            CommandError::Output {
+                path: path.display().to_string(),
+                message: e.to_string(),
             }
-        }
-        for (label, pts, style) in [
-            ("single-support heel-off", heel, SeriesStyle::Markers),
-            ("unstable", unstable, SeriesStyle::OpenMarkers),
-            ("period two", period_two, SeriesStyle::Markers),
-            (
-                "fold: the family turns back (at the last cycle's value)",
-                folds,
-                SeriesStyle::Crosses,
-            ),
-            (
-                "the family ends: running or contact loss",
-                ends,
-                SeriesStyle::Crosses,
-            ),
-            (
-                "no limit cycle (at the branch's last value)",
-                failed,
-                SeriesStyle::Crosses,
-            ),
-        ] {
-            if !pts.is_empty() {
-                series.push(Series::new(label, pts, style));
-            }
-        }
-        let path = out.join(format!("{name}.svg"));
-        figures::line_plot(
-            &path,
-            &format!("{label} versus {x_name}"),
-            &x_name,
-            label,
-            &series,
-        )
-        .map_err(|e| CommandError::Output {
-            path: path.display().to_string(),
-            message: e.to_string(),
         })?;
     }
     write_file(

@@ -12,6 +12,7 @@
 //! family's files, naming the command that takes them.
 
 pub mod kneed;
+pub mod parameters;
 
 pub use kneed::KneedProblem;
 

@@ -5,3 +5,4 @@ pub mod gcipm;
 pub mod plan_figures;
 pub mod prototype;
 pub mod prototype_flat_foot;
+pub mod study;

@@ -175,7 +175,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
         &dir.join(FILES[6]),
         "Ground reaction (cf. Fig. 2.10)",
         TIME,
-        "ratio [-]",
+        "ratio [–]",
         &[
             Series::new(
                 "Fz / W",

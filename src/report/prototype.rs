@@ -274,7 +274,7 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
         &dir.join("contact_switches.svg"),
         "Foot-contact signals over two steps (cf. Fig. 4.10)",
         "time since heel strike t [s]",
-        "foot on the ground (+1 right, −1 left)",
+        "foot on the ground (+1 right, −1 left) [–]",
         &[
             Series::new("right foot", right, SeriesStyle::Line),
             Series::new("left foot", left, SeriesStyle::Dashed),
@@ -384,6 +384,7 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
         path,
         &poses,
         &labels,
+        &[],
         "Postures at the events of one step, 0.3 m apart (cf. Fig. 4.7)",
     )?;
     Ok(())

@@ -362,6 +362,7 @@ pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError
         path,
         &poses,
         &labels,
+        &[],
         "Flat-foot prototype: postures of one step, 0.3 m apart",
     )?;
     Ok(())

@@ -105,7 +105,7 @@ pub fn vertical_force(
     }
     let obstacles: Vec<Vec<(f64, f64)>> = lines.iter().map(|l| curve(l.0).collect()).collect();
 
-    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
@@ -116,7 +116,7 @@ pub fn vertical_force(
                 .iter()
                 .map(|&(a, b)| Rectangle::new([(a, yhi), (b, ylo)], fill)),
         )?;
-        draw_mesh(&mut chart, "time t [s]", "vertical ground force / weight")?;
+        draw_mesh(&mut chart, "time t [s]", "vertical ground force / weight [–]")?;
         for (k, _, colour, thick) in lines {
             let runs = finite_runs(curve(k));
             if thick {

@@ -1,5 +1,5 @@
-//! Legends that hide no data: inside the plot where they cover the fewest points, else in a
-//! column right of it.
+//! Legends that hide no data and never squash the plot: inside the plot where they cover no
+//! data, else in rows below it on a canvas made taller for them.
 
 use super::*;
 
@@ -8,16 +8,17 @@ use super::*;
 pub(super) enum LegendPlacement {
     /// Inside the plotting area, in the position hiding the least data.
     Inside,
-    /// In a column right of the plotting area.
-    Outside,
+    /// In rows below the plot, on a canvas grown by [`legend_rows_height`].
+    Below,
 }
 
 /// Renders with `draw` (which returns how many data samples its legend hides) with the legend
-/// inside the plot; if that hides data, renders again with the legend outside. Writes the SVG
-/// to `path`.
+/// inside the plot; if that hides data, renders again with the legend below the plot, the
+/// canvas taller by the legend's rows (so the plot keeps its size). Writes the SVG to `path`.
 pub(super) fn render_with_legend<F>(
     path: &Path,
     size: (u32, u32),
+    entries: &[LegendEntry<'_>],
     draw: F,
 ) -> Result<(), FigureError>
 where
@@ -25,9 +26,47 @@ where
 {
     let (mut svg, hidden) = render_svg(size, |root| draw(root, LegendPlacement::Inside))?;
     if hidden > 0 {
-        svg = render_svg(size, |root| draw(root, LegendPlacement::Outside))?.0;
+        let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
+        let taller = (size.0, size.1 + legend_rows_height(&labels, size.0));
+        svg = render_svg(taller, |root| draw(root, LegendPlacement::Below))?.0;
     }
-    write_file(path, &svg)
+    write_figure(path, &svg)
+}
+
+/// Estimated width \[px\] of `text` at plotters font size `size` (the SVG's px size is
+/// `size / 1.24`; 0.62 em per character is DejaVu Sans's widest common average, so the estimate
+/// errs on the wide side).
+pub(in crate::report) fn text_width_px(text: &str, size: f64) -> f64 {
+    text.chars().count() as f64 * 0.62 * size / 1.24
+}
+
+/// Row height \[px\] of a legend below the plot.
+fn legend_row_px() -> f64 {
+    1.5 * LEGEND_SIZE / 1.24
+}
+
+/// Column width \[px\] of a legend below the plot: glyph, gap, the widest label, gap.
+fn legend_column_px(labels: &[&str]) -> f64 {
+    let widest = labels
+        .iter()
+        .map(|l| text_width_px(l, LEGEND_SIZE))
+        .fold(0.0, f64::max);
+    30.0 + 8.0 + widest + 20.0
+}
+
+/// Columns of a legend below a plot `width` px wide.
+fn legend_columns(labels: &[&str], width: u32) -> usize {
+    let usable = f64::from(width) - 2.0 * f64::from(MARGIN);
+    ((usable / legend_column_px(labels)).floor() as usize).clamp(1, labels.len().max(1))
+}
+
+/// Extra canvas height \[px\] for the legend of `labels` below a plot `width` px wide.
+pub(super) fn legend_rows_height(labels: &[&str], width: u32) -> u32 {
+    if labels.is_empty() {
+        return 0;
+    }
+    let rows = labels.len().div_ceil(legend_columns(labels, width));
+    (rows as f64 * legend_row_px() + 16.0).ceil() as u32
 }
 
 /// Rough size \[px\] of the legend box listing `labels` (plotters' layout: 10 px margins, a
@@ -140,40 +179,58 @@ pub(super) fn add_legend_entry<'a, DB: DrawingBackend + 'a>(
     entry: &LegendEntry<'_>,
 ) -> Result<(), FigureError> {
     let anno = chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?;
-    anno.label(entry.label);
-    match entry.glyph {
-        Glyph::Line(style) => anno.legend(move |p| legend_line(p, style)),
-        Glyph::Dashed(style) => anno
-            .legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, style)),
-        Glyph::Patch(colour) => anno
-            .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 22, y + 7)], colour.filled())),
-        Glyph::Series(style, colour) => {
-            let line = colour.stroke_width(2);
-            match style {
-                SeriesStyle::Line => anno.legend(move |p| legend_line(p, line)),
-                SeriesStyle::Dashed => anno.legend(move |(x, y)| {
-                    DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, line)
-                }),
-                SeriesStyle::LineAndMarkers => anno.legend(move |(x, y)| {
-                    EmptyElement::at((x + 11, y))
-                        + PathElement::new(vec![(-11, 0), (11, 0)], line)
-                        + Circle::new((0, 0), 4, colour.filled())
-                }),
-                SeriesStyle::Markers => {
-                    anno.legend(move |(x, y)| Circle::new((x + 11, y), 4, colour.filled()))
-                }
-                SeriesStyle::OpenMarkers => {
-                    anno.legend(move |(x, y)| Circle::new((x + 11, y), 5, line))
-                }
-                SeriesStyle::Crosses => anno.legend(move |(x, y)| Cross::new((x + 11, y), 5, line)),
-            }
-        }
-    };
+    let glyph = entry.glyph;
+    anno.label(entry.label)
+        .legend(move |p| glyph_element(glyph, p));
     Ok(())
 }
 
-/// Splits `root` for `placement`: the chart area and, for an outside legend, a column right
-/// of it wide enough for the legend of `entries`.
+/// The legend glyph `glyph` with its left end at backend position `(x, y)` (22 px long).
+pub(super) fn glyph_element<DB: DrawingBackend>(
+    glyph: Glyph,
+    (x, y): (i32, i32),
+) -> DynElement<'static, DB, (i32, i32)> {
+    let dashed = |style: ShapeStyle| DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, style);
+    match glyph {
+        Glyph::Line(style) => legend_line((x, y), style),
+        Glyph::Dashed(style) => dashed(style).into_dyn(),
+        Glyph::Patch(colour) => {
+            Rectangle::new([(x, y - 7), (x + 22, y + 7)], colour.filled()).into_dyn()
+        }
+        Glyph::Series(style, colour) => {
+            let line = colour.stroke_width(2);
+            match style {
+                SeriesStyle::Line => legend_line((x, y), line),
+                SeriesStyle::Dashed => dashed(line).into_dyn(),
+                SeriesStyle::LineAndMarkers => {
+                    Marker::new((x, y), Shape::LineAndDot, 4, line).into_dyn()
+                }
+                SeriesStyle::Markers => Circle::new((x + 11, y), 4, colour.filled()).into_dyn(),
+                SeriesStyle::OpenMarkers => Circle::new((x + 11, y), 5, line).into_dyn(),
+                SeriesStyle::Crosses => Cross::new((x + 11, y), 5, line).into_dyn(),
+                SeriesStyle::HollowSquares => {
+                    Marker::new((x + 11, y), Shape::Square, 6, line).into_dyn()
+                }
+                SeriesStyle::Triangles => {
+                    TriangleMarker::new((x + 11, y), 6, colour.filled()).into_dyn()
+                }
+                SeriesStyle::Diamonds => {
+                    Marker::new((x + 11, y), Shape::Diamond, 6, colour.filled()).into_dyn()
+                }
+                SeriesStyle::Squares => {
+                    Marker::new((x + 11, y), Shape::Square, 5, colour.filled()).into_dyn()
+                }
+                SeriesStyle::TrianglesDown => {
+                    Marker::new((x + 11, y), Shape::TriangleDown, 5, colour.filled()).into_dyn()
+                }
+                SeriesStyle::Pluses => Marker::new((x + 11, y), Shape::Plus, 6, line).into_dyn(),
+            }
+        }
+    }
+}
+
+/// Splits `root` for `placement`: the chart area and, for a legend below the plot, the rows
+/// under it (as tall as [`legend_rows_height`] of `entries`).
 pub(super) fn split_for_legend<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     placement: LegendPlacement,
@@ -183,30 +240,26 @@ pub(super) fn split_for_legend<DB: DrawingBackend>(
         return (root.clone(), None);
     }
     let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
-    let (width, _) = root.dim_in_pixel();
-    // Rounded up and at most half the canvas, so the casts are exact.
-    let column = (legend_box_px(&labels).0 + 15.0)
-        .ceil()
-        .min(f64::from(width / 2)) as i32;
-    let split = i32::try_from(width).unwrap_or(i32::MAX) - column;
-    let (main, side) = root.split_horizontally(split);
-    (main, Some(side))
+    let (width, height) = root.dim_in_pixel();
+    let rows = legend_rows_height(&labels, width).min(height / 2);
+    let split = i32::try_from(height - rows).unwrap_or(i32::MAX);
+    let (main, below) = root.split_vertically(split);
+    (main, Some(below))
 }
 
 /// Draws the legend of `entries` (nothing if there are none): inside `chart` where it hides
-/// the fewest points of `obstacles` if `side` is `None`, else at the top of the `side`
-/// column, level with the top of the plotting area. Returns the number of hidden sample
-/// points (0 outside).
+/// the fewest points of `obstacles` if `below` is `None`, else in rows filling the `below`
+/// area left to right. Returns the number of hidden sample points (0 below the plot).
 pub(in crate::report) fn finish_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart2d<'a, DB>,
-    side: Option<&DrawingArea<DB, Shift>>,
+    below: Option<&DrawingArea<DB, Shift>>,
     entries: &[LegendEntry<'_>],
     obstacles: &[Vec<(f64, f64)>],
 ) -> Result<usize, FigureError> {
     if entries.is_empty() {
         return Ok(0);
     }
-    match side {
+    match below {
         None => {
             let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
             let (position, hidden) = legend_position(chart, obstacles, &labels);
@@ -217,14 +270,22 @@ pub(in crate::report) fn finish_legend<'a, DB: DrawingBackend + 'a>(
             Ok(hidden)
         }
         Some(area) => {
-            let top = chart.plotting_area().get_base_pixel().1 - area.get_base_pixel().1 - 5;
-            let mut legend = ChartBuilder::on(area)
-                .margin_top(top.max(0))
-                .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-            for entry in entries {
-                add_legend_entry(&mut legend, entry)?;
+            let labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
+            let (width, _) = area.dim_in_pixel();
+            let columns = legend_columns(&labels, width);
+            let column = legend_column_px(&labels);
+            let row = legend_row_px();
+            let font = (FONT, LEGEND_SIZE)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Left, VPos::Center));
+            for (i, entry) in entries.iter().enumerate() {
+                let x = f64::from(MARGIN) + (i % columns) as f64 * column;
+                let y = 8.0 + ((i / columns) as f64 + 0.5) * row;
+                let (x, y) = (x.round() as i32, y.round() as i32);
+                area.draw(&glyph_element(entry.glyph, (x, y)))?;
+                area.draw(&Text::new(entry.label.to_string(), (x + 38, y), font.clone()))?;
             }
-            draw_legend(&mut legend, SeriesLabelPosition::UpperLeft)?;
             Ok(0)
         }
     }

@@ -38,8 +38,103 @@ pub(super) fn series_elements<DB: DrawingBackend>(
             let cross = colour.stroke_width(2);
             elements.extend(finite.map(|p| Cross::new(p, RADIUS + 1, cross).into_dyn()));
         }
+        SeriesStyle::HollowSquares => {
+            let open = colour.stroke_width(2);
+            elements.extend(finite.map(|p| Marker::new(p, Shape::Square, 6, open).into_dyn()));
+        }
+        SeriesStyle::Triangles => {
+            elements
+                .extend(finite.map(|p| TriangleMarker::new(p, RADIUS + 3, colour.filled()).into_dyn()));
+        }
+        SeriesStyle::Diamonds | SeriesStyle::Squares | SeriesStyle::TrianglesDown | SeriesStyle::Pluses => {
+            let (shape, style) = match style {
+                SeriesStyle::Diamonds => (Shape::Diamond, colour.filled()),
+                SeriesStyle::Squares => (Shape::Square, colour.filled()),
+                SeriesStyle::TrianglesDown => (Shape::TriangleDown, colour.filled()),
+                _ => (Shape::Plus, colour.stroke_width(2)),
+            };
+            elements.extend(finite.map(|p| Marker::new(p, shape, RADIUS + 2, style).into_dyn()));
+        }
     }
     elements
+}
+
+/// Marker shapes plotters lacks.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Shape {
+    /// A square of half-side `r` (hollow or filled as the style says).
+    Square,
+    /// A filled diamond of half-diagonal `r`.
+    Diamond,
+    /// A filled triangle pointing down, `r` from centre to each vertex's level.
+    TriangleDown,
+    /// A plus sign of half-length `r`.
+    Plus,
+    /// A legend glyph: a 22 px line with a filled circle of radius `r` in its middle (the point
+    /// is the line's left end).
+    LineAndDot,
+}
+
+/// A marker of [`Shape`] at one point (data or backend coordinates), `r` px in size.
+pub(super) struct Marker<C> {
+    at: C,
+    shape: Shape,
+    r: i32,
+    style: ShapeStyle,
+}
+
+impl<C> Marker<C> {
+    pub(super) fn new(at: C, shape: Shape, r: i32, style: ShapeStyle) -> Self {
+        Self {
+            at,
+            shape,
+            r,
+            style,
+        }
+    }
+}
+
+impl<'a, C: 'a> PointCollection<'a, C> for &'a Marker<C> {
+    type Point = &'a C;
+    type IntoIter = std::iter::Once<&'a C>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<C, DB: DrawingBackend> Drawable<DB> for Marker<C> {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut points: I,
+        backend: &mut DB,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let Some((x, y)) = points.next() else {
+            return Ok(());
+        };
+        let r = self.r;
+        match self.shape {
+            Shape::Square => {
+                backend.draw_rect((x - r, y - r), (x + r, y + r), &self.style, self.style.filled)
+            }
+            Shape::Diamond => backend.fill_polygon(
+                vec![(x, y - r), (x + r, y), (x, y + r), (x - r, y)],
+                &self.style.color,
+            ),
+            Shape::TriangleDown => backend.fill_polygon(
+                vec![(x - r, y - r), (x + r, y - r), (x, y + r)],
+                &self.style.color,
+            ),
+            Shape::Plus => {
+                backend.draw_line((x - r, y), (x + r, y), &self.style)?;
+                backend.draw_line((x, y - r), (x, y + r), &self.style)
+            }
+            Shape::LineAndDot => {
+                backend.draw_line((x, y), (x + 22, y), &self.style)?;
+                backend.draw_circle((x + 11, y), r.unsigned_abs(), &self.style.color.filled(), true)
+            }
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -84,7 +179,7 @@ pub fn line_plot(
         .filter(|(_, s)| !s.name.is_empty())
         .map(|(i, s)| LegendEntry {
             label: &s.name,
-            glyph: Glyph::Series(s.style, palette(i)),
+            glyph: Glyph::Series(s.style, palette(s.colour.unwrap_or(i))),
         })
         .collect();
     let mut obstacles = Vec::new();
@@ -96,13 +191,14 @@ pub fn line_plot(
             _ => obstacles.extend(s.points.iter().map(|&p| vec![p])),
         }
     }
-    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
         draw_mesh(&mut chart, x_label, y_label)?;
         for (i, s) in series.iter().enumerate() {
-            chart.draw_series(series_elements(&s.points, s.style, palette(i)))?;
+            let colour = palette(s.colour.unwrap_or(i));
+            chart.draw_series(series_elements(&s.points, s.style, colour))?;
         }
         finish_legend(&mut chart, side.as_ref(), &entries, &obstacles)
     })

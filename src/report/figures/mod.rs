@@ -22,10 +22,13 @@
 //!   ([`stick_figures`] instead reserves headroom above the walker).
 
 use crate::mechanics::Kinematics;
-use crate::models::flat_foot::{Geometry, NQ, THETA};
+use crate::models::flat_foot::{Geometry, FIRST_CONTACT_POINT, NQ, THETA};
+use std::collections::BTreeMap;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
+use plotters::element::{Drawable, PointCollection};
+use plotters_backend::{BackendCoord, DrawingErrorKind};
 use plotters::element::{DashedPathElement, DynElement};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -47,6 +50,7 @@ pub(in crate::report) use legend::*;
 pub use line::*;
 pub use phase::*;
 pub use stick::*;
+pub use style::set_command;
 pub(in crate::report) use style::*;
 
 /// One sample of a simulated trajectory (physical leg numbering, not relabelled).
@@ -107,6 +111,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// How the points are drawn.
     pub style: SeriesStyle,
+    /// Palette index of the colour; `None`: the series' own index in the plot.
+    pub colour: Option<usize>,
 }
 
 impl Series {
@@ -116,6 +122,16 @@ impl Series {
             name: name.into(),
             points,
             style,
+            colour: None,
+        }
+    }
+
+    /// The same series in palette colour `index` (e.g. a reference overlay in its branch's
+    /// colour).
+    pub fn coloured(self, index: usize) -> Self {
+        Self {
+            colour: Some(index),
+            ..self
         }
     }
 }
@@ -136,4 +152,16 @@ pub enum SeriesStyle {
     Crosses,
     /// A dashed line through consecutive points (broken at non-finite points), e.g. for limits.
     Dashed,
+    /// Hollow square markers: published reference values (the thesis's tables).
+    HollowSquares,
+    /// Filled triangle markers: where a family of cycles turns back (a fold).
+    Triangles,
+    /// Filled diamond markers: where a family ends by running.
+    Diamonds,
+    /// Filled square markers: where a family ends by contact loss or a fall.
+    Squares,
+    /// Downward filled triangles: a flip (period doubling).
+    TrianglesDown,
+    /// Plus (+) markers: a posture change.
+    Pluses,
 }

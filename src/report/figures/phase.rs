@@ -13,7 +13,9 @@ use super::*;
 /// order of first appearance, cycling after 8 distinct postures) and continues to the first
 /// sample of the next stretch, so the curve stays connected and a velocity jump at an impact
 /// appears as a segment in the colour of the pre-impact posture. The legend has one entry per
-/// distinct posture (placed as described in the [module docs](super)). Samples with a non-finite
+/// distinct posture (placed as described in the [module docs](super)); contact events (heel
+/// strike, heel-off, toe-off of either foot, [`contact_events`]) are black markers with their own
+/// legend entries. Samples with a non-finite
 /// θ1 or θ̇1 are skipped (the curve is broken there).
 ///
 /// # Errors
@@ -58,7 +60,16 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
     }
 
     let trajectory = vec![samples.iter().map(point).collect::<Vec<_>>()];
-    let entries: Vec<LegendEntry<'_>> = postures
+    // Contact events (either foot) at the state where they happen, black.
+    let mut events: BTreeMap<ContactEvent, Vec<(f64, f64)>> = BTreeMap::new();
+    for (i, _, e) in contact_events(samples) {
+        events.entry(e).or_default().push(point(&samples[i]));
+    }
+    let marks: Vec<Series> = events
+        .into_iter()
+        .map(|(e, pts)| Series::new(e.label(), pts, e.style()).coloured(6))
+        .collect();
+    let mut entries: Vec<LegendEntry<'_>> = postures
         .iter()
         .enumerate()
         .map(|(k, p)| LegendEntry {
@@ -66,8 +77,12 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
             glyph: Glyph::Line(palette(k).stroke_width(2)),
         })
         .collect();
+    entries.extend(marks.iter().map(|m| LegendEntry {
+        label: &m.name,
+        glyph: Glyph::Series(m.style, palette(6)),
+    }));
 
-    render_with_legend(path, (WIDTH, HEIGHT), |root, placement| {
+    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;
@@ -76,6 +91,9 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
             let style = palette(*k).stroke_width(2);
             let runs = finite_runs(samples[range.clone()].iter().map(point));
             chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, style)))?;
+        }
+        for m in &marks {
+            chart.draw_series(series_elements(&m.points, m.style, palette(6)))?;
         }
         finish_legend(&mut chart, side.as_ref(), &entries, &trajectory)
     })

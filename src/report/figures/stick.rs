@@ -171,7 +171,123 @@ pub fn stick_figures(
             samples.len()
         )));
     }
-    stick_poses(path, &chosen, &[], title)
+    let marks = event_marks(samples, geometry, |p| (p[0], 0.0));
+    stick_poses(path, &chosen, &[], &marks, title)
+}
+
+/// A contact event of a simulated walk, from the normal forces of consecutive samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ContactEvent {
+    /// A heel lands.
+    HeelStrike,
+    /// A heel leaves the ground while its toe stays (single- or double-support heel-off).
+    HeelOff,
+    /// A foot leaves the ground (its last point lifts).
+    ToeOff,
+}
+
+impl ContactEvent {
+    /// Legend label.
+    pub fn label(self) -> &'static str {
+        match self {
+            ContactEvent::HeelStrike => "heel strike",
+            ContactEvent::HeelOff => "heel-off",
+            ContactEvent::ToeOff => "toe-off",
+        }
+    }
+
+    pub(super) fn style(self) -> SeriesStyle {
+        match self {
+            ContactEvent::HeelStrike => SeriesStyle::TrianglesDown,
+            ContactEvent::HeelOff => SeriesStyle::Triangles,
+            ContactEvent::ToeOff => SeriesStyle::Diamonds,
+        }
+    }
+}
+
+/// Legend label of the swing-foot-below-ground marker.
+pub const SCUFFING_LABEL: &str = "swing foot below ground (scuffing: no knees, Ch. 3 assumption b)";
+
+/// Contact events `(sample index, physical contact point 0–3, event)`: a point whose normal
+/// force turns positive (a heel: heel strike) or returns to zero (a heel with its toe still
+/// down: heel-off; the foot's last point: toe-off).
+pub fn contact_events(samples: &[Sample]) -> Vec<(usize, usize, ContactEvent)> {
+    let on = |s: &Sample, k: usize| s.normal[k] > 0.0;
+    let mut events = Vec::new();
+    for (i, w) in samples.windows(2).enumerate() {
+        let (a, b) = (&w[0], &w[1]);
+        for foot in 0..2 {
+            let (heel, toe) = (2 * foot, 2 * foot + 1);
+            if !on(a, heel) && on(b, heel) {
+                events.push((i + 1, heel, ContactEvent::HeelStrike));
+            }
+            let was_down = on(a, heel) || on(a, toe);
+            let is_down = on(b, heel) || on(b, toe);
+            if was_down && !is_down {
+                let last = if on(a, toe) { toe } else { heel };
+                events.push((i + 1, last, ContactEvent::ToeOff));
+            } else if on(a, heel) && !on(b, heel) && on(b, toe) {
+                events.push((i + 1, heel, ContactEvent::HeelOff));
+            }
+        }
+    }
+    events
+}
+
+/// Marker series of a walk's contact events (at `place` of the contact point's position, e.g.
+/// its foot on the ground line) and of its swing-foot scuffing (the deepest point of each
+/// stretch where a foot off the ground has a heel or toe more than 1 mm below it), black.
+pub(super) fn event_marks(
+    samples: &[Sample],
+    geometry: &Geometry,
+    place: impl Fn(&[f64; 2]) -> (f64, f64),
+) -> Vec<Series> {
+    let contact = |i: usize, k: usize| -> Option<[f64; 2]> {
+        let q = &samples[i].q;
+        q.iter()
+            .all(|v| v.is_finite())
+            .then(|| geometry.points(q)[FIRST_CONTACT_POINT + k])
+    };
+    let mut by_kind: BTreeMap<ContactEvent, Vec<(f64, f64)>> = BTreeMap::new();
+    for (i, k, event) in contact_events(samples) {
+        if let Some(p) = contact(i, k) {
+            by_kind.entry(event).or_default().push(place(&p));
+        }
+    }
+    let mut marks: Vec<Series> = by_kind
+        .into_iter()
+        .map(|(e, pts)| Series::new(e.label(), pts, e.style()).coloured(6))
+        .collect();
+    let mut scuffs = Vec::new();
+    for foot in 0..2 {
+        let mut deepest: Option<(f64, [f64; 2])> = None;
+        for (i, s) in samples.iter().enumerate() {
+            let swinging = s.normal[2 * foot] <= 0.0 && s.normal[2 * foot + 1] <= 0.0;
+            let low = [2 * foot, 2 * foot + 1]
+                .into_iter()
+                .filter_map(|k| contact(i, k))
+                .min_by(|a, b| a[1].total_cmp(&b[1]));
+            match low {
+                Some(p) if swinging && p[1] < -1e-3 => {
+                    if deepest.is_none_or(|(d, _)| p[1] < d) {
+                        deepest = Some((p[1], p));
+                    }
+                }
+                _ => {
+                    if let Some((_, p)) = deepest.take() {
+                        scuffs.push((p[0], p[1]));
+                    }
+                }
+            }
+        }
+        if let Some((_, p)) = deepest {
+            scuffs.push((p[0], p[1]));
+        }
+    }
+    if !scuffs.is_empty() {
+        marks.push(Series::new(SCUFFING_LABEL, scuffs, SeriesStyle::Crosses).coloured(1));
+    }
+    marks
 }
 
 /// One leg of a [`StickPose`]: polylines (the first drawn thick, the others thinner) and mass
@@ -204,6 +320,7 @@ pub fn stick_poses(
     path: &Path,
     poses: &[StickPose],
     labels: &[([f64; 2], String)],
+    marks: &[Series],
     title: &str,
 ) -> Result<(), FigureError> {
     let xy = || {
@@ -226,8 +343,11 @@ pub fn stick_poses(
             poses.len()
         )));
     };
+    let marked = || marks.iter().flat_map(|m| m.points.iter().copied());
+    let (x0, x1) = finite_extent(marked().map(|p| p.0).chain([x0, x1])).unwrap_or((x0, x1));
+    let (y0, y1) = finite_extent(marked().map(|p| p.1).chain([y0, y1])).unwrap_or((y0, y1));
     let (xr, yr) = (padded(x0, x1, "x")?, padded(y0, y1, "y")?);
-    let entries = [
+    let mut entries = vec![
         LegendEntry {
             label: "leg 1",
             glyph: Glyph::Line(LEG1.stroke_width(3)),
@@ -237,10 +357,14 @@ pub fn stick_poses(
             glyph: Glyph::Line(LEG2.stroke_width(3)),
         },
     ];
+    entries.extend(marks.iter().map(|m| LegendEntry {
+        label: &m.name,
+        glyph: Glyph::Series(m.style, palette(m.colour.unwrap_or(6))),
+    }));
 
     // Headroom above the figures for the legend box and the labels.
-    let headroom =
-        legend_box_px(&["leg 1", "leg 2"]).1 + if labels.is_empty() { 10.0 } else { 40.0 };
+    let legend_labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
+    let headroom = legend_box_px(&legend_labels).1 + if labels.is_empty() { 10.0 } else { 40.0 };
     let layout = equal_aspect_layout(xr, yr, headroom, title)?;
     let (xr, yr, height) = (layout.x, layout.y, layout.canvas_height);
     let (gx0, gx1) = (xr.start, xr.end);
@@ -283,6 +407,10 @@ pub fn stick_poses(
                 .iter()
                 .map(|(at, text)| Text::new(text.clone(), pt(at), style.clone())),
         )?;
+        for m in marks {
+            let colour = palette(m.colour.unwrap_or(6));
+            chart.draw_series(series_elements(&m.points, m.style, colour))?;
+        }
         finish_legend(&mut chart, None, &entries, &obstacles)?;
         Ok(())
     })

@@ -132,7 +132,42 @@ where
     F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), FigureError>,
 {
     let (svg, ()) = render_svg(size, draw)?;
-    write_file(path, &svg)
+    write_figure(path, &svg)
+}
+
+/// The command line that is making the figures, recorded in each one's metadata.
+static COMMAND: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+
+/// Records the command line (e.g. `stride sweep problems/stiffness_ratio.toml`) that every
+/// figure written afterwards names in its `<desc>`; the first call wins. Without it figures say
+/// they were made through the library.
+pub fn set_command(command: impl Into<String>) {
+    let _ = COMMAND.set(command.into());
+}
+
+/// `svg` with a `<desc>` naming the program and the command that made it, right after the
+/// root element's start tag.
+pub(in crate::report) fn with_provenance(svg: &str) -> String {
+    let command = COMMAND
+        .get()
+        .map_or("(the stride library)", String::as_str);
+    let escaped = command
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;");
+    let desc = format!(
+        "<desc>Made by stride {} with: {escaped}</desc>",
+        env!("CARGO_PKG_VERSION")
+    );
+    match svg.find("<svg").and_then(|i| svg[i..].find('>').map(|j| i + j + 1)) {
+        Some(k) => format!("{}\n{desc}{}", &svg[..k], &svg[k..]),
+        None => svg.to_string(),
+    }
+}
+
+/// Writes a finished figure: the SVG (with its provenance) to `path`.
+pub(in crate::report) fn write_figure(path: &Path, svg: &str) -> Result<(), FigureError> {
+    write_file(path, &with_provenance(svg))
 }
 
 pub(super) fn write_file(path: &Path, contents: &str) -> Result<(), FigureError> {
@@ -156,7 +191,10 @@ pub(in crate::report) fn titled<DB: DrawingBackend>(
     if title.is_empty() {
         return Ok(root.clone());
     }
-    Ok(root.margin(10, 0, 0, 0).titled(title, (FONT, TITLE_SIZE))?)
+    // Shrink a long title until it fits the width with a margin on each side.
+    let room = f64::from(root.dim_in_pixel().0) - 4.0 * f64::from(MARGIN);
+    let size = (TITLE_SIZE * room / text_width_px(title, TITLE_SIZE)).clamp(12.0, TITLE_SIZE);
+    Ok(root.margin(10, 0, 0, 0).titled(title, (FONT, size))?)
 }
 
 /// A chart builder with the common margins and label areas.
@@ -207,16 +245,49 @@ pub(super) fn tick_formatter(range: &Range<f64>) -> impl Fn(&f64) -> String {
     }
 }
 
-/// Draws grid, axes, tick labels and axis descriptions.
+/// How many x tick labels fit side by side on an axis `width` px long: the widest label (of
+/// the formatter at the ends and the middle of `range`, one decimal longer for the finer
+/// ticks) plus a gap of two characters, at least two and at most ten labels.
+pub(super) fn x_tick_count(range: &Range<f64>, width: u32, fmt: &impl Fn(&f64) -> String) -> usize {
+    let mid = 0.5 * (range.start + range.end);
+    let chars = [range.start, mid, range.end]
+        .iter()
+        .map(|v| fmt(v).chars().count())
+        .max()
+        .unwrap_or(1)
+        + 3;
+    let label = chars as f64 * 0.62 * TICK_LABEL_SIZE / 1.24;
+    ((f64::from(width) / label).floor() as usize).clamp(2, 10)
+}
+
+/// How many y tick labels fit on an axis `height` px tall (two and a half text heights each,
+/// at least two, at most ten).
+pub(super) fn y_tick_count(height: u32) -> usize {
+    ((f64::from(height) / (2.5 * TICK_LABEL_SIZE / 1.24)).floor() as usize).clamp(2, 10)
+}
+
+/// Draws grid, axes, tick labels and axis descriptions; an axis description without a unit
+/// (`"… [unit]"`, `[–]` for dimensionless) is an [`FigureError::InvalidArgument`].
 pub(in crate::report) fn draw_mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart2d<'a, DB>,
     x_label: &str,
     y_label: &str,
 ) -> Result<(), FigureError> {
-    let x_fmt = tick_formatter(&chart.x_range());
-    let y_fmt = tick_formatter(&chart.y_range());
+    for label in [x_label, y_label] {
+        if !(label.ends_with(']') && label.contains('[')) {
+            return Err(FigureError::InvalidArgument(format!(
+                "axis label {label:?} has no unit: end it with [unit] ([–] if dimensionless)"
+            )));
+        }
+    }
+    let (xr, yr) = (chart.x_range(), chart.y_range());
+    let x_fmt = tick_formatter(&xr);
+    let y_fmt = tick_formatter(&yr);
+    let (width, height) = chart.plotting_area().dim_in_pixel();
     chart
         .configure_mesh()
+        .x_labels(x_tick_count(&xr, width, &x_fmt))
+        .y_labels(y_tick_count(height))
         .x_desc(x_label)
         .y_desc(y_label)
         .x_label_formatter(&x_fmt)

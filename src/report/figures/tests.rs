@@ -162,12 +162,12 @@ fn line_plot_breaks_lines_at_nan_and_handles_degenerate_ranges() {
         ],
         SeriesStyle::Line,
     )];
-    line_plot(&path, "", "x", "y", &series).expect("constant y");
+    line_plot(&path, "", "x [m]", "y [m]", &series).expect("constant y");
     let svg = read_svg(&path);
     assert_eq!(coloured_polylines(&svg), 2, "line broken at the NaN");
     // One single point: both ranges degenerate.
     let single = vec![Series::new("p", vec![(0.0, 0.0)], SeriesStyle::Markers)];
-    line_plot(&path, "single", "x", "y", &single).expect("single point");
+    line_plot(&path, "single", "x [m]", "y [m]", &single).expect("single point");
     read_svg(&path);
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -177,7 +177,7 @@ fn line_plot_rejects_empty_input() {
     let dir = temp_dir("line-empty");
     let path = dir.join("empty.svg");
     assert!(matches!(
-        line_plot(&path, "t", "x", "y", &[]),
+        line_plot(&path, "t", "x [m]", "y [m]", &[]),
         Err(FigureError::NoData(_))
     ));
     let nan = vec![Series::new(
@@ -186,7 +186,7 @@ fn line_plot_rejects_empty_input() {
         SeriesStyle::Line,
     )];
     assert!(matches!(
-        line_plot(&path, "t", "x", "y", &nan),
+        line_plot(&path, "t", "x [m]", "y [m]", &nan),
         Err(FigureError::NoData(_))
     ));
     assert!(!path.exists());
@@ -376,7 +376,7 @@ fn vertical_force_shades_double_support() {
     for name in ["toe 1", "toe 2", "heel 1", "heel 2", "double support"] {
         assert_eq!(count_text(&svg, name), 1, "legend label {name}");
     }
-    assert_eq!(count_text(&svg, "vertical ground force / weight"), 1);
+    assert_eq!(count_text(&svg, "vertical ground force / weight [–]"), 1);
     assert_eq!(dsp_intervals(&samples).len(), 2);
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -428,7 +428,7 @@ fn unwritable_path_is_an_io_error() {
         vec![(0.0, 1.0), (1.0, 2.0)],
         SeriesStyle::Line,
     )];
-    let result = line_plot(&blocker.join("sub.svg"), "t", "x", "y", &series);
+    let result = line_plot(&blocker.join("sub.svg"), "t", "x [m]", "y [m]", &series);
     assert!(matches!(result, Err(FigureError::Io { .. })), "{result:?}");
     let _ = std::fs::remove_dir_all(dir);
 }

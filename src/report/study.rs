@@ -1,0 +1,182 @@
+//! Figures of a parameter study (Figs. 3.5/3.6 of the thesis and the heel-off study): one
+//! quantity against the continuation parameter, a line per branch, the thesis's Table 3.3/3.4
+//! values as hollow squares in the branch's colour, and every point without a cycle marked by
+//! what it is.
+//!
+//! Markers: filled circles on the line are cycles; a filled dot in a separate series marks
+//! single-support heel-off, an open circle an unstable cycle (markers in black: the shape says
+//! what, the line's colour which branch). A point without a cycle is drawn at the value of the
+//! last cycle before it (the cell has no value of its own), at the parameter where its family
+//! stops: ▲ a fold (the family turns back), ▼ a flip, ◆ running, ■ contact loss or a fall; a
+//! point arclength continuation did not settle by its failure: + a posture change, × no
+//! convergence.
+
+use super::figures::{Series, SeriesStyle};
+use crate::gait::GaitMetrics;
+use crate::problem::parameters::{axis_label, lookup, value_label};
+use crate::studies::census::FailureKind;
+use crate::studies::family::Settlement;
+use crate::studies::sweep::PointResult;
+use crate::studies::thesis_tables;
+use std::collections::BTreeMap;
+
+/// A quantity of the study figures: its name (as in [`crate::problem::parameters::QUANTITIES`]
+/// and the tables) and how to read it from a cycle's metrics.
+pub type Quantity = (&'static str, fn(&GaitMetrics) -> f64);
+
+/// The quantities of Figs. 3.5 a–c and 3.6 a–b, in file order.
+pub const QUANTITIES: [Quantity; 5] = [
+    ("step_length", |m| m.step_length),
+    ("step_period", |m| m.step_period),
+    ("froude", |m| m.froude),
+    ("w_act", |m| m.w_act),
+    ("cot", |m| m.cot),
+];
+
+/// Legend label of the thesis overlay.
+pub const THESIS_LABEL: &str = "thesis (Tables 3.3/3.4)";
+
+/// Title, x label and y label of the figure of `quantity` against `x_name`.
+pub fn labels(quantity: &str, x_name: &str) -> (String, String, String) {
+    let meaning = lookup(quantity).map_or(quantity, |m| m.meaning);
+    let x_symbol = lookup(x_name).map_or(x_name, |m| m.symbol);
+    let mut title = format!("{meaning} versus {x_symbol}");
+    if let Some(first) = title.get(..1) {
+        title = first.to_uppercase() + &title[1..];
+    }
+    (title, axis_label(x_name), axis_label(quantity))
+}
+
+fn last_value(r: &PointResult) -> f64 {
+    r.parameters.last().map_or(f64::NAN, |p| p.1)
+}
+
+/// The series of one study figure: a line per branch (named by its fixed parameters), the
+/// thesis overlay where the study is the stiffness-ratio grid (`actuation.ratio` fixed per
+/// branch, `actuation.k_ft` continued) and the markers of the module docs.
+pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series> {
+    let (name, get) = *quantity;
+    let xy = |r: &PointResult| -> Option<(f64, f64)> { Some((last_value(r), get(r.metrics.as_ref()?))) };
+    let mut by_branch: BTreeMap<usize, Vec<&PointResult>> = BTreeMap::new();
+    for r in results {
+        by_branch.entry(r.branch).or_default().push(r);
+    }
+    let mut series = Vec::new();
+    let mut overlay = Vec::new();
+    let mut marks: BTreeMap<&'static str, (SeriesStyle, Vec<(f64, f64)>)> = BTreeMap::new();
+    let mut mark = |label: &'static str, style: SeriesStyle, p: (f64, f64)| {
+        let list = &mut marks.entry(label).or_insert((style, Vec::new())).1;
+        if !list.contains(&p) {
+            list.push(p);
+        }
+    };
+    for (k, pts) in by_branch.values_mut().enumerate() {
+        pts.sort_by(|a, b| last_value(a).total_cmp(&last_value(b)));
+        let fixed = &pts[0].parameters[..pts[0].parameters.len().saturating_sub(1)];
+        let label = fixed
+            .iter()
+            .map(|(n, v)| value_label(n, *v))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let line = pts
+            .iter()
+            .map(|r| r.converged.then(|| xy(r)).flatten().unwrap_or((f64::NAN, f64::NAN)))
+            .collect();
+        series.push(Series::new(label, line, SeriesStyle::LineAndMarkers));
+        if let Some(points) = thesis_points(fixed, pts, name) {
+            overlay.push(Series::new("", points, SeriesStyle::HollowSquares).coloured(k));
+        }
+        let value_at = |x: f64| {
+            pts.iter()
+                .filter(|r| r.converged)
+                .find(|r| last_value(r) == x)
+                .and_then(|r| xy(r))
+                .map(|p| p.1)
+        };
+        let mut last = None;
+        for r in pts.iter() {
+            if r.converged {
+                let Some(p) = xy(r) else { continue };
+                last = Some(p.1);
+                if r.heel_off {
+                    mark("single-support heel-off", SeriesStyle::Markers, p);
+                }
+                if !r.stable {
+                    mark("unstable", SeriesStyle::OpenMarkers, p);
+                }
+                if r.period == 2 {
+                    mark("period two", SeriesStyle::Markers, p);
+                }
+            } else if !r.settled.is_empty() {
+                for s in &r.settled {
+                    let (label, style, from, at) = match s {
+                        Settlement::Fold { from, at } => {
+                            ("fold: the family turns back", SeriesStyle::Triangles, *from, *at)
+                        }
+                        Settlement::Flip { from, at } => {
+                            ("flip: period doubling", SeriesStyle::TrianglesDown, *from, *at)
+                        }
+                        Settlement::Ends { from, at, reason } => {
+                            let (label, style) = if FailureKind::of(reason) == FailureKind::Running
+                            {
+                                ("the family ends: running", SeriesStyle::Diamonds)
+                            } else {
+                                ("the family ends: contact loss or fall", SeriesStyle::Squares)
+                            };
+                            (label, style, *from, *at)
+                        }
+                        Settlement::Found { .. } => continue,
+                    };
+                    if let Some(y) = value_at(from) {
+                        mark(label, style, (at, y));
+                    }
+                }
+            } else if let Some(y) = last {
+                let (label, style) = match FailureKind::of(&r.status) {
+                    FailureKind::PostureChange => ("no cycle: posture change", SeriesStyle::Pluses),
+                    FailureKind::Running => ("no cycle: running", SeriesStyle::Diamonds),
+                    FailureKind::Fold => ("no cycle: fold", SeriesStyle::Triangles),
+                    _ => ("no cycle: Newton did not converge", SeriesStyle::Crosses),
+                };
+                mark(label, style, (last_value(r), y));
+            }
+        }
+    }
+    if !overlay.is_empty() {
+        series.extend(overlay);
+        // One legend entry for the overlay, in black.
+        series.push(Series::new(THESIS_LABEL, Vec::new(), SeriesStyle::HollowSquares).coloured(6));
+    }
+    // Markers in black: their shape says what they are, the line's colour which branch.
+    for (label, (style, points)) in marks {
+        series.push(Series::new(label, points, style).coloured(6));
+    }
+    series
+}
+
+/// The thesis's values of `quantity` on a branch whose fixed parameter is `actuation.ratio`
+/// = one of the table's ratios and whose continuation parameter is `actuation.k_ft`.
+fn thesis_points(
+    fixed: &[(String, f64)],
+    pts: &[&PointResult],
+    quantity: &str,
+) -> Option<Vec<(f64, f64)>> {
+    let [(fixed_name, r)] = fixed else {
+        return None;
+    };
+    let continued = pts[0].parameters.last().map(|p| p.0.as_str());
+    if fixed_name != "actuation.ratio" || continued != Some("actuation.k_ft") {
+        return None;
+    }
+    let row = thesis_tables::RATIOS
+        .iter()
+        .position(|t| (t - r).abs() < 1e-9)?;
+    let table = thesis_tables::tables().into_iter().find(|t| t.name == quantity)?;
+    Some(
+        thesis_tables::STIFFNESSES
+            .iter()
+            .zip(table.values[row])
+            .map(|(&k, v)| (k, v))
+            .collect(),
+    )
+}
