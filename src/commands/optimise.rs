@@ -319,9 +319,11 @@ fn slice_figure(
         };
         // A cross where the cycle was lost, at the objective of the nearest slice point.
         for at in [sl.lost_below, sl.lost_above].into_iter().flatten() {
-            let nearest = pts
-                .iter()
-                .min_by(|a, b| (a.0 - scaled(at)).abs().total_cmp(&(b.0 - scaled(at)).abs()));
+            let nearest = pts.iter().min_by(|a, b| {
+                (a.0 - scaled(at))
+                    .abs()
+                    .total_cmp(&(b.0 - scaled(at)).abs())
+            });
             if let Some(&(_, y)) = nearest {
                 lost.push((scaled(at), y));
             }
@@ -354,7 +356,11 @@ fn slice_figure(
             )
         })
         .collect();
-    series.push(Series::new("optimiser's result", at, SeriesStyle::Triangles));
+    series.push(Series::new(
+        "optimiser's result",
+        at,
+        SeriesStyle::Triangles,
+    ));
     if !lost.is_empty() {
         series.push(Series::new("cycle lost", lost, SeriesStyle::Crosses));
     }

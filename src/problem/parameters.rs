@@ -36,7 +36,12 @@ const fn meta(
 
 /// Parameters that problem files name (sweep axes, design variables of `optimise`).
 pub const PARAMETERS: &[Meta] = &[
-    meta("actuation.k_ft", "K_ft", "N·m/rad", "frontside ankle stiffness"),
+    meta(
+        "actuation.k_ft",
+        "K_ft",
+        "N·m/rad",
+        "frontside ankle stiffness",
+    ),
     meta(
         "actuation.ratio",
         "r",
@@ -95,20 +100,15 @@ pub const QUANTITIES: &[Meta] = &[
         "–",
         "normalized step length (a stride over the leg length)",
     ),
+    meta("step_period", "T/√(l/g)", "–", "normalized step period"),
     meta(
-        "step_period",
-        "T/√(l/g)",
+        "froude",
+        "v = s_l/T",
         "–",
-        "normalized step period",
+        "Froude number (thesis convention)",
     ),
-    meta("froude", "v = s_l/T", "–", "Froude number (thesis convention)"),
     meta("w_act", "W_act", "J", "active work per step (Eq. 3.20)"),
-    meta(
-        "cot",
-        "c_amt",
-        "–",
-        "active cost of transport (Eq. 3.19)",
-    ),
+    meta("cot", "c_amt", "–", "active cost of transport (Eq. 3.19)"),
     meta(
         "spectral_radius",
         "ρ",
@@ -147,7 +147,10 @@ pub fn value_label(name: &str, value: f64) -> String {
 pub fn markdown_table() -> String {
     let mut s = String::from("| parameter | symbol | unit | meaning |\n|---|---|---|---|\n");
     for m in PARAMETERS {
-        s += &format!("| `{}` | {} | {} | {} |\n", m.name, m.symbol, m.unit, m.meaning);
+        s += &format!(
+            "| `{}` | {} | {} | {} |\n",
+            m.name, m.symbol, m.unit, m.meaning
+        );
     }
     s
 }
@@ -171,7 +174,11 @@ mod tests {
     fn names_are_unique_and_labels_carry_units() {
         let all: Vec<&Meta> = PARAMETERS.iter().chain(QUANTITIES).collect();
         for (i, a) in all.iter().enumerate() {
-            assert!(all[i + 1..].iter().all(|b| b.name != a.name), "{} twice", a.name);
+            assert!(
+                all[i + 1..].iter().all(|b| b.name != a.name),
+                "{} twice",
+                a.name
+            );
             assert!(axis_label(a.name).ends_with(']'), "{}", a.name);
         }
         assert_eq!(axis_label("actuation.k_ft"), "K_ft [N·m/rad]");

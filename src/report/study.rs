@@ -56,7 +56,8 @@ fn last_value(r: &PointResult) -> f64 {
 /// branch, `actuation.k_ft` continued) and the markers of the module docs.
 pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series> {
     let (name, get) = *quantity;
-    let xy = |r: &PointResult| -> Option<(f64, f64)> { Some((last_value(r), get(r.metrics.as_ref()?))) };
+    let xy =
+        |r: &PointResult| -> Option<(f64, f64)> { Some((last_value(r), get(r.metrics.as_ref()?))) };
     let mut by_branch: BTreeMap<usize, Vec<&PointResult>> = BTreeMap::new();
     for r in results {
         by_branch.entry(r.branch).or_default().push(r);
@@ -80,7 +81,12 @@ pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series>
             .join(", ");
         let line = pts
             .iter()
-            .map(|r| r.converged.then(|| xy(r)).flatten().unwrap_or((f64::NAN, f64::NAN)))
+            .map(|r| {
+                r.converged
+                    .then(|| xy(r))
+                    .flatten()
+                    .unwrap_or((f64::NAN, f64::NAN))
+            })
             .collect();
         series.push(Series::new(label, line, SeriesStyle::LineAndMarkers));
         if let Some(points) = thesis_points(fixed, pts, name) {
@@ -110,18 +116,27 @@ pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series>
             } else if !r.settled.is_empty() {
                 for s in &r.settled {
                     let (label, style, from, at) = match s {
-                        Settlement::Fold { from, at } => {
-                            ("fold: the family turns back", SeriesStyle::Triangles, *from, *at)
-                        }
-                        Settlement::Flip { from, at } => {
-                            ("flip: period doubling", SeriesStyle::TrianglesDown, *from, *at)
-                        }
+                        Settlement::Fold { from, at } => (
+                            "fold: the family turns back",
+                            SeriesStyle::Triangles,
+                            *from,
+                            *at,
+                        ),
+                        Settlement::Flip { from, at } => (
+                            "flip: period doubling",
+                            SeriesStyle::TrianglesDown,
+                            *from,
+                            *at,
+                        ),
                         Settlement::Ends { from, at, reason } => {
                             let (label, style) = if FailureKind::of(reason) == FailureKind::Running
                             {
                                 ("the family ends: running", SeriesStyle::Diamonds)
                             } else {
-                                ("the family ends: contact loss or fall", SeriesStyle::Squares)
+                                (
+                                    "the family ends: contact loss or fall",
+                                    SeriesStyle::Squares,
+                                )
                             };
                             (label, style, *from, *at)
                         }
@@ -171,7 +186,9 @@ fn thesis_points(
     let row = thesis_tables::RATIOS
         .iter()
         .position(|t| (t - r).abs() < 1e-9)?;
-    let table = thesis_tables::tables().into_iter().find(|t| t.name == quantity)?;
+    let table = thesis_tables::tables()
+        .into_iter()
+        .find(|t| t.name == quantity)?;
     Some(
         thesis_tables::STIFFNESSES
             .iter()
@@ -179,4 +196,94 @@ fn thesis_points(
             .map(|(&k, v)| (k, v))
             .collect(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::figures::line_plot;
+
+    /// The points of the committed stiffness-ratio study (105 points, 12 without a cycle).
+    fn study() -> Vec<PointResult> {
+        let text = include_str!("../../results/stiffness_ratio/points.json");
+        let v: serde_json::Value = serde_json::from_str(text).expect("points.json");
+        serde_json::from_value(v["points"].clone()).expect("points")
+    }
+
+    #[test]
+    fn thesis_overlay_sits_at_the_table_values_in_the_branch_colour() {
+        let froude = QUANTITIES.iter().find(|q| q.0 == "froude").expect("froude");
+        let series = study_series(&study(), froude);
+        let overlay: Vec<&Series> = series
+            .iter()
+            .filter(|s| s.style == SeriesStyle::HollowSquares && s.name.is_empty())
+            .collect();
+        assert_eq!(overlay.len(), 5, "one overlay per ratio of the tables");
+        // Froude numbers of Table 3.3 as printed (r = 1 and r = 10), typed here independently.
+        let expect = [
+            (0, [(0.1, 0.52), (0.2, 0.42), (0.3, 0.33)]),
+            (4, [(0.1, 0.62), (0.2, 0.68), (0.3, 0.68)]),
+        ];
+        for (branch, points) in expect {
+            let s = overlay[branch];
+            assert_eq!(s.colour, Some(branch), "overlay in its branch's colour");
+            assert_eq!(s.points, points.to_vec());
+            assert_eq!(
+                series[branch].name,
+                ["r = 1", "r = 2.5", "r = 5", "r = 7.5", "r = 10"][branch]
+            );
+        }
+        assert_eq!(
+            series.iter().filter(|s| s.name == THESIS_LABEL).count(),
+            1,
+            "one legend entry for the overlay"
+        );
+    }
+
+    #[test]
+    fn failures_are_marked_by_kind() {
+        let study = study();
+        let cot = QUANTITIES.iter().find(|q| q.0 == "cot").expect("cot");
+        let series = study_series(&study, cot);
+        let named = |label: &str| series.iter().find(|s| s.name == label);
+        // The census of this study: ten folds (on four branches, at the fold's K_ft) and two
+        // running ends.
+        let folds = named("fold: the family turns back").expect("folds marked");
+        assert_eq!(folds.style, SeriesStyle::Triangles);
+        assert_eq!(folds.points.len(), 4, "{:?}", folds.points);
+        assert!(
+            folds.points.iter().all(|p| p.0 > 0.1 && p.0 < 0.13),
+            "{:?}",
+            folds.points
+        );
+        let running = named("the family ends: running").expect("running marked");
+        assert_eq!(running.style, SeriesStyle::Diamonds);
+        assert!(!running.points.is_empty());
+        assert!(named("no cycle: Newton did not converge").is_none());
+    }
+
+    #[test]
+    fn the_study_figure_has_labels_with_units_and_fifteen_thesis_squares() {
+        let dir = std::env::temp_dir().join(format!("stride-study-{}", std::process::id()));
+        let path = dir.join("froude.svg");
+        let froude = QUANTITIES.iter().find(|q| q.0 == "froude").expect("froude");
+        let (title, x, y) = labels("froude", "actuation.k_ft");
+        assert_eq!(x, "K_ft [N·m/rad]");
+        assert!(y.ends_with("[–]"), "{y}");
+        assert!(title.starts_with("Froude number"), "{title}");
+        line_plot(&path, &title, &x, &y, &study_series(&study(), froude)).expect("figure");
+        let svg = std::fs::read_to_string(&path).expect("svg");
+        // Hollow squares: 12 px rectangles with a stroke and no fill (the legend adds one).
+        let hollow = svg
+            .split("<rect")
+            .skip(1)
+            .filter(|r| r.contains("width=\"12\" height=\"12\"") && r.contains("fill=\"none\""))
+            .count();
+        assert_eq!(
+            hollow,
+            15 + 1,
+            "three thesis values on each of five branches, one legend glyph"
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }

@@ -116,7 +116,11 @@ pub fn vertical_force(
                 .iter()
                 .map(|&(a, b)| Rectangle::new([(a, yhi), (b, ylo)], fill)),
         )?;
-        draw_mesh(&mut chart, "time t [s]", "vertical ground force / weight [–]")?;
+        draw_mesh(
+            &mut chart,
+            "time t [s]",
+            "vertical ground force / weight [–]",
+        )?;
         for (k, _, colour, thick) in lines {
             let runs = finite_runs(curve(k));
             if thick {

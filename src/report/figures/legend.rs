@@ -284,7 +284,11 @@ pub(in crate::report) fn finish_legend<'a, DB: DrawingBackend + 'a>(
                 let y = 8.0 + ((i / columns) as f64 + 0.5) * row;
                 let (x, y) = (x.round() as i32, y.round() as i32);
                 area.draw(&glyph_element(entry.glyph, (x, y)))?;
-                area.draw(&Text::new(entry.label.to_string(), (x + 38, y), font.clone()))?;
+                area.draw(&Text::new(
+                    entry.label.to_string(),
+                    (x + 38, y),
+                    font.clone(),
+                ))?;
             }
             Ok(0)
         }

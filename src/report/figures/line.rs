@@ -43,10 +43,14 @@ pub(super) fn series_elements<DB: DrawingBackend>(
             elements.extend(finite.map(|p| Marker::new(p, Shape::Square, 6, open).into_dyn()));
         }
         SeriesStyle::Triangles => {
-            elements
-                .extend(finite.map(|p| TriangleMarker::new(p, RADIUS + 3, colour.filled()).into_dyn()));
+            elements.extend(
+                finite.map(|p| TriangleMarker::new(p, RADIUS + 3, colour.filled()).into_dyn()),
+            );
         }
-        SeriesStyle::Diamonds | SeriesStyle::Squares | SeriesStyle::TrianglesDown | SeriesStyle::Pluses => {
+        SeriesStyle::Diamonds
+        | SeriesStyle::Squares
+        | SeriesStyle::TrianglesDown
+        | SeriesStyle::Pluses => {
             let (shape, style) = match style {
                 SeriesStyle::Diamonds => (Shape::Diamond, colour.filled()),
                 SeriesStyle::Squares => (Shape::Square, colour.filled()),
@@ -114,9 +118,12 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Marker<C> {
         };
         let r = self.r;
         match self.shape {
-            Shape::Square => {
-                backend.draw_rect((x - r, y - r), (x + r, y + r), &self.style, self.style.filled)
-            }
+            Shape::Square => backend.draw_rect(
+                (x - r, y - r),
+                (x + r, y + r),
+                &self.style,
+                self.style.filled,
+            ),
             Shape::Diamond => backend.fill_polygon(
                 vec![(x, y - r), (x + r, y), (x, y + r), (x - r, y)],
                 &self.style.color,
@@ -131,7 +138,12 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Marker<C> {
             }
             Shape::LineAndDot => {
                 backend.draw_line((x, y), (x + 22, y), &self.style)?;
-                backend.draw_circle((x + 11, y), r.unsigned_abs(), &self.style.color.filled(), true)
+                backend.draw_circle(
+                    (x + 11, y),
+                    r.unsigned_abs(),
+                    &self.style.color.filled(),
+                    true,
+                )
             }
         }
     }

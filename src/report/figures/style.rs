@@ -148,9 +148,7 @@ pub fn set_command(command: impl Into<String>) {
 /// `svg` with a `<desc>` naming the program and the command that made it, right after the
 /// root element's start tag.
 pub(in crate::report) fn with_provenance(svg: &str) -> String {
-    let command = COMMAND
-        .get()
-        .map_or("(the stride library)", String::as_str);
+    let command = COMMAND.get().map_or("(the stride library)", String::as_str);
     let escaped = command
         .replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -159,7 +157,10 @@ pub(in crate::report) fn with_provenance(svg: &str) -> String {
         "<desc>Made by stride {} with: {escaped}</desc>",
         env!("CARGO_PKG_VERSION")
     );
-    match svg.find("<svg").and_then(|i| svg[i..].find('>').map(|j| i + j + 1)) {
+    match svg
+        .find("<svg")
+        .and_then(|i| svg[i..].find('>').map(|j| i + j + 1))
+    {
         Some(k) => format!("{}\n{desc}{}", &svg[..k], &svg[k..]),
         None => svg.to_string(),
     }
