@@ -328,16 +328,106 @@ fn padded_ranges() {
     assert!(padded(-f64::MAX, f64::MAX, "x").is_err());
 }
 
+/// `(x, y)` attributes of the `<text>` element whose content is `label`.
+fn text_position(svg: &str, label: &str) -> Option<(f64, f64)> {
+    svg.split("<text").skip(1).find_map(|t| {
+        let (attrs, rest) = t.split_once('>')?;
+        let (content, _) = rest.split_once("</text>")?;
+        if content.trim() != label {
+            return None;
+        }
+        let attr = |name: &str| -> Option<f64> {
+            let start = attrs.find(&format!(" {name}=\""))? + name.len() + 3;
+            attrs[start..].split('"').next()?.parse().ok()
+        };
+        Some((attr("x")?, attr("y")?))
+    })
+}
+
 #[test]
-fn outside_legend_has_a_visible_box() {
-    // The phase portrait of the synthetic walk fills every corner, so its legend goes
-    // into a column right of the plot.
+fn a_legend_that_would_hide_data_goes_below_the_plot_without_squashing_it() {
+    // The phase portrait of the synthetic walk fills every corner.
     let dir = temp_dir("legend");
     let path = dir.join("phase.svg");
-    phase_portrait(&path, &synthetic_walk(), "legend").expect("phase portrait");
+    let walk = synthetic_walk();
+    phase_portrait(&path, &walk, "legend").expect("phase portrait");
     let svg = read_svg(&path);
-    assert!(!svg.contains("width=\"0\""), "collapsed legend box");
+    assert!(
+        !svg.contains(&format!("height=\"{HEIGHT}\"")),
+        "the canvas grows below the plot"
+    );
+    // The x-axis description sits where it sits without any legend: the plot is not squashed.
+    let bare = dir.join("bare.svg");
+    let one_posture: Vec<Sample> = walk
+        .iter()
+        .map(|s| Sample {
+            posture: String::new(),
+            normal: [0.0; 4],
+            ..s.clone()
+        })
+        .collect();
+    line_plot(
+        &bare,
+        "legend",
+        "θ1 [rad]",
+        "dθ1/dt [rad/s]",
+        &[Series::new(
+            "",
+            one_posture
+                .iter()
+                .map(|s| (s.q[THETA], s.qdot[THETA]))
+                .collect(),
+            SeriesStyle::Line,
+        )],
+    )
+    .expect("bare plot");
+    let bare_svg = read_svg(&bare);
+    let axis = text_position(&svg, "θ1 [rad]").expect("x description");
+    assert_eq!(Some(axis), text_position(&bare_svg, "θ1 [rad]"));
+    // Every legend label is below the x-axis description.
+    for posture in ["SSP:L1F:L2S", "DSP:L1F:L2F"] {
+        if let Some((_, y)) = text_position(&svg, posture) {
+            assert!(
+                y > axis.1,
+                "{posture} at y = {y}, axis description at {}",
+                axis.1
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn axis_labels_without_units_are_refused() {
+    let dir = temp_dir("units");
+    let series = vec![Series::new(
+        "a",
+        vec![(0.0, 1.0), (1.0, 2.0)],
+        SeriesStyle::Line,
+    )];
+    let result = line_plot(&dir.join("p.svg"), "t", "objective", "y [m]", &series);
+    assert!(
+        matches!(&result, Err(FigureError::InvalidArgument(m)) if m.contains("objective")),
+        "{result:?}"
+    );
+    line_plot(&dir.join("q.svg"), "t", "x [–]", "y [m]", &series).expect("with units");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn svg_names_the_command_that_made_it() {
+    let svg = with_provenance("<svg width=\"1\">\n</svg>");
+    assert!(svg.contains("<desc>Made by stride "), "{svg}");
+    assert!(svg.find("<desc>") > svg.find("<svg"), "{svg}");
+}
+
+#[test]
+fn tick_count_follows_the_axis_length() {
+    let r = 0.1..0.3;
+    let fmt = tick_formatter(&r);
+    assert!(x_tick_count(&r, 700, &fmt) > x_tick_count(&r, 300, &fmt));
+    assert_eq!(x_tick_count(&r, 50, &fmt), 2);
+    assert!(y_tick_count(500) > y_tick_count(150));
 }
 
 #[test]
