@@ -43,6 +43,13 @@ enum Command {
         #[arg(long, default_value = "results/five_link")]
         out: PathBuf,
     },
+    /// Write results/README.md: the gallery of every figure under the results folder with the
+    /// thesis figure it reproduces and the command that regenerates it.
+    Gallery {
+        /// Results folder.
+        #[arg(long, default_value = "results")]
+        results: PathBuf,
+    },
     /// Simulate N steps and write the trajectory, the event log and figures.
     Simulate {
         /// Problem file (TOML).
@@ -195,6 +202,7 @@ fn main() {
         } => commands::simulate::run(problem, *steps, out),
         Command::PrototypeReport { out } => commands::prototype_report::run(out),
         Command::GcipmReport { out } => commands::gcipm_report::run(out),
+        Command::Gallery { results } => commands::gallery::run(results),
         Command::Sweep {
             problem,
             out,

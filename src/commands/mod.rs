@@ -3,6 +3,7 @@
 //! solver or model failure (finished results are written first).
 
 pub mod calibrate;
+pub mod gallery;
 pub mod gcipm_report;
 pub mod limit_cycle;
 pub mod merge;

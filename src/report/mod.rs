@@ -1,6 +1,7 @@
 //! Writers and figures.
 
 pub mod figures;
+pub mod gallery;
 pub mod gcipm;
 pub mod plan_figures;
 pub mod prototype;
