@@ -543,7 +543,7 @@ fn draw_figures(
     let x_name = grid.names.last().cloned().unwrap_or_default();
     for quantity in &study::QUANTITIES {
         let series = study::study_series(results, quantity);
-        let (title, x_label, y_label) = study::labels(quantity.0, &x_name);
+        let (title, x_label, y_label) = study::labels(quantity, &x_name, grid.compare.is_some());
         let path = out.join(format!("{}.svg", quantity.0));
         figures::line_plot(&path, &title, &x_label, &y_label, &series).map_err(|e| {
             CommandError::Output {

@@ -116,7 +116,11 @@ pub fn markdown(entries: &[Entry]) -> String {
         } else {
             e.svg.clone()
         };
-        let thesis = if e.thesis.is_empty() { "—" } else { &e.thesis };
+        let thesis = if e.thesis.is_empty() {
+            "—"
+        } else {
+            &e.thesis
+        };
         let command = if e.command.is_empty() {
             "(not recorded)".to_string()
         } else {
@@ -151,7 +155,10 @@ mod tests {
         assert_eq!(e[0].command, "stride plan --out x & y");
         assert_eq!(e[1].thesis, "");
         let md = markdown(&e);
-        assert!(md.contains("| Fig. 2.6 | `stride plan --out x & y` |"), "{md}");
+        assert!(
+            md.contains("| Fig. 2.6 | `stride plan --out x & y` |"),
+            "{md}"
+        );
         assert!(md.contains("(not recorded)"), "{md}");
         let _ = std::fs::remove_dir_all(dir);
     }

@@ -21,30 +21,34 @@ use crate::studies::thesis_tables;
 use std::collections::BTreeMap;
 
 /// A quantity of the study figures: its name (as in [`crate::problem::parameters::QUANTITIES`]
-/// and the tables) and how to read it from a cycle's metrics.
-pub type Quantity = (&'static str, fn(&GaitMetrics) -> f64);
+/// and the tables), the thesis figure that plots it, and how to read it from a cycle's metrics.
+pub type Quantity = (&'static str, &'static str, fn(&GaitMetrics) -> f64);
 
 /// The quantities of Figs. 3.5 a–c and 3.6 a–b, in file order.
 pub const QUANTITIES: [Quantity; 5] = [
-    ("step_length", |m| m.step_length),
-    ("step_period", |m| m.step_period),
-    ("froude", |m| m.froude),
-    ("w_act", |m| m.w_act),
-    ("cot", |m| m.cot),
+    ("step_length", "Fig. 3.5a", |m| m.step_length),
+    ("step_period", "Fig. 3.5b", |m| m.step_period),
+    ("froude", "Fig. 3.5c", |m| m.froude),
+    ("w_act", "Fig. 3.6a", |m| m.w_act),
+    ("cot", "Fig. 3.6b", |m| m.cot),
 ];
 
 /// Legend label of the thesis overlay.
 pub const THESIS_LABEL: &str = "thesis (Tables 3.3/3.4)";
 
-/// Title, x label and y label of the figure of `quantity` against `x_name`.
-pub fn labels(quantity: &str, x_name: &str) -> (String, String, String) {
-    let meaning = lookup(quantity).map_or(quantity, |m| m.meaning);
+/// Title, x label and y label of the figure of `quantity` against `x_name`; the title names
+/// the thesis figure when the study `reproduces` it.
+pub fn labels(quantity: &Quantity, x_name: &str, reproduces: bool) -> (String, String, String) {
+    let meaning = lookup(quantity.0).map_or(quantity.0, |m| m.meaning);
     let x_symbol = lookup(x_name).map_or(x_name, |m| m.symbol);
     let mut title = format!("{meaning} versus {x_symbol}");
+    if reproduces {
+        title += &format!(" ({})", quantity.1);
+    }
     if let Some(first) = title.get(..1) {
         title = first.to_uppercase() + &title[1..];
     }
-    (title, axis_label(x_name), axis_label(quantity))
+    (title, axis_label(x_name), axis_label(quantity.0))
 }
 
 fn last_value(r: &PointResult) -> f64 {
@@ -55,7 +59,7 @@ fn last_value(r: &PointResult) -> f64 {
 /// thesis overlay where the study is the stiffness-ratio grid (`actuation.ratio` fixed per
 /// branch, `actuation.k_ft` continued) and the markers of the module docs.
 pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series> {
-    let (name, get) = *quantity;
+    let (name, _, get) = *quantity;
     let xy =
         |r: &PointResult| -> Option<(f64, f64)> { Some((last_value(r), get(r.metrics.as_ref()?))) };
     let mut by_branch: BTreeMap<usize, Vec<&PointResult>> = BTreeMap::new();
@@ -267,10 +271,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("stride-study-{}", std::process::id()));
         let path = dir.join("froude.svg");
         let froude = QUANTITIES.iter().find(|q| q.0 == "froude").expect("froude");
-        let (title, x, y) = labels("froude", "actuation.k_ft");
+        let (title, x, y) = labels(froude, "actuation.k_ft", true);
         assert_eq!(x, "K_ft [N·m/rad]");
         assert!(y.ends_with("[–]"), "{y}");
         assert!(title.starts_with("Froude number"), "{title}");
+        assert!(title.ends_with("(Fig. 3.5c)"), "{title}");
         line_plot(&path, &title, &x, &y, &study_series(&study(), froude)).expect("figure");
         let svg = std::fs::read_to_string(&path).expect("svg");
         // Hollow squares: 12 px rectangles with a stroke and no fill (the legend adds one).

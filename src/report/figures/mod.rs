@@ -15,11 +15,17 @@
 //!   being joined across them. A figure with no finite point at all is [`FigureError::NoData`].
 //! * Axis ranges span the finite data plus a 5 % margin on each side; a zero-width range is
 //!   widened so that the axis is still drawable.
-//! * Colours come from the colour-blind-safe Okabe–Ito palette. Canvases are 800 × 600 px,
-//!   except [`stick_figures`], whose height follows from the data for an equal aspect ratio.
+//! * Colours come from the colour-blind-safe Okabe–Ito palette. Canvases are 800 × 600 px
+//!   (taller with a legend below), except [`stick_figures`], whose height follows from the data
+//!   for an equal aspect ratio.
 //! * Legends go into the corner (or top/bottom middle) of the plotting area where they hide
-//!   no data; if every such position would hide some, into a column right of the plot
-//!   ([`stick_figures`] instead reserves headroom above the walker).
+//!   no data; if every such position would hide some, into rows below the plot on a canvas
+//!   made taller for them, so the plot keeps its size ([`stick_figures`] instead reserves
+//!   headroom above the walker).
+//! * Axis labels name symbol and unit (`"K_ft [N·m/rad]"`, `[–]` if dimensionless; the
+//!   parameter table [`crate::problem::parameters`]); a label without a unit is refused. The
+//!   number of x tick labels follows the axis length, and a long title is set smaller to fit.
+//! * Every SVG names, in its `<desc>`, the command that made it ([`set_command`]).
 
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Geometry, FIRST_CONTACT_POINT, NQ, THETA};
