@@ -728,6 +728,8 @@ mod tests {
             same(a - b, va - vb, "sub");
             same(a * b, va * vb, "mul");
             same(a / b, va / vb, "div");
+            // The by-reference `Mul` impl (num-dual requires it), on purpose.
+            #[allow(clippy::op_ref)]
             same(&a * &b, &va * &vb, "mul ref");
             same(a.atan2(b), va.atan2(vb), "atan2");
             same(a.powd(b.abs()), va.powd(vb.abs()), "powd");

@@ -51,6 +51,9 @@ pub fn labels(quantity: &Quantity, x_name: &str, reproduces: bool) -> (String, S
     (title, axis_label(x_name), axis_label(quantity.0))
 }
 
+/// The marker style of one kind of mark and where it goes.
+type Marks = (SeriesStyle, Vec<(f64, f64)>);
+
 fn last_value(r: &PointResult) -> f64 {
     r.parameters.last().map_or(f64::NAN, |p| p.1)
 }
@@ -68,7 +71,7 @@ pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series>
     }
     let mut series = Vec::new();
     let mut overlay = Vec::new();
-    let mut marks: BTreeMap<&'static str, (SeriesStyle, Vec<(f64, f64)>)> = BTreeMap::new();
+    let mut marks: BTreeMap<&'static str, Marks> = BTreeMap::new();
     let mut mark = |label: &'static str, style: SeriesStyle, p: (f64, f64)| {
         let list = &mut marks.entry(label).or_insert((style, Vec::new())).1;
         if !list.contains(&p) {
