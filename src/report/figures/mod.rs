@@ -9,6 +9,8 @@
 //! * [`phase_portrait`]: θ1 versus θ̇1, coloured by posture (Fig. 3.3).
 //! * [`stick_figures`]: snapshots of the walker at equal time intervals (Fig. 3.4).
 //! * [`vertical_force`]: normal ground forces over the body weight versus time (Fig. 3.7).
+//! * [`png_from_svg`], [`write_png`], [`layout_problems`]: PNG rasters of a figure's SVG and
+//!   checks of its text layout, with an embedded font (DejaVu Sans) instead of the viewer's.
 //!
 //! Conventions shared by all figures:
 //! * Non-finite values (NaN, ±∞) are skipped; lines are broken at skipped points instead of
@@ -37,6 +39,7 @@ mod force;
 mod legend;
 mod line;
 mod phase;
+mod raster;
 mod stick;
 mod style;
 #[cfg(test)]
@@ -46,6 +49,7 @@ pub use force::*;
 pub(in crate::report) use legend::*;
 pub use line::*;
 pub use phase::*;
+pub use raster::*;
 pub use stick::*;
 pub(in crate::report) use style::*;
 

@@ -135,7 +135,8 @@ where
     write_file(path, &svg)
 }
 
-pub(super) fn write_file(path: &Path, contents: &str) -> Result<(), FigureError> {
+/// Writes `contents` to `path`, creating missing parent directories; errors name `path`.
+pub(super) fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), FigureError> {
     let io_err = |e: std::io::Error| FigureError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
