@@ -178,4 +178,17 @@ mod tests {
             assert!(e.png, "{} has no PNG beside it", e.svg);
         }
     }
+
+    #[test]
+    fn committed_figures_have_no_overlapping_or_clipped_text() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+        let mut problems = Vec::new();
+        for e in entries(&root).expect("results") {
+            let svg = std::fs::read_to_string(root.join(&e.svg)).expect("svg");
+            for p in crate::report::figures::layout_problems(&svg).expect("parse") {
+                problems.push(format!("{}: {p}", e.svg));
+            }
+        }
+        assert!(problems.is_empty(), "{} text-layout problems:\n{}", problems.len(), problems.join("\n"));
+    }
 }

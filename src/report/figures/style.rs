@@ -135,6 +135,7 @@ where
     write_figure(path, &svg)
 }
 
+
 /// The command line that is making the figures, recorded in each one's metadata.
 static COMMAND: std::sync::OnceLock<String> = std::sync::OnceLock::new();
 
@@ -166,9 +167,18 @@ pub(in crate::report) fn with_provenance(svg: &str) -> String {
     }
 }
 
-/// Writes a finished figure: the SVG (with its provenance) to `path`.
+/// Resolution of the PNG beside each SVG: pixels per SVG px.
+pub(in crate::report) const PNG_SCALE: f32 = 1.5;
+
+/// Writes a finished figure: the SVG (with its provenance) to `path` and, for an `.svg` path,
+/// its rasterisation at [`PNG_SCALE`] beside it (same name, `.png`).
 pub(in crate::report) fn write_figure(path: &Path, svg: &str) -> Result<(), FigureError> {
-    write_file(path, &with_provenance(svg))
+    let svg = with_provenance(svg);
+    write_file(path, &svg)?;
+    if path.extension().is_some_and(|e| e == "svg") {
+        write_png(&svg, &path.with_extension("png"), PNG_SCALE)?;
+    }
+    Ok(())
 }
 
 /// Writes `contents` to `path`, creating missing parent directories; errors name `path`.
