@@ -338,8 +338,8 @@ fn draw_plane(
         &csv(&points, x_name, y_name, command),
     )?;
     let mut series: Vec<Series> = [
-        (BoundaryKind::Fold, SeriesStyle::Crosses),
-        (BoundaryKind::FamilyEnd, SeriesStyle::Crosses),
+        (BoundaryKind::Fold, SeriesStyle::Triangles),
+        (BoundaryKind::FamilyEnd, SeriesStyle::Diamonds),
         (BoundaryKind::Stability, SeriesStyle::OpenMarkers),
         (BoundaryKind::HeelOffOnset, SeriesStyle::Markers),
     ]
@@ -357,6 +357,21 @@ fn draw_plane(
         series.extend(boundary_curve(
             kind, out, base, grid, results, &points, command,
         )?);
+    }
+    // The thesis's heel-off onset (Sec. 3.5.3.1) where it gives one, in this plane's axes.
+    if x_name == "actuation.k_ft" && y_name == "actuation.ratio" {
+        let thesis: Vec<(f64, f64)> = stride::studies::thesis_tables::THESIS_HEEL_OFF_ONSET
+            .iter()
+            .filter_map(|&(r, k)| k.map(|k| (k, r)))
+            .collect();
+        let colour = series
+            .iter()
+            .position(|s| s.name == BoundaryKind::HeelOffOnset.label());
+        let overlay = Series::new("thesis: heel-off onset", thesis, SeriesStyle::HollowSquares);
+        series.push(match colour {
+            Some(i) => overlay.coloured(i),
+            None => overlay,
+        });
     }
     let path = out.join("plane.svg");
     figures::line_plot(

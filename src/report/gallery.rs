@@ -189,6 +189,11 @@ mod tests {
                 problems.push(format!("{}: {p}", e.svg));
             }
         }
-        assert!(problems.is_empty(), "{} text-layout problems:\n{}", problems.len(), problems.join("\n"));
+        assert!(
+            problems.is_empty(),
+            "{} text-layout problems:\n{}",
+            problems.len(),
+            problems.join("\n")
+        );
     }
 }

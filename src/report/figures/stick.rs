@@ -290,6 +290,41 @@ pub(super) fn event_marks(
     marks
 }
 
+/// Vertical distance \[px\] between rows of stacked stick-figure labels.
+const LABEL_ROW_PX: f64 = 22.0;
+
+/// How many rows (of [`LABEL_ROW_PX`]) each label is raised above its point so that no two
+/// overlap: labels in order of x, each raised until its box (estimated width, 22 px tall,
+/// centred above its point; `px` maps metres to pixels, y down) clears every box placed before.
+fn label_row_assignment(
+    labels: &[([f64; 2], String)],
+    px: impl Fn([f64; 2]) -> (f64, f64),
+) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..labels.len()).collect();
+    order.sort_by(|&a, &b| labels[a].0[0].total_cmp(&labels[b].0[0]));
+    let mut placed: Vec<[f64; 4]> = Vec::new();
+    let mut rows = vec![0; labels.len()];
+    for i in order {
+        let (at, text) = &labels[i];
+        let half = text_width_px(text, LEGEND_SIZE) / 2.0 + 6.0;
+        let (x, y) = px(*at);
+        let mut row = 0;
+        let boxed = |row: usize| {
+            let bottom = y - LABEL_ROW_PX * row as f64;
+            [x - half, bottom - LABEL_ROW_PX, x + half, bottom]
+        };
+        while placed.iter().any(|p| {
+            let b = boxed(row);
+            b[0] < p[2] && p[0] < b[2] && b[1] < p[3] && p[1] < b[3]
+        }) {
+            row += 1;
+        }
+        placed.push(boxed(row));
+        rows[i] = row;
+    }
+    rows
+}
+
 /// One leg of a [`StickPose`]: polylines (the first drawn thick, the others thinner) and mass
 /// dots with their radii \[px\], positions in metres.
 #[derive(Clone, Debug, Default)]
@@ -362,10 +397,25 @@ pub fn stick_poses(
         glyph: Glyph::Series(m.style, palette(m.colour.unwrap_or(6))),
     }));
 
-    // Headroom above the figures for the legend box and the labels.
+    // Headroom above the figures for the legend box and the labels, which are stacked in as
+    // many rows as keep them apart (placed on a first layout's pixel scale, which the headroom
+    // does not change).
     let legend_labels: Vec<&str> = entries.iter().map(|e| e.label).collect();
-    let headroom = legend_box_px(&legend_labels).1 + if labels.is_empty() { 10.0 } else { 40.0 };
-    let layout = equal_aspect_layout(xr, yr, headroom, title)?;
+    let headroom_for = |rows: usize| {
+        legend_box_px(&legend_labels).1
+            + if labels.is_empty() {
+                10.0
+            } else {
+                40.0 + LABEL_ROW_PX * rows.saturating_sub(1) as f64
+            }
+    };
+    let first = equal_aspect_layout(xr.clone(), yr.clone(), headroom_for(1), title)?;
+    let scale = f64::from(first.plot.0) / (first.x.end - first.x.start);
+    let label_rows = label_row_assignment(labels, |[x, y]| {
+        ((x - first.x.start) * scale, (first.y.end - y) * scale)
+    });
+    let rows = label_rows.iter().max().map_or(0, |r| r + 1);
+    let layout = equal_aspect_layout(xr, yr, headroom_for(rows), title)?;
     let (xr, yr, height) = (layout.x, layout.y, layout.canvas_height);
     let (gx0, gx1) = (xr.start, xr.end);
 
@@ -402,11 +452,20 @@ pub fn stick_poses(
         )?;
         let style = TextStyle::from((FONT, LEGEND_SIZE).into_font())
             .pos(Pos::new(HPos::Center, VPos::Bottom));
-        chart.draw_series(
-            labels
-                .iter()
-                .map(|(at, text)| Text::new(text.clone(), pt(at), style.clone())),
-        )?;
+        // Labels centred above their point, stacked in rows so that none overlaps another, and
+        // shifted to stay within the plotting area.
+        let area = chart.plotting_area();
+        let (left, right) = {
+            let pixels = area.get_pixel_range().0;
+            (pixels.start, pixels.end)
+        };
+        for ((at, text), row) in labels.iter().zip(&label_rows) {
+            let (px, py) = area.map_coordinate(&pt(at));
+            let half = (text_width_px(text, LEGEND_SIZE) / 2.0).ceil() as i32;
+            let px = px.clamp(left + half, (right - half).max(left + half));
+            let py = py - (LABEL_ROW_PX * *row as f64).round() as i32;
+            root.draw(&Text::new(text.clone(), (px, py), style.clone()))?;
+        }
         for m in marks {
             let colour = palette(m.colour.unwrap_or(6));
             chart.draw_series(series_elements(&m.points, m.style, colour))?;

@@ -22,7 +22,7 @@ pub(super) const MARGIN: u32 = 15;
 /// Height of the x tick-label + axis-description area \[px\].
 pub(super) const X_LABEL_AREA: u32 = 60;
 /// Width of the y tick-label + axis-description area \[px\].
-pub(super) const Y_LABEL_AREA: u32 = 85;
+pub(super) const Y_LABEL_AREA: u32 = 100;
 
 /// Okabe–Ito colours, ordered for line plots (yellow last: weak contrast on white).
 pub(super) const PALETTE: [RGBColor; 8] = [
@@ -134,7 +134,6 @@ where
     let (svg, ()) = render_svg(size, draw)?;
     write_figure(path, &svg)
 }
-
 
 /// The command line that is making the figures, recorded in each one's metadata.
 static COMMAND: std::sync::OnceLock<String> = std::sync::OnceLock::new();
