@@ -63,11 +63,19 @@ pub fn entry(path: &Path, rel: String) -> std::io::Result<Entry> {
     })
 }
 
-/// Every SVG under `root` (sorted by path), as gallery entries.
+/// Every SVG under `root` (sorted by path), as gallery entries; figures a folder's
+/// `.gitignore` names exactly (regenerable records not kept in the repository) are left out.
 pub fn entries(root: &Path) -> std::io::Result<Vec<Entry>> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        let ignored: Vec<String> = std::fs::read_to_string(dir.join(".gitignore"))
+            .map(|t| t.lines().map(|l| l.trim().to_string()).collect())
+            .unwrap_or_default();
         for e in std::fs::read_dir(dir)? {
             let p = e?.path();
+            let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
+            if name.is_some_and(|n| ignored.contains(&n)) {
+                continue;
+            }
             if p.is_dir() {
                 walk(&p, out)?;
             } else if p.extension().is_some_and(|x| x == "svg") {
@@ -148,6 +156,8 @@ mod tests {
                    <text x=\"1\">\nPhase portraits (cf. Fig. 2.6)\n</text>\n</svg>";
         std::fs::write(dir.join("a/p.svg"), svg).expect("write");
         std::fs::write(dir.join("b.svg"), "<svg><text>No reference</text></svg>").expect("write");
+        std::fs::write(dir.join("big.svg"), "<svg><text>Kept out</text></svg>").expect("write");
+        std::fs::write(dir.join(".gitignore"), "# records\nbig.svg\n").expect("write");
         let e = entries(&dir).expect("entries");
         assert_eq!(e.len(), 2);
         assert_eq!(e[0].svg, "a/p.svg");
