@@ -93,6 +93,17 @@ fn files(d: &Path) -> BTreeMap<String, Vec<u8>> {
             let e = e.unwrap();
             let name = e.file_name().into_string().unwrap();
             let mut bytes = std::fs::read(e.path()).unwrap();
+            if name.ends_with(".svg") {
+                // Figures name the command that made them (sweep or merge) in their <desc>;
+                // everything drawn must be identical.
+                let text = String::from_utf8(bytes).unwrap();
+                bytes = text
+                    .lines()
+                    .filter(|l| !l.starts_with("<desc>Made by stride"))
+                    .collect::<Vec<_>>()
+                    .join("\n")
+                    .into_bytes();
+            }
             if name == "points.jsonl" {
                 let text = String::from_utf8(bytes).unwrap();
                 let mut lines: Vec<&str> = text.lines().collect();
