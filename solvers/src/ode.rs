@@ -661,7 +661,7 @@ fn segment<S: Real, const N: usize, const K: usize, Sys: OdeSystem<S, N>>(
 ///   With DOP853 an observer costs 3 extra right-hand-side evaluations per step.
 /// * `Outcome::last_step` is the controller's proposal for a following step (see there).
 ///
-/// Both pairs run through one driver over their [`Tableau`]s. No heap allocation per step; the
+/// Both pairs run through one driver over their `Tableau`s. No heap allocation per step; the
 /// stages live in a fixed array, event buffers are allocated once per call.
 pub fn integrate<S: Real, const N: usize, Sys: OdeSystem<S, N>>(
     sys: &mut Sys,
