@@ -78,15 +78,8 @@ impl<const N: usize> FlatDual<N> {
     }
 }
 
-impl<const N: usize> Default for FlatDual<N> {
-    #[inline]
-    fn default() -> Self {
-        Self::constant(0.0)
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
-// Arithmetic with Self. The core implementations take references; the owned/mixed forms forward.
+// Arithmetic cores (by reference) and arithmetic with f64; the rest is `flat_dual_plumbing!`.
 
 #[inline(always)]
 fn add_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
@@ -120,60 +113,8 @@ fn rem_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
     FlatDual::new(a.re % b.re, a.zip_eps(b, |x, y| x - q * y))
 }
 
-macro_rules! binop {
-    ($trt:ident, $mth:ident, $core:ident, $atrt:ident, $amth:ident) => {
-        impl<const N: usize> $trt<&FlatDual<N>> for &FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(self, rhs: &FlatDual<N>) -> FlatDual<N> {
-                $core(self, rhs)
-            }
-        }
-        impl<const N: usize> $trt<FlatDual<N>> for &FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(self, rhs: FlatDual<N>) -> FlatDual<N> {
-                $core(self, &rhs)
-            }
-        }
-        impl<const N: usize> $trt<&FlatDual<N>> for FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(self, rhs: &FlatDual<N>) -> FlatDual<N> {
-                $core(&self, rhs)
-            }
-        }
-        impl<const N: usize> $trt<FlatDual<N>> for FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(self, rhs: FlatDual<N>) -> FlatDual<N> {
-                $core(&self, &rhs)
-            }
-        }
-        impl<const N: usize> $atrt<FlatDual<N>> for FlatDual<N> {
-            #[inline]
-            fn $amth(&mut self, rhs: FlatDual<N>) {
-                *self = $core(self, &rhs);
-            }
-        }
-        impl<const N: usize> $atrt<&FlatDual<N>> for FlatDual<N> {
-            #[inline]
-            fn $amth(&mut self, rhs: &FlatDual<N>) {
-                *self = $core(self, rhs);
-            }
-        }
-    };
-}
-
-binop!(Add, add, add_ref, AddAssign, add_assign);
-binop!(Sub, sub, sub_ref, SubAssign, sub_assign);
-binop!(Mul, mul, mul_ref, MulAssign, mul_assign);
-binop!(Div, div, div_ref, DivAssign, div_assign);
-binop!(Rem, rem, rem_ref, RemAssign, rem_assign);
-
-// ---------------------------------------------------------------------------------------------
-// Arithmetic with f64 (the primitive). `x + c`, `x - c` leave `eps` alone; `x * c`, `x / c`
-// scale it (division divides each part, as num-dual does, rather than multiplying by 1/c).
+// `x + c`, `x - c` leave `eps` alone; `x * c`, `x / c` scale it (division divides each part,
+// as num-dual does, rather than multiplying by 1/c).
 
 impl<const N: usize> AddAssign<f64> for FlatDual<N> {
     #[inline]
@@ -217,207 +158,11 @@ impl<const N: usize> RemAssign<f64> for FlatDual<N> {
     }
 }
 
-macro_rules! scalar_op {
-    ($trt:ident, $mth:ident, $amth:ident) => {
-        impl<const N: usize> $trt<f64> for FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(mut self, c: f64) -> FlatDual<N> {
-                self.$amth(c);
-                self
-            }
-        }
-        impl<const N: usize> $trt<f64> for &FlatDual<N> {
-            type Output = FlatDual<N>;
-            #[inline]
-            fn $mth(self, c: f64) -> FlatDual<N> {
-                let mut out = *self;
-                out.$amth(c);
-                out
-            }
-        }
-    };
-}
-
-scalar_op!(Add, add, add_assign);
-scalar_op!(Sub, sub, sub_assign);
-scalar_op!(Mul, mul, mul_assign);
-scalar_op!(Div, div, div_assign);
-scalar_op!(Rem, rem, rem_assign);
-
 impl<const N: usize> Neg for FlatDual<N> {
     type Output = Self;
     #[inline]
     fn neg(self) -> Self {
         Self::new(-self.re, self.eps.map(|e| -e))
-    }
-}
-
-impl<const N: usize> Neg for &FlatDual<N> {
-    type Output = FlatDual<N>;
-    #[inline]
-    fn neg(self) -> FlatDual<N> {
-        -*self
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// num-traits plumbing.
-
-impl<const N: usize> Zero for FlatDual<N> {
-    #[inline]
-    fn zero() -> Self {
-        Self::constant(0.0)
-    }
-    /// Real part only, as num-dual.
-    #[inline]
-    fn is_zero(&self) -> bool {
-        self.re == 0.0
-    }
-}
-
-impl<const N: usize> One for FlatDual<N> {
-    #[inline]
-    fn one() -> Self {
-        Self::constant(1.0)
-    }
-}
-
-impl<const N: usize> Num for FlatDual<N> {
-    type FromStrRadixErr = <f64 as Num>::FromStrRadixErr;
-    /// Parses the real part; the result is a constant.
-    fn from_str_radix(s: &str, radix: u32) -> Result<Self, Self::FromStrRadixErr> {
-        <f64 as Num>::from_str_radix(s, radix).map(Self::constant)
-    }
-}
-
-impl<const N: usize> Signed for FlatDual<N> {
-    /// `x` if `re` is positive (incl. `+0`), else `−x`.
-    #[inline]
-    fn abs(&self) -> Self {
-        if self.is_positive() {
-            *self
-        } else {
-            -*self
-        }
-    }
-    #[inline]
-    fn abs_sub(&self, other: &Self) -> Self {
-        if self.re > other.re {
-            self - other
-        } else {
-            Self::zero()
-        }
-    }
-    /// A constant `1`, `0` or `−1` from the sign of `re`.
-    #[inline]
-    fn signum(&self) -> Self {
-        if self.is_positive() {
-            Self::one()
-        } else if self.is_zero() {
-            Self::zero()
-        } else {
-            -Self::one()
-        }
-    }
-    #[inline]
-    fn is_positive(&self) -> bool {
-        Signed::is_positive(&self.re)
-    }
-    #[inline]
-    fn is_negative(&self) -> bool {
-        Signed::is_negative(&self.re)
-    }
-}
-
-impl<const N: usize> Inv for FlatDual<N> {
-    type Output = Self;
-    #[inline]
-    fn inv(self) -> Self {
-        DualNum::recip(&self)
-    }
-}
-
-impl<const N: usize> Sum for FlatDual<N> {
-    #[inline]
-    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
-        iter.fold(Self::zero(), |acc, x| acc + x)
-    }
-}
-
-impl<'a, const N: usize> Sum<&'a FlatDual<N>> for FlatDual<N> {
-    #[inline]
-    fn sum<I: Iterator<Item = &'a FlatDual<N>>>(iter: I) -> Self {
-        iter.fold(Self::zero(), |acc, x| acc + x)
-    }
-}
-
-impl<const N: usize> Product for FlatDual<N> {
-    #[inline]
-    fn product<I: Iterator<Item = Self>>(iter: I) -> Self {
-        iter.fold(Self::one(), |acc, x| acc * x)
-    }
-}
-
-impl<'a, const N: usize> Product<&'a FlatDual<N>> for FlatDual<N> {
-    #[inline]
-    fn product<I: Iterator<Item = &'a FlatDual<N>>>(iter: I) -> Self {
-        iter.fold(Self::one(), |acc, x| acc * x)
-    }
-}
-
-macro_rules! from_primitive {
-    ($($mth:ident: $t:ty),*) => {
-        impl<const N: usize> FromPrimitive for FlatDual<N> {
-            $(
-                #[inline]
-                fn $mth(n: $t) -> Option<Self> {
-                    f64::$mth(n).map(Self::constant)
-                }
-            )*
-        }
-    };
-}
-
-from_primitive!(
-    from_isize: isize, from_i8: i8, from_i16: i16, from_i32: i32, from_i64: i64,
-    from_i128: i128, from_usize: usize, from_u8: u8, from_u16: u16, from_u32: u32,
-    from_u64: u64, from_u128: u128, from_f32: f32, from_f64: f64
-);
-
-impl<const N: usize> From<f64> for FlatDual<N> {
-    #[inline]
-    fn from(re: f64) -> Self {
-        Self::constant(re)
-    }
-}
-
-/// Comparisons look at real parts only, as num-dual's.
-impl<const N: usize> PartialEq for FlatDual<N> {
-    #[inline]
-    fn eq(&self, other: &Self) -> bool {
-        self.re == other.re
-    }
-}
-
-impl<const N: usize> PartialEq<f64> for FlatDual<N> {
-    #[inline]
-    fn eq(&self, other: &f64) -> bool {
-        self.re == *other
-    }
-}
-
-impl<const N: usize> PartialOrd for FlatDual<N> {
-    #[inline]
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        self.re.partial_cmp(&other.re)
-    }
-}
-
-impl<const N: usize> PartialOrd<f64> for FlatDual<N> {
-    #[inline]
-    fn partial_cmp(&self, other: &f64) -> Option<std::cmp::Ordering> {
-        self.re.partial_cmp(other)
     }
 }
 
@@ -435,26 +180,7 @@ impl<const N: usize> fmt::Display for FlatDual<N> {
     }
 }
 
-impl<const N: usize> DualStruct for FlatDual<N> {
-    type Real = f64;
-    type Inner = f64;
-    #[inline]
-    fn re(&self) -> f64 {
-        self.re
-    }
-    #[inline]
-    fn from_inner(inner: &f64) -> Self {
-        Self::constant(*inner)
-    }
-}
-
-impl<const N: usize> Mappable<Self> for FlatDual<N> {
-    type Output<O> = O;
-    #[inline]
-    fn map_dual<G: Fn(Self) -> O, O>(self, g: G) -> O {
-        g(self)
-    }
-}
+flat_dual_plumbing!([const N: usize], FlatDual<N>);
 
 // ---------------------------------------------------------------------------------------------
 // Elementary functions.

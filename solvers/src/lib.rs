@@ -4,6 +4,8 @@
 //!   that every routine can also propagate forward-mode sensitivities.
 //! * [`flat_dual`]: [`FlatDual`], a first-order dual number with an always-present `[f64; N]`
 //!   derivative (no `Option` branch per operation, unlike `DualSVec64<N>`).
+//! * [`flat_dual2`]: [`FlatDual2`], its second-order sibling: gradient and packed symmetric
+//!   Hessian in fixed arrays, for one-pass Hessians of small scalar functions.
 //! * [`ode`]: Dormand–Prince 8(5,3) (default) or 5(4) integration of fixed-size systems with
 //!   dense output and exact, sensitivity-aware event location.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
@@ -25,8 +27,11 @@
 pub mod collocation;
 pub mod continuation;
 mod dop853;
+#[macro_use]
+mod dual_plumbing;
 mod dopri5;
 pub mod flat_dual;
+pub mod flat_dual2;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
@@ -37,4 +42,5 @@ pub mod sqp;
 mod tableau;
 
 pub use flat_dual::FlatDual;
+pub use flat_dual2::FlatDual2;
 pub use scalar::{re, Real};

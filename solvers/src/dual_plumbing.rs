@@ -1,0 +1,279 @@
+//! The trait plumbing shared by the flat dual numbers ([`crate::FlatDual`],
+//! [`crate::FlatDual2`]): operator forwarding, num-traits and num-dual marker traits.
+//!
+//! Every item here is determined by a type's real part `re`, its constructor `constant(re)`,
+//! its by-reference arithmetic cores (`add_ref`, `sub_ref`, `mul_ref`, `div_ref`, `rem_ref`,
+//! in scope where the macro is invoked), its `Neg` and its `*Assign<f64>` implementations. The
+//! conventions are num-dual's: comparisons and `is_zero` look at real parts only, `abs` and
+//! `signum` follow the sign of `re`, parsing and conversions give constants.
+
+/// Implements the shared plumbing for `$t` with generic parameters `[$($g)*]`.
+macro_rules! flat_dual_plumbing {
+    ([$($g:tt)*], $t:ty) => {
+        impl<$($g)*> Default for $t {
+            #[inline]
+            fn default() -> Self {
+                Self::constant(0.0)
+            }
+        }
+
+        flat_dual_plumbing!(@binop [$($g)*], $t, Add, add, add_ref, AddAssign, add_assign);
+        flat_dual_plumbing!(@binop [$($g)*], $t, Sub, sub, sub_ref, SubAssign, sub_assign);
+        flat_dual_plumbing!(@binop [$($g)*], $t, Mul, mul, mul_ref, MulAssign, mul_assign);
+        flat_dual_plumbing!(@binop [$($g)*], $t, Div, div, div_ref, DivAssign, div_assign);
+        flat_dual_plumbing!(@binop [$($g)*], $t, Rem, rem, rem_ref, RemAssign, rem_assign);
+        flat_dual_plumbing!(@scalar [$($g)*], $t, Add, add, add_assign);
+        flat_dual_plumbing!(@scalar [$($g)*], $t, Sub, sub, sub_assign);
+        flat_dual_plumbing!(@scalar [$($g)*], $t, Mul, mul, mul_assign);
+        flat_dual_plumbing!(@scalar [$($g)*], $t, Div, div, div_assign);
+        flat_dual_plumbing!(@scalar [$($g)*], $t, Rem, rem, rem_assign);
+
+        impl<$($g)*> Neg for &$t {
+            type Output = $t;
+            #[inline]
+            fn neg(self) -> $t {
+                -*self
+            }
+        }
+
+        impl<$($g)*> Zero for $t {
+            #[inline]
+            fn zero() -> Self {
+                Self::constant(0.0)
+            }
+            /// Real part only, as num-dual.
+            #[inline]
+            fn is_zero(&self) -> bool {
+                self.re == 0.0
+            }
+        }
+
+        impl<$($g)*> One for $t {
+            #[inline]
+            fn one() -> Self {
+                Self::constant(1.0)
+            }
+        }
+
+        impl<$($g)*> Num for $t {
+            type FromStrRadixErr = <f64 as Num>::FromStrRadixErr;
+            /// Parses the real part; the result is a constant.
+            fn from_str_radix(s: &str, radix: u32) -> Result<Self, Self::FromStrRadixErr> {
+                <f64 as Num>::from_str_radix(s, radix).map(Self::constant)
+            }
+        }
+
+        impl<$($g)*> Signed for $t {
+            /// `x` if `re` is positive (incl. `+0`), else `−x`.
+            #[inline]
+            fn abs(&self) -> Self {
+                if self.is_positive() {
+                    *self
+                } else {
+                    -*self
+                }
+            }
+            #[inline]
+            fn abs_sub(&self, other: &Self) -> Self {
+                if self.re > other.re {
+                    self - other
+                } else {
+                    Self::zero()
+                }
+            }
+            /// A constant `1`, `0` or `−1` from the sign of `re`.
+            #[inline]
+            fn signum(&self) -> Self {
+                if self.is_positive() {
+                    Self::one()
+                } else if self.is_zero() {
+                    Self::zero()
+                } else {
+                    -Self::one()
+                }
+            }
+            #[inline]
+            fn is_positive(&self) -> bool {
+                Signed::is_positive(&self.re)
+            }
+            #[inline]
+            fn is_negative(&self) -> bool {
+                Signed::is_negative(&self.re)
+            }
+        }
+
+        impl<$($g)*> Inv for $t {
+            type Output = Self;
+            #[inline]
+            fn inv(self) -> Self {
+                DualNum::recip(&self)
+            }
+        }
+
+        impl<$($g)*> Sum for $t {
+            #[inline]
+            fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+                iter.fold(Self::zero(), |acc, x| acc + x)
+            }
+        }
+
+        impl<'a, $($g)*> Sum<&'a $t> for $t {
+            #[inline]
+            fn sum<I: Iterator<Item = &'a $t>>(iter: I) -> Self {
+                iter.fold(Self::zero(), |acc, x| acc + x)
+            }
+        }
+
+        impl<$($g)*> Product for $t {
+            #[inline]
+            fn product<I: Iterator<Item = Self>>(iter: I) -> Self {
+                iter.fold(Self::one(), |acc, x| acc * x)
+            }
+        }
+
+        impl<'a, $($g)*> Product<&'a $t> for $t {
+            #[inline]
+            fn product<I: Iterator<Item = &'a $t>>(iter: I) -> Self {
+                iter.fold(Self::one(), |acc, x| acc * x)
+            }
+        }
+
+        flat_dual_plumbing!(@from_primitive [$($g)*], $t,
+            from_isize: isize, from_i8: i8, from_i16: i16, from_i32: i32, from_i64: i64,
+            from_i128: i128, from_usize: usize, from_u8: u8, from_u16: u16, from_u32: u32,
+            from_u64: u64, from_u128: u128, from_f32: f32, from_f64: f64);
+
+        impl<$($g)*> From<f64> for $t {
+            #[inline]
+            fn from(re: f64) -> Self {
+                Self::constant(re)
+            }
+        }
+
+        /// Comparisons look at real parts only, as num-dual's.
+        impl<$($g)*> PartialEq for $t {
+            #[inline]
+            fn eq(&self, other: &Self) -> bool {
+                self.re == other.re
+            }
+        }
+
+        impl<$($g)*> PartialEq<f64> for $t {
+            #[inline]
+            fn eq(&self, other: &f64) -> bool {
+                self.re == *other
+            }
+        }
+
+        impl<$($g)*> PartialOrd for $t {
+            #[inline]
+            fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+                self.re.partial_cmp(&other.re)
+            }
+        }
+
+        impl<$($g)*> PartialOrd<f64> for $t {
+            #[inline]
+            fn partial_cmp(&self, other: &f64) -> Option<std::cmp::Ordering> {
+                self.re.partial_cmp(other)
+            }
+        }
+
+        impl<$($g)*> DualStruct for $t {
+            type Real = f64;
+            type Inner = f64;
+            #[inline]
+            fn re(&self) -> f64 {
+                self.re
+            }
+            #[inline]
+            fn from_inner(inner: &f64) -> Self {
+                Self::constant(*inner)
+            }
+        }
+
+        impl<$($g)*> Mappable<Self> for $t {
+            type Output<O> = O;
+            #[inline]
+            fn map_dual<G: Fn(Self) -> O, O>(self, g: G) -> O {
+                g(self)
+            }
+        }
+    };
+
+    // Arithmetic with Self: the by-reference core `$core` and the owned/mixed forms.
+    (@binop [$($g:tt)*], $t:ty, $trt:ident, $mth:ident, $core:ident, $atrt:ident, $amth:ident) => {
+        impl<$($g)*> $trt<&$t> for &$t {
+            type Output = $t;
+            #[inline]
+            fn $mth(self, rhs: &$t) -> $t {
+                $core(self, rhs)
+            }
+        }
+        impl<$($g)*> $trt<$t> for &$t {
+            type Output = $t;
+            #[inline]
+            fn $mth(self, rhs: $t) -> $t {
+                $core(self, &rhs)
+            }
+        }
+        impl<$($g)*> $trt<&$t> for $t {
+            type Output = $t;
+            #[inline]
+            fn $mth(self, rhs: &$t) -> $t {
+                $core(&self, rhs)
+            }
+        }
+        impl<$($g)*> $trt<$t> for $t {
+            type Output = $t;
+            #[inline]
+            fn $mth(self, rhs: $t) -> $t {
+                $core(&self, &rhs)
+            }
+        }
+        impl<$($g)*> $atrt<$t> for $t {
+            #[inline]
+            fn $amth(&mut self, rhs: $t) {
+                *self = $core(self, &rhs);
+            }
+        }
+        impl<$($g)*> $atrt<&$t> for $t {
+            #[inline]
+            fn $amth(&mut self, rhs: &$t) {
+                *self = $core(self, rhs);
+            }
+        }
+    };
+
+    // Arithmetic with f64, forwarded to the type's `*Assign<f64>`.
+    (@scalar [$($g:tt)*], $t:ty, $trt:ident, $mth:ident, $amth:ident) => {
+        impl<$($g)*> $trt<f64> for $t {
+            type Output = $t;
+            #[inline]
+            fn $mth(mut self, c: f64) -> $t {
+                self.$amth(c);
+                self
+            }
+        }
+        impl<$($g)*> $trt<f64> for &$t {
+            type Output = $t;
+            #[inline]
+            fn $mth(self, c: f64) -> $t {
+                let mut out = *self;
+                out.$amth(c);
+                out
+            }
+        }
+    };
+
+    (@from_primitive [$($g:tt)*], $t:ty, $($mth:ident: $p:ty),*) => {
+        impl<$($g)*> FromPrimitive for $t {
+            $(
+                #[inline]
+                fn $mth(n: $p) -> Option<Self> {
+                    f64::$mth(n).map(Self::constant)
+                }
+            )*
+        }
+    };
+}
