@@ -4,7 +4,8 @@
 //! thesis's framework planner (GCIPM BVP, inverse kinematics and dynamics on 200 intervals).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use stride::planning::{self, gcipm, guess, nlp::GaitNlp, GaitSpec, Scheme};
+use stride::planning::nlp::{DerivativePath, GaitNlp};
+use stride::planning::{self, gcipm, guess, GaitSpec, Scheme};
 use stride_solvers::nlp::Nlp;
 use stride_solvers::sqp;
 
@@ -20,21 +21,35 @@ fn benches(c: &mut Criterion) {
         });
         let nlp = GaitNlp::new(spec.clone()).expect("valid spec");
         let w0 = guess::initial_guess(&nlp).expect("guess");
-        let m = nlp.constraint_bounds().0.len();
-        let lambda = vec![0.1; m];
-        let mut g = vec![0.0; nlp.n()];
-        let mut cv = vec![0.0; m];
-        let mut jv = vec![0.0; nlp.jacobian_structure().len()];
-        let mut hv = vec![0.0; nlp.hessian_structure().len()];
-        c.bench_function(&format!("plan/derivatives_{name}"), |b| {
-            b.iter(|| {
-                nlp.gradient(&w0, &mut g);
-                nlp.constraints(&w0, &mut cv);
-                nlp.jacobian_values(&w0, &mut jv);
-                nlp.hessian_values(&w0, 1.0, &lambda, &mut hv);
-                hv[0]
-            })
-        });
+        // Gradient, constraints, Jacobian and Lagrangian Hessian once, on both derivative
+        // paths (the cache is keyed on the point, so each sample moves it slightly).
+        for (path, label) in [
+            (DerivativePath::Staged, "derivatives"),
+            (DerivativePath::Dense, "derivatives_dense"),
+        ] {
+            let nlp = GaitNlp::new(spec.clone())
+                .expect("valid spec")
+                .with_derivatives(path);
+            let m = nlp.constraint_bounds().0.len();
+            let lambda = vec![0.1; m];
+            let mut g = vec![0.0; nlp.n()];
+            let mut cv = vec![0.0; m];
+            let mut jv = vec![0.0; nlp.jacobian_structure().len()];
+            let mut hv = vec![0.0; nlp.hessian_structure().len()];
+            let mut w = w0.clone();
+            let mut k = 0u32;
+            c.bench_function(&format!("plan/{label}_{name}"), |b| {
+                b.iter(|| {
+                    k = k.wrapping_add(1);
+                    w[0] = w0[0] + 1e-9 * f64::from(k % 1000);
+                    nlp.gradient(&w, &mut g);
+                    nlp.constraints(&w, &mut cv);
+                    nlp.jacobian_values(&w, &mut jv);
+                    nlp.hessian_values(&w, 1.0, &lambda, &mut hv);
+                    hv[0]
+                })
+            });
+        }
         let one = sqp::Settings {
             max_iterations: 1,
             ..planning::default_settings()

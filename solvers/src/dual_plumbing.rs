@@ -11,7 +11,7 @@
 macro_rules! flat_dual_plumbing {
     ([$($g:tt)*], $t:ty) => {
         impl<$($g)*> Default for $t {
-            #[inline]
+            #[inline(always)]
             fn default() -> Self {
                 Self::constant(0.0)
             }
@@ -30,26 +30,26 @@ macro_rules! flat_dual_plumbing {
 
         impl<$($g)*> Neg for &$t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn neg(self) -> $t {
                 -*self
             }
         }
 
         impl<$($g)*> Zero for $t {
-            #[inline]
+            #[inline(always)]
             fn zero() -> Self {
                 Self::constant(0.0)
             }
             /// Real part only, as num-dual.
-            #[inline]
+            #[inline(always)]
             fn is_zero(&self) -> bool {
                 self.re == 0.0
             }
         }
 
         impl<$($g)*> One for $t {
-            #[inline]
+            #[inline(always)]
             fn one() -> Self {
                 Self::constant(1.0)
             }
@@ -65,7 +65,7 @@ macro_rules! flat_dual_plumbing {
 
         impl<$($g)*> Signed for $t {
             /// `x` if `re` is positive (incl. `+0`), else `−x`.
-            #[inline]
+            #[inline(always)]
             fn abs(&self) -> Self {
                 if self.is_positive() {
                     *self
@@ -73,7 +73,7 @@ macro_rules! flat_dual_plumbing {
                     -*self
                 }
             }
-            #[inline]
+            #[inline(always)]
             fn abs_sub(&self, other: &Self) -> Self {
                 if self.re > other.re {
                     self - other
@@ -82,7 +82,7 @@ macro_rules! flat_dual_plumbing {
                 }
             }
             /// A constant `1`, `0` or `−1` from the sign of `re`.
-            #[inline]
+            #[inline(always)]
             fn signum(&self) -> Self {
                 if self.is_positive() {
                     Self::one()
@@ -92,11 +92,11 @@ macro_rules! flat_dual_plumbing {
                     -Self::one()
                 }
             }
-            #[inline]
+            #[inline(always)]
             fn is_positive(&self) -> bool {
                 Signed::is_positive(&self.re)
             }
-            #[inline]
+            #[inline(always)]
             fn is_negative(&self) -> bool {
                 Signed::is_negative(&self.re)
             }
@@ -104,35 +104,35 @@ macro_rules! flat_dual_plumbing {
 
         impl<$($g)*> Inv for $t {
             type Output = Self;
-            #[inline]
+            #[inline(always)]
             fn inv(self) -> Self {
                 DualNum::recip(&self)
             }
         }
 
         impl<$($g)*> Sum for $t {
-            #[inline]
+            #[inline(always)]
             fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
                 iter.fold(Self::zero(), |acc, x| acc + x)
             }
         }
 
         impl<'a, $($g)*> Sum<&'a $t> for $t {
-            #[inline]
+            #[inline(always)]
             fn sum<I: Iterator<Item = &'a $t>>(iter: I) -> Self {
                 iter.fold(Self::zero(), |acc, x| acc + x)
             }
         }
 
         impl<$($g)*> Product for $t {
-            #[inline]
+            #[inline(always)]
             fn product<I: Iterator<Item = Self>>(iter: I) -> Self {
                 iter.fold(Self::one(), |acc, x| acc * x)
             }
         }
 
         impl<'a, $($g)*> Product<&'a $t> for $t {
-            #[inline]
+            #[inline(always)]
             fn product<I: Iterator<Item = &'a $t>>(iter: I) -> Self {
                 iter.fold(Self::one(), |acc, x| acc * x)
             }
@@ -144,7 +144,7 @@ macro_rules! flat_dual_plumbing {
             from_u64: u64, from_u128: u128, from_f32: f32, from_f64: f64);
 
         impl<$($g)*> From<f64> for $t {
-            #[inline]
+            #[inline(always)]
             fn from(re: f64) -> Self {
                 Self::constant(re)
             }
@@ -152,28 +152,28 @@ macro_rules! flat_dual_plumbing {
 
         /// Comparisons look at real parts only, as num-dual's.
         impl<$($g)*> PartialEq for $t {
-            #[inline]
+            #[inline(always)]
             fn eq(&self, other: &Self) -> bool {
                 self.re == other.re
             }
         }
 
         impl<$($g)*> PartialEq<f64> for $t {
-            #[inline]
+            #[inline(always)]
             fn eq(&self, other: &f64) -> bool {
                 self.re == *other
             }
         }
 
         impl<$($g)*> PartialOrd for $t {
-            #[inline]
+            #[inline(always)]
             fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
                 self.re.partial_cmp(&other.re)
             }
         }
 
         impl<$($g)*> PartialOrd<f64> for $t {
-            #[inline]
+            #[inline(always)]
             fn partial_cmp(&self, other: &f64) -> Option<std::cmp::Ordering> {
                 self.re.partial_cmp(other)
             }
@@ -182,11 +182,11 @@ macro_rules! flat_dual_plumbing {
         impl<$($g)*> DualStruct for $t {
             type Real = f64;
             type Inner = f64;
-            #[inline]
+            #[inline(always)]
             fn re(&self) -> f64 {
                 self.re
             }
-            #[inline]
+            #[inline(always)]
             fn from_inner(inner: &f64) -> Self {
                 Self::constant(*inner)
             }
@@ -194,7 +194,7 @@ macro_rules! flat_dual_plumbing {
 
         impl<$($g)*> Mappable<Self> for $t {
             type Output<O> = O;
-            #[inline]
+            #[inline(always)]
             fn map_dual<G: Fn(Self) -> O, O>(self, g: G) -> O {
                 g(self)
             }
@@ -205,40 +205,40 @@ macro_rules! flat_dual_plumbing {
     (@binop [$($g:tt)*], $t:ty, $trt:ident, $mth:ident, $core:ident, $atrt:ident, $amth:ident) => {
         impl<$($g)*> $trt<&$t> for &$t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(self, rhs: &$t) -> $t {
                 $core(self, rhs)
             }
         }
         impl<$($g)*> $trt<$t> for &$t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(self, rhs: $t) -> $t {
                 $core(self, &rhs)
             }
         }
         impl<$($g)*> $trt<&$t> for $t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(self, rhs: &$t) -> $t {
                 $core(&self, rhs)
             }
         }
         impl<$($g)*> $trt<$t> for $t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(self, rhs: $t) -> $t {
                 $core(&self, &rhs)
             }
         }
         impl<$($g)*> $atrt<$t> for $t {
-            #[inline]
+            #[inline(always)]
             fn $amth(&mut self, rhs: $t) {
                 *self = $core(self, &rhs);
             }
         }
         impl<$($g)*> $atrt<&$t> for $t {
-            #[inline]
+            #[inline(always)]
             fn $amth(&mut self, rhs: &$t) {
                 *self = $core(self, rhs);
             }
@@ -249,7 +249,7 @@ macro_rules! flat_dual_plumbing {
     (@scalar [$($g:tt)*], $t:ty, $trt:ident, $mth:ident, $amth:ident) => {
         impl<$($g)*> $trt<f64> for $t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(mut self, c: f64) -> $t {
                 self.$amth(c);
                 self
@@ -257,7 +257,7 @@ macro_rules! flat_dual_plumbing {
         }
         impl<$($g)*> $trt<f64> for &$t {
             type Output = $t;
-            #[inline]
+            #[inline(always)]
             fn $mth(self, c: f64) -> $t {
                 let mut out = *self;
                 out.$amth(c);
@@ -269,7 +269,7 @@ macro_rules! flat_dual_plumbing {
     (@from_primitive [$($g:tt)*], $t:ty, $($mth:ident: $p:ty),*) => {
         impl<$($g)*> FromPrimitive for $t {
             $(
-                #[inline]
+                #[inline(always)]
                 fn $mth(n: $p) -> Option<Self> {
                     f64::$mth(n).map(Self::constant)
                 }

@@ -95,8 +95,8 @@ impl<const N: usize, const M: usize> FlatDual2<N, M> {
         let mut k = 0;
         for i in 0..N {
             let gi = f2 * g[i];
-            for j in i..N {
-                hess[k] = f1 * self.hess[k] + gi * g[j];
+            for gj in &g[i..] {
+                hess[k] = f1 * self.hess[k] + gi * gj;
                 k += 1;
             }
         }
@@ -424,9 +424,9 @@ mod tests {
     fn pair(re: f64, g: [f64; 3], h: [[f64; 3]; 3]) -> (F3, V3) {
         let mut packed = [0.0; 6];
         let mut k = 0;
-        for i in 0..3 {
-            for j in i..3 {
-                packed[k] = h[i][j];
+        for (i, row) in h.iter().enumerate() {
+            for hij in &row[i..] {
+                packed[k] = *hij;
                 k += 1;
             }
         }

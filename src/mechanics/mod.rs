@@ -126,6 +126,125 @@ pub fn point_states_into<S: Real, K: Kinematics<N, P>, const N: usize, const P: 
     }
 }
 
+/// Positions, velocities and accelerations of every point of a model along a motion
+/// `(q, q̇, q̈)`.
+#[derive(Clone, Copy, Debug)]
+pub struct PointMotion<S, const P: usize> {
+    /// `p_k` \[m\].
+    pub pos: [[S; 2]; P],
+    /// `ṗ_k = J_k q̇` [m/s].
+    pub vel: [[S; 2]; P],
+    /// `p̈_k = J_k q̈ + J̇_k q̇` [m/s²].
+    pub acc: [[S; 2]; P],
+}
+
+/// [`PointMotion`] by one second-order pass of [`Kinematics::points`] along the curve
+/// `q(s) = q + s q̇ + ½ s² q̈` (its second derivative in `s` is `J q̈ + q̇ᵀ∇²p q̇`).
+pub fn point_motion<S: Real, K: Kinematics<N, P>, const N: usize, const P: usize>(
+    model: &K,
+    q: &[S; N],
+    qdot: &[S; N],
+    qddot: &[S; N],
+) -> PointMotion<S, P> {
+    let curve: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], qddot[i]));
+    let p = model.points(&curve);
+    PointMotion {
+        pos: p.map(|pk| pk.map(|c| c.re)),
+        vel: p.map(|pk| pk.map(|c| c.v1)),
+        acc: p.map(|pk| pk.map(|c| c.v2)),
+    }
+}
+
+/// Accelerations of the points and bodies of a rigid-body model along a motion `(q, q̇, q̈)`.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyMotion<S, const P: usize, const B: usize> {
+    /// Point positions, velocities, accelerations.
+    pub points: PointMotion<S, P>,
+    /// Angular accelerations `φ̈_b = ∇φ_b q̈ + q̇ᵀ∇²φ_b q̇` [rad/s²].
+    pub angle_acc: [S; B],
+}
+
+/// [`BodyMotion`] by one second-order pass of the points and one of the angles.
+pub fn body_motion<S, K, const N: usize, const P: usize, const B: usize>(
+    model: &K,
+    q: &[S; N],
+    qdot: &[S; N],
+    qddot: &[S; N],
+) -> BodyMotion<S, P, B>
+where
+    S: Real,
+    K: Kinematics<N, P> + Rotations<N, B>,
+{
+    let curve: [Dual2<S>; N] = std::array::from_fn(|i| Dual2::new(q[i], qdot[i], qddot[i]));
+    BodyMotion {
+        points: point_motion(model, q, qdot, qddot),
+        angle_acc: model.angles(&curve).map(|phi| phi.v2),
+    }
+}
+
+/// A virtual displacement `δq` seen by the points (`δp_k = J_k δq`) and bodies
+/// (`δφ_b = ∇φ_b δq`) of a model.
+#[derive(Clone, Copy, Debug)]
+pub struct VirtualDisplacement<S, const P: usize, const B: usize> {
+    /// `δp_k` \[m\] per unit of `δq`.
+    pub points: [[S; 2]; P],
+    /// `δφ_b` \[rad\] per unit of `δq`.
+    pub angles: [S; B],
+}
+
+/// [`VirtualDisplacement`] by one first-order pass of the points and of the angles along `δq`.
+pub fn virtual_displacement<S, K, const N: usize, const P: usize, const B: usize>(
+    model: &K,
+    q: &[S; N],
+    dq: &[S; N],
+) -> VirtualDisplacement<S, P, B>
+where
+    S: Real,
+    K: Kinematics<N, P> + Rotations<N, B>,
+{
+    let along: [Dual<S>; N] = std::array::from_fn(|i| Dual::new(q[i], dq[i]));
+    VirtualDisplacement {
+        points: model.points(&along).map(|pk| pk.map(|c| c.eps)),
+        angles: model.angles(&along).map(|phi| phi.eps),
+    }
+}
+
+/// Virtual work of the inertial and gravity forces of a motion along a virtual displacement
+/// `δq`:
+///
+/// ```text
+///     δqᵀ (M(q) q̈ + h(q, q̇)) = Σ_k m_k δp_k · (p̈_k + g ŷ) + Σ_b I_b δφ_b φ̈_b
+/// ```
+///
+/// (d'Alembert's principle): the `M` and `h` of [`free_dynamics`] with
+/// [`add_rotational_dynamics`], from two passes of the kinematics instead of a full Jacobian,
+/// and without forming `M`.
+pub fn inertial_virtual_work<S, K, const N: usize, const P: usize, const B: usize>(
+    model: &K,
+    motion: &BodyMotion<S, P, B>,
+    dq: &VirtualDisplacement<S, P, B>,
+) -> S
+where
+    S: Real,
+    K: Kinematics<N, P> + Rotations<N, B>,
+{
+    let g = model.gravity();
+    let acc = &motion.points.acc;
+    let mut work = S::from(0.0);
+    for (k, &m) in model.masses().iter().enumerate() {
+        if m != 0.0 {
+            let dp = &dq.points[k];
+            work += (dp[0] * acc[k][0] + dp[1] * (acc[k][1] + g)) * m;
+        }
+    }
+    for (b, &inertia) in model.inertias().iter().enumerate() {
+        if inertia != 0.0 {
+            work += dq.angles[b] * motion.angle_acc[b] * inertia;
+        }
+    }
+    work
+}
+
 /// Mass matrix and bias of the free (unconstrained) system at one state.
 #[derive(Clone, Copy, Debug)]
 pub struct FreeDynamics<S, const N: usize> {

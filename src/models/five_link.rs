@@ -27,8 +27,9 @@
 //! benchmark's closed form serve as test oracles only.
 
 use crate::mechanics::{
-    add_rotational_dynamics, angle_states, free_dynamics, gravity_energy, kinetic_energy,
-    point_states, rotational_energy, Kinematics, Rotations, SolveError, Square,
+    add_rotational_dynamics, angle_states, body_motion, free_dynamics, gravity_energy,
+    inertial_virtual_work, kinetic_energy, point_states, rotational_energy, virtual_displacement,
+    Kinematics, PointMotion, Rotations, SolveError, Square,
 };
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -362,33 +363,85 @@ impl FiveLink {
         };
         chol.cholesky_in_place()?;
         chol.cholesky_solve(&mut accel);
+        let acc = std::array::from_fn(|i| {
+            std::array::from_fn(|c| {
+                let mut a = pts.jdot_qdot[i][c];
+                for j in 0..NL {
+                    a += pts.jac[i][c][j] * accel[j];
+                }
+                a
+            })
+        });
+        let motion = PointMotion {
+            pos: pts.pos,
+            vel: pts.vel,
+            acc,
+        };
+        Ok(self.outputs_of_motion(omega, tau, accel, &motion))
+    }
 
+    /// The [`NodeOutputs`] of a motion `(θ, θ̇, θ̈)` with `θ̈` given rather than solved from the
+    /// dynamics, and the virtual work of the equations of motion along `δθ`,
+    /// `δθᵀ (D(θ) θ̈ + h(θ, θ̇) − B τ)` [J per unit of δθ], zero for every `δθ` exactly when
+    /// `θ̈` is the forward-dynamics acceleration.
+    ///
+    /// No linear solve: one second-order pass of the kinematics along the motion and one
+    /// first-order pass along `δθ` (d'Alembert's principle, [`inertial_virtual_work`]). The
+    /// planner differentiates a weighted sum of the two twice (the adjoint form of the node
+    /// Hessian, `planning::nlp`).
+    pub fn motion_and_residual_work<S: Real>(
+        &self,
+        theta: &[S; NL],
+        omega: &[S; NL],
+        tau: &[S; NL],
+        accel: &[S; NL],
+        virtual_theta: &[S; NL],
+    ) -> (NodeOutputs<S>, S) {
+        let ss = SingleSupport(self);
+        let motion = body_motion(&ss, theta, omega, accel);
+        let dq = virtual_displacement(&ss, theta, virtual_theta);
+        let q = generalized_forces(tau);
+        let mut work = inertial_virtual_work(&ss, &motion, &dq);
+        for j in 0..NL {
+            work -= virtual_theta[j] * q[j];
+        }
+        (
+            self.outputs_of_motion(omega, tau, *accel, &motion.points),
+            work,
+        )
+    }
+
+    /// Ground reaction `F = Σ m_i c̈_i + (0, M g)`, `Ḣ = τ_1 + x_G F_z − z_G F_x`, positions
+    /// and joint powers of a motion given by its point states.
+    fn outputs_of_motion<S: Real>(
+        &self,
+        omega: &[S; NL],
+        tau: &[S; NL],
+        accel: [S; NL],
+        motion: &PointMotion<S, NP>,
+    ) -> NodeOutputs<S> {
         let zero = S::from(0.0);
         let total = self.total_mass();
         let mut grf = [zero, S::from(total * self.gravity)];
         let mut com = [zero; 2];
         for (i, &m) in self.mass.iter().enumerate() {
             for c in 0..2 {
-                let mut acc = pts.jdot_qdot[i][c];
-                for j in 0..NL {
-                    acc += pts.jac[i][c][j] * accel[j];
-                }
-                grf[c] += acc * m;
-                com[c] += pts.pos[i][c] * (m / total);
+                grf[c] += motion.acc[i][c] * m;
+                com[c] += motion.pos[i][c] * (m / total);
             }
         }
         let hdot = tau[0] + com[0] * grf[1] - com[1] * grf[0];
         let rates = joint_rates(omega);
-        Ok(NodeOutputs {
+        NodeOutputs {
             accel,
             grf,
             hdot,
-            swing_ankle: pts.pos[SWING_ANKLE],
-            hip: pts.pos[HIP],
+            swing_ankle: motion.pos[SWING_ANKLE],
+            hip: motion.pos[HIP],
             com,
             power: std::array::from_fn(|j| tau[j] * rates[j]),
             ankle_torque: tau[0],
-        })
+        }
     }
 
     /// Total mechanical energy `T + V` \[J\] in single support.
@@ -799,6 +852,47 @@ mod tests {
             let back = p.inverse_dynamics(&th, &om, &acc);
             for j in 0..NL {
                 assert!((back[j] - tau[j]).abs() < 1e-11);
+            }
+        }
+    }
+
+    #[test]
+    fn residual_work_is_the_equations_of_motion_along_the_virtual_displacement() {
+        // δθᵀ(D θ̈ + h − B τ) by d'Alembert's principle against D and h from the Jacobian
+        // assembly, for an arbitrary θ̈; zero along every δθ at the forward-dynamics θ̈, where
+        // the outputs are those of `node`.
+        let p = FiveLink::default();
+        let dth = [0.3, -1.2, 0.7, 0.25, -0.9];
+        for (th, om, tau) in test_states() {
+            let (mass, bias) = p.dynamics(&th, &om);
+            let q = generalized_forces(&tau);
+            let acc = [0.4, -2.0, 1.1, 3.0, -0.6];
+            let mut want = 0.0;
+            for r in 0..NL {
+                let mut row = bias[r] - q[r];
+                for c in 0..NL {
+                    row += mass[r][c] * acc[c];
+                }
+                want += dth[r] * row;
+            }
+            let (_, work) = p.motion_and_residual_work(&th, &om, &tau, &acc, &dth);
+            assert!(
+                (work - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{work} vs {want}"
+            );
+
+            let node = p.node(&th, &om, &tau).unwrap();
+            let (out, work) = p.motion_and_residual_work(&th, &om, &tau, &node.accel, &dth);
+            assert!(work.abs() < 1e-12, "residual work {work} at the solved θ̈");
+            let pairs = [
+                (out.grf[0], node.grf[0]),
+                (out.grf[1], node.grf[1]),
+                (out.hdot, node.hdot),
+                (out.swing_ankle[1], node.swing_ankle[1]),
+                (out.power[3], node.power[3]),
+            ];
+            for (a, b) in pairs {
+                assert!((a - b).abs() < 1e-12 * b.abs().max(1.0), "{a} vs {b}");
             }
         }
     }

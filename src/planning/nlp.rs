@@ -43,7 +43,8 @@
 //! plus the constant objective Hessian. Sparsity patterns are fixed at construction: the
 //! structural zeros of each atom kind are found by evaluating its derivatives at random points.
 
-use crate::models::five_link::{FiveLink, ANGLE_NAMES, NL, RATE_NAMES};
+use crate::mechanics::Square;
+use crate::models::five_link::{FiveLink, NodeOutputs, ANGLE_NAMES, NL, RATE_NAMES};
 use crate::planning::{GaitSpec, Objective, Scheme};
 use num_dual::{Dual2SVec64, DualSVec64};
 use std::cell::RefCell;
@@ -51,7 +52,7 @@ use std::collections::HashMap;
 use std::f64::consts::PI;
 use stride_solvers::collocation::{self, Transcription};
 use stride_solvers::nlp::Nlp;
-use stride_solvers::Real;
+use stride_solvers::{FlatDual, FlatDual2, Real};
 
 /// Inputs of the node function: `(θ[5], ω[5], τ[5])`.
 pub const NZ: usize = 15;
@@ -86,10 +87,21 @@ pub const NMID_IN: usize = 35;
 /// generic over the scalar; `None` if the mass matrix is not positive definite (non-finite
 /// input).
 pub fn node_function<S: Real>(model: &FiveLink, z: &[S; NZ]) -> Option<[S; NO]> {
-    let th: [S; NL] = std::array::from_fn(|i| z[i]);
-    let om: [S; NL] = std::array::from_fn(|i| z[NL + i]);
-    let tau: [S; NL] = std::array::from_fn(|i| z[2 * NL + i]);
-    let o = model.node(&th, &om, &tau).ok()?;
+    let (th, om, tau) = split_node_input(z);
+    model.node(&th, &om, &tau).ok().map(|o| pack_outputs(&o))
+}
+
+/// `(θ, ω, τ)` of a node input `z`.
+fn split_node_input<S: Real>(z: &[S; NZ]) -> ([S; NL], [S; NL], [S; NL]) {
+    (
+        std::array::from_fn(|i| z[i]),
+        std::array::from_fn(|i| z[NL + i]),
+        std::array::from_fn(|i| z[2 * NL + i]),
+    )
+}
+
+/// The node outputs in `OUT_*` order.
+fn pack_outputs<S: Real>(o: &NodeOutputs<S>) -> [S; NO] {
     let mut y = [S::from(0.0); NO];
     y[OUT_ACCEL..OUT_ACCEL + NL].copy_from_slice(&o.accel);
     y[OUT_FX] = o.grf[0];
@@ -100,7 +112,74 @@ pub fn node_function<S: Real>(model: &FiveLink, z: &[S; NZ]) -> Option<[S; NO]> 
     y[OUT_HIP_X] = o.hip[0];
     y[OUT_HIP_Z] = o.hip[1];
     y[OUT_POWER..OUT_POWER + NL].copy_from_slice(&o.power);
-    Some(y)
+    y
+}
+
+/// Packed upper-triangle length of the node Hessian (15 × 15).
+const NZ_PACKED: usize = NZ * (NZ + 1) / 2;
+/// Packed upper-triangle length of the impact Hessian (10 × 10).
+const NIMP_PACKED: usize = NIMP_IN * (NIMP_IN + 1) / 2;
+
+/// The weighted node Lagrangian of the adjoint Hessian (module documentation),
+/// `ℒ(z, a) = Σ_o w_o y_o(z, a) − μᵀ(D(θ) a + h(θ, ω) − B τ)`, with the accelerations `a`
+/// given rather than solved and `μ` the adjoint of the equations of motion.
+fn node_lagrangian<S: Real>(
+    model: &FiveLink,
+    z: &[S; NZ],
+    accel: &[S; NL],
+    mu: &[f64; NL],
+    w: &[f64; NO],
+) -> S {
+    let (th, om, tau) = split_node_input(z);
+    let mu = mu.map(S::from);
+    let (out, work) = model.motion_and_residual_work(&th, &om, &tau, accel, &mu);
+    let y = pack_outputs(&out);
+    let mut l = -work;
+    for (o, &wo) in w.iter().enumerate() {
+        if wo != 0.0 {
+            l += y[o] * wo;
+        }
+    }
+    l
+}
+
+/// Gradient `Jᵀw` and Hessian (full, row-major `NZ × NZ`) of the weighted node outputs
+/// `L(z) = wᵀ y(z)` at `z0`, by the adjoint form: `μ = D⁻¹ ∂ℒ/∂a` from one first-order pass in
+/// the accelerations, then one [`FlatDual2`] pass of `ℒ(z, a₀ + A (z − z₀))`, where `a₀` and
+/// `A = ∂a/∂z` are the accelerations and their Jacobian at `z0` (`y0`, `jac0`: the node
+/// function's value and row-major Jacobian there). `None` if `D` is not positive definite.
+fn node_hessian_adjoint(
+    model: &FiveLink,
+    z0: &[f64; NZ],
+    y0: &[f64],
+    jac0: &[f64],
+    w: &[f64; NO],
+) -> Option<([f64; NZ], Vec<f64>)> {
+    let (th, om, _) = split_node_input(z0);
+    let a0: [f64; NL] = std::array::from_fn(|i| y0[OUT_ACCEL + i]);
+    // ∂Φ/∂a with z fixed (Φ = wᵀy, the residual term vanishes at μ = 0).
+    let zc: [FlatDual<NL>; NZ] = z0.map(FlatDual::constant);
+    let ad: [FlatDual<NL>; NL] = std::array::from_fn(|i| FlatDual::variable(a0[i], i));
+    let phi_a = node_lagrangian(model, &zc, &ad, &[0.0; NL], w).eps;
+    let (mass, _) = model.dynamics(&th, &om);
+    let mut chol = Square::<f64, NL> { n: NL, a: mass };
+    chol.cholesky_in_place().ok()?;
+    let mut mu = phi_a;
+    chol.cholesky_solve(&mut mu);
+    type H = FlatDual2<NZ, NZ_PACKED>;
+    let zd: [H; NZ] = std::array::from_fn(|i| H::variable(z0[i], i));
+    let ad: [H; NL] = std::array::from_fn(|i| {
+        let row = &jac0[(OUT_ACCEL + i) * NZ..(OUT_ACCEL + i + 1) * NZ];
+        H::affine(a0[i], std::array::from_fn(|p| row[p]))
+    });
+    let l = node_lagrangian(model, &zd, &ad, &mu, w);
+    let mut hess = vec![0.0; NZ * NZ];
+    for p in 0..NZ {
+        for q in 0..NZ {
+            hess[p * NZ + q] = l.hessian(p, q);
+        }
+    }
+    Some((l.grad, hess))
 }
 
 /// Impact function `(θ_N, ω_N) ↦ (θ̇⁺[5], Λ_x, Λ_z)` (before relabelling), generic over the
@@ -123,6 +202,46 @@ struct Derivs {
     val: Vec<f64>,
     jac: Vec<f64>,
     hess: Vec<f64>,
+}
+
+/// First-order evaluation with [`FlatDual`].
+fn first_order_flat<const N: usize, const M: usize>(
+    x: &[f64],
+    f: impl Fn(&[FlatDual<N>; N]) -> Option<[FlatDual<N>; M]>,
+) -> Option<Derivs> {
+    let xd: [FlatDual<N>; N] = std::array::from_fn(|i| FlatDual::variable(x[i], i));
+    let y = f(&xd)?;
+    let mut out = Derivs {
+        val: vec![0.0; M],
+        jac: vec![0.0; M * N],
+        hess: Vec::new(),
+    };
+    for (o, v) in y.iter().enumerate() {
+        out.val[o] = v.re;
+        out.jac[o * N..(o + 1) * N].copy_from_slice(&v.eps);
+    }
+    Some(out)
+}
+
+/// Hessian (full, row-major `NIMP_IN × NIMP_IN`) of the weighted impact outputs `wᵀ y(z)` by
+/// one [`FlatDual2`] pass of the weighted sum.
+fn impact_hessian_flat(model: &FiveLink, z: &[f64; NIMP_IN], w: &[f64]) -> Option<Vec<f64>> {
+    type H = FlatDual2<NIMP_IN, NIMP_PACKED>;
+    let zd: [H; NIMP_IN] = std::array::from_fn(|i| H::variable(z[i], i));
+    let y = impact_function(model, &zd)?;
+    let mut l = H::constant(0.0);
+    for (yo, &wo) in y.iter().zip(w) {
+        if wo != 0.0 {
+            l += *yo * wo;
+        }
+    }
+    let mut hess = vec![0.0; NIMP_IN * NIMP_IN];
+    for p in 0..NIMP_IN {
+        for q in 0..NIMP_IN {
+            hess[p * NIMP_IN + q] = l.hessian(p, q);
+        }
+    }
+    Some(hess)
 }
 
 /// First-order evaluation with `DualSVec64<N>`.
@@ -170,6 +289,21 @@ fn second_order<const N: usize, const M: usize>(
         }
     }
     Some(out)
+}
+
+/// How [`GaitNlp`] computes its Jacobian and Lagrangian Hessian. Both give the same numbers
+/// to round-off (tested); only their cost differs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DerivativePath {
+    /// Per group: Jacobians on [`FlatDual`], the weighted Hessian of each node and midpoint by
+    /// the adjoint form on [`FlatDual2`] (no linear solve inside the second-order pass), the
+    /// impact's weighted Hessian by one [`FlatDual2`] pass of its weighted outputs.
+    #[default]
+    Staged,
+    /// Per group: Jacobians on `DualSVec64`, every output's Hessian on `Dual2SVec64` through
+    /// the whole node function (Cholesky solve included), then weighted: the first
+    /// implementation, kept as a test oracle and bench alternative.
+    Dense,
 }
 
 /// Which function an atom group evaluates.
@@ -258,6 +392,8 @@ struct Cache {
     /// Midpoint inputs `z_m` and `G = ∂z_m/∂(mid inputs)` (row-major 15 × 35), per interval.
     mid_point: Vec<[f64; NZ]>,
     mid_g: Vec<Vec<f64>>,
+    /// Node-function value and Jacobian (in `z_m`) at each midpoint (level 2).
+    mid_inner: Vec<Derivs>,
 }
 
 /// The benchmark gait-planning NLP (see the [module documentation](self)).
@@ -279,6 +415,7 @@ pub struct GaitNlp {
     /// Per group: `(p, q, slot)` of its Hessian entries.
     group_hess_slots: Vec<Vec<(usize, usize, usize)>>,
     obj_hess_slots: Vec<(usize, f64)>,
+    derivatives: DerivativePath,
     cache: RefCell<Cache>,
 }
 
@@ -716,10 +853,23 @@ impl GaitNlp {
             hess_pattern: Vec::new(),
             group_hess_slots: Vec::new(),
             obj_hess_slots: Vec::new(),
+            derivatives: DerivativePath::default(),
             cache: RefCell::new(Cache::default()),
         };
         nlp.build_patterns();
         Ok(nlp)
+    }
+
+    /// The same NLP computing its derivatives by `path`.
+    pub fn with_derivatives(mut self, path: DerivativePath) -> Self {
+        self.derivatives = path;
+        *self.cache.get_mut() = Cache::default();
+        self
+    }
+
+    /// The derivative path in use.
+    pub fn derivatives(&self) -> DerivativePath {
+        self.derivatives
     }
 
     /// The specification.
@@ -872,10 +1022,25 @@ impl GaitNlp {
         }
         let model = &self.spec.model;
         let n_int = self.spec.intervals;
+        let dense = self.derivatives == DerivativePath::Dense;
+        let node_jac = |z: &[f64; NZ]| {
+            if dense {
+                first_order::<NZ, NO>(z, |z| node_function(model, z))
+            } else {
+                first_order_flat::<NZ, NO>(z, |z| node_function(model, z))
+            }
+        };
+        let values = |v: Option<[f64; NO]>| {
+            v.map(|v| Derivs {
+                val: v.to_vec(),
+                ..Derivs::default()
+            })
+        };
         let mut groups = vec![Derivs::default(); self.groups.len()];
         let mut ok = true;
         let mut mid_point = Vec::new();
         let mut mid_g = Vec::new();
+        let mut mid_inner = Vec::new();
         for (gi, g) in self.groups.iter().enumerate() {
             if !ok {
                 break;
@@ -884,12 +1049,9 @@ impl GaitNlp {
                 Kind::Node => {
                     let z = self.node_input(x, g.k);
                     if level >= 2 {
-                        first_order::<NZ, NO>(&z, |z| node_function(model, z))
+                        node_jac(&z)
                     } else {
-                        node_function(model, &z).map(|v| Derivs {
-                            val: v.to_vec(),
-                            ..Derivs::default()
-                        })
+                        values(node_function(model, &z))
                     }
                 }
                 Kind::Mid => {
@@ -898,34 +1060,31 @@ impl GaitNlp {
                     mid_point.push(zm);
                     if level >= 2 {
                         let gm = self.mid_g(&groups[k].jac, &groups[k + 1].jac);
-                        let inner = first_order::<NZ, NO>(&zm, |z| node_function(model, z));
-                        let out = inner.map(|d| {
-                            let jac = matmul(&d.jac, &gm, NO, NZ, NMID_IN);
-                            Derivs {
-                                val: d.val,
-                                jac,
-                                hess: Vec::new(),
-                            }
+                        let inner = node_jac(&zm);
+                        let out = inner.as_ref().map(|d| Derivs {
+                            val: d.val.clone(),
+                            jac: matmul(&d.jac, &gm, NO, NZ, NMID_IN),
+                            hess: Vec::new(),
                         });
                         mid_g.push(gm);
+                        mid_inner.push(inner.unwrap_or_default());
                         out
                     } else {
-                        node_function(model, &zm).map(|v| Derivs {
-                            val: v.to_vec(),
-                            ..Derivs::default()
-                        })
+                        values(node_function(model, &zm))
                     }
                 }
                 Kind::Impact => {
                     let s = self.tr.node_start(n_int);
                     let z: [f64; NIMP_IN] = std::array::from_fn(|i| x[s + i]);
-                    if level >= 2 {
-                        first_order::<NIMP_IN, NIMP_OUT>(&z, |z| impact_function(model, z))
-                    } else {
+                    if level < 2 {
                         impact_function(model, &z).map(|v| Derivs {
                             val: v.to_vec(),
                             ..Derivs::default()
                         })
+                    } else if dense {
+                        first_order::<NIMP_IN, NIMP_OUT>(&z, |z| impact_function(model, z))
+                    } else {
+                        first_order_flat::<NIMP_IN, NIMP_OUT>(&z, |z| impact_function(model, z))
                     }
                 }
             };
@@ -941,7 +1100,41 @@ impl GaitNlp {
             groups,
             mid_point,
             mid_g,
+            mid_inner,
         };
+    }
+
+    /// Gradient `Jᵀw` and Hessian (full, row-major) of the weighted node function `wᵀ y(z)` at
+    /// `z` with value and Jacobian `d` there, by the NLP's [`DerivativePath`].
+    fn weighted_node_hessian(
+        &self,
+        z: &[f64; NZ],
+        d: &Derivs,
+        w: &[f64],
+    ) -> Option<([f64; NZ], Vec<f64>)> {
+        let model = &self.spec.model;
+        match self.derivatives {
+            DerivativePath::Staged => {
+                let w: [f64; NO] = std::array::from_fn(|o| w[o]);
+                node_hessian_adjoint(model, z, &d.val, &d.jac, &w)
+            }
+            DerivativePath::Dense => {
+                let d = second_order::<NZ, NO>(z, |z| node_function(model, z))?;
+                Some(weighted_sum::<NZ>(&d, w))
+            }
+        }
+    }
+
+    /// Hessian (full, row-major) of the weighted impact outputs `wᵀ y(z)`.
+    fn weighted_impact_hessian(&self, z: &[f64; NIMP_IN], w: &[f64]) -> Option<Vec<f64>> {
+        let model = &self.spec.model;
+        match self.derivatives {
+            DerivativePath::Staged => impact_hessian_flat(model, z, w),
+            DerivativePath::Dense => {
+                let d = second_order::<NIMP_IN, NIMP_OUT>(z, |z| impact_function(model, z))?;
+                Some(weighted_sum::<NIMP_IN>(&d, w).1)
+            }
+        }
     }
 
     /// Per-kind structural masks from derivatives at random points.
@@ -1190,6 +1383,28 @@ fn congruence(hm: &[f64], g: &[f64], m: usize, n: usize) -> Vec<f64> {
     out
 }
 
+/// `(Σ_o w_o ∇y_o, Σ_o w_o ∇²y_o)` of per-output derivatives `d` in `nin` inputs.
+fn weighted_sum<const N: usize>(d: &Derivs, w: &[f64]) -> ([f64; N], Vec<f64>) {
+    let nin = N;
+    let mut grad = [0.0; N];
+    let mut hess = vec![0.0; nin * nin];
+    for (o, &wo) in w.iter().enumerate() {
+        if wo == 0.0 {
+            continue;
+        }
+        for (a, b) in hess
+            .iter_mut()
+            .zip(&d.hess[o * nin * nin..(o + 1) * nin * nin])
+        {
+            *a += wo * b;
+        }
+        for (p, gp) in grad.iter_mut().enumerate() {
+            *gp += wo * d.jac[o * nin + p];
+        }
+    }
+    (grad, hess)
+}
+
 impl Nlp for GaitNlp {
     fn n(&self) -> usize {
         self.tr.num_variables()
@@ -1278,7 +1493,6 @@ impl Nlp for GaitNlp {
             vals.fill(f64::NAN);
             return;
         }
-        let model = &self.spec.model;
         // Output weights of every group.
         let mut ow: Vec<Vec<f64>> = self
             .groups
@@ -1303,24 +1517,12 @@ impl Nlp for GaitNlp {
             }
             let zm = cache.mid_point[mid_index];
             let gm = &cache.mid_g[mid_index];
+            let inner = &cache.mid_inner[mid_index];
             mid_index += 1;
-            let Some(d) = second_order::<NZ, NO>(&zm, |z| node_function(model, z)) else {
+            let Some((grad, hm)) = self.weighted_node_hessian(&zm, inner, &ow[gi]) else {
                 failed = true;
                 break;
             };
-            let mut hm = vec![0.0; NZ * NZ];
-            let mut grad = [0.0; NZ];
-            for (o, &wo) in ow[gi].iter().enumerate() {
-                if wo == 0.0 {
-                    continue;
-                }
-                for (a, b) in hm.iter_mut().zip(&d.hess[o * NZ * NZ..(o + 1) * NZ * NZ]) {
-                    *a += wo * b;
-                }
-                for p in 0..NZ {
-                    grad[p] += wo * d.jac[o * NZ + p];
-                }
-            }
             let full = congruence(&hm, gm, NZ, NMID_IN);
             for &(p, q, slot) in &self.group_hess_slots[gi] {
                 vals[slot] += full[p * NMID_IN + q];
@@ -1338,37 +1540,27 @@ impl Nlp for GaitNlp {
             if ow[gi].iter().all(|&v| v == 0.0) {
                 continue;
             }
-            let (d, nin) = match g.kind {
+            let (block, nin) = match g.kind {
                 Kind::Mid => continue,
                 Kind::Node => (
-                    second_order::<NZ, NO>(&self.node_input(w, g.k), |z| node_function(model, z)),
+                    self.weighted_node_hessian(
+                        &self.node_input(w, g.k),
+                        &cache.groups[gi],
+                        &ow[gi],
+                    )
+                    .map(|(_, h)| h),
                     NZ,
                 ),
                 Kind::Impact => {
                     let s = self.tr.node_start(n_int);
                     let z: [f64; NIMP_IN] = std::array::from_fn(|i| w[s + i]);
-                    (
-                        second_order::<NIMP_IN, NIMP_OUT>(&z, |z| impact_function(model, z)),
-                        NIMP_IN,
-                    )
+                    (self.weighted_impact_hessian(&z, &ow[gi]), NIMP_IN)
                 }
             };
-            let Some(d) = d else {
+            let Some(block) = block else {
                 failed = true;
                 break;
             };
-            let mut block = vec![0.0; nin * nin];
-            for (o, &wo) in ow[gi].iter().enumerate() {
-                if wo == 0.0 {
-                    continue;
-                }
-                for (a, b) in block
-                    .iter_mut()
-                    .zip(&d.hess[o * nin * nin..(o + 1) * nin * nin])
-                {
-                    *a += wo * b;
-                }
-            }
             for &(p, q, slot) in &self.group_hess_slots[gi] {
                 vals[slot] += block[p * nin + q];
             }
@@ -1416,6 +1608,65 @@ mod tests {
             );
         }
         assert!(GaitNlp::new(GaitSpec::reference(21, Scheme::Trap)).is_err());
+    }
+
+    /// A deterministic point near `w` (every variable moved) and weights for every row.
+    fn random_point_and_weights(nlp: &GaitNlp, w: &[f64], seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = Probe(seed);
+        let x = w.iter().map(|v| v + 0.05 * rng.next()).collect();
+        let lambda = (0..nlp.num_rows()).map(|_| rng.next()).collect();
+        (x, lambda)
+    }
+
+    /// Largest entry-wise difference relative to `max(|a|, |b|, floor)`.
+    fn max_relative_difference(a: &[f64], b: &[f64], floor: f64) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / x.abs().max(y.abs()).max(floor))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn staged_derivatives_equal_the_dense_path() {
+        for scheme in [Scheme::Trap, Scheme::Hs] {
+            let staged = GaitNlp::new(GaitSpec::reference(6, scheme)).unwrap();
+            let dense = GaitNlp::new(GaitSpec::reference(6, scheme))
+                .unwrap()
+                .with_derivatives(DerivativePath::Dense);
+            assert_eq!(staged.derivatives(), DerivativePath::Staged);
+            let w0 = initial_guess(&staged).unwrap();
+            let nj = staged.jacobian_structure().len();
+            let nh = staged.hessian_structure().len();
+            assert_eq!(staged.hessian_structure(), dense.hessian_structure());
+            for (i, seed) in [0u64, 0x5eed_1234_abcd_0042].into_iter().enumerate() {
+                let (w, lambda) = if i == 0 {
+                    (w0.clone(), vec![0.3; staged.num_rows()])
+                } else {
+                    random_point_and_weights(&staged, &w0, seed)
+                };
+                let (mut ja, mut jb) = (vec![0.0; nj], vec![0.0; nj]);
+                staged.jacobian_values(&w, &mut ja);
+                dense.jacobian_values(&w, &mut jb);
+                let (mut ha, mut hb) = (vec![0.0; nh], vec![0.0; nh]);
+                staged.hessian_values(&w, 0.7, &lambda, &mut ha);
+                dense.hessian_values(&w, 0.7, &lambda, &mut hb);
+                // Relative to each entry, with a floor of 1e-3 of the largest entry for the
+                // entries that cancel to round-off of the large ones.
+                let hmax = hb.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let jmax = jb.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let dj = max_relative_difference(&ja, &jb, 1e-3 * jmax);
+                let dh = max_relative_difference(&ha, &hb, 1e-3 * hmax);
+                println!("{scheme:?} point {i}: Jacobian {dj:.1e}, Hessian {dh:.1e}");
+                assert!(
+                    dj <= 1e-12,
+                    "{scheme:?} point {i}: Jacobian differs by {dj:e}"
+                );
+                assert!(
+                    dh <= 1e-12,
+                    "{scheme:?} point {i}: Hessian differs by {dh:e}"
+                );
+            }
+        }
     }
 
     #[test]
