@@ -1,7 +1,8 @@
 //! Gait-planning hot paths on the benchmark NLP (`ref_T1.5`): building the NLP and its
-//! initial guess, the derivative evaluations one SQP iteration needs, one SQP iteration from
-//! the Sec. 7 guess, the whole solve of the trapezoidal N = 20 case from that guess, and the
-//! thesis's framework planner (GCIPM BVP, inverse kinematics and dynamics on 200 intervals).
+//! initial guess, the derivative evaluations one SQP iteration needs (staged and dense paths),
+//! one SQP iteration from the Sec. 7 guess, the whole solves of the trapezoidal N = 20 and
+//! N = 40 cases from that guess (today and with the settings of before), and the thesis's
+//! framework planner (GCIPM BVP, inverse kinematics and dynamics on 200 intervals).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stride::planning::nlp::{DerivativePath, GaitNlp};
@@ -61,17 +62,35 @@ fn benches(c: &mut Criterion) {
         });
         group.finish();
     }
-    let spec = GaitSpec::reference(20, Scheme::Trap);
-    let settings = planning::default_settings();
+    // Whole solves from the Sec. 7 guess: today's planner, and the state before issue 23
+    // (dense derivatives, one global δI shift with LDLᵀ tests, Clarabel's default iterative
+    // refinement) as far as settings reproduce it (the local phase's back-off is new in both).
+    let before = sqp::Settings {
+        convexification: sqp::Convexification::GlobalShift,
+        qp_refinement_tolerance: 1e-13,
+        ..planning::default_settings()
+    };
     let mut group = c.benchmark_group("plan");
     group.sample_size(10);
-    group.bench_function("solve_trap_n20", |b| {
-        b.iter(|| {
-            let out = planning::plan(&spec, &settings).expect("plan");
-            assert!(out.converged(), "{:?}", out.solution.status);
-            out.solution.objective
-        })
-    });
+    for n in [20, 40] {
+        let spec = GaitSpec::reference(n, Scheme::Trap);
+        let today = planning::prepare(&spec).expect("plan");
+        let old = GaitNlp::new(spec.clone())
+            .expect("valid spec")
+            .with_derivatives(DerivativePath::Dense);
+        for (label, nlp, settings) in [
+            ("solve", &today.nlp, planning::default_settings()),
+            ("solve_before", &old, before.clone()),
+        ] {
+            group.bench_function(format!("{label}_trap_n{n}"), |b| {
+                b.iter(|| {
+                    let sol = sqp::solve(nlp, &today.initial_guess, &settings);
+                    assert_eq!(sol.status, sqp::Status::Converged);
+                    sol.objective
+                })
+            });
+        }
+    }
     group.finish();
     // The thesis's framework planner: BVP, inverse kinematics and dynamics on 200 intervals.
     let framework = gcipm::FrameworkSpec {

@@ -5,7 +5,7 @@
 
 Builds `stride` in release mode, sets up the peer's virtual environment if it is missing
 (`benches/peers/five_link_ipopt/setup.sh`), then solves every case x scheme x N of
-`shared/benchmarks/five_link_nlp.md` with both solvers from the Sec. 7 guess, each pinned to
+the five-link benchmark NLP (`src/planning/nlp.rs`) with both solvers from the Sec. 7 guess, each pinned to
 one core, `--repeat` times, and writes `results/bench/plan_vs_ipopt.md` (the report) and
 `results/bench/plan_vs_ipopt.json` (all raw numbers). Every verdict in the report is computed
 here from those numbers. The peer is a check: nothing it outputs is read by the Rust build or
@@ -35,8 +35,13 @@ COMBOS = [(c, s, n) for c in ("ref_T1.5", "fast_T1.0") for s in ("trap", "hs") f
 COMBOS += [("fast_T1.0_SL0.3", s, 40) for s in ("trap", "hs")]
 TOL_VIOLATION = 1e-8
 TOL_STATIONARITY = 1e-6
-TOL_OBJECTIVE = 1e-5
-TARGETS = {("trap", 40): 0.3, ("hs", 40): 1.2}  # issue 9, seconds, ref_T1.5
+TOL_OBJECTIVE = 1e-6
+# Targets (issue 23): ref_T1.5 trap N = 40 no slower than IPOPT; every combination within 2x.
+TARGET_REF_RATIO = 1.0
+TARGET_ALL_RATIO = 2.0
+# IPOPT rows at Solved_To_Acceptable_Level whose own relative stationarity is above this are
+# marked: IPOPT stopped before its tolerance there.
+ACCEPTABLE_STATIONARITY = 1e-6
 
 
 def pinned(cmd):
@@ -214,7 +219,7 @@ def cross_lines(raw):
         "Cross-starts where the objectives differ (`--cross-check`: one untimed solve each, every "
         "solver also started at the other's end point; ours reads the peer's solution with "
         "`stride plan --warm-start`, the peer ours with `--x0`). A solver that stays at the other's "
-        "point (same objective to 1e-5) accepts it as a local minimum. IPOPT first moves any start "
+        "point (same objective to the agreement tolerance) accepts it as a local minimum. IPOPT first moves any start "
         "strictly inside the variable bounds (its bound push lifts the work slacks off zero), so "
         "IPOPT leaving our point does not by itself show that the point is not a minimum.",
         "",
@@ -239,6 +244,21 @@ def cross_lines(raw):
     return lines
 
 
+def acceptable_early(p):
+    """IPOPT stopped at the acceptable level with its own relative stationarity above 1e-6."""
+    return (p["status"] == "Solved_To_Acceptable_Level"
+            and p.get("kkt_stationarity_rel", 0.0) > ACCEPTABLE_STATIONARITY)
+
+
+def converged(last):
+    return (last["converged"] and last["max_constraint_violation"] <= TOL_VIOLATION
+            and last["stationarity"] <= TOL_STATIONARITY)
+
+
+def names(rows):
+    return ", ".join(f"{r['case']} {r['scheme']} N = {r['nodes']}" for r in rows) or "none"
+
+
 def report(raw):
     lines = [
         "# stride plan against IPOPT on the five-link benchmark NLP",
@@ -249,7 +269,8 @@ def report(raw):
         "times are the solve only (building the NLP is excluded), median of "
         f"{raw['repeat']} solve(s). Raw numbers: `plan_vs_ipopt.json` beside this file. Rows marked "
         "(re-run) were solved again with `--update --only …` after a solver change; both solvers "
-        "were re-run for them in the same session.",
+        "were re-run for them in the same session. Every sentence below is computed from the "
+        "table by the script.",
         "",
     ]
     ipopt_settings = next((r["ipopt"].get("ipopt_settings") for r in raw["combinations"]), None)
@@ -258,18 +279,24 @@ def report(raw):
     lines += [
         "Convergence of ours: max-norm violation ≤ 1e-8 and relative stationarity "
         "‖∇L‖∞/max(1, ‖∇f‖∞) ≤ 1e-6 (the README's definition; not multiplier-scaled). "
-        "Objective agreement: |J_ours − J_ipopt| / J_ipopt ≤ 1e-5.",
+        f"Objective agreement: |J_ours − J_ipopt| / J_ipopt ≤ {TOL_OBJECTIVE:g}. IPOPT's split: "
+        "CasADi's `stats()` wall timers of the NLP callbacks (objective, constraints, gradient, "
+        "Jacobian, Hessian) of the last solve, the rest of its solve time is IPOPT itself "
+        "(factorisation with MUMPS and the algorithm). A † marks IPOPT rows that stopped at "
+        f"`Solved_To_Acceptable_Level` with their own relative stationarity above "
+        f"{ACCEPTABLE_STATIONARITY:g}.",
         "",
         "| case | scheme | N | ours: status | J ours | J IPOPT (status) | rel. diff | agree | iter ours / IPOPT "
-        "| max \\|λ\\| ours / IPOPT | solve ours [s] | solve IPOPT [s] | ratio | ours: eval / QP / factor / other [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| solve ours [s] | solve IPOPT [s] | ratio | ms/iter ours / IPOPT "
+        "| ours: eval / QP / factor / other [s] | IPOPT: eval / rest [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    n_conv = n_agree = n_lower = 0
+    n_conv = n_agree = 0
+    lower, higher, within, early = [], [], [], []
     for r in raw["combinations"]:
         o, p = r["ours"], r["ipopt"]
         last = o[-1]
-        conv = (last["converged"] and last["max_constraint_violation"] <= TOL_VIOLATION
-                and last["stationarity"] <= TOL_STATIONARITY)
+        conv = converged(last)
         n_conv += conv
         rel = relative_difference(r)
         agree = not disagree(r)
@@ -278,37 +305,53 @@ def report(raw):
             agree_cell = "yes"
         elif last["objective"] < p["objective"]:
             agree_cell = "ours lower"
-            n_lower += 1
+            lower.append(r)
         else:
             agree_cell = "**no** (ours higher)"
+            higher.append(r)
+        if acceptable_early(p):
+            early.append(r)
         t_ours = median([x["wall_time_s"] for x in o])
         t_peer = p["solve_time_median_s"]
+        ratio = t_ours / t_peer
+        if ratio <= TARGET_ALL_RATIO and conv:
+            within.append(r)
         ev = median([x["eval_time_s"] for x in o])
         qp = median([x["qp_time_s"] for x in o])
         fa = median([x["factor_time_s"] for x in o])
+        p_ev = p.get("ipopt_eval_time_s_last")
+        p_split = "—" if p_ev is None else f"{p_ev:.3f} / {t_peer - p_ev:.3f}"
+        mark = " †" if acceptable_early(p) else ""
+        ms_ours = 1e3 * t_ours / max(1, last["iterations"])
+        ms_peer = 1e3 * t_peer / max(1, p["iterations"])
         lines.append(
             f"| {r['case']} | {r['scheme']} | {r['nodes']}{' (re-run)' if r.get('rerun') else ''} | {last['status']}{'' if conv else ' (**not converged**)'} "
-            f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}) | {rel:.1e} | {agree_cell} "
-            f"| {last['iterations']} / {p['iterations']} | {fmt(last['max_abs_multiplier'])} / {fmt(p.get('max_abs_multiplier'))} "
-            f"| {t_ours:.3f} | {t_peer:.3f} | {t_ours / t_peer:.2f} | {ev:.3f} / {qp:.3f} / {fa:.3f} / {t_ours - ev - qp - fa:.3f} |")
+            f"| {last['objective']:.9f} | {p['objective']:.9f} ({p['status']}{mark}) | {rel:.1e} | {agree_cell} "
+            f"| {last['iterations']} / {p['iterations']} "
+            f"| {t_ours:.3f} | {t_peer:.3f} | {ratio:.2f} | {ms_ours:.1f} / {ms_peer:.1f} "
+            f"| {ev:.3f} / {qp:.3f} / {fa:.3f} / {t_ours - ev - qp - fa:.3f} | {p_split} |")
     total = len(raw["combinations"])
+    agree_rows = [r for r in raw["combinations"] if not disagree(r)]
+    worst = max((relative_difference(r) for r in agree_rows), default=float("nan"))
     lines += [
         "",
         f"* Converged to the tolerances: **{n_conv} of {total}**.",
-        f"* Objective equal to IPOPT's to 1e-5 relative: **{n_agree} of {total}**; ours lower in "
-        f"{n_lower} (the peer's README: on the spec NLP IPOPT stops at a worse local optimum on "
-        "fast_T1.0 trap N = 20 and fast_T1.0_SL0.3 trap N = 40, and its diagnostic variant with "
-        "the single row Λ_z = 0 finds the lower values).",
+        f"* Objective equal to IPOPT's to {TOL_OBJECTIVE:g} relative: **{n_agree} of {total}** "
+        f"(largest difference among them {worst:.1e}); ours lower in {len(lower)} ({names(lower)}), "
+        f"ours higher in {len(higher)} ({names(higher)}).",
+        f"* IPOPT stopped at the acceptable level above its tolerance (†) in {len(early)} "
+        f"({names(early)}).",
+        f"* Within {TARGET_ALL_RATIO:g}× IPOPT's time (and converged): **{len(within)} of {total}**; "
+        f"target all {total}: {'met' if len(within) == total else '**missed**'}.",
     ]
-    for (scheme, nodes), target in TARGETS.items():
-        r = next((x for x in raw["combinations"]
-                  if x["case"] == "ref_T1.5" and x["scheme"] == scheme and x["nodes"] == nodes), None)
-        if r is None:
-            continue
+    r = next((x for x in raw["combinations"]
+              if x["case"] == "ref_T1.5" and x["scheme"] == "trap" and x["nodes"] == 40), None)
+    if r is not None:
         t = median([x["wall_time_s"] for x in r["ours"]])
-        verdict = "met" if t <= target and r["ours"][-1]["converged"] else "**missed**"
-        lines.append(f"* Target ref_T1.5 {scheme} N = {nodes} ≤ {target} s: {t:.3f} s, {verdict} "
-                     f"(IPOPT {r['ipopt']['solve_time_median_s']:.3f} s in the same run).")
+        tp = r["ipopt"]["solve_time_median_s"]
+        ok = t <= TARGET_REF_RATIO * tp and converged(r["ours"][-1])
+        lines.append(f"* Target ref_T1.5 trap N = 40 no slower than IPOPT: {t:.3f} s against "
+                     f"{tp:.3f} s ({t / tp:.2f}×), {'met' if ok else '**missed**'}.")
     lines += cross_lines(raw)
     lines.append("")
     return "\n".join(lines)

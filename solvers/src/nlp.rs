@@ -71,6 +71,34 @@ pub trait Nlp {
     /// when [`has_exact_hessian`](Nlp::has_exact_hessian) is `false`.
     fn hessian_values(&self, x: &[f64], obj_factor: f64, weights: &[f64], vals: &mut [f64]);
 
+    /// Optional structure for block-wise convexification: index sets `I_b` such that, for
+    /// `obj_factor ≥ 0` and any weights, `obj_factor·∇²f + Σ wᵢ∇²cᵢ = R + Σ_b E_b B_b E_bᵀ`,
+    /// with every remainder `R` positive semidefinite (e.g. a convex objective) and `B_b` the
+    /// dense symmetric blocks of [`hessian_block_values`](Nlp::hessian_block_values) on the
+    /// variables `I_b` (no repeats within a block; blocks may overlap). A solver can then make
+    /// the Hessian positive semidefinite by modifying each small block alone. Empty (the
+    /// default) when the problem knows no such split.
+    fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+        Vec::new()
+    }
+
+    /// Values of the blocks of [`hessian_blocks`](Nlp::hessian_blocks) at `x` for the same
+    /// `obj_factor` and `weights` as [`hessian_values`](Nlp::hessian_values): block `b` as a full
+    /// row-major `|I_b| × |I_b|` matrix in `blocks[b]` (already of that length). Never called
+    /// when `hessian_blocks` is empty. Non-finite values signal a failed evaluation.
+    fn hessian_block_values(
+        &self,
+        x: &[f64],
+        obj_factor: f64,
+        weights: &[f64],
+        blocks: &mut [Vec<f64>],
+    ) {
+        let _ = (x, obj_factor, weights);
+        for b in blocks {
+            b.fill(f64::NAN);
+        }
+    }
+
     /// Whether [`hessian_values`](Nlp::hessian_values) is implemented. When `false` the SQP
     /// solver uses a damped BFGS approximation instead (dense `n × n`, see [`crate::sqp`]).
     fn has_exact_hessian(&self) -> bool {

@@ -1483,15 +1483,64 @@ impl Nlp for GaitNlp {
     }
 
     fn hessian_values(&self, w: &[f64], obj_factor: f64, weights: &[f64], vals: &mut [f64]) {
-        self.evaluate(w, 2);
         vals.fill(0.0);
+        let Some(blocks) = self.group_hessians(w, weights) else {
+            vals.fill(f64::NAN);
+            return;
+        };
         for &(slot, v) in &self.obj_hess_slots {
             vals[slot] += obj_factor * v;
         }
+        for (gi, (block, g)) in blocks.iter().zip(&self.groups).enumerate() {
+            if block.is_empty() {
+                continue;
+            }
+            let nin = g.kind.inputs();
+            for &(p, q, slot) in &self.group_hess_slots[gi] {
+                vals[slot] += block[p * nin + q];
+            }
+        }
+    }
+
+    /// One block per atom group (node, midpoint, impact) on the group's inputs; the remainder
+    /// is the objective's constant Hessian, positive semidefinite (a sum of squares with
+    /// nonnegative weights).
+    fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+        self.groups.iter().map(|g| g.inputs.clone()).collect()
+    }
+
+    fn hessian_block_values(
+        &self,
+        w: &[f64],
+        _obj_factor: f64,
+        weights: &[f64],
+        blocks: &mut [Vec<f64>],
+    ) {
+        match self.group_hessians(w, weights) {
+            Some(values) => {
+                for (out, v) in blocks.iter_mut().zip(values) {
+                    if v.is_empty() {
+                        out.fill(0.0);
+                    } else {
+                        out.copy_from_slice(&v);
+                    }
+                }
+            }
+            None => blocks.iter_mut().for_each(|b| b.fill(f64::NAN)),
+        }
+    }
+}
+
+impl GaitNlp {
+    /// The weighted constraint Hessian of every atom group at `w` for row weights `weights`,
+    /// full row-major in the group's inputs (midpoints: `35 × 35`, through the chain rule of
+    /// `x_m`; their second-order effect on the node accelerations goes into the node blocks);
+    /// empty for a group no weighted row uses. `None` if an evaluation failed.
+    fn group_hessians(&self, w: &[f64], weights: &[f64]) -> Option<Vec<Vec<f64>>> {
+        self.evaluate(w, 2);
         let cache = self.cache.borrow();
         if !cache.ok {
-            vals.fill(f64::NAN);
-            return;
+            return None;
         }
         // Output weights of every group.
         let mut ow: Vec<Vec<f64>> = self
@@ -1507,7 +1556,7 @@ impl Nlp for GaitNlp {
                 ow[g][o] += wi * coef;
             }
         }
-        let mut failed = false;
+        let mut blocks = vec![Vec::new(); self.groups.len()];
         // Midpoints first: their chain rule adds weights on the node accelerations.
         let c = self.h / 8.0;
         let mut mid_index = 0;
@@ -1519,14 +1568,8 @@ impl Nlp for GaitNlp {
             let gm = &cache.mid_g[mid_index];
             let inner = &cache.mid_inner[mid_index];
             mid_index += 1;
-            let Some((grad, hm)) = self.weighted_node_hessian(&zm, inner, &ow[gi]) else {
-                failed = true;
-                break;
-            };
-            let full = congruence(&hm, gm, NZ, NMID_IN);
-            for &(p, q, slot) in &self.group_hess_slots[gi] {
-                vals[slot] += full[p * NMID_IN + q];
-            }
+            let (grad, hm) = self.weighted_node_hessian(&zm, inner, &ow[gi])?;
+            blocks[gi] = congruence(&hm, gm, NZ, NMID_IN);
             for i in 0..NL {
                 ow[g.k][OUT_ACCEL + i] += c * grad[NL + i];
                 ow[g.k + 1][OUT_ACCEL + i] -= c * grad[NL + i];
@@ -1534,40 +1577,23 @@ impl Nlp for GaitNlp {
         }
         let n_int = self.spec.intervals;
         for (gi, g) in self.groups.iter().enumerate() {
-            if failed {
-                break;
-            }
-            if ow[gi].iter().all(|&v| v == 0.0) {
+            if g.kind == Kind::Mid || ow[gi].iter().all(|&v| v == 0.0) {
                 continue;
             }
-            let (block, nin) = match g.kind {
-                Kind::Mid => continue,
-                Kind::Node => (
-                    self.weighted_node_hessian(
-                        &self.node_input(w, g.k),
-                        &cache.groups[gi],
-                        &ow[gi],
-                    )
-                    .map(|(_, h)| h),
-                    NZ,
-                ),
-                Kind::Impact => {
+            blocks[gi] = match g.kind {
+                Kind::Node => {
+                    let z = self.node_input(w, g.k);
+                    self.weighted_node_hessian(&z, &cache.groups[gi], &ow[gi])?
+                        .1
+                }
+                _ => {
                     let s = self.tr.node_start(n_int);
                     let z: [f64; NIMP_IN] = std::array::from_fn(|i| w[s + i]);
-                    (self.weighted_impact_hessian(&z, &ow[gi]), NIMP_IN)
+                    self.weighted_impact_hessian(&z, &ow[gi])?
                 }
             };
-            let Some(block) = block else {
-                failed = true;
-                break;
-            };
-            for &(p, q, slot) in &self.group_hess_slots[gi] {
-                vals[slot] += block[p * nin + q];
-            }
         }
-        if failed {
-            vals.fill(f64::NAN);
-        }
+        Some(blocks)
     }
 }
 
@@ -1666,6 +1692,49 @@ mod tests {
                     "{scheme:?} point {i}: Hessian differs by {dh:e}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn hessian_blocks_and_the_objective_sum_to_the_hessian() {
+        // The split the SQP convexifies block by block: Σ_b E_b B_b E_bᵀ + obj_factor·∇²f.
+        for scheme in [Scheme::Trap, Scheme::Hs] {
+            let nlp = GaitNlp::new(GaitSpec::reference(6, scheme)).unwrap();
+            let w0 = initial_guess(&nlp).unwrap();
+            let (w, lambda) = random_point_and_weights(&nlp, &w0, 0x0b10_c5ed);
+            let pattern = nlp.hessian_structure();
+            let mut want = vec![0.0; pattern.len()];
+            nlp.hessian_values(&w, 0.7, &lambda, &mut want);
+            let blocks = nlp.hessian_blocks();
+            let mut values: Vec<Vec<f64>> =
+                blocks.iter().map(|b| vec![0.0; b.len().pow(2)]).collect();
+            nlp.hessian_block_values(&w, 0.7, &lambda, &mut values);
+            let mut dense = HashMap::new();
+            for (vars, v) in blocks.iter().zip(&values) {
+                for (a, &ia) in vars.iter().enumerate() {
+                    for (b, &ib) in vars.iter().enumerate() {
+                        if ia >= ib {
+                            *dense.entry((ia, ib)).or_insert(0.0) += v[a * vars.len() + b];
+                        }
+                    }
+                }
+            }
+            for &(i, j, v) in &nlp.obj_hess {
+                *dense.entry((i, j)).or_insert(0.0) += 0.7 * v;
+            }
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (&(i, j), &h) in pattern.iter().zip(&want) {
+                let got = dense.remove(&(i.max(j), i.min(j))).unwrap_or(0.0);
+                assert!(
+                    (got - h).abs() <= 1e-13 * scale,
+                    "{scheme:?} ({i},{j}): {got} vs {h}"
+                );
+            }
+            // Whatever lies outside the exact pattern is structurally zero.
+            assert!(
+                dense.values().all(|v| v.abs() <= 1e-13 * scale),
+                "{scheme:?}"
+            );
         }
     }
 

@@ -601,6 +601,10 @@ def run_combo(case, scheme, N, repeat=5, default_ipopt=False, impact_rows="cone"
         "solve_time_median_s": statistics.median(times),
         "solve_times_s": times,
         "ipopt_t_wall_total_s_last": float(stats.get("t_wall_total", float("nan"))),
+        # CasADi's own timers of the last solve: wall time in the NLP callbacks (objective,
+        # constraints, gradient, Jacobian, Lagrangian Hessian); the rest of the solve is IPOPT.
+        "ipopt_eval_time_s_last": float(sum(stats.get(f"t_wall_nlp_{k}", 0.0)
+                                            for k in ("f", "g", "grad_f", "jac_g", "hess_l"))),
         "build_time_s": build_time,
         "build_time_symbolic_s": t_sym,
         "max_constraint_violation": float(viol_rows.max()),

@@ -22,7 +22,7 @@ use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
 use nalgebra::{DMatrix, DVector};
 
 use super::problem::{all_finite, assemble, csc_index, Problem, RowType};
-use super::settings::{Settings, Status};
+use super::settings::{Convexification, Settings, Status};
 use crate::nlp::Nlp;
 
 /// The `J_iᵀJ_i` contribution of one equality row to `P_d`.
@@ -37,6 +37,17 @@ struct RowProduct {
     pair_pos: Vec<usize>,
 }
 
+/// One nonconvex block of the Hessian ([`Nlp::hessian_blocks`]) and where it lands in `P_d`.
+struct Block {
+    /// Its variables.
+    vars: Vec<usize>,
+    /// For each pair `a ≤ b` (row-major over `a`), the position of `(vars[a], vars[b])` in
+    /// `P_d`.
+    pos: Vec<usize>,
+    /// Current values, full row-major.
+    values: Vec<f64>,
+}
+
 /// Hessian model: the pattern of `P_d` and how to fill it.
 pub(super) struct HessianModel {
     pub p_colptr: Vec<usize>,
@@ -46,6 +57,8 @@ pub(super) struct HessianModel {
     /// Position of each diagonal entry.
     pub diag_map: Vec<usize>,
     products: Vec<RowProduct>,
+    /// Nonconvex blocks (empty unless the NLP declares them).
+    blocks: Vec<Block>,
     /// Sparse `LDLᵀ` used as a positive-definiteness test.
     ldl: Option<QDLDLFactorisation<f64>>,
     /// Dense BFGS matrix (BFGS mode).
@@ -95,6 +108,13 @@ impl HessianModel {
             }
             row_cols.push((i, cols));
         }
+        for block in &prob.blocks {
+            for (a, &ia) in block.iter().enumerate() {
+                for &ib in &block[a..] {
+                    entries.push((ia.min(ib), ia.max(ib)));
+                }
+            }
+        }
         for j in 0..n {
             entries.push((j, j));
         }
@@ -124,12 +144,32 @@ impl HessianModel {
                 }
             })
             .collect();
+        let blocks = prob
+            .blocks
+            .iter()
+            .map(|vars| {
+                let mut pos = Vec::new();
+                for (a, &ia) in vars.iter().enumerate() {
+                    for &ib in &vars[a..] {
+                        pos.push(
+                            csc_index(&p_colptr, &p_rowval, ia.min(ib), ia.max(ib)).unwrap_or(0),
+                        );
+                    }
+                }
+                Block {
+                    vars: vars.clone(),
+                    pos,
+                    values: vec![0.0; vars.len() * vars.len()],
+                }
+            })
+            .collect();
         let mut model = Self {
             p_colptr,
             p_rowval,
             hess_map,
             diag_map,
             products,
+            blocks,
             ldl: None,
             bfgs: None,
             bfgs_scaled: false,
@@ -177,10 +217,53 @@ impl HessianModel {
         }
         let weights: Vec<f64> = lambda.iter().map(|l| -l).collect();
         nlp.hessian_values(x, 1.0, &weights, &mut self.raw);
-        if all_finite(&self.raw) {
+        if !self.blocks.is_empty() {
+            let mut values: Vec<Vec<f64>> = self
+                .blocks
+                .iter_mut()
+                .map(|b| std::mem::take(&mut b.values))
+                .collect();
+            nlp.hessian_block_values(x, 1.0, &weights, &mut values);
+            for (b, v) in self.blocks.iter_mut().zip(values) {
+                b.values = v;
+            }
+        }
+        let blocks_finite = self.blocks.iter().all(|b| all_finite(&b.values));
+        if all_finite(&self.raw) && blocks_finite {
             Ok(())
         } else {
             Err(Status::NonFinite)
+        }
+    }
+
+    /// Adds to `vals` the modification that makes every block positive semidefinite:
+    /// `V diag(λ̃ − λ) Vᵀ` with `λ̃ = floor·max|λ|` for the eigenvalues below that floor
+    /// (eigenvalue clipping: the block keeps its positive curvature and loses the negative).
+    fn add_block_corrections(&self, floor: f64, vals: &mut [f64]) {
+        for b in &self.blocks {
+            let k = b.vars.len();
+            let eig = DMatrix::from_row_slice(k, k, &b.values).symmetric_eigen();
+            let scale = eig.eigenvalues.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+            let min = floor * scale;
+            let shifts: Vec<(usize, f64)> = eig
+                .eigenvalues
+                .iter()
+                .enumerate()
+                .filter(|&(_, &l)| l < min)
+                .map(|(i, &l)| (i, min - l))
+                .collect();
+            if shifts.is_empty() {
+                continue;
+            }
+            let v = &eig.eigenvectors;
+            let mut idx = 0;
+            for a in 0..k {
+                for c in a..k {
+                    let corr: f64 = shifts.iter().map(|&(i, s)| s * v[(a, i)] * v[(c, i)]).sum();
+                    vals[b.pos[idx]] += corr;
+                    idx += 1;
+                }
+            }
         }
     }
 
@@ -254,6 +337,17 @@ impl HessianModel {
             for &k in &self.diag_map {
                 base[k] += delta_floor;
             }
+        }
+        if settings.convexification == Convexification::Blocks
+            && !self.blocks.is_empty()
+            && self.bfgs.is_none()
+        {
+            // PSD blocks + PSD remainder + ρJ_EᵀJ_E + δ_p I: positive semidefinite as built.
+            self.add_block_corrections(settings.block_eigenvalue_floor, &mut base);
+            return Ok(Convexified {
+                p_vals: base,
+                delta: delta_floor,
+            });
         }
         if self.bfgs.is_some() || self.is_positive_definite(&base) {
             self.last_delta = 0.0;

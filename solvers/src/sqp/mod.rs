@@ -44,7 +44,9 @@ mod termination;
 #[cfg(test)]
 mod tests;
 
-pub use settings::{IterationLog, MeritFunction, Settings, Solution, Status, StepKind};
+pub use settings::{
+    Convexification, IterationLog, MeritFunction, Settings, Solution, Status, StepKind,
+};
 
 use std::time::Instant;
 
@@ -59,6 +61,9 @@ use termination::Kkt;
 /// Iterations without movement of `x` after which the solver restarts its multiplier
 /// estimates (once) or stops.
 const STALL_ITERATIONS: usize = 8;
+
+/// Longest wait (iterations) between attempts of a failing local phase.
+const LOCAL_MAX_WAIT: usize = 4;
 
 /// Primal–dual iterate with its function values.
 struct Iterate {
@@ -82,6 +87,8 @@ struct Sqp<'a, P: Nlp + ?Sized> {
     qp_time_s: f64,
     eval_time_s: f64,
     factor_time_s: f64,
+    /// Clarabel tolerance of this iteration's QPs (see [`Settings::qp_tolerance_loose`]).
+    qp_tolerance: f64,
 }
 
 /// Solves `nlp` by stabilised SQP from `x0` (projected onto the bounds). Never panics on bad
@@ -126,6 +133,7 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
         qp_time_s: 0.0,
         eval_time_s: 0.0,
         factor_time_s: 0.0,
+        qp_tolerance: settings.qp_tolerance_loose,
     };
     let x: Vec<f64> = (0..prob.n)
         .map(|j| x0[j].clamp(prob.xl[j], prob.xu[j]))
@@ -241,6 +249,10 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         let mut mu = settings.stabilization_max;
         let mut skip = 0;
         let (mut stalled, mut restarted) = (0usize, false);
+        // After a failed local phase, skip it for `local_wait` iterations, doubling the wait
+        // (up to LOCAL_MAX_WAIT) while it keeps failing: a failed attempt costs up to
+        // MAX_PASSES factorisations and two evaluations.
+        let (mut local_wait, mut local_backoff) = (0usize, 1usize);
         for iteration in 0..settings.max_iterations {
             if skip > 0 {
                 skip -= 1;
@@ -269,6 +281,11 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 regularization: 0.0,
             };
             let mut stats = QpStats::default();
+            self.qp_tolerance = if kkt.residual().is_finite() {
+                (0.01 * kkt.residual()).clamp(settings.qp_tolerance, settings.qp_tolerance_loose)
+            } else {
+                settings.qp_tolerance_loose
+            };
             if kkt.converged(settings) {
                 self.push_log(entry, &stats, eval0, factor0);
                 return self.finish(Status::Converged, it, start);
@@ -280,8 +297,12 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
 
             // Local phase: up to two Newton–KKT steps, accepted if the last halves the KKT
             // residual (the first may raise it: a long, exact step onto a curved manifold).
-            if settings.local_phase && have_active_set && kkt.residual() <= settings.local_threshold
-            {
+            let try_local = settings.local_phase
+                && have_active_set
+                && kkt.residual() <= settings.local_threshold;
+            if try_local && local_wait > 0 {
+                local_wait -= 1;
+            } else if try_local {
                 let res0 = kkt.residual();
                 let mut chain: Vec<(Iterate, f64, f64)> = Vec::new();
                 if let Some(first) = self.newton_point(it, mu) {
@@ -327,8 +348,11 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                     mu = self.stabilization(&self.kkt(it));
                     skip = n_steps - 1;
                     stalled = 0;
+                    local_backoff = 1;
                     continue;
                 }
+                local_wait = local_backoff;
+                local_backoff = (2 * local_backoff).min(LOCAL_MAX_WAIT);
                 if chain.len() > 1 {
                     // The Hessian was re-evaluated at the rejected trial point.
                     if let Err(status) = self.eval_hessian(&it.x, &it.lambda) {
@@ -539,6 +563,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
             jv: &it.jv,
             c,
             x: &it.x,
+            tolerance: self.qp_tolerance,
         };
         let before = stats.time_s;
         let mut res = self.qp.solve(self.prob, &data, self.settings, false, stats);

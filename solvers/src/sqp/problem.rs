@@ -43,6 +43,9 @@ pub(super) struct Problem {
     pub row_entries: Vec<Vec<usize>>,
     /// Lagrangian-Hessian pattern (exact mode).
     pub hess: Vec<(usize, usize)>,
+    /// Variable sets of the Hessian's nonconvex blocks ([`Nlp::hessian_blocks`]; exact mode,
+    /// may be empty).
+    pub blocks: Vec<Vec<usize>>,
     /// Exact Hessian (else BFGS).
     pub exact: bool,
 }
@@ -186,7 +189,13 @@ pub(super) fn validate<P: Nlp + ?Sized>(
     if let Some(j) = x0.iter().position(|v| !v.is_finite()) {
         return Err(format!("x0[{j}] is not finite"));
     }
-    if let Err(e) = clarabel_settings(settings).validate() {
+    if !(settings.qp_tolerance > 0.0 && settings.qp_tolerance_loose >= settings.qp_tolerance) {
+        return Err(format!(
+            "QP tolerances: need 0 < qp_tolerance ({}) <= qp_tolerance_loose ({})",
+            settings.qp_tolerance, settings.qp_tolerance_loose
+        ));
+    }
+    if let Err(e) = clarabel_settings(settings, settings.qp_tolerance_loose).validate() {
         return Err(format!("QP settings: {e}"));
     }
     if !(settings.backtrack > 0.0 && settings.backtrack < 1.0) {
@@ -277,6 +286,21 @@ pub(super) fn validate<P: Nlp + ?Sized>(
     if let Some(&(r, c)) = hess.iter().find(|&&(r, c)| r >= n || c >= n) {
         return Err(format!("Hessian entry ({r}, {c}) outside {n} x {n}"));
     }
+    let blocks = if exact {
+        nlp.hessian_blocks()
+    } else {
+        Vec::new()
+    };
+    for (b, block) in blocks.iter().enumerate() {
+        if let Some(&j) = block.iter().find(|&&j| j >= n) {
+            return Err(format!("Hessian block {b} names variable {j} of {n}"));
+        }
+        let mut sorted = block.clone();
+        sorted.sort_unstable();
+        if sorted.windows(2).any(|w| w[0] == w[1]) {
+            return Err(format!("Hessian block {b} repeats a variable"));
+        }
+    }
     if !exact && n > settings.max_bfgs_variables {
         return Err(format!(
             "BFGS mode needs a dense {n} x {n} matrix; more than max_bfgs_variables = {}",
@@ -294,6 +318,7 @@ pub(super) fn validate<P: Nlp + ?Sized>(
         jac,
         row_entries,
         hess,
+        blocks,
         exact,
     })
 }

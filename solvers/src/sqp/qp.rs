@@ -97,6 +97,8 @@ pub(super) struct QpData<'a> {
     pub c: &'a [f64],
     /// Current point.
     pub x: &'a [f64],
+    /// Clarabel's feasibility and gap tolerance for this QP.
+    pub tolerance: f64,
 }
 
 /// A QP with a fixed pattern and its (cached) Clarabel solver.
@@ -116,6 +118,8 @@ pub(super) struct QpWorkspace {
     a_sources: Vec<(usize, ASource)>,
     a_nnz: usize,
     solver: Option<DefaultSolver<f64>>,
+    /// The tolerance the cached solver was set up or last updated with.
+    solver_tolerance: f64,
 }
 
 impl QpWorkspace {
@@ -203,6 +207,7 @@ impl QpWorkspace {
             a_sources,
             a_nnz,
             solver: None,
+            solver_tolerance: f64::NAN,
         }
     }
 
@@ -268,6 +273,12 @@ impl QpWorkspace {
                         && solver.update_A(&a_vals).is_ok()
                         && solver.update_q(&q).is_ok()
                         && solver.update_b(&b).is_ok();
+                    if updated && data.tolerance != self.solver_tolerance {
+                        updated = solver
+                            .update_settings(clarabel_settings(settings, data.tolerance))
+                            .is_ok();
+                        self.solver_tolerance = data.tolerance;
+                    }
                 }
             }
         }
@@ -288,8 +299,12 @@ impl QpWorkspace {
                 a_vals,
             );
             stats.rebuilds += 1;
-            match DefaultSolver::new(&p, &q, &a, &b, &self.cones(), clarabel_settings(settings)) {
-                Ok(s) => self.solver = Some(s),
+            let clarabel = clarabel_settings(settings, data.tolerance);
+            match DefaultSolver::new(&p, &q, &a, &b, &self.cones(), clarabel) {
+                Ok(s) => {
+                    self.solver = Some(s);
+                    self.solver_tolerance = data.tolerance;
+                }
                 Err(e) => {
                     stats.time_s += start.elapsed().as_secs_f64();
                     stats.solves += 1;
@@ -340,17 +355,20 @@ impl QpWorkspace {
     }
 }
 
-/// Clarabel settings of the QP subproblems.
-pub(super) fn clarabel_settings(settings: &Settings) -> DefaultSettings<f64> {
+/// Clarabel settings of the QP subproblems, solved to feasibility and gap tolerance `tol`.
+pub(super) fn clarabel_settings(settings: &Settings, tol: f64) -> DefaultSettings<f64> {
     DefaultSettings {
         verbose: false,
         presolve_enable: false,
         input_sparse_dropzeros: false,
         max_iter: settings.qp_max_iterations,
-        tol_feas: settings.qp_tolerance,
-        tol_gap_abs: settings.qp_tolerance,
-        tol_gap_rel: settings.qp_tolerance,
+        tol_feas: tol,
+        tol_gap_abs: tol,
+        tol_gap_rel: tol,
         direct_solve_method: settings.qp_direct_solve_method.clone(),
+        iterative_refinement_max_iter: settings.qp_refinement_max_iterations,
+        iterative_refinement_reltol: settings.qp_refinement_tolerance,
+        iterative_refinement_abstol: 0.1 * settings.qp_refinement_tolerance,
         ..DefaultSettings::default()
     }
 }

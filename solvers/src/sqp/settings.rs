@@ -37,6 +37,11 @@ pub struct Settings {
     pub force_bfgs: bool,
     /// Largest `n` accepted in BFGS mode (dense `n × n` Hessian approximation).
     pub max_bfgs_variables: usize,
+    /// How the QP's Hessian block is made positive semidefinite.
+    pub convexification: Convexification,
+    /// Smallest eigenvalue a block keeps under [`Convexification::Blocks`], relative to the
+    /// block's largest eigenvalue magnitude.
+    pub block_eigenvalue_floor: f64,
     /// First `δ` of the `δI` Hessian regularisation.
     pub regularization_min: f64,
     /// Largest `δ` tried before giving up with [`Status::QpFailed`].
@@ -45,8 +50,15 @@ pub struct Settings {
     pub reuse_qp: bool,
     /// Clarabel `direct_solve_method`: `"auto"`, `"qdldl"` or `"faer"`.
     pub qp_direct_solve_method: String,
-    /// Clarabel feasibility and (absolute and relative) gap tolerance.
+    /// Clarabel feasibility and (absolute and relative) gap tolerance near a solution.
     pub qp_tolerance: f64,
+    /// Loosest Clarabel tolerance, used far from a solution: each QP is solved to
+    /// `clamp(0.01·KKT residual, qp_tolerance, qp_tolerance_loose)`.
+    pub qp_tolerance_loose: f64,
+    /// Clarabel's iterative-refinement steps per KKT solve (at most).
+    pub qp_refinement_max_iterations: u32,
+    /// Clarabel's iterative-refinement relative tolerance (absolute: a tenth of it).
+    pub qp_refinement_tolerance: f64,
     /// Clarabel iteration limit.
     pub qp_max_iterations: u32,
 }
@@ -55,9 +67,12 @@ impl Default for Settings {
     /// 200 iterations; constraint tolerance 1e-8 (max-norm), stationarity 1e-6 (relative),
     /// complementarity 1e-6; stabilisation `μ ∈ [1e-10, 1e-1]`; penalty factor 1.1; Armijo
     /// η = 1e-4, backtracking ×0.5 down to a step of 1e-10; second-order correction on; local
-    /// phase on below a KKT residual of 1e-2; exact Hessian when available; BFGS up to 2000
-    /// variables; δ from 1e-8 to 1e12; QP reuse on; Clarabel `"auto"` with tolerance 1e-10
-    /// and 200 iterations.
+    /// phase on below a KKT residual of 1e-2; exact Hessian when available, convexified block
+    /// by block where the problem declares blocks (eigenvalue floor 1e-8 relative); BFGS up to
+    /// 2000 variables; δ from 1e-8 to 1e12; QP reuse on; Clarabel `"auto"` with tolerance
+    /// 1e-10 (also far from a solution: looser QPs cost more SQP iterations than they save on
+    /// the five-link benchmark), 200 iterations, iterative refinement to 1e-9 relative (1e-13,
+    /// Clarabel's default, spends more in refinement than in factorisation there).
     fn default() -> Self {
         Self {
             max_iterations: 200,
@@ -76,14 +91,32 @@ impl Default for Settings {
             local_threshold: 1e-2,
             force_bfgs: false,
             max_bfgs_variables: 2000,
+            convexification: Convexification::Blocks,
+            block_eigenvalue_floor: 1e-8,
             regularization_min: 1e-8,
             regularization_max: 1e12,
             reuse_qp: true,
             qp_direct_solve_method: "auto".to_string(),
             qp_tolerance: 1e-10,
+            qp_tolerance_loose: 1e-10,
+            qp_refinement_max_iterations: 10,
+            qp_refinement_tolerance: 1e-9,
             qp_max_iterations: 200,
         }
     }
+}
+
+/// How the QP's Hessian block `H` is made positive semidefinite (see `sqp/hessian.rs`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Convexification {
+    /// `H + δI`, `δ` raised ×10 until a sparse `LDLᵀ` (with `ρJ_EᵀJ_E`) shows positive
+    /// definiteness: one global shift, several factorisations per QP.
+    GlobalShift,
+    /// Each nonconvex block of [`crate::nlp::Nlp::hessian_blocks`] alone: its eigenvalues below
+    /// [`Settings::block_eigenvalue_floor`] (relative) are raised to the floor, so the sum is
+    /// positive semidefinite by construction and no factorisation is needed. Problems without blocks
+    /// fall back to [`Convexification::GlobalShift`].
+    Blocks,
 }
 
 /// Merit function of the line search (see `sqp/globalisation.rs`).

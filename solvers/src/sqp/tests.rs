@@ -932,3 +932,108 @@ fn hs6_equality_constrained() {
     assert!(sol.objective.abs() < 1e-10);
     assert!((sol.x[0] - 1.0).abs() < 1e-6 && (sol.x[1] - 1.0).abs() < 1e-6);
 }
+
+/// HS71 declaring its whole Lagrangian Hessian as one nonconvex block (remainder zero), or a
+/// block with a repeated variable.
+struct Hs71Blocked {
+    blocks: Vec<Vec<usize>>,
+}
+
+impl Nlp for Hs71Blocked {
+    fn n(&self) -> usize {
+        Hs71.n()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        Hs71.bounds()
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        Hs71.constraint_bounds()
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        Hs71.objective(x)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        Hs71.gradient(x, g)
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        Hs71.constraints(x, c)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        Hs71.jacobian_structure()
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        Hs71.jacobian_values(x, v)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        Hs71.hessian_structure()
+    }
+    fn hessian_values(&self, x: &[f64], s: f64, w: &[f64], v: &mut [f64]) {
+        Hs71.hessian_values(x, s, w, v)
+    }
+    fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+        self.blocks.clone()
+    }
+    fn hessian_block_values(&self, x: &[f64], s: f64, w: &[f64], blocks: &mut [Vec<f64>]) {
+        let mut v = vec![0.0; 10];
+        Hs71.hessian_values(x, s, w, &mut v);
+        let full = &mut blocks[0];
+        for (&(i, j), &h) in Hs71.hessian_structure().iter().zip(&v) {
+            full[i * 4 + j] = h;
+            full[j * 4 + i] = h;
+        }
+    }
+}
+
+#[test]
+fn block_convexification_converges_like_the_global_shift() {
+    let nlp = Hs71Blocked {
+        blocks: vec![vec![0, 1, 2, 3]],
+    };
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let blocks = solve(&nlp, &x0, &Settings::default());
+    print_log("HS71 blocks", &blocks);
+    assert_hs71(&blocks);
+    let global = solve(
+        &nlp,
+        &x0,
+        &Settings {
+            convexification: Convexification::GlobalShift,
+            ..Settings::default()
+        },
+    );
+    assert_hs71(&global);
+    assert!(blocks.iterations <= 15, "{} iterations", blocks.iterations);
+}
+
+#[test]
+fn invalid_blocks_and_qp_tolerances_are_refused() {
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let repeated = Hs71Blocked {
+        blocks: vec![vec![0, 1, 1]],
+    };
+    let sol = solve(&repeated, &x0, &Settings::default());
+    assert!(
+        matches!(&sol.status, Status::InvalidInput(m) if m.contains("block 0 repeats")),
+        "{:?}",
+        sol.status
+    );
+    let outside = Hs71Blocked {
+        blocks: vec![vec![0, 7]],
+    };
+    let sol = solve(&outside, &x0, &Settings::default());
+    assert!(
+        matches!(&sol.status, Status::InvalidInput(m) if m.contains("variable 7")),
+        "{:?}",
+        sol.status
+    );
+    let crossed = Settings {
+        qp_tolerance_loose: 1e-12,
+        ..Settings::default()
+    };
+    let sol = solve(&Hs71, &x0, &crossed);
+    assert!(
+        matches!(&sol.status, Status::InvalidInput(m) if m.contains("qp_tolerance_loose")),
+        "{:?}",
+        sol.status
+    );
+}
