@@ -1,5 +1,7 @@
 //! The trait plumbing shared by the flat dual numbers ([`crate::FlatDual`],
-//! [`crate::FlatDual2`]): operator forwarding, num-traits and num-dual marker traits.
+//! [`crate::FlatDual2`]): operator forwarding, num-traits and num-dual marker traits, and the
+//! `DualNum` methods that do not depend on the derivative layout (`@constructors`,
+//! `@elementary_by_composition`, expanded inside each type's `impl DualNum`).
 //!
 //! Every item here is determined by a type's real part `re`, its constructor `constant(re)`,
 //! its by-reference arithmetic cores (`add_ref`, `sub_ref`, `mul_ref`, `div_ref`, `rem_ref`,
@@ -262,6 +264,72 @@ macro_rules! flat_dual_plumbing {
                 let mut out = *self;
                 out.$amth(c);
                 out
+            }
+        }
+    };
+
+    // Inside `impl DualNum`: `from_re` and `scale`.
+    (@constructors) => {
+        #[inline]
+        fn from_re(re: f64) -> Self {
+            Self::constant(re)
+        }
+
+        #[inline]
+        fn scale(self, factor: &f64) -> Self {
+            self * *factor
+        }
+    };
+
+    // Inside `impl DualNum`: the functions composed from others (`tan = sin/cos`, `tanh`,
+    // `atan2` from `atan` with the real part from `f64::atan2`, the spherical Bessel
+    // functions with their small-argument series).
+    (@elementary_by_composition) => {
+        #[inline]
+        fn tan(&self) -> Self {
+            let (s, c) = self.sin_cos();
+            s / c
+        }
+
+        #[inline]
+        fn tanh(&self) -> Self {
+            self.sinh() / self.cosh()
+        }
+
+        #[inline]
+        fn atan2(&self, other: Self) -> Self {
+            let mut out = (self / other).atan();
+            out.re = self.re.atan2(other.re);
+            out
+        }
+
+        #[inline]
+        fn sph_j0(&self) -> Self {
+            if self.re.abs() < f64::EPSILON {
+                Self::one() - self * self / 6.0
+            } else {
+                self.sin() / self
+            }
+        }
+
+        #[inline]
+        fn sph_j1(&self) -> Self {
+            if self.re.abs() < f64::EPSILON {
+                *self / 3.0
+            } else {
+                let (s, c) = self.sin_cos();
+                (s - self * c) / (self * self)
+            }
+        }
+
+        #[inline]
+        fn sph_j2(&self) -> Self {
+            if self.re.abs() < f64::EPSILON {
+                self * self / 15.0
+            } else {
+                let (s, c) = self.sin_cos();
+                let x2 = self * self;
+                ((s - self * c) * 3.0 - x2 * s) / (x2 * self)
             }
         }
     };

@@ -274,15 +274,7 @@ impl<const N: usize, const M: usize> DualNum for FlatDual2<N, M> {
     const NDERIV: usize = 2;
     type InnerDual = f64;
 
-    #[inline]
-    fn from_re(re: f64) -> Self {
-        Self::constant(re)
-    }
-
-    #[inline]
-    fn scale(self, factor: &f64) -> Self {
-        self * *factor
-    }
+    flat_dual_plumbing!(@constructors);
 
     #[inline]
     fn powi(&self, n: i32) -> Self {
@@ -359,53 +351,7 @@ impl<const N: usize, const M: usize> DualNum for FlatDual2<N, M> {
         (self.chain(s, c, -s), self.chain(c, -s, -c))
     }
 
-    #[inline]
-    fn tan(&self) -> Self {
-        let (s, c) = self.sin_cos();
-        s / c
-    }
-
-    #[inline]
-    fn tanh(&self) -> Self {
-        self.sinh() / self.cosh()
-    }
-
-    #[inline]
-    fn atan2(&self, other: Self) -> Self {
-        let mut out = (self / other).atan();
-        out.re = self.re.atan2(other.re);
-        out
-    }
-
-    #[inline]
-    fn sph_j0(&self) -> Self {
-        if self.re.abs() < f64::EPSILON {
-            Self::one() - self * self / 6.0
-        } else {
-            self.sin() / self
-        }
-    }
-
-    #[inline]
-    fn sph_j1(&self) -> Self {
-        if self.re.abs() < f64::EPSILON {
-            *self / 3.0
-        } else {
-            let (s, c) = self.sin_cos();
-            (s - self * c) / (self * self)
-        }
-    }
-
-    #[inline]
-    fn sph_j2(&self) -> Self {
-        if self.re.abs() < f64::EPSILON {
-            self * self / 15.0
-        } else {
-            let (s, c) = self.sin_cos();
-            let x2 = self * self;
-            ((s - self * c) * 3.0 - x2 * s) / (x2 * self)
-        }
-    }
+    flat_dual_plumbing!(@elementary_by_composition);
 }
 
 #[cfg(test)]
