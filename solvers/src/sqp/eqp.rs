@@ -78,42 +78,9 @@ pub(super) fn newton_step(
     settings: &Settings,
 ) -> Option<NewtonStep> {
     let n = prob.n;
-    let lmax = inp
-        .lambda
-        .iter()
-        .chain(inp.z)
-        .fold(1.0f64, |a, b| a.max(b.abs()));
-    let significant = |v: f64| v.abs() > 1e-9 * lmax;
-    let sign_tol = 1e-9 * lmax;
+    let sign_tol = 1e-9 * multiplier_scale(inp.lambda, inp.z);
     let feas_tol = 0.1 * settings.tol_constraint;
-
-    // Predicted active rows (side) and bounds.
-    let mut rows: Vec<Option<f64>> = (0..prob.m)
-        .map(|i| match prob.row_type[i] {
-            RowType::Free => None,
-            RowType::Eq => Some(prob.cl[i]),
-            _ if significant(inp.lambda[i]) => prob.attached_side(i, inp.lambda[i]),
-            _ => None,
-        })
-        .collect();
-    let mut bounds: Vec<Option<f64>> = (0..n)
-        .map(|j| {
-            if prob.is_fixed(j) {
-                Some(prob.xl[j])
-            } else if significant(inp.z[j]) {
-                Some(if inp.z[j] > 0.0 {
-                    prob.xl[j]
-                } else {
-                    prob.xu[j]
-                })
-            } else {
-                None
-            }
-        })
-        .collect();
-    if rows.iter().chain(&bounds).flatten().any(|b| !b.is_finite()) {
-        return None;
-    }
+    let (mut rows, mut bounds) = predicted_active_set(prob, inp.lambda, inp.z)?;
 
     for _ in 0..MAX_PASSES {
         let KktSolution {
@@ -197,6 +164,82 @@ pub(super) fn newton_step(
     }
     None
 }
+
+/// `max(1, ‖(λ, z)‖∞)`.
+fn multiplier_scale(lambda: &[f64], z: &[f64]) -> f64 {
+    lambda.iter().chain(z).fold(1.0f64, |a, b| a.max(b.abs()))
+}
+
+/// Active rows (with the side each is held at) and active bounds (with their value)
+/// predicted by the multipliers `(λ, z)`: the equality rows and fixed variables, and every
+/// inequality row and bound whose multiplier exceeds `1e-9·max(1, ‖(λ, z)‖∞)`, on the side
+/// its sign names. `None` if a predicted side is infinite.
+type ActiveSet = (Vec<Option<f64>>, Vec<Option<f64>>);
+fn predicted_active_set(prob: &Problem, lambda: &[f64], z: &[f64]) -> Option<ActiveSet> {
+    let lmax = multiplier_scale(lambda, z);
+    let significant = |v: f64| v.abs() > 1e-9 * lmax;
+    let rows: Vec<Option<f64>> = (0..prob.m)
+        .map(|i| match prob.row_type[i] {
+            RowType::Free => None,
+            RowType::Eq => Some(prob.cl[i]),
+            _ if significant(lambda[i]) => prob.attached_side(i, lambda[i]),
+            _ => None,
+        })
+        .collect();
+    let bounds: Vec<Option<f64>> = (0..prob.n)
+        .map(|j| {
+            if prob.is_fixed(j) {
+                Some(prob.xl[j])
+            } else if significant(z[j]) {
+                Some(if z[j] > 0.0 { prob.xl[j] } else { prob.xu[j] })
+            } else {
+                None
+            }
+        })
+        .collect();
+    let finite = rows.iter().chain(&bounds).flatten().all(|b| b.is_finite());
+    finite.then_some((rows, bounds))
+}
+
+/// Second-order correction by projection (Nocedal and Wright, *Numerical Optimization*,
+/// 2nd ed., Eq. 15.36): the least-norm `s` with `J_A s = −(c_A(x̂) − side_A)` and `s_B = 0`,
+/// at the trial point `x̂ = x + d`, on the active set predicted by the step's multipliers
+/// `(λ, z)`, with the Jacobian `J` of the iterate. One sparse `LDLᵀ` of
+/// `[I J_Aᵀ; J_A −μI]` (the `−μI` keeps rank-deficient active rows solvable); `None` if it
+/// fails.
+pub(super) fn projection_correction(
+    prob: &Problem,
+    x_trial: &[f64],
+    c_trial: &[f64],
+    jv: &[f64],
+    lambda: &[f64],
+    z: &[f64],
+    settings: &Settings,
+) -> Option<Vec<f64>> {
+    let (rows, bounds) = predicted_active_set(prob, lambda, z)?;
+    // Bounds are held where the trial point is (`s_B = 0`).
+    let held: Vec<Option<f64>> = bounds
+        .iter()
+        .zip(x_trial)
+        .map(|(b, &x)| b.map(|_| x))
+        .collect();
+    let zeros = vec![0.0; prob.n];
+    let identity: Vec<(usize, usize, f64)> = (0..prob.n).map(|j| (j, j, 1.0)).collect();
+    let inp = NewtonInput {
+        x: x_trial,
+        g: &zeros,
+        c: c_trial,
+        jv,
+        lambda: &vec![0.0; prob.m],
+        z: &zeros,
+        hessian: &identity,
+        mu: SOC_REGULARIZATION,
+    };
+    kkt_step(prob, &inp, settings, &rows, &held).map(|k| k.d)
+}
+
+/// Dual regularisation `μ` of the projection in [`projection_correction`].
+const SOC_REGULARIZATION: f64 = 1e-10;
 
 /// One stabilised Newton–KKT solve for the given active rows and bounds: `(d, λ⁺, z⁺, δ)`.
 fn kkt_step(

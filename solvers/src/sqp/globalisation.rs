@@ -169,6 +169,15 @@ pub(super) struct Accepted {
     pub soc: bool,
 }
 
+/// How a second-order correction is computed; the line search tries them in this order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Correction {
+    /// Least-norm projection onto the linearised active set (one `LDLᵀ`).
+    Projection,
+    /// The stabilised QP again, with the constraint values of the full step.
+    Qp,
+}
+
 /// A trial point `(x, f(x), c(x))`.
 pub(super) type Point = (Vec<f64>, f64, Vec<f64>);
 
@@ -177,8 +186,9 @@ pub(super) type Point = (Vec<f64>, f64, Vec<f64>);
 pub(super) trait Trials {
     /// `(x + αd, f, c)` with `x + αd` clipped to the bounds.
     fn trial(&mut self, alpha: f64) -> Point;
-    /// The second-order-corrected point for the constraint values `c(x + d)`.
-    fn soc(&mut self, c_full: &[f64]) -> Option<Point>;
+    /// The second-order-corrected point of the given kind for the constraint values
+    /// `c(x + d)`.
+    fn soc(&mut self, c_full: &[f64], kind: Correction) -> Option<Point>;
     /// The merit function at `(f, c)`.
     fn merit(&self, f: f64, c: &[f64]) -> f64;
 }
@@ -212,16 +222,18 @@ pub(super) fn line_search(
             && c.iter().all(|v| v.is_finite())
         {
             tried_soc = true;
-            if let Some((xs, fs, cs)) = trials.soc(&c) {
-                let phis = trials.merit(fs, &cs);
-                if phis.is_finite() && phis <= phi0 + settings.armijo * dphi + slack {
-                    return Some(Accepted {
-                        x: xs,
-                        f: fs,
-                        c: cs,
-                        alpha: 1.0,
-                        soc: true,
-                    });
+            for kind in [Correction::Projection, Correction::Qp] {
+                if let Some((xs, fs, cs)) = trials.soc(&c, kind) {
+                    let phis = trials.merit(fs, &cs);
+                    if phis.is_finite() && phis <= phi0 + settings.armijo * dphi + slack {
+                        return Some(Accepted {
+                            x: xs,
+                            f: fs,
+                            c: cs,
+                            alpha: 1.0,
+                            soc: true,
+                        });
+                    }
                 }
             }
         }

@@ -16,7 +16,9 @@
 //!    new estimates; they stay bounded where bounded multipliers exist, because the QP's dual
 //!    is regularised towards `λ_k`. The Hessian block is convexified in `hessian.rs`.
 //! 4. **Globalisation** (`globalisation.rs`): Armijo backtracking on the augmented-Lagrangian
-//!    (or ℓ1) merit function with a second-order correction, and a proximal term `δ_p I` that
+//!    (or ℓ1) merit function with a second-order correction (first the least-norm projection
+//!    onto the linearised active set, one `LDLᵀ`; if the merit function rejects it, the QP
+//!    again with the full step's constraint values), and a proximal term `δ_p I` that
 //!    grows when steps are cut back. If the QP step is not a descent direction of the merit function
 //!    (the relaxation ate the predicted violation reduction) or the line search fails, `μ` is
 //!    divided by 10 and the QP solved again, down to [`Settings::stabilization_min`].
@@ -51,8 +53,8 @@ pub use settings::{
 use std::time::Instant;
 
 use crate::nlp::Nlp;
-use eqp::{newton_step, NewtonInput};
-use globalisation::{line_search, Merit, Point, StepModel, Trials};
+use eqp::{newton_step, projection_correction, NewtonInput};
+use globalisation::{line_search, Correction, Merit, Point, StepModel, Trials};
 use hessian::HessianModel;
 use problem::{all_finite, dot, norm_inf, validate, Problem, RowType};
 use qp::{QpData, QpSolution, QpStats, QpWorkspace};
@@ -442,6 +444,8 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                         p_d: &conv.p_vals,
                         rho,
                         stats: &mut stats,
+                        qp_lambda: &sol.lambda,
+                        qp_z: &sol.z,
                     };
                     let accepted = line_search(phi0, dphi, settings, &mut trials);
                     if let Some(acc) = accepted {
@@ -642,6 +646,9 @@ struct StepTrials<'s, 'a, P: Nlp + ?Sized> {
     p_d: &'s [f64],
     rho: f64,
     stats: &'s mut QpStats,
+    /// The step's multipliers (they predict the active set of the correction).
+    qp_lambda: &'s [f64],
+    qp_z: &'s [f64],
 }
 
 impl<P: Nlp + ?Sized> Trials for StepTrials<'_, '_, P> {
@@ -651,7 +658,37 @@ impl<P: Nlp + ?Sized> Trials for StepTrials<'_, '_, P> {
         (x, f, c)
     }
 
-    fn soc(&mut self, c_full: &[f64]) -> Option<Point> {
+    fn soc(&mut self, c_full: &[f64], kind: Correction) -> Option<Point> {
+        if kind == Correction::Qp {
+            return self.soc_qp(c_full);
+        }
+        let sqp = &mut *self.sqp;
+        let t = Instant::now();
+        let x_full = sqp.clip(&self.it.x, self.d, 1.0);
+        let s = projection_correction(
+            sqp.prob,
+            &x_full,
+            c_full,
+            &self.it.jv,
+            &self.qp_lambda,
+            &self.qp_z,
+            sqp.settings,
+        );
+        sqp.factor_time_s += t.elapsed().as_secs_f64();
+        let s = s?;
+        let x = sqp.clip(&x_full, &s, 1.0);
+        let (f, c) = sqp.eval_fc(&x);
+        Some((x, f, c))
+    }
+
+    fn merit(&self, f: f64, c: &[f64]) -> f64 {
+        self.merit.value(self.sqp.prob, f, c)
+    }
+}
+
+impl<P: Nlp + ?Sized> StepTrials<'_, '_, P> {
+    /// The QP correction: the stabilised QP with `c(x + d) − J d` in place of `c(x)`.
+    fn soc_qp(&mut self, c_full: &[f64]) -> Option<Point> {
         let c_soc: Vec<f64> = c_full.iter().zip(self.jd).map(|(a, b)| a - b).collect();
         let q_soc = self.sqp.q_d(self.it, &c_soc, self.rho);
         let s = self
@@ -661,10 +698,6 @@ impl<P: Nlp + ?Sized> Trials for StepTrials<'_, '_, P> {
         let x = self.sqp.clip(&self.it.x, &s.d, 1.0);
         let (f, c) = self.sqp.eval_fc(&x);
         Some((x, f, c))
-    }
-
-    fn merit(&self, f: f64, c: &[f64]) -> f64 {
-        self.merit.value(self.sqp.prob, f, c)
     }
 }
 

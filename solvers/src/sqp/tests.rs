@@ -1037,3 +1037,45 @@ fn invalid_blocks_and_qp_tolerances_are_refused() {
         sol.status
     );
 }
+
+#[test]
+fn projection_correction_is_the_least_norm_step_onto_the_linearised_active_set() {
+    // HS71 with both rows active (the inequality on its lower side, λ > 0) and x_1 held at
+    // its lower bound (z > 0): the correction must meet J_A s = −(c_A(x̂) − side_A) with
+    // s_1 = 0, and be the least-norm such step, i.e. orthogonal to the null space of J_AF.
+    let settings = Settings::default();
+    let x = [1.2, 4.6, 3.9, 1.5];
+    let prob = validate(&Hs71, &x, &settings).expect("valid problem");
+    let mut jv = vec![0.0; prob.jac.len()];
+    Hs71.jacobian_values(&x, &mut jv);
+    let x_trial = [1.0, 4.7, 3.8, 1.4];
+    let mut c_trial = [0.0; 2];
+    Hs71.constraints(&x_trial, &mut c_trial);
+    let (lambda, z) = ([0.7, -0.2], [0.3, 0.0, 0.0, 0.0]);
+    let s = eqp::projection_correction(&prob, &x_trial, &c_trial, &jv, &lambda, &z, &settings)
+        .expect("a correction");
+    assert_eq!(s[0], 0.0, "the held bound moved");
+    let js = prob.jac_times(&jv, &s);
+    for (i, side) in [(0, 25.0), (1, 40.0)] {
+        let target = -(c_trial[i] - side);
+        assert!(
+            (js[i] - target).abs() <= 1e-8 * (1.0 + target.abs()),
+            "row {i}: J s = {} against {target}",
+            js[i]
+        );
+    }
+    // Null direction of the free columns (x_2, x_3, x_4) of the two rows: their cross product.
+    let r0 = [jv[1], jv[2], jv[3]];
+    let r1 = [jv[5], jv[6], jv[7]];
+    let null = [
+        r0[1] * r1[2] - r0[2] * r1[1],
+        r0[2] * r1[0] - r0[0] * r1[2],
+        r0[0] * r1[1] - r0[1] * r1[0],
+    ];
+    let along: f64 = (0..3).map(|k| s[k + 1] * null[k]).sum();
+    let scale = norm_inf(&s) * norm_inf(&null);
+    assert!(
+        along.abs() <= 1e-9 * scale,
+        "not least-norm: sᵀn = {along:e}"
+    );
+}
