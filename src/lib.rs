@@ -1,13 +1,18 @@
 //! # stride
 //!
 //! A research toolkit for bipedal walking: exact hybrid simulation of contact-rich walkers,
-//! Newton–Poincaré limit cycles with dual-number Jacobians, gait metrics and the studies of the
-//! thesis in `shared/seed` (Chapters 2–4).
+//! Newton–Poincaré limit cycles with dual-number Jacobians, gait metrics and the studies of
+//! Chapters 2–4 of the doctoral thesis *On Exploration of Mechanical Insights into Bipedal
+//! Walking: Gait Characteristics, Energy Efficiency, and Experimentation* (full citation in
+//! the repository's `docs/README.md`).
 //!
-//! Layers (dependencies flow downwards only): [`mechanics`] (point-mass Lagrangian mechanics
-//! by automatic differentiation) → [`models`] → [`hybrid`] (contact sets, events, impacts, step
-//! maps) → [`gait`] (metrics) → [`studies`] (limit cycles, calibration); the command line (the `stride` binary) sits on
-//! top and is not part of the library.
+//! Intended layers (dependencies should flow downwards only): [`mechanics`] (point-mass
+//! Lagrangian mechanics by automatic differentiation) → [`models`] → [`hybrid`] (contact sets,
+//! events, impacts, step maps) → [`studies`] (limit cycles, sweeps, calibration), with [`gait`]
+//! (metrics) used by all of them; the command line (the `stride` binary) sits on top and is not
+//! part of the library. The code does not keep this rule everywhere yet: `models::simplest`
+//! implements a `hybrid` trait, and [`problem`] (the file layer) and [`studies`] import each
+//! other (the repository's `docs/architecture.md` lists the exceptions).
 //! The numerics that know nothing about legs are the [`solvers`] crate, re-exported.
 //!
 //! As a library, start from [`walker`] (the Chapter 3 walker: build, limit cycle, Floquet

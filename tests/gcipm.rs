@@ -244,15 +244,19 @@ fn eq_2_23_through_the_impact_map_contradicts_the_upright_torso() {
     assert!(given.impulse[1] > 0.0 && given.old_stance_velocity[1] >= 0.0);
 }
 
-/// Tables 2.3 and 2.4: the positions and the t = 0 velocities are the thesis's to its printed
-/// digits; Table 2.4's angles at A and B within 0.01 rad (θ2, θ5 at A print 0.007 and 0.006
-/// off the knee-forward posture of Table 2.1), its rates at A to the printed digit, and at B
-/// within what the two-decimal rounding of Table 2.3's T⁻ velocities allows.
+/// Tables 2.3 and 2.4. Every Table 2.3 entry is an input of the reference framework gait
+/// (positions from Table 2.1, velocities at t = 0 from Eq. 2.25, at T⁻ imposed from the table):
+/// the rows are labelled imposed, and (a check of the data entry only) they hold the printed
+/// values. What is computed is Table 2.4: its angles at A and B within 0.01 rad (θ2, θ5 at A
+/// print 0.007 and 0.006 off the knee-forward posture of Table 2.1), its rates at A to the
+/// printed digit, and at B within what the two-decimal rounding of Table 2.3's T⁻ velocities
+/// allows.
 #[test]
-fn tables_2_3_and_2_4_within_their_printed_digits() {
+fn tables_2_3_imposed_and_2_4_within_their_printed_digits() {
     let gait = reference();
     for r in thesis_ch2::table_2_3(&gait) {
-        assert!(r.reproduced, "{r:?}");
+        assert!(r.imposed, "{} is computed, not imposed: {r:?}", r.quantity);
+        assert!(r.reproduced, "input entered wrongly: {r:?}");
     }
     let rows = thesis_ch2::table_2_4(&gait);
     let allowance = thesis_ch2::rate_rounding_halfwidths(&gait);

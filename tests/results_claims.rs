@@ -47,9 +47,11 @@ fn committed_census_files_match_their_points() {
     }
 }
 
-/// Issue 10 counted the 12 failures of the stiffness-ratio study by hand: 10 Newton iteration
-/// limits, 1 running (r 7.5, K_ft 0.30), 1 posture change, all settled since issue 13; `results/bench/sweep.md` must quote
-/// the generated table that says so.
+/// The 12 grid points of the stiffness-ratio study without a cycle, by the kind of their
+/// failure as `FailureKind` classifies the committed statuses: 10 beyond a fold of their
+/// family and 2 where the families end in running (r 7.5 at K_ft 0.30 and r 10 at 0.23), all
+/// settled by arclength continuation; `results/bench/sweep.md` must quote the generated table
+/// that says so.
 #[test]
 fn sweep_bench_quotes_the_failure_census() {
     let (points, _, _) = study("results/stiffness_ratio");
@@ -224,8 +226,9 @@ fn prototype_optimisation_claims_follow_from_their_json() {
 
 /// The README's numbers for the prototype on flat feet follow from
 /// `results/prototype/flat_foot/limit_cycle.json` (spectral radius, mean step length, period,
-/// speed and total CoT at the README's precision), and the cycle there still converges from the
-/// shipped file (regression: the JSON is the shipped file's output).
+/// speed and total CoT at the README's precision), and the committed JSON records a converged
+/// cycle. (This reads the committed file and does not solve; that the JSON is what the shipped
+/// problem file gives today is checked by `tests/prototype_report.rs`, which regenerates it.)
 #[test]
 fn flat_foot_prototype_claims_follow_from_their_json() {
     let readme = read("README.md");
@@ -312,4 +315,105 @@ fn framework_planner_claims_follow_from_their_json() {
     let s: serde_json::Value =
         serde_json::from_str(&read("results/five_link/gcipm/ref_T1.5/summary.json")).unwrap();
     assert_eq!(s["profiles"], c["reference_profiles"]);
+}
+
+/// A sweep folder's README names its figures and data files; every file it names that is not
+/// committed must be listed in the folder's `.gitignore`, and the README must say which are
+/// left out and how to regenerate them (`results/stiffness_plane` keeps its 12 MB
+/// `points.json` and per-metric figures out of the repository).
+#[test]
+fn sweep_readmes_say_which_named_files_are_not_committed() {
+    for dir in [
+        "results/stiffness_ratio",
+        "results/heel_off_onset",
+        "results/stiffness_plane",
+    ] {
+        let readme = read(&format!("{dir}/README.md"));
+        let ignored: Vec<String> = std::fs::read_to_string(root().join(dir).join(".gitignore"))
+            .unwrap_or_default()
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .map(String::from)
+            .collect();
+        let tracked = std::process::Command::new("git")
+            .args(["ls-files", dir])
+            .current_dir(root())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+        let named = [
+            "step_length.svg",
+            "step_period.svg",
+            "froude.svg",
+            "w_act.svg",
+            "cot.svg",
+        ]
+        .into_iter()
+        .chain(["points.csv", "points.json", "census.md"]);
+        for name in named {
+            let committed = match &tracked {
+                Some(list) => list.lines().any(|l| l == format!("{dir}/{name}")),
+                None => root().join(dir).join(name).exists(),
+            };
+            let left_out = ignored.iter().any(|i| i == name);
+            assert!(
+                committed || left_out,
+                "{dir}/README.md names {name}, which is neither committed nor in .gitignore"
+            );
+            if left_out {
+                let note = readme
+                    .lines()
+                    .find(|l| l.starts_with("Not in the repository"))
+                    .unwrap_or_else(|| panic!("{dir}/README.md does not say what is left out"));
+                assert!(
+                    note.contains(name),
+                    "{dir}/README.md does not name {name} as left out"
+                );
+            }
+        }
+    }
+}
+
+/// `results/bench/prototype.md` gives one verdict per target, on the latest measurement: the
+/// headline row of `return_map_f64` (≤ 2 ms per step) must quote the last per-step time the
+/// file reports for that bench and the verdict that time gives.
+#[test]
+fn prototype_bench_headline_is_the_latest_measurement() {
+    let text = read("results/bench/prototype.md");
+    // The number before the first " ms per step" of `s`.
+    let per_step = |s: &str| -> Option<f64> {
+        let i = s.find(" ms per step")?;
+        let head = &s[..i];
+        let start = head
+            .rfind(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .map_or(0, |k| k + 1);
+        head[start..].parse().ok()
+    };
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| `return_map_f64`"))
+        .expect("a headline row for return_map_f64");
+    let quoted = per_step(row).expect("a per-step time in the headline row");
+    // Every later mention of the bench in the prose (line breaks do not matter).
+    let prose = text.replace(row, "").replace('\n', " ");
+    let latest = prose
+        .match_indices("`return_map_f64`")
+        .filter_map(|(k, _)| per_step(&prose[k..(k + 120).min(prose.len())]))
+        .last()
+        .unwrap_or(quoted);
+    assert_eq!(
+        quoted, latest,
+        "the headline quotes {quoted} ms, the latest is {latest} ms"
+    );
+    let verdict = if latest <= 2.0 {
+        "**met**"
+    } else {
+        "**missed**"
+    };
+    assert!(
+        row.contains(&format!("≤ 2 ms: {verdict}")),
+        "stale verdict: {row}"
+    );
 }

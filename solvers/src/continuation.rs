@@ -10,8 +10,10 @@
 //!
 //! Along the branch the multipliers `μ` (eigenvalues of `∂f/∂u`) are watched between
 //! consecutive points:
-//! * **fold**: the λ-component of the tangent changes sign (the branch turns back; a real
-//!   multiplier passes through +1);
+//! * **fold**: the λ-component of the tangent changes sign (the branch turns back) *and* the
+//!   located point has a real multiplier at +1 (to [`Settings::fold_multiplier_tolerance`]).
+//!   A branch of a piecewise-smooth map can also turn back at a kink, with no multiplier at
+//!   +1: that is reported as a [`BifurcationKind::TurningPoint`] of unknown type;
 //! * **flip** (period doubling): `det(∂f/∂u + I)` changes sign with no real multiplier near +1
 //!   (a real multiplier passes through −1); [`period_two_start`] switches onto the period-two
 //!   branch, to be continued as fixed points of `f∘f` ([`Composed`]);
@@ -19,7 +21,10 @@
 //!   complex pair crosses it).
 //!
 //! Each event is placed by regula falsi (Illinois) on its test function, on points corrected
-//! back onto the branch between the two points that bracket it. The map knows nothing of legs: it is a closure returning `f`, `∂f/∂u` and
+//! back onto the branch between the two points that bracket it. If a corrector fails on the
+//! way, the event is placed by linear interpolation between the bracketing points instead,
+//! and [`Bifurcation::location`] says so ([`Location::Interpolated`]); such a turning point is
+//! never called a fold, since its multipliers were not checked on the branch. The map knows nothing of legs: it is a closure returning `f`, `∂f/∂u` and
 //! `∂f/∂λ` (e.g. a Poincaré map differentiated by dual numbers).
 
 use crate::newton::floquet_multipliers;
@@ -85,11 +90,14 @@ pub struct Settings {
     pub lambda_max: f64,
     /// Stop at the first fold (when only the branch up to its turning point matters).
     pub stop_at_fold: bool,
+    /// A turning point is a fold if a real multiplier at the located point is within this
+    /// distance of +1.
+    pub fold_multiplier_tolerance: f64,
 }
 
 impl Default for Settings {
     /// Step 0.01 in `[1e-6, 0.1]`, 200 points, tolerance 1e-10, 8 corrector iterations, λ
-    /// unbounded, through folds.
+    /// unbounded, through folds; a fold needs a real multiplier within 1e-3 of +1.
     fn default() -> Self {
         Self {
             initial_step: 0.01,
@@ -101,6 +109,7 @@ impl Default for Settings {
             lambda_min: f64::NEG_INFINITY,
             lambda_max: f64::INFINITY,
             stop_at_fold: false,
+            fold_multiplier_tolerance: 1e-3,
         }
     }
 }
@@ -123,8 +132,11 @@ pub struct BranchPoint {
 /// Kind of a detected bifurcation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BifurcationKind {
-    /// The branch turns back in λ (a multiplier through +1).
+    /// The branch turns back in λ and a real multiplier is at +1 there.
     Fold,
+    /// The branch turns back in λ without a real multiplier at +1 at the located point (a
+    /// kink of a piecewise-smooth map, or a point that could not be checked): type unknown.
+    TurningPoint,
     /// A real multiplier through −1 (period doubling).
     Flip,
     /// A complex pair through the unit circle.
@@ -138,10 +150,44 @@ pub struct Bifurcation {
     pub kind: BifurcationKind,
     /// Index of the first point past it.
     pub after: usize,
-    /// Interpolated λ.
+    /// λ of the located point.
     pub lambda: f64,
-    /// Interpolated `u`.
+    /// `u` of the located point.
     pub u: DVector<f64>,
+    /// How it was located.
+    pub location: Location,
+}
+
+/// How a bifurcation point was located.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// By regula falsi on points corrected onto the branch: the test function vanishes there
+    /// to the corrector's accuracy.
+    Refined,
+    /// By linear interpolation of the test function between the bracketing points, because a
+    /// corrector failed during refinement: accurate only to the bracket's width.
+    Interpolated,
+}
+
+impl Location {
+    /// `""` for a refined point, otherwise a parenthesised warning for reports.
+    pub fn caveat(self) -> &'static str {
+        match self {
+            Location::Refined => "",
+            Location::Interpolated => {
+                " (located by linear interpolation: refinement on the branch failed)"
+            }
+        }
+    }
+}
+
+/// Distance from +1 of the real multiplier nearest to it (`∞` if none is real).
+fn real_multiplier_distance_from_one(multipliers: &[(f64, f64)]) -> f64 {
+    multipliers
+        .iter()
+        .filter(|(_, im)| im.abs() < 1e-9)
+        .map(|(re, _)| (re - 1.0).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Why the continuation stopped.
@@ -151,7 +197,8 @@ pub enum Stop {
     MaxPoints,
     /// λ left its range.
     LambdaRange,
-    /// The first fold was passed and [`Settings::stop_at_fold`] is set.
+    /// The first turning point (a fold or not) was passed and [`Settings::stop_at_fold`] is
+    /// set.
     Fold,
     /// The step fell below `min_step` (last failure's message).
     StepTooSmall(String),
@@ -238,7 +285,7 @@ fn correct<M: ParametrisedMap + ?Sized>(
 fn test_value(e: &Evaluation, t: &DVector<f64>, kind: BifurcationKind) -> f64 {
     let n = e.value.len();
     match kind {
-        BifurcationKind::Fold => t[n],
+        BifurcationKind::Fold | BifurcationKind::TurningPoint => t[n],
         BifurcationKind::Flip => (&e.jac_u + DMatrix::identity(n, n)).determinant(),
         BifurcationKind::NeimarkSacker => {
             floquet_multipliers(&e.jac_u)
@@ -251,9 +298,12 @@ fn test_value(e: &Evaluation, t: &DVector<f64>, kind: BifurcationKind) -> f64 {
     }
 }
 
+/// A located point `(u, λ)` with the multipliers `(re, im)` of `∂f/∂u` there.
+type LocatedPoint = (DVector<f64>, f64, Vec<(f64, f64)>);
+
 /// Places the zero of `kind`'s test function between arclength 0 and `h` from `y0` (tangent
 /// `t0`, values `g0`, `g1` at the ends) by the Illinois variant of regula falsi on corrected
-/// points; `None` if a corrector fails on the way.
+/// points: `(u, λ, ∂f/∂u multipliers)` there; `None` if a corrector fails on the way.
 #[allow(clippy::too_many_arguments)]
 fn refine<M: ParametrisedMap + ?Sized>(
     map: &M,
@@ -264,7 +314,7 @@ fn refine<M: ParametrisedMap + ?Sized>(
     g0: f64,
     g1: f64,
     settings: &Settings,
-) -> Option<(DVector<f64>, f64)> {
+) -> Option<LocatedPoint> {
     let n = y0.len() - 1;
     let (mut a, mut b, mut ga, mut gb) = (0.0, h, g0, g1);
     let mut best = None;
@@ -278,7 +328,7 @@ fn refine<M: ParametrisedMap + ?Sized>(
         let (y, e, _) = correct(map, y0 + t0 * s, y0, t0, s, settings).ok()?;
         let t = tangent(&e, t0)?;
         let g = test_value(&e, &t, kind);
-        best = Some((y.rows(0, n).into_owned(), y[n]));
+        best = Some((y.rows(0, n).into_owned(), y[n], e));
         if g == 0.0 || (b - a).abs() < 1e-12 * h.max(1.0) {
             break;
         }
@@ -299,7 +349,7 @@ fn refine<M: ParametrisedMap + ?Sized>(
             break;
         }
     }
-    best
+    best.map(|(u, lambda, e)| (u, lambda, floquet_multipliers(&e.jac_u)))
 }
 
 /// Test functions of a point: the fold and flip test values and the number of complex
@@ -381,19 +431,36 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
                         .any(|(re, im)| im.abs() < 1e-9 && (re - 1.0).abs() < 0.5)
                 };
                 let place = |kind, g0: f64, g1: f64| {
-                    let (u, lambda) = refine(map, &y, &t, h, kind, g0, g1, settings)
-                        .unwrap_or_else(|| {
-                            let s = if g0 != g1 { g0 / (g0 - g1) } else { 0.5 };
-                            (
-                                &prev.u + (&p.u - &prev.u) * s,
-                                prev.lambda + s * (p.lambda - prev.lambda),
-                            )
-                        });
+                    let refined = refine(map, &y, &t, h, kind, g0, g1, settings);
+                    let location = if refined.is_some() {
+                        Location::Refined
+                    } else {
+                        Location::Interpolated
+                    };
+                    let (u, lambda, multipliers) = refined.unwrap_or_else(|| {
+                        let s = if g0 != g1 { g0 / (g0 - g1) } else { 0.5 };
+                        (
+                            &prev.u + (&p.u - &prev.u) * s,
+                            prev.lambda + s * (p.lambda - prev.lambda),
+                            Vec::new(),
+                        )
+                    });
+                    // A turning point is a fold only where a multiplier is checked at +1.
+                    let kind = match kind {
+                        BifurcationKind::Fold
+                            if real_multiplier_distance_from_one(&multipliers)
+                                > settings.fold_multiplier_tolerance =>
+                        {
+                            BifurcationKind::TurningPoint
+                        }
+                        other => other,
+                    };
                     Bifurcation {
                         kind,
                         after: points.len(),
                         lambda,
                         u,
+                        location,
                     }
                 };
                 let fold = a0 * a1 < 0.0;
@@ -510,6 +577,7 @@ mod tests {
             .filter(|f| f.kind == BifurcationKind::Fold)
             .collect();
         assert_eq!(folds.len(), 1, "{:?}", b.bifurcations);
+        assert_eq!(folds[0].location, Location::Refined);
         assert!(
             folds[0].lambda.abs() < 1e-8,
             "fold at λ = {}",
@@ -531,6 +599,35 @@ mod tests {
         assert_eq!(b.stop, Stop::Fold);
         assert_eq!(b.bifurcations.len(), 1);
         assert_eq!(b.bifurcations[0].after, b.points.len() - 1);
+    }
+
+    /// A kinked branch `x ↦ x + 0.2 (λ + 1.35|x| − 1.15x)`: the fixed points
+    /// `λ = 1.15x − 1.35|x|` (slope 2.5, then −0.2) turn back at `x = 0`, where the multiplier
+    /// jumps from 0.5 to 1.04 and is never +1: a turning point, not a fold.
+    #[test]
+    fn a_kink_turning_back_is_not_called_a_fold() {
+        let map = |u: &DVector<f64>, l: f64| {
+            let x = u[0];
+            let g = l + 1.35 * x.abs() - 1.15 * x;
+            scalar(x + 0.2 * g, 1.0 + 0.2 * (1.35 * x.signum() - 1.15), 0.2)
+        };
+        let settings = Settings {
+            max_points: 60,
+            stop_at_fold: true,
+            ..Settings::default()
+        };
+        let b = continue_branch(
+            &map,
+            &DVector::from_element(1, -0.3),
+            -0.75,
+            true,
+            &settings,
+        );
+        assert_eq!(b.stop, Stop::Fold);
+        assert_eq!(b.bifurcations.len(), 1, "{:?}", b.bifurcations);
+        let tp = &b.bifurcations[0];
+        assert_eq!(tp.kind, BifurcationKind::TurningPoint);
+        assert!(tp.lambda.abs() < 1e-6, "turning point at λ = {}", tp.lambda);
     }
 
     /// Logistic map `x ↦ r x (1 − x)`: the fixed point `1 − 1/r` flips at `r = 3`; the

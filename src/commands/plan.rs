@@ -2,7 +2,7 @@
 //! [--clearance-profile FRACTION] [--max-iterations N] [--format text|json] [--out DIR]`.
 //!
 //! Plans one periodic step of the five-link biped (the benchmark NLP of
-//! `shared/benchmarks/five_link_nlp.md`, by default the embedded `ref_T1.5` case) by SQP from
+//! `docs/five_link_nlp.md`, by default the embedded `ref_T1.5` case) by SQP from
 //! the benchmark's initial guess, then writes, for the last iterate whether or not it
 //! converged: `nodes.csv` (every collocation point), `summary.json` (status, the Section 6
 //! metrics, the re-integrated cost of transport, the iteration log, the problem) and the

@@ -319,6 +319,15 @@ pub struct HeelMargin {
     pub theta1: f64,
     /// Stance ankle spring torque `K (θ1 − θf1)` [N·m] there.
     pub ankle_torque: f64,
+    /// Sample instants (of the 41 per segment and the golden-section search) where the
+    /// contact forces could not be evaluated: left out of the minimum, so a nonzero count
+    /// means the minimum may be missed.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub failed_samples: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// The least normal force at the stance heel during single support on the flat stance foot
@@ -327,6 +336,8 @@ pub struct HeelMargin {
 pub struct HeelForceMinimum<S> {
     /// Normal force at the stance heel over the total weight (0 at single-support heel-off).
     pub force_ratio: S,
+    /// Sample instants where the contact forces failed (left out of the search).
+    pub failed_samples: usize,
     /// Configuration there.
     pub q: [S; NQ],
     /// Mode there.
@@ -359,7 +370,8 @@ fn heel_force_ratio<S: Real>(
 
 /// The stance heel's least normal force in `SSP:L1F:L2S` of the step from `u`: sampled at 41
 /// points per integration segment, then refined by golden-section search on the dense output
-/// around the least sample (to 1e-10 of the segment). Its derivatives, for dual `S`, are those
+/// around the least sample (to 1e-10 of the segment). Instants where the contact forces
+/// fail are left out and counted ([`HeelForceMinimum::failed_samples`]). Its derivatives, for dual `S`, are those
 /// at that point of the segment (whose ends carry the event times' derivatives): exact where
 /// the minimum is interior (the force is stationary there) or at an end of the phase. `None`
 /// if the step has no `SSP:L1F:L2S` or fails.
@@ -372,6 +384,7 @@ pub fn heel_force_minimum<S: Real>(
     let single_flat = section_contacts().without(ContactPoint::toe(Leg::Two));
     // Least sample: (segment, mode, fraction of the segment, real force ratio).
     let mut best: Option<(ode::Segment<S, NX>, Mode, f64, f64)> = None;
+    let failed = std::cell::Cell::new(0usize);
     let at = |seg: &ode::Segment<S, NX>, s: f64| seg.t0() + (seg.t1() - seg.t0()) * S::from(s);
     let mut observe = |seg: &ode::Segment<S, NX>, mode: &Mode| {
         if mode.contacts != single_flat {
@@ -380,6 +393,7 @@ pub fn heel_force_minimum<S: Real>(
         for k in 0..=SAMPLES {
             let s = k as f64 / SAMPLES as f64;
             let Some((f, _)) = heel_force_ratio(walker, seg, mode, at(seg, s)) else {
+                failed.set(failed.get() + 1);
                 continue;
             };
             if best.is_none_or(|b| re(f) < b.3) {
@@ -392,13 +406,19 @@ pub fn heel_force_minimum<S: Real>(
     let force = |s: f64| heel_force_ratio(walker, &seg, &mode, at(&seg, s)).map(|(f, _)| re(f));
     let half = 1.0 / SAMPLES as f64;
     let s = golden_section_minimum(
-        |s| force(s).unwrap_or(f64::INFINITY),
+        |s| {
+            force(s).unwrap_or_else(|| {
+                failed.set(failed.get() + 1);
+                f64::INFINITY
+            })
+        },
         ((s - half).max(0.0), (s + half).min(1.0)),
         1e-10,
     );
     let (force_ratio, q) = heel_force_ratio(walker, &seg, &mode, at(&seg, s))?;
     Some(HeelForceMinimum {
         force_ratio,
+        failed_samples: failed.get(),
         q,
         mode,
     })
@@ -441,5 +461,6 @@ pub fn heel_margin(
         min_force_ratio: m.force_ratio,
         theta1: m.q[THETA],
         ankle_torque: k * (m.q[THETA] - m.q[THETA_F]),
+        failed_samples: m.failed_samples,
     })
 }

@@ -1,5 +1,5 @@
 //! The five-link planar biped of Chapter 2 (Fig. 2.1, Table 2.2), in the conventions of the
-//! gait-planning benchmark (`shared/benchmarks/five_link_nlp.md`, Sections 1–2).
+//! gait-planning benchmark (`docs/five_link_nlp.md`, Sections 1–2).
 //!
 //! # Conventions
 //! * Plane x–z: x forward (walking direction), z up, origin at the **stance ankle**, gravity
@@ -979,7 +979,7 @@ mod tests {
         }
     }
 
-    /// Finding about the benchmark NLP (five_link_nlp.md): with the torso rows (θ_3 = θ̇_3 = 0
+    /// Finding about the benchmark NLP (`docs/five_link_nlp.md`): with the torso rows (θ_3 = θ̇_3 = 0
     /// at t = 0, θ̈_3 = 0 throughout) the rates reach touchdown with θ̇_3 = 0, and periodicity
     /// then demands θ̇⁺_3 = 0 after impact too. The torso-rate jump is linear in the impulse,
     /// Δθ̇_3 = c·Λ, and the only impulse directions with c·Λ = 0 lie *outside* the μ = 0.7

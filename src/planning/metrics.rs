@@ -1,4 +1,4 @@
-//! The reported metrics of the benchmark (`five_link_nlp.md`, Section 6) on a solution vector.
+//! The reported metrics of the benchmark (`docs/five_link_nlp.md`, Section 6) on a solution vector.
 //!
 //! Everything is evaluated by the model ([`FiveLink::node`](crate::models::five_link::FiveLink::node),
 //! [`FiveLink::impact`](crate::models::five_link::FiveLink::impact)) at the

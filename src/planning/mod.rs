@@ -1,6 +1,6 @@
 //! Gait planning for the five-link biped of Chapter 2 as a direct-collocation NLP.
 //!
-//! The problem is the benchmark of `shared/benchmarks/five_link_nlp.md`, built exactly as that
+//! The problem is the benchmark of `docs/five_link_nlp.md`, built exactly as that
 //! file states it: the same decision variables (Section 3), the same constraint rows in the same
 //! order (Section 4), the same objective with its regularisation (Section 5) and the same
 //! deterministic initial guess (Section 7); the metrics are those of Section 6.
@@ -74,8 +74,8 @@ impl Objective {
     }
 }
 
-/// Weight `ε_w` [1/(N·m·s)·(N·m)²… i.e. s/s] of the work slacks in the [`Objective::Torque2`]
-/// objective, relative to `Σ τ²` [N²·m²].
+/// Weight `ε_w` \[N·m·s\] of the work slacks `Σ(p + n)` \[W\] in the [`Objective::Torque2`]
+/// objective, beside `Σ τ²` \[N²·m²\].
 pub const TORQUE2_WORK_WEIGHT: f64 = 1e-3;
 
 /// A user-facing swing-clearance profile (not part of the benchmark): at every interior node

@@ -1,4 +1,4 @@
-//! The benchmark NLP (`five_link_nlp.md`, Sections 3–5) as a [`stride_solvers::nlp::Nlp`].
+//! The benchmark NLP (`docs/five_link_nlp.md`, Sections 3–5) as a [`stride_solvers::nlp::Nlp`].
 //!
 //! # Variables (Section 3)
 //! Node block `z_k = (θ_k[5], ω_k[5], τ_k[5], p_k[5], n_k[5])`; trap: `w = (z_0 … z_N)`;

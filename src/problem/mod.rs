@@ -678,7 +678,7 @@ impl FrameworkTable {
 
 /// A gait-planning problem for the five-link biped of Chapter 2 (`model = "five_link"`), the
 /// input of `stride plan`. Only `[gait]` is required; the other tables default to the
-/// benchmark's values (`shared/benchmarks/five_link_nlp.md`). Validation errors name the field
+/// benchmark's values (`docs/five_link_nlp.md`). Validation errors name the field
 /// as written in the file (`gait.period`, `transcription.nodes`, `geometry.mass[2]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

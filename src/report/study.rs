@@ -129,7 +129,13 @@ pub fn study_series(results: &[PointResult], quantity: &Quantity) -> Vec<Series>
                             *from,
                             *at,
                         ),
-                        Settlement::Flip { from, at } => (
+                        Settlement::TurningPoint { from, at, .. } => (
+                            "turning point of unknown type",
+                            SeriesStyle::Triangles,
+                            *from,
+                            *at,
+                        ),
+                        Settlement::Flip { from, at, .. } => (
                             "flip: period doubling",
                             SeriesStyle::TrianglesDown,
                             *from,

@@ -20,8 +20,10 @@ use std::fmt::Write;
 /// What kind of boundary point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum BoundaryKind {
-    /// The family of cycles turns back.
+    /// The family of cycles turns back at a fold (a multiplier at +1).
     Fold,
+    /// The family turns back with no multiplier at +1 there (type unknown).
+    TurningPoint,
     /// The family ends (running, contact loss, a fall).
     FamilyEnd,
     /// ρ passes through 1 between grid points.
@@ -35,6 +37,7 @@ impl BoundaryKind {
     pub fn label(self) -> &'static str {
         match self {
             BoundaryKind::Fold => "fold",
+            BoundaryKind::TurningPoint => "turning point (type unknown)",
             BoundaryKind::FamilyEnd => "family end",
             BoundaryKind::Stability => "stability boundary (ρ = 1)",
             BoundaryKind::HeelOffOnset => "heel-off onset",
@@ -77,6 +80,7 @@ pub fn boundaries(points: &[PointResult]) -> Option<Vec<BoundaryPoint>> {
             for s in &p.settled {
                 match s {
                     Settlement::Fold { at, .. } => push(BoundaryKind::Fold, *at),
+                    Settlement::TurningPoint { at, .. } => push(BoundaryKind::TurningPoint, *at),
                     Settlement::Ends { at, .. } => push(BoundaryKind::FamilyEnd, *at),
                     _ => {}
                 }

@@ -17,8 +17,8 @@ use nalgebra::{Const, DMatrix, DVector, U1};
 use num_dual::DualSVec64;
 use serde::{Deserialize, Serialize};
 use stride_solvers::continuation::{
-    continue_branch, Bifurcation, BifurcationKind, Branch, Evaluation, ParametrisedMap, Settings,
-    Stop,
+    continue_branch, Bifurcation, BifurcationKind, Branch, Evaluation, Location, ParametrisedMap,
+    Settings, Stop,
 };
 
 /// Three state directions and the parameter.
@@ -180,12 +180,25 @@ pub enum Settlement {
         /// Parameter value of the neighbour the family was traced from.
         from: f64,
     },
-    /// The family turns back at a fold (a multiplier through +1) before reaching the point.
+    /// The family turns back at a fold before reaching the point: the located turning point
+    /// has a real multiplier at +1 (checked, see `solvers::continuation`).
     Fold {
         /// Neighbour traced from.
         from: f64,
         /// Parameter value of the fold.
         at: f64,
+    },
+    /// The family turns back before reaching the point, but no multiplier is at +1 where it
+    /// turns (a kink of the piecewise-smooth step map, say) or the turning point could not be
+    /// located on the branch: a turning point of unknown type.
+    TurningPoint {
+        /// Neighbour traced from.
+        from: f64,
+        /// Parameter value of the turning point.
+        at: f64,
+        /// `true` if `at` comes from linear interpolation (refinement on the branch failed).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        interpolated: bool,
     },
     /// A multiplier passes through −1 before the point (period doubling).
     Flip {
@@ -193,6 +206,9 @@ pub enum Settlement {
         from: f64,
         /// Parameter value of the flip.
         at: f64,
+        /// `true` if `at` comes from linear interpolation (refinement on the branch failed).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        interpolated: bool,
     },
     /// The family ends before the point: the step map stops existing there (running, a
     /// contact failure, a fall, a posture the section cannot follow).
@@ -217,13 +233,37 @@ impl Settlement {
             Settlement::Fold { from, at } => format!(
                 "fold: the family traced from {short} = {from} turns back at {short} = {at:.5}"
             ),
-            Settlement::Flip { from, at } => format!(
-                "flip: the family traced from {short} = {from} period-doubles at {short} = {at:.5}"
+            Settlement::TurningPoint {
+                from,
+                at,
+                interpolated,
+            } => format!(
+                "turning point of unknown type (no multiplier at +1 there): the family traced \
+                 from {short} = {from} turns back at {short} = {at:.5}{}",
+                caveat(*interpolated)
+            ),
+            Settlement::Flip {
+                from,
+                at,
+                interpolated,
+            } => format!(
+                "flip: the family traced from {short} = {from} period-doubles at {short} = \
+                 {at:.5}{}",
+                caveat(*interpolated)
             ),
             Settlement::Ends { from, at, reason } => format!(
                 "the family traced from {short} = {from} ends at {short} = {at:.5} ({reason})"
             ),
         }
+    }
+}
+
+/// The report's caveat for a location found by interpolation.
+fn caveat(interpolated: bool) -> &'static str {
+    if interpolated {
+        Location::Interpolated.caveat()
+    } else {
+        Location::Refined.caveat()
     }
 }
 
@@ -267,9 +307,25 @@ fn verdict(tr: &Trace, from: f64, target: f64) -> Verdict {
         .find(|b| b.kind != BifurcationKind::NeimarkSacker);
     if let Some(b) = first_event.filter(|b| crossing.is_none_or(|c| b.after <= c)) {
         let at = b.lambda;
+        let interpolated = b.location == Location::Interpolated;
         return match b.kind {
-            BifurcationKind::Flip => (Settlement::Flip { from, at }, None),
-            _ => (Settlement::Fold { from, at }, None),
+            BifurcationKind::Flip => (
+                Settlement::Flip {
+                    from,
+                    at,
+                    interpolated,
+                },
+                None,
+            ),
+            BifurcationKind::Fold => (Settlement::Fold { from, at }, None),
+            _ => (
+                Settlement::TurningPoint {
+                    from,
+                    at,
+                    interpolated,
+                },
+                None,
+            ),
         };
     }
     if let Some(c) = crossing {
@@ -353,6 +409,7 @@ mod tests {
                     after,
                     lambda,
                     u: DVector::zeros(3),
+                    location: Location::Refined,
                 })
                 .collect(),
             posture_changes: Vec::new(),
@@ -389,6 +446,27 @@ mod tests {
         let ns = vec![(BifurcationKind::NeimarkSacker, 1, 0.127)];
         let tr = trace_of(&[0.13, 0.125, 0.115], ns, Stop::LambdaRange);
         assert_eq!(verdict(&tr, 0.13, 0.12).0, Settlement::Found { from: 0.13 });
+    }
+
+    #[test]
+    fn a_turning_point_without_a_unit_multiplier_is_not_a_fold_and_interpolation_is_said() {
+        let turn = vec![(BifurcationKind::TurningPoint, 3, 0.1205)];
+        let mut tr = trace_of(&[0.13, 0.125, 0.121, 0.123], turn, Stop::Fold);
+        tr.bifurcations[0].location = Location::Interpolated;
+        let s = verdict(&tr, 0.13, 0.12).0;
+        assert_eq!(
+            s,
+            Settlement::TurningPoint {
+                from: 0.13,
+                at: 0.1205,
+                interpolated: true
+            }
+        );
+        let text = s.describe("actuation.k_ft");
+        assert!(
+            text.starts_with("turning point of unknown type") && text.contains("interpolation"),
+            "{text}"
+        );
     }
 
     #[test]

@@ -871,12 +871,31 @@ fn settle_failures(
         }
     }
     let mut verdicts: BTreeMap<usize, Vec<Verdict>> = BTreeMap::new();
+    // Traces that could not be set up, recorded in the status of the points they answer for.
+    let mut unsettled: BTreeMap<usize, Vec<String>> = BTreeMap::new();
     for ((j, _), targets) in &groups {
-        let Ok(p) = problem_at(base, names, &params_of(*j)) else {
-            continue;
+        let mut note = |e: String| {
+            let short = cname.rsplit('.').next().unwrap_or(cname);
+            for &i in targets {
+                unsettled.entry(i).or_default().push(format!(
+                    "the family through {short} = {} could not be traced ({e})",
+                    cvals[*j]
+                ));
+            }
         };
-        let Ok(family) = Family::new(&p, cname) else {
-            continue;
+        let p = match problem_at(base, names, &params_of(*j)) {
+            Ok(p) => p,
+            Err(e) => {
+                note(e.to_string());
+                continue;
+            }
+        };
+        let family = match Family::new(&p, cname) {
+            Ok(f) => f,
+            Err(e) => {
+                note(e);
+                continue;
+            }
         };
         let lambdas: Vec<f64> = targets.iter().map(|&i| cvals[i]).collect();
         let (found, _) = settle(&family, converged[j], cvals[*j], &lambdas);
@@ -886,7 +905,7 @@ fn settle_failures(
     }
     held.into_iter()
         .map(|mut r| {
-            let mut notes = Vec::new();
+            let mut notes = unsettled.remove(&r.index).unwrap_or_default();
             for (s, u) in verdicts.remove(&r.index).unwrap_or_default() {
                 if let (Settlement::Found { .. }, Some(u)) = (&s, u) {
                     let target = params_of(r.index);

@@ -235,12 +235,14 @@ pub fn gait_numbers(gait: &FrameworkGait, metrics: &PlanMetrics) -> Vec<Row> {
             metrics.zmp_max,
         ),
         Row::new("mechanical CoT (per 2 S_L)", COT, 2, metrics.cot_mech),
+        // Fixed by the inputs S_L and T (not a result of the planner).
         Row::new(
             "Froude number (2 S_L/T, leg 0.7 m)",
             FROUDE,
             2,
             metrics.froude,
-        ),
+        )
+        .imposed(),
     ]);
     rows
 }

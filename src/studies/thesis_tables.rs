@@ -203,15 +203,21 @@ pub fn comparison(points: &[PointResult], command: &str) -> String {
         let conv = b.iter().filter(|p| p.converged).count();
         let margin = b
             .iter()
-            .filter_map(|p| Some((p.heel_margin?.min_force_ratio, param(p, "actuation.k_ft")?)))
-            .min_by(|a, c| a.0.total_cmp(&c.0));
+            .filter_map(|p| Some((p.heel_margin?, param(p, "actuation.k_ft")?)))
+            .min_by(|a, c| a.0.min_force_ratio.total_cmp(&c.0.min_force_ratio));
         let _ = writeln!(
             s,
             "| {r} | {} | {} | {conv}/{} | {} |",
             onset.map_or("none".into(), |k| format!("{k}")),
             heel_off_onset(points, r).map_or("none".into(), |k| format!("{k}")),
             b.len(),
-            margin.map_or("—".into(), |(m, k)| format!("{m:.3} W ({k})"))
+            margin.map_or("—".into(), |(m, k)| {
+                let caveat = match m.failed_samples {
+                    0 => String::new(),
+                    n => format!("; {n} samples where the contact forces failed were left out"),
+                };
+                format!("{:.3} W ({k}{caveat})", m.min_force_ratio)
+            })
         );
     }
     let _ = writeln!(

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""IPOPT peer for the five-link benchmark NLP (shared/benchmarks/five_link_nlp.md).
+"""IPOPT peer for the five-link benchmark NLP (docs/five_link_nlp.md).
 
 An independent CasADi transcription of the benchmark, written from the specification
 only. It is a *check* for the Rust solver of `stride`: nothing in the Rust build or

@@ -670,8 +670,8 @@ impl<P: Nlp + ?Sized> Trials for StepTrials<'_, '_, P> {
             &x_full,
             c_full,
             &self.it.jv,
-            &self.qp_lambda,
-            &self.qp_z,
+            self.qp_lambda,
+            self.qp_z,
             sqp.settings,
         );
         sqp.factor_time_s += t.elapsed().as_secs_f64();

@@ -266,8 +266,9 @@ pub fn x_at(curve: &Curve, y: f64) -> Vec<f64> {
 pub enum Agreement {
     /// Within the tolerance of the curve.
     OnTheCurve,
-    /// Farther: a boundary of another component (a curve traced from elsewhere).
-    Elsewhere,
+    /// Farther than the tolerance: not on the traced curve. (Whether it lies on another
+    /// component of the boundary is not known: no curve was traced from it.)
+    NotOnTheCurve,
     /// The curve does not reach this `y`.
     NotReached,
 }
@@ -314,11 +315,8 @@ pub fn comparison(
                 format!("{x:.5} | {:+.1e} | on the curve", x - b.x),
             ),
             Some(x) => (
-                Agreement::Elsewhere,
-                format!(
-                    "{x:.5} | {:+.1e} | **off the curve** (another component)",
-                    x - b.x
-                ),
+                Agreement::NotOnTheCurve,
+                format!("{x:.5} | {:+.1e} | **not on the traced curve**", x - b.x),
             ),
         };
         let _ = std::fmt::Write::write_fmt(
@@ -371,8 +369,10 @@ mod tests {
         let names = ["a.y".to_string(), "a.x".to_string()];
         let (table, v) = comparison(CurveKind::Fold, &curve, &grid, &names, 1e-3, "cmd");
         use Agreement::*;
-        assert_eq!(v, [OnTheCurve, OnTheCurve, Elsewhere, NotReached]);
-        assert!(table.contains("| 1.5 | 0.20000 | 0.13500 | -6.5e-2 | **off the curve**"));
+        assert_eq!(v, [OnTheCurve, OnTheCurve, NotOnTheCurve, NotReached]);
+        assert!(
+            table.contains("| 1.5 | 0.20000 | 0.13500 | -6.5e-2 | **not on the traced curve** |")
+        );
         // Only boundaries of the curve's kind are compared.
         let (_, v) = comparison(CurveKind::HeelOffOnset, &curve, &grid, &names, 1e-3, "cmd");
         assert!(v.is_empty());
