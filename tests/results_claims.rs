@@ -417,3 +417,42 @@ fn prototype_bench_headline_is_the_latest_measurement() {
         "stale verdict: {row}"
     );
 }
+
+/// `results/five_link/gcipm.md`: the tally in the heading of the Eq. 2.26 table counts the
+/// table's own rows (computed rows only: a row whose verdict is `input` is not a result), and
+/// the Froude number, fixed by S_L and T, is an input.
+#[test]
+fn gcipm_tally_counts_computed_rows_only() {
+    let text = read("results/five_link/gcipm.md");
+    let start = text
+        .find("### Eq. 2.26 and the gait's numbers (")
+        .expect("the Eq. 2.26 section");
+    let section = &text[start..];
+    let heading = section.lines().next().expect("heading");
+    let verdicts: Vec<&str> = section
+        .lines()
+        .skip(1)
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .map(|l| {
+            l.trim_end_matches('|')
+                .rsplit('|')
+                .next()
+                .unwrap_or("")
+                .trim()
+        })
+        .collect();
+    let computed = verdicts.iter().filter(|v| **v != "input").count();
+    let reproduced = verdicts.iter().filter(|v| **v == "reproduced").count();
+    let expected = format!("({reproduced} of {computed} computed values reproduced)");
+    assert!(
+        heading.contains(&expected),
+        "{heading} against the table: {expected}"
+    );
+    let froude = section
+        .lines()
+        .find(|l| l.starts_with("| Froude number"))
+        .expect("a Froude row");
+    assert!(froude.trim_end().ends_with("| input |"), "{froude}");
+}

@@ -392,6 +392,10 @@ fn draw_plane(
     })
 }
 
+/// Offset in the continuation parameter at which the heel-off onset curve is checked against
+/// the heel force on both sides (`heel_off_curve.md`).
+const HEEL_OFF_SIGN_DELTA: f64 = 1e-3;
+
 /// The `kind` curve of a two-axis sweep ([`stride::studies::boundary_curve`]), written as
 /// `fold_curve.csv` or `heel_off_curve.csv` with its comparison against the grid's boundaries
 /// (`fold_curve.md`, `heel_off_curve.md`; a fold must lie within a tenth of the grid step of
@@ -406,6 +410,7 @@ fn boundary_curve(
     boundaries: &[stride::studies::boundaries::BoundaryPoint],
     command: &str,
 ) -> Result<Option<Series>, CommandError> {
+    use stride::studies::boundary_curve::heel_off::{sign_check_table, sign_checks};
     use stride::studies::boundary_curve::{comparison, csv, from_sweep};
     let (stem, name) = kind.name();
     eprintln!("tracing the {name} by two-parameter continuation");
@@ -425,7 +430,17 @@ fn boundary_curve(
                 CurveKind::Fold => 0.1 * step,
                 CurveKind::HeelOffOnset => 0.5 * step,
             };
-            let (table, _) = comparison(kind, &curve, boundaries, &grid.names, tolerance, command);
+            let (mut table, _) =
+                comparison(kind, &curve, boundaries, &grid.names, tolerance, command);
+            if kind == CurveKind::HeelOffOnset {
+                let [y_name, x_name] = [&grid.names[0], &grid.names[1]];
+                match sign_checks(base, x_name, y_name, &curve, HEEL_OFF_SIGN_DELTA) {
+                    Ok(checks) => {
+                        table += &sign_check_table(&checks, [x_name, y_name], HEEL_OFF_SIGN_DELTA)
+                    }
+                    Err(e) => table += &format!("\nThe heel-force sign check failed: {e}\n"),
+                }
+            }
             write_file(&out.join(format!("{stem}.md")), &table)?;
             eprintln!(
                 "{name}: {} points in {:.1} s, stopped {:?} (down) and {:?} (up)",

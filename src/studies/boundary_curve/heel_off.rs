@@ -135,6 +135,79 @@ impl HeelOffCondition<'_> {
     }
 }
 
+/// The heel-force margin `g` of the held-heel cycle on both sides of one curve point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignCheck {
+    /// The curve point's `y`.
+    pub y: f64,
+    /// The curve point's `x`.
+    pub x: f64,
+    /// `g` at `x − δ` (`None` where Newton finds no held-heel cycle).
+    pub below: Option<f64>,
+    /// `g` at `x + δ`.
+    pub above: Option<f64>,
+}
+
+impl SignCheck {
+    /// `true` if the margin changes sign across the point: the onset lies within `±δ`.
+    pub fn brackets(&self) -> bool {
+        matches!((self.below, self.above), (Some(a), Some(b)) if a * b < 0.0)
+    }
+}
+
+/// An independent check of a traced onset curve: at every curve point `(y, x)` the held-heel
+/// cycle is solved by Newton's method (from the curve's cycle) at `x − δ` and `x + δ`, and its
+/// margin `g` must change sign between them. Unlike comparing with a grid boundary (only known
+/// to half a grid step), this places the curve to `δ`.
+pub fn sign_checks(
+    base: &FlatFootProblem,
+    x_name: &str,
+    y_name: &str,
+    curve: &super::Curve,
+    delta: f64,
+) -> Result<Vec<SignCheck>, String> {
+    let condition = HeelOffCondition::new(base, x_name, y_name)?;
+    Ok(curve
+        .points
+        .iter()
+        .map(|p| {
+            let g = |x: f64| condition.held_cycle(x, p.y, p.u).map(|(_, g)| g);
+            SignCheck {
+                y: p.y,
+                x: p.x,
+                below: g(p.x - delta),
+                above: g(p.x + delta),
+            }
+        })
+        .collect())
+}
+
+/// [`sign_checks`] as a Markdown section for `heel_off_curve.md`.
+pub fn sign_check_table(checks: &[SignCheck], names: [&str; 2], delta: f64) -> String {
+    let [x_name, y_name] = names;
+    let fmt = |g: Option<f64>| g.map_or("no cycle".to_string(), |g| format!("{g:+.2e}"));
+    let mut s = format!(
+        "\n## The curve against the heel force on both sides\n\nAt every curve point the held-heel cycle is solved by Newton's method at {x_name} ∓ {delta:.0e} and its least stance-heel force over the weight, g, must change sign between the two: the onset then lies within ±{delta:.0e} of the curve (the grid comparison above can only tell half a grid step).\n\n| {y_name} | curve {x_name} | g at −{delta:.0e} | g at +{delta:.0e} | verdict |\n|---|---|---|---|---|\n"
+    );
+    for c in checks {
+        let verdict = if c.brackets() {
+            format!("onset within ±{delta:.0e}")
+        } else {
+            format!("**no sign change within ±{delta:.0e}**")
+        };
+        s += &format!(
+            "| {:.5} | {:.5} | {} | {} | {verdict} |\n",
+            c.y,
+            c.x,
+            fmt(c.below),
+            fmt(c.above)
+        );
+    }
+    let n = checks.iter().filter(|c| c.brackets()).count();
+    s += &format!("\n{n} of {} curve points bracketed.\n", checks.len());
+    s
+}
+
 /// The first point of the heel-off onset curve of a sweep: between a pair of converged
 /// neighbours on a branch, one with single-support heel-off and one without, the onset is
 /// located by [`HeelOffCondition::onset_between`]; pairs are tried by the distance of their
