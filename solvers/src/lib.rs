@@ -11,6 +11,8 @@
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
+//! * [`hock_schittkowski`]: a subset of the Hock–Schittkowski test problems with their
+//!   published optima, as `Nlp`s with dual-number derivatives.
 //! * [`sqp`]: stabilised SQP for degenerate constraints: primal–dual regularised QPs solved by
 //!   Clarabel, augmented-Lagrangian line search, Newton–KKT local phase.
 //! * [`root`]: damped Newton for square sparse systems (faer sparse LU), e.g. collocated BVPs.
@@ -32,6 +34,7 @@ mod dual_plumbing;
 mod dopri5;
 pub mod flat_dual;
 pub mod flat_dual2;
+pub mod hock_schittkowski;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
