@@ -11,6 +11,8 @@
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
+//! * [`performance_profile`]: Dolan–Moré performance profiles and geometric-mean ratios for
+//!   comparing solvers over a problem set.
 //! * [`hock_schittkowski`]: a subset of the Hock–Schittkowski test problems with their
 //!   published optima, as `Nlp`s with dual-number derivatives.
 //! * [`sqp`]: stabilised SQP for degenerate constraints: primal–dual regularised QPs solved by
@@ -39,6 +41,7 @@ pub mod least_squares;
 pub mod newton;
 pub mod nlp;
 pub mod ode;
+pub mod performance_profile;
 pub mod root;
 pub mod scalar;
 pub mod sqp;
