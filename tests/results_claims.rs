@@ -47,11 +47,11 @@ fn committed_census_files_match_their_points() {
     }
 }
 
-/// The 12 grid points of the stiffness-ratio study without a cycle, by the kind of their
-/// failure as `FailureKind` classifies the committed statuses: 10 beyond a fold of their
-/// family and 2 where the families end in running (r 7.5 at K_ft 0.30 and r 10 at 0.23), all
-/// settled by arclength continuation; `results/bench/sweep.md` must quote the generated table
-/// that says so.
+/// The 10 grid points of the stiffness-ratio study without a cycle, by the kind of their
+/// failure as `FailureKind` classifies the committed statuses: all 10 beyond a fold of their
+/// family, settled by arclength continuation (the two former "running" ends, r 7.5 at K_ft 0.30
+/// and r 10 at 0.23, were a missed toe touchdown: `tests/second_foot_slap.rs`);
+/// `results/bench/sweep.md` must quote the generated table that says so.
 #[test]
 fn sweep_bench_quotes_the_failure_census() {
     let (points, _, _) = study("results/stiffness_ratio");
@@ -61,11 +61,11 @@ fn sweep_bench_quotes_the_failure_census() {
             .filter(|p| !p.converged && FailureKind::of(&p.status) == k)
             .count()
     };
-    // Issue 13: every failed point is settled by arclength continuation: ten lie beyond a fold
-    // of their family, two where the families end in running.
+    // Every failed point is settled by arclength continuation: all ten lie beyond a fold of
+    // their family.
     assert_eq!(count(FailureKind::Fold), 10);
-    assert_eq!(count(FailureKind::Running), 2);
-    assert_eq!(points.iter().filter(|p| !p.converged).count(), 12);
+    assert_eq!(count(FailureKind::Running), 0);
+    assert_eq!(points.iter().filter(|p| !p.converged).count(), 10);
     for p in points.iter().filter(|p| !p.converged) {
         assert!(!p.settled.is_empty(), "{:?} not settled", p.parameters);
         let k = p.parameters[1].1;
@@ -88,7 +88,7 @@ fn sweep_bench_quotes_the_failure_census() {
         .filter(|p| !p.converged && FailureKind::of(&p.status) == FailureKind::Running)
         .map(|p| (p.parameters[0].1, p.parameters[1].1))
         .collect();
-    assert_eq!(running, vec![(7.5, 0.3), (10.0, 0.23)]);
+    assert!(running.is_empty(), "{running:?}");
     let bench = read("results/bench/sweep.md");
     let table = failure_table(&points);
     assert!(

@@ -213,20 +213,56 @@ fn consistent<S: Real>(
             .all(|p| normal_rate(p) >= -1e-9)
 }
 
-/// Plastic impact (Eqs. 3.16–3.17) when `striker` lands while `before` is active, or, without
-/// a striker, when a joint lock engages (a knee strike: the body's joint rows then hold it).
-///
-/// The post-impact set is the largest subset of `before ∪ {striker}` containing the striker in
-/// which every normal impulse is compressive and every released point separates (normal
-/// velocity ≥ 0): the consistency check of the hybrid model. With no-slip contacts such a
-/// subset need not exist (a released point's tangential row goes with it); that is an error.
-pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+/// One candidate post-impact contact set of a plastic impact, solved as if it were the answer.
+#[derive(Clone, Copy, Debug)]
+pub struct ImpactCandidate<S, const Q: usize = NQ> {
+    /// The post-impact contact set tried.
+    pub contacts: ContactSet,
+    /// Post-impact velocities `q̇⁺` with `contacts` held.
+    pub qdot: [S; Q],
+    /// Normal impulse \[N·s\] at each point of `contacts` (0 elsewhere).
+    pub normal_impulse: [S; 4],
+    /// Tangential impulse \[N·s\] of each foot's x row, at the point that carries it.
+    pub tangential_impulse: [S; 4],
+    /// Post-impact normal velocity \[m/s\] of every contact point (zero to rounding on the held
+    /// ones).
+    pub normal_velocity: [f64; 4],
+    /// Kinetic energy lost \[J\] (real part).
+    pub energy_loss: f64,
+    /// Whether every impulse is compressive and every released candidate separates.
+    pub consistent: bool,
+}
+
+/// Every subset of `before ∪ {striker}` that contains the striker, largest first, each solved
+/// as the post-impact contact set (Eqs. 3.16–3.17): the linear complementarity problem of the
+/// plastic impact enumerated. A solution has compressive normal impulses on its points and
+/// non-negative normal velocity at the released candidates ([`ImpactCandidate::consistent`]).
+/// Without a striker (a joint lock engaging) the subsets of `before`.
+pub fn impact_candidates<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
     body: &B,
     q: &[S; Q],
     qdot_minus: &[S; Q],
     before: ContactSet,
     striker: Option<ContactPoint>,
-) -> Result<Impact<S, Q>, ContactError> {
+) -> Result<Vec<ImpactCandidate<S, Q>>, ContactError> {
+    let mut out = Vec::new();
+    for_each_impact_candidate(body, q, qdot_minus, before, striker, |c| {
+        out.push(c);
+        false
+    })?;
+    Ok(out)
+}
+
+/// Solves the candidates of [`impact_candidates`] in order until `stop` returns true; whether
+/// it did.
+fn for_each_impact_candidate<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    body: &B,
+    q: &[S; Q],
+    qdot_minus: &[S; Q],
+    before: ContactSet,
+    striker: Option<ContactPoint>,
+    mut stop: impl FnMut(ImpactCandidate<S, Q>) -> bool,
+) -> Result<bool, ContactError> {
     let mut pts = PointStates::zeros();
     let free = body.free(q, &[S::from(0.0); Q], &mut pts);
     let m = &free.mass;
@@ -250,20 +286,59 @@ pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P:
         let r = PostureRows::new(body, &pts, set, true);
         let (qdot, lambda) = body.solve(m, &f, &r.rows)?;
         let impulse = r.gather(&lambda, &r.normal);
-        let separating = |p: ContactPoint| -> f64 {
-            let jac = &pts.jac[first + p.index()][1];
+        let normal_velocity: [f64; 4] = std::array::from_fn(|k| {
+            let jac = &pts.jac[first + k][1];
             (0..Q).map(|i| re(jac[i]) * re(qdot[i])).sum()
+        });
+        let consistent = consistent(set, candidates, &impulse, body.weight(), |p| {
+            normal_velocity[p.index()]
+        });
+        let candidate = ImpactCandidate {
+            contacts: set,
+            qdot,
+            normal_impulse: impulse,
+            tangential_impulse: r.gather(&lambda, &r.tangent),
+            normal_velocity,
+            energy_loss: ke(qdot_minus) - ke(&qdot),
+            consistent,
         };
-        if consistent(set, candidates, &impulse, body.weight(), separating) {
-            return Ok(Impact {
-                contacts: set,
-                qdot,
-                normal_impulse: impulse,
-                energy_loss: ke(qdot_minus) - ke(&qdot),
-            });
+        if stop(candidate) {
+            return Ok(true);
         }
     }
-    Err(ContactError::Inconsistent { candidates })
+    Ok(false)
+}
+
+/// Plastic impact (Eqs. 3.16–3.17) when `striker` lands while `before` is active, or, without
+/// a striker, when a joint lock engages (a knee strike: the body's joint rows then hold it).
+///
+/// The post-impact set is the largest subset of `before ∪ {striker}` containing the striker in
+/// which every normal impulse is compressive and every released point separates (normal
+/// velocity ≥ 0): the consistency check of the hybrid model ([`impact_candidates`] lists them
+/// all). With no-slip contacts such a subset need not exist (a released point's tangential row
+/// goes with it); that is an error.
+pub fn plastic_impact<S: Real, B: ContactBody<S, Q, P>, const Q: usize, const P: usize>(
+    body: &B,
+    q: &[S; Q],
+    qdot_minus: &[S; Q],
+    before: ContactSet,
+    striker: Option<ContactPoint>,
+) -> Result<Impact<S, Q>, ContactError> {
+    let mut found = None;
+    for_each_impact_candidate(body, q, qdot_minus, before, striker, |c| {
+        if c.consistent {
+            found = Some(Impact {
+                contacts: c.contacts,
+                qdot: c.qdot,
+                normal_impulse: c.normal_impulse,
+                energy_loss: c.energy_loss,
+            });
+        }
+        c.consistent
+    })?;
+    found.ok_or(ContactError::Inconsistent {
+        candidates: striker.map_or(before, |p| before.with(p)),
+    })
 }
 
 /// The consistent posture among the subsets of `candidates` at a state where all candidate

@@ -8,7 +8,11 @@
 //! exact. Events:
 //!
 //! * **lift-off**: the normal force at an active point falls to zero;
-//! * **touchdown**: an armed inactive point reaches the ground moving down → plastic impact;
+//! * **touchdown**: an armed inactive point reaches the ground moving down → plastic impact. A
+//!   point that starts a phase on the ground (just released: a toe rebounding after foot strike,
+//!   a heel lifting) fires when it comes back [`TOUCHDOWN_MARGIN`] below its release height, so
+//!   that an excursion shorter than one integration step is not lost; an armed point found more
+//!   than [`PENETRATION_TOL`] below the ground at an event is a contact failure;
 //! * **ankle switch**: `θi − θfi` changes sign (Eq. 3.1);
 //! * **passing** / **arming** (the swing-foot scuffing rule, assumption (b) of Section 3.1): a
 //!   foot that has left the ground entirely is *disarmed*; its points may land only after its
@@ -16,7 +20,8 @@
 //!   has been above the ground since that moment (armed at passing if above ground, otherwise
 //!   when it next rises through the ground). Points of a foot that still touches the ground are
 //!   always armed (heel re-strike, foot strike).
-//! * **hip-power zero**: `θ̇_swing − θ̇_stance` changes sign, keeping `|τ_hip (θ̇2 − θ̇1)|` smooth;
+//! * **hip-power zero**: `θ̇_swing − θ̇_stance` changes sign (in the direction opposite to the
+//!   current sign), keeping `|τ_hip (θ̇2 − θ̇1)|` smooth;
 //! * **fall**: a leg with ground contact passes ±`fall_angle` (60° by default).
 //!
 //! Running (the vertical ground force vanishing, i.e. no contact left) is a failure too.
@@ -210,11 +215,39 @@ enum Guard {
     PowerZero(Leg),
 }
 
+/// How far \[m\] below the height it starts a phase at a point that starts the phase on or near
+/// the ground must return before its touchdown fires (see [`touchdown_levels`]).
+pub const TOUCHDOWN_MARGIN: f64 = 1e-12;
+
+/// The height \[m\] at which each point's touchdown guard fires in a phase that starts at `q`:
+/// 0 for a point that starts at least [`TOUCHDOWN_MARGIN`] above the ground, otherwise
+/// [`TOUCHDOWN_MARGIN`] below its starting height.
+///
+/// A point released on the ground (a toe or heel whose normal force has just reached zero, or
+/// that a plastic impact has just left at rest) starts its phase at height 0 up to the
+/// constraint drift, and a guard `y = 0` that starts at (numerical) zero is disarmed by the
+/// integrator until it has reached [`ode::EVENT_ARM_THRESHOLD`] at the end of a step. When the
+/// point's whole excursion (rise and return, e.g. the new stance foot's toe rebounding after
+/// foot strike) fits within the first integration step, the return was never seen and the
+/// point went on through the ground. Measured from the point's own starting height minus a
+/// margin, the guard starts at `+TOUCHDOWN_MARGIN` (armed) and fires when the point comes back,
+/// whatever the length of the excursion or the integrator's step.
+fn touchdown_levels<S: Real>(geo: &Geometry, q: &[S; NQ]) -> [f64; 4] {
+    let pts = geo.points(q);
+    ContactPoint::all().map(|p| (re(pts[point_index(p)][1]) - TOUCHDOWN_MARGIN).min(0.0))
+}
+
+/// Depth \[m\] below the ground at which an armed point off the ground is a failure (a missed
+/// touchdown), checked at every event.
+pub const PENETRATION_TOL: f64 = 1e-9;
+
 /// The ODE of one mode together with its guards.
 struct Phase<'a, S> {
     walker: &'a Walker<S>,
     mode: Mode,
     guards: Vec<(Guard, Direction)>,
+    /// Height at which each point's touchdown guard fires ([`touchdown_levels`]).
+    levels: [f64; 4],
     /// Normal forces of the last right-hand-side evaluation and its state: the integrator
     /// evaluates the guards at the end of each accepted step, where (FSAL) it has just
     /// evaluated the dynamics.
@@ -222,8 +255,9 @@ struct Phase<'a, S> {
 }
 
 impl<'a, S: Real> Phase<'a, S> {
-    /// The phase of `mode`; `hold_stance_heel` as in [`SimSettings`].
-    fn new(walker: &'a Walker<S>, mode: Mode, hold_stance_heel: bool) -> Self {
+    /// The phase of `mode` starting at configuration `q`; `hold_stance_heel` as in
+    /// [`SimSettings`].
+    fn new(walker: &'a Walker<S>, mode: Mode, q: &[S; NQ], hold_stance_heel: bool) -> Self {
         let mut guards = Vec::with_capacity(16);
         let c = mode.contacts;
         let swing = c.swing_leg();
@@ -247,7 +281,16 @@ impl<'a, S: Real> Phase<'a, S> {
             if !mode.passed {
                 guards.push((Guard::Passing(leg), Direction::Rising));
             }
-            guards.push((Guard::PowerZero(leg), Direction::Either));
+            // Directional: `power_sign` is the sign of θ̇_swing − θ̇_stance, so its next zero
+            // crosses the other way. A two-sided guard re-fired at the same instant when the
+            // located zero left the rate a few 1e-14 on the old side, flipping the sign back and
+            // forth until the event budget ran out.
+            let dir = if mode.power_sign > 0.0 {
+                Direction::Falling
+            } else {
+                Direction::Rising
+            };
+            guards.push((Guard::PowerZero(leg), dir));
         }
         for leg in [Leg::One, Leg::Two] {
             let dir = match mode.branches[leg.index()] {
@@ -263,6 +306,7 @@ impl<'a, S: Real> Phase<'a, S> {
             walker,
             mode,
             guards,
+            levels: touchdown_levels(&walker.geometry, q),
             last: None,
         }
     }
@@ -337,7 +381,8 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
         for (o, (g, _)) in out.iter_mut().zip(&self.guards) {
             *o = match *g {
                 Guard::LiftOff(p) => normal[p.index()],
-                Guard::Touchdown(p) | Guard::Arm(p) => pts[point_index(p)][1],
+                Guard::Touchdown(p) => pts[point_index(p)][1] - S::from(self.levels[p.index()]),
+                Guard::Arm(p) => pts[point_index(p)][1],
                 Guard::Passing(l) => q[THETA + l.index()] - q[THETA + l.other().index()],
                 Guard::AnkleSwitch(l) => q[THETA + l.index()] - q[THETA_F + l.index()],
                 Guard::Fall(l) => {
@@ -443,7 +488,8 @@ pub fn run_step<S: Real>(
     // Each segment starts with the step size the previous one proposed.
     let mut ode_settings = settings.ode;
     for _ in 0..settings.max_events {
-        let mut phase = Phase::new(walker, state.mode, settings.hold_stance_heel);
+        let q0: [S; NQ] = std::array::from_fn(|i| state.x[i]);
+        let mut phase = Phase::new(walker, state.mode, &q0, settings.hold_stance_heel);
         let t_end = t_start + settings.max_step_time;
         let mut wrapped;
         let obs: Option<&mut ode::Observer<'_, S, NX>> = match observer.as_mut() {
@@ -481,6 +527,24 @@ pub fn run_step<S: Real>(
             posture: name(m),
             message: e.to_string(),
         };
+        // An armed point off the ground must not be found below it: its touchdown would have
+        // fired. (Disarmed points of a swinging foot may scuff, assumption (b).)
+        let pts = geo.points(&q);
+        if let Some(p) = ContactPoint::all().into_iter().find(|&p| {
+            state.mode.armed[p.index()]
+                && !state.mode.contacts.contains(p)
+                && re(pts[point_index(p)][1]) < -PENETRATION_TOL
+        }) {
+            return Err(Failure::Contact {
+                t,
+                posture: name(&state.mode),
+                message: format!(
+                    "{} is {:.3e} m below the ground: its touchdown was not detected",
+                    p.name(),
+                    -re(pts[point_index(p)][1])
+                ),
+            });
+        }
         let mut record = |event, impact, mode: &Mode, imp: Option<([f64; 4], f64)>| {
             events.push(EventRecord {
                 t,
@@ -628,13 +692,14 @@ mod tests {
             })
         };
         let (a, b) = (seeded(THETA), seeded(NQ + THETA));
-        let mut warm = Phase::new(&walker, mode, false);
+        let q0 = a[..NQ].try_into().unwrap();
+        let mut warm = Phase::new(&walker, mode, &q0, false);
         warm.rhs(Dual64::from(0.0), &a).unwrap();
         let n = warm.event_count();
         let mut after_a = vec![Dual64::from(0.0); n];
         warm.events(Dual64::from(0.0), &b, &mut after_a).unwrap();
         let mut fresh = vec![Dual64::from(0.0); n];
-        Phase::new(&walker, mode, false)
+        Phase::new(&walker, mode, &q0, false)
             .events(Dual64::from(0.0), &b, &mut fresh)
             .unwrap();
         let mut lift_offs = 0;
@@ -645,7 +710,7 @@ mod tests {
                 lift_offs += 1;
                 // The check has teeth: the two seeds give different force derivatives.
                 let mut along_a = vec![Dual64::from(0.0); n];
-                Phase::new(&walker, mode, false)
+                Phase::new(&walker, mode, &q0, false)
                     .events(Dual64::from(0.0), &a, &mut along_a)
                     .unwrap();
                 assert_ne!(along_a[i].eps, fresh[i].eps, "{g:?}");
