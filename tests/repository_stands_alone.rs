@@ -1,5 +1,5 @@
 //! A clone of stride must stand on its own: no tracked file outside `docs/` may name a path
-//! into the developers' private `shared/` folder (specifications, design notes and the thesis
+//! into the developers' private shared folder (specifications, design notes and the thesis
 //! citation live in `docs/`).
 
 use std::path::{Path, PathBuf};

@@ -259,8 +259,8 @@ mod tests {
         let cot = QUANTITIES.iter().find(|q| q.0 == "cot").expect("cot");
         let series = study_series(&study, cot);
         let named = |label: &str| series.iter().find(|s| s.name == label);
-        // The census of this study: ten folds (on four branches, at the fold's K_ft) and two
-        // running ends.
+        // The census of this study (census.md): ten folds on four branches, marked once per
+        // branch at the fold's K_ft, and no family that ends in running.
         let folds = named("fold: the family turns back").expect("folds marked");
         assert_eq!(folds.style, SeriesStyle::Triangles);
         assert_eq!(folds.points.len(), 4, "{:?}", folds.points);
@@ -269,10 +269,36 @@ mod tests {
             "{:?}",
             folds.points
         );
-        let running = named("the family ends: running").expect("running marked");
-        assert_eq!(running.style, SeriesStyle::Diamonds);
-        assert!(!running.points.is_empty());
+        assert!(named("the family ends: running").is_none());
         assert!(named("no cycle: Newton did not converge").is_none());
+    }
+
+    #[test]
+    fn a_family_ending_in_running_is_marked_with_a_diamond() {
+        // The study has no running end since the touchdown fix: turn one fold into one.
+        let mut study = study();
+        let failed = study
+            .iter_mut()
+            .find(|r| !r.settled.is_empty())
+            .expect("a settled failure");
+        let (from, at) = match failed.settled[0] {
+            Settlement::Fold { from, at } => (from, at),
+            ref other => panic!("expected a fold, got {other:?}"),
+        };
+        failed.settled = vec![Settlement::Ends {
+            from,
+            at,
+            reason: "the family ends in running after SSP:L1TD:L2S".to_string(),
+        }];
+        let cot = QUANTITIES.iter().find(|q| q.0 == "cot").expect("cot");
+        let series = study_series(&study, cot);
+        let running = series
+            .iter()
+            .find(|s| s.name == "the family ends: running")
+            .expect("running marked");
+        assert_eq!(running.style, SeriesStyle::Diamonds);
+        assert_eq!(running.points.len(), 1);
+        assert!((running.points[0].0 - at).abs() < 1e-12);
     }
 
     #[test]

@@ -551,10 +551,12 @@ def run_combo(case, scheme, N, repeat=5, default_ipopt=False, impact_rows="cone"
     if w0.shape != (lay.n_vars,):
         raise SystemExit(f"--x0 has {w0.size} variables, this NLP {lay.n_vars}")
     args = dict(x0=w0, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
-    times, objs, sol, stats = [], [], None, None
+    times, cpu_times, objs, sol, stats = [], [], [], None, None
     for _ in range(max(1, repeat)):
         t1 = time.perf_counter()
+        c1 = time.thread_time()
         sol = solver(**args)
+        cpu_times.append(time.thread_time() - c1)
         times.append(time.perf_counter() - t1)
         stats = solver.stats()
         objs.append(float(sol["f"]))
@@ -600,6 +602,8 @@ def run_combo(case, scheme, N, repeat=5, default_ipopt=False, impact_rows="cone"
         "iterations": int(stats["iter_count"]),
         "solve_time_median_s": statistics.median(times),
         "solve_times_s": times,
+        # CPU time of this thread during each solve (not inflated by other processes).
+        "solve_cpu_times_s": cpu_times,
         "ipopt_t_wall_total_s_last": float(stats.get("t_wall_total", float("nan"))),
         # CasADi's own timers of the last solve: wall time in the NLP callbacks (objective,
         # constraints, gradient, Jacobian, Lagrangian Hessian); the rest of the solve is IPOPT.
