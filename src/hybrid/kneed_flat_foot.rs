@@ -12,7 +12,10 @@
 //!   point (plastic impact, then the consistent posture), ankle-branch switches. The swinging
 //!   foot's points are armed once its ankle has passed the stance ankle; a swinging point that
 //!   touches the ground before (or grazes it after, between two integrator steps) is a scuff,
-//!   a failure unless scuffing is permitted.
+//!   a failure unless scuffing is permitted. As in the flat-foot engine ([`super::simulate`]),
+//!   a point that starts a phase on the ground (just released) fires its touchdown when it
+//!   comes back just below its release height, so a rebound within one integration step is
+//!   not lost, and an armed point found below the ground at an event is a contact failure.
 //! * The controller's timers (latch pull, solenoid off, motor start), knee strike (a plastic
 //!   impact with the knee held, in whatever contact set is active) and the swing knee leaving
 //!   its stop, as on the round-foot prototype.
@@ -39,6 +42,7 @@ use super::dynamics::{
     consistent_posture, plastic_impact, posture_dynamics, ContactBody, ContactError, Evaluation,
 };
 use super::kneed::{Event, KneedWalker, StepFailure};
+use super::simulate::{touchdown_level, PENETRATION_TOL};
 use super::ReturnMap;
 use crate::mechanics::{
     add_rotational_dynamics, angle_states, constrained::MAX_ROWS, free_dynamics, gravity_energy,
@@ -449,6 +453,38 @@ impl<S: Real> FlatKneedWalker<S> {
     }
 
     /// The consistent posture among `candidates` at `y`; some foot must stay down.
+    /// An armed point off the ground must not be found more than
+    /// [`PENETRATION_TOL`] below it at an event: its
+    /// touchdown would have fired (the flat-foot engine's rule, see `simulate.rs`). Disarmed
+    /// points of a swinging foot may scuff.
+    fn check_no_missed_touchdown(
+        &self,
+        frame: FlatFootFrame<'_>,
+        mode: &Mode,
+        y: &[S; NX],
+        t: f64,
+    ) -> Result<(), StepFailure> {
+        let (q, _) = split(y);
+        let pos = crate::mechanics::Kinematics::points(&frame, &q);
+        let depth = |p: ContactPoint| -re(pos[FIRST_CONTACT_POINT + p.index()][1]);
+        match ContactPoint::all().into_iter().find(|&p| {
+            mode.armed[p.index()]
+                && !mode.contacts.contains(p)
+                && depth(p) > PENETRATION_TOL
+        }) {
+            Some(p) => Err(StepFailure::Contact {
+                t,
+                posture: mode.contacts.posture_name(Leg::One).0,
+                message: format!(
+                    "{} is {:.3e} m below the ground: its touchdown was not detected",
+                    p.name(),
+                    depth(p)
+                ),
+            }),
+            None => Ok(()),
+        }
+    }
+
     fn settle(
         &self,
         frame: FlatFootFrame<'_>,
@@ -582,7 +618,7 @@ impl<S: Real> FlatKneedWalker<S> {
         let mut t = S::from(0.0);
         let mut h_init = ode.h_init;
         for _ in 0..MAX_EVENTS {
-            let mut phase = Phase::new(self, frame, mode);
+            let mut phase = Phase::new(self, frame, mode, &y);
             let settings = ode::Settings { h_init, ..*ode };
             let out = match observer.as_deref_mut() {
                 Some(obs) => {
@@ -597,6 +633,7 @@ impl<S: Real> FlatKneedWalker<S> {
             t = out.t;
             y = out.y;
             let tr = re(t);
+            self.check_no_missed_touchdown(frame, &mode, &y, tr)?;
             let index = match out.stop {
                 ode::Stop::EndTime => return Err(StepFailure::NoStrike { t: tr }),
                 ode::Stop::Event { index } => index,
@@ -793,10 +830,20 @@ struct Phase<'a, S> {
     frame: FlatFootFrame<'a>,
     mode: Mode,
     guards: Vec<(Guard, Direction)>,
+    /// Height \[m\] at which each contact point's touchdown guard fires: 0, or just below
+    /// the height at which a point released on the ground starts the phase (the flat-foot
+    /// engine's rule, `simulate::touchdown_levels`), so that a rebound shorter than one
+    /// integration step is not lost.
+    levels: [f64; 4],
 }
 
 impl<'a, S: Real> Phase<'a, S> {
-    fn new(walker: &'a FlatKneedWalker<S>, frame: FlatFootFrame<'a>, mode: Mode) -> Self {
+    fn new(
+        walker: &'a FlatKneedWalker<S>,
+        frame: FlatFootFrame<'a>,
+        mode: Mode,
+        y: &[S; NX],
+    ) -> Self {
         let mut guards = Vec::with_capacity(20);
         let c = mode.contacts;
         let swinging = !c.touches(Leg::Two);
@@ -835,11 +882,16 @@ impl<'a, S: Real> Phase<'a, S> {
             guards.push((Guard::Timer(timer), Direction::Rising));
         }
         guards.push((Guard::Fall, Direction::Falling));
+        let (q, _) = split(y);
+        let pos = crate::mechanics::Kinematics::points(&frame, &q);
+        let levels = ContactPoint::all()
+            .map(|p| touchdown_level(re(pos[FIRST_CONTACT_POINT + p.index()][1])));
         Phase {
             walker,
             frame,
             mode,
             guards,
+            levels,
         }
     }
 }
@@ -877,9 +929,10 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
         for (o, (g, _)) in out.iter_mut().zip(&self.guards) {
             *o = match *g {
                 Guard::LiftOff(p) => d.ev.normal[p.index()] / weight,
-                Guard::Touchdown(p) | Guard::Scuff(p) | Guard::Arm(p) => {
-                    pts.pos[FIRST_CONTACT_POINT + p.index()][1]
+                Guard::Touchdown(p) => {
+                    pts.pos[FIRST_CONTACT_POINT + p.index()][1] - S::from(self.levels[p.index()])
                 }
+                Guard::Scuff(p) | Guard::Arm(p) => pts.pos[FIRST_CONTACT_POINT + p.index()][1],
                 Guard::Dip(p) => pts.vel[FIRST_CONTACT_POINT + p.index()][1],
                 Guard::Passing => ankle(1)[0] - ankle(0)[0],
                 Guard::AnkleSwitch(leg) => AnkleSprings::deflection(&q, &qd, leg).0,

@@ -234,7 +234,13 @@ pub const TOUCHDOWN_MARGIN: f64 = 1e-12;
 /// whatever the length of the excursion or the integrator's step.
 fn touchdown_levels<S: Real>(geo: &Geometry, q: &[S; NQ]) -> [f64; 4] {
     let pts = geo.points(q);
-    ContactPoint::all().map(|p| (re(pts[point_index(p)][1]) - TOUCHDOWN_MARGIN).min(0.0))
+    ContactPoint::all().map(|p| touchdown_level(re(pts[point_index(p)][1])))
+}
+
+/// The height \[m\] at which the touchdown guard of a point that starts a phase at height
+/// `start` \[m\] fires (see [`touchdown_levels`]; shared with the kneed flat-foot engine).
+pub(crate) fn touchdown_level(start: f64) -> f64 {
+    (start - TOUCHDOWN_MARGIN).min(0.0)
 }
 
 /// Depth \[m\] below the ground at which an armed point off the ground is a failure (a missed
