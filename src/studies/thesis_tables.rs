@@ -325,3 +325,33 @@ pub fn conclusions(points: &[PointResult]) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study() -> Vec<PointResult> {
+        let text = include_str!("../../results/stiffness_ratio/points.json");
+        let v: serde_json::Value = serde_json::from_str(text).expect("points.json");
+        serde_json::from_value(v["points"].clone()).expect("points")
+    }
+
+    /// Heel-force samples where the contact forces failed are said beside the margin they may
+    /// have hidden, and nothing is said where none failed.
+    #[test]
+    fn failed_heel_force_samples_are_said_in_the_comparison() {
+        let mut points = study();
+        let clean = comparison(&points, "stride sweep");
+        assert!(!clean.contains("samples where the contact forces failed"));
+        for p in &mut points {
+            if let Some(m) = p.heel_margin.as_mut() {
+                m.failed_samples = 3;
+            }
+        }
+        let flagged = comparison(&points, "stride sweep");
+        assert!(
+            flagged.contains("; 3 samples where the contact forces failed were left out"),
+            "{flagged}"
+        );
+    }
+}
