@@ -37,11 +37,14 @@ mod dopri5;
 pub mod flat_dual;
 pub mod flat_dual2;
 pub mod hock_schittkowski;
+pub mod ipm;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
 pub mod ode;
 pub mod performance_profile;
+#[cfg(feature = "ripopt")]
+pub mod ripopt_nlp;
 pub mod root;
 pub mod scalar;
 pub mod sqp;

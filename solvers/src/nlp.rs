@@ -106,6 +106,45 @@ pub trait Nlp {
     }
 }
 
+/// Max-norm violation of the row bounds at `x`, each row in its own unit; `∞` when a row
+/// value is NaN. Infinite bounds (`|b| ≥ 1e20`) are skipped.
+pub fn max_constraint_violation<P: Nlp + ?Sized>(nlp: &P, x: &[f64]) -> f64 {
+    let (lo, hi) = nlp.constraint_bounds();
+    let mut c = vec![0.0; lo.len()];
+    nlp.constraints(x, &mut c);
+    let mut worst: f64 = 0.0;
+    for ((&l, &h), &ci) in lo.iter().zip(&hi).zip(&c) {
+        if ci.is_nan() {
+            return f64::INFINITY;
+        }
+        if l > -INFINITE_BOUND {
+            worst = worst.max(l - ci);
+        }
+        if h < INFINITE_BOUND {
+            worst = worst.max(ci - h);
+        }
+    }
+    worst
+}
+
+/// Max-norm violation of the variable bounds at `x`.
+pub fn max_bound_violation<P: Nlp + ?Sized>(nlp: &P, x: &[f64]) -> f64 {
+    let (xl, xu) = nlp.bounds();
+    let mut worst: f64 = 0.0;
+    for ((&l, &u), &xi) in xl.iter().zip(&xu).zip(x) {
+        if xi.is_nan() {
+            return f64::INFINITY;
+        }
+        if l > -INFINITE_BOUND {
+            worst = worst.max(l - xi);
+        }
+        if u < INFINITE_BOUND {
+            worst = worst.max(xi - u);
+        }
+    }
+    worst
+}
+
 /// Result of [`check_derivatives`]: the worst mismatch between the analytic derivatives and
 /// central differences, each measured entrywise as `|analytic − fd| / max(1, |fd|)`.
 #[derive(Clone, Debug, PartialEq)]

@@ -468,9 +468,7 @@ impl<S: Real> FlatKneedWalker<S> {
         let pos = crate::mechanics::Kinematics::points(&frame, &q);
         let depth = |p: ContactPoint| -re(pos[FIRST_CONTACT_POINT + p.index()][1]);
         match ContactPoint::all().into_iter().find(|&p| {
-            mode.armed[p.index()]
-                && !mode.contacts.contains(p)
-                && depth(p) > PENETRATION_TOL
+            mode.armed[p.index()] && !mode.contacts.contains(p) && depth(p) > PENETRATION_TOL
         }) {
             Some(p) => Err(StepFailure::Contact {
                 t,

@@ -1,0 +1,789 @@
+//! A primal–dual interior-point method for [`Nlp`]s: the algorithm of A. Wächter and
+//! L. T. Biegler, *On the implementation of an interior-point filter line-search algorithm for
+//! large-scale nonlinear programming*, Math. Program. 106 (2006) 25–57 (IPOPT), implemented
+//! from the paper.
+//!
+//! * **Reformulation** (`ipm/problem.rs`): inequality rows get slacks, `c(x) − s = 0` with
+//!   `lo ≤ s ≤ hi`; a log barrier on every finite bound of `x` and `s`, with primal–dual bound
+//!   multipliers `z_L, z_U > 0`. Bounds are never relaxed. Fixed variables (`x_l = x_u`) are
+//!   held at their value.
+//! * **Barrier parameter** (`ipm/barrier.rs`): monotone Fiacco–McCormick (default) or adaptive
+//!   Mehrotra probing ([`MuStrategy`]).
+//! * **Step** (`ipm/kkt.rs`, `ipm/direction.rs`): one sparse `LDLᵀ` (QDLDL, ordering once per
+//!   solve) of `[[W + Σ + δ_w I, J̃ᵀ], [J̃, −δ_c I]]` with the slacks kept in the system, and the
+//!   paper's inertia correction. Fraction to the boundary `τ = max(τ_min, 1 − μ)` separately
+//!   for the primal and the bound-multiplier steps; `λ` takes the primal step length. After
+//!   each step the bound multipliers are projected into `[μ/(κ_Σ d), κ_Σ μ/d]` (eq. 16).
+//! * **Globalisation** (`ipm/filter.rs`): the filter line search on `(θ, φ_μ)` with
+//!   `θ = ‖c(x) − s̃‖₁`, the switching condition, Armijo on the barrier function, up to
+//!   `max_soc` second-order corrections on the first trial step, and the restoration phase
+//!   (`ipm/restoration.rs`: the paper's ℓ1 restoration NLP solved by this same method) when
+//!   the step falls below `α_min`. A step with `max |Δy_i|/(1 + |y_i|) < 10 ε` is taken
+//!   without line search (a "tiny step", which `α_min = 0` at `θ = 0` would otherwise loop on).
+//! * **Initial point**: `x₀` and the slacks at `c(x₀)` pushed into their bounds by
+//!   `κ₁ max(1, |b|)` (`bound_push`), capped at `κ₂ (u − l)` (`bound_frac`) for two-sided
+//!   bounds; `z = bound_mult_init`; `λ` the least-squares estimate from `[[I, J̃ᵀ], [J̃, 0]]`,
+//!   discarded (set to 0) if its max-norm exceeds `constr_mult_init_max`.
+//!
+//! **Termination** (IPOPT's scaled test): with `s_max = 100`,
+//! `s_d = max(s_max, (‖λ‖₁ + ‖z‖₁)/(m + n_b))/s_max`, `s_c = max(s_max, ‖z‖₁/n_b)/s_max`
+//! (`n_b` the number of finite bounds, `z` all of `z_L, z_U`),
+//!
+//! ```text
+//!     E_0 = max( ‖∇f − J̃ᵀλ − z_L + z_U‖∞ / s_d,  ‖c(x) − s̃‖∞,  ‖Z D e‖∞ / s_c )
+//! ```
+//!
+//! (`D` the distances to the bounds); converged when `E_0 ≤ tol` and the unscaled primal
+//! residual, dual residual and complementarity are below `constr_viol_tol`, `dual_inf_tol` and
+//! `compl_inf_tol`, and (our addition, not IPOPT's) the multipliers are bounded,
+//! `max(‖λ‖∞, ‖z‖∞) ≤ multiplier_max · max(1, ‖∇f‖∞)`: dividing by `s_d` alone certifies limits
+//! where the multipliers diverge and no KKT point exists (HS13 ends with `λ ≈ 7e13` and all
+//! scaled residuals below 1e-8). [`Status::Acceptable`] when the looser `acceptable_*` levels
+//! hold for `acceptable_iter` consecutive iterates, or (as IPOPT does) when the search
+//! direction, the restoration phase or an evaluation fails after some iterate met them: the
+//! last such iterate is returned. The barrier problem's error `E_μ` is the same with
+//! `Z D e − μ e`.
+//!
+//! Sign conventions: as the library's, `L = f − λᵀc − zᵀx`; the returned `λ_i ≥ 0` on an active
+//! lower side, `≤ 0` on an upper side, and `z = z_L − z_U`.
+
+mod barrier;
+mod direction;
+mod filter;
+mod kkt;
+mod problem;
+mod restoration;
+mod settings;
+mod termination;
+#[cfg(test)]
+mod tests;
+
+pub use settings::{
+    log_header, log_line, IterationLog, MuStrategy, Settings, SettingsError, Solution, Status,
+    StepKind,
+};
+
+use std::time::Instant;
+
+use crate::nlp::Nlp;
+use barrier::Adaptive;
+use direction::Direction;
+use filter::{Acceptance, Filter, Reference};
+use kkt::Kkt;
+use problem::{norm_inf, Dyn, Problem, Target, Values};
+use termination::Measures;
+
+/// A primal–dual iterate of the slack form: `y = (x, s)`, the kept rows' `λ` and the bound
+/// multipliers (0 where the bound is absent).
+#[derive(Clone, Debug)]
+struct Iterate {
+    y: Vec<f64>,
+    lambda: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+}
+
+/// Solves `nlp` from `x0`; never panics on a solver failure (the status says what happened and
+/// the last iterate is returned with the log).
+pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solution {
+    let wall = Instant::now();
+    let wrapped = Dyn(nlp);
+    let prob = settings
+        .validate()
+        .map_err(|e| e.to_string())
+        .and_then(|()| Problem::new(&wrapped, x0));
+    let mut sol = match prob {
+        Err(why) => invalid_input(x0, nlp, why),
+        Ok(prob) => {
+            let opts = Options {
+                mu_init: settings.mu_init,
+                start: Start::Cold,
+                stop: None,
+                restoration: settings.restoration,
+            };
+            run(&prob, x0, settings, opts).solution
+        }
+    };
+    sol.wall_time_s = wall.elapsed().as_secs_f64();
+    if settings.print {
+        eprintln!("ipm: {} after {} iterations", sol.status, sol.iterations);
+    }
+    sol
+}
+
+fn invalid_input<P: Nlp + ?Sized>(x0: &[f64], nlp: &P, why: String) -> Solution {
+    let m = nlp.constraint_bounds().0.len();
+    Solution {
+        status: Status::InvalidInput(why),
+        x: x0.to_vec(),
+        lambda: vec![0.0; m],
+        z: vec![0.0; x0.len()],
+        objective: f64::NAN,
+        constraint_violation: f64::NAN,
+        stationarity: f64::NAN,
+        stationarity_abs: f64::NAN,
+        stationarity_ipopt: f64::NAN,
+        complementarity: f64::NAN,
+        iterations: 0,
+        log: Vec::new(),
+        eval_time_s: 0.0,
+        factor_time_s: 0.0,
+        wall_time_s: 0.0,
+    }
+}
+
+/// How [`run`] starts.
+enum Start {
+    /// From `x₀` as the module documentation describes.
+    Cold,
+    /// From a given `y` (not pushed) and bound multipliers (the restoration phase).
+    Warm {
+        y: Vec<f64>,
+        zl: Vec<f64>,
+        zu: Vec<f64>,
+    },
+}
+
+/// The restoration phase's stop test on an inner iterate `y`.
+type StopHook<'h> = &'h mut dyn FnMut(&[f64]) -> bool;
+
+/// Options of one [`run`] beyond the settings.
+struct Options<'h> {
+    mu_init: f64,
+    start: Start,
+    /// Checked at every iterate after the first: stop (successfully) when it returns `true`.
+    stop: Option<StopHook<'h>>,
+    /// Whether a failed line search may enter the restoration phase.
+    restoration: bool,
+}
+
+/// Result of [`run`]: the solution in the original problem's terms, the final iterate, and
+/// whether the stop hook ended the run.
+struct Run {
+    solution: Solution,
+    it: Iterate,
+    stopped: bool,
+}
+
+/// Function and derivative values at the current iterate.
+#[derive(Clone)]
+struct Current {
+    vals: Values,
+    g: Vec<f64>,
+    jv: Vec<f64>,
+}
+
+/// Evaluates values and first derivatives at `y`, timing them.
+fn evaluate(prob: &Problem, y: &[f64], time: &mut f64) -> Option<Current> {
+    let t = Instant::now();
+    let out = prob
+        .values(y)
+        .and_then(|vals| prob.derivatives(y).map(|(g, jv)| Current { vals, g, jv }));
+    *time += t.elapsed().as_secs_f64();
+    out
+}
+
+/// The least-squares multipliers `argmin ‖∇f − J̃ᵀλ − z_L + z_U‖₂` (0 if larger than
+/// `constr_mult_init_max` or if the system cannot be solved).
+fn least_squares_lambda(
+    kkt: &mut Kkt,
+    prob: &Problem,
+    it: &Iterate,
+    cur: &Current,
+    s: &Settings,
+) -> Vec<f64> {
+    let mk = prob.mk();
+    if mk == 0 {
+        return Vec::new();
+    }
+    kkt.set_values(None, &cur.jv, &vec![1.0; prob.ny]);
+    if !kkt.factor_least_squares() {
+        return vec![0.0; mk];
+    }
+    let mut rhs: Vec<f64> = (0..prob.ny)
+        .map(|i| {
+            if prob.fixed[i] {
+                0.0
+            } else {
+                -(cur.g[i] - it.zl[i] + it.zu[i])
+            }
+        })
+        .chain(std::iter::repeat_n(0.0, mk))
+        .collect();
+    if !kkt.solve(&mut rhs) {
+        return vec![0.0; mk];
+    }
+    let lambda: Vec<f64> = rhs[prob.ny..].iter().map(|v| -v).collect();
+    if norm_inf(&lambda) > s.constr_mult_init_max {
+        vec![0.0; mk]
+    } else {
+        lambda
+    }
+}
+
+/// Projects the bound multipliers into `[μ/(κ_Σ d), κ_Σ μ/d]` (the paper's eq. 16).
+fn safeguard_multipliers(prob: &Problem, it: &mut Iterate, mu: f64, kappa: f64) {
+    let (dl, du) = prob.distances(&it.y);
+    for i in 0..prob.ny {
+        if prob.has_lower(i) {
+            it.zl[i] = it.zl[i].min(kappa * mu / dl[i]).max(mu / (kappa * dl[i]));
+        }
+        if prob.has_upper(i) {
+            it.zu[i] = it.zu[i].min(kappa * mu / du[i]).max(mu / (kappa * du[i]));
+        }
+    }
+}
+
+/// An accepted trial point.
+struct Trial {
+    y: Vec<f64>,
+    vals: Values,
+    alpha: f64,
+    dir: Direction,
+    kind: StepKind,
+    acceptance: Option<Acceptance>,
+}
+
+/// The solver core on the slack form `prob`.
+fn run(prob: &Problem, x0: &[f64], s: &Settings, mut opts: Options) -> Run {
+    let mut eval_time = 0.0;
+    let mut factor_time = 0.0;
+    let mut log: Vec<IterationLog> = Vec::new();
+    let mk = prob.mk();
+
+    // Initial point.
+    let (y0, zl0, zu0, warm) = match std::mem::replace(&mut opts.start, Start::Cold) {
+        Start::Warm { y, zl, zu } => (y, zl, zu, true),
+        Start::Cold => {
+            let mut y = x0.to_vec();
+            y.resize(prob.ny, 0.0);
+            let pushed_x = prob.push_inside(y, s.bound_push, s.bound_frac);
+            let slack_start = prob.values(&pushed_x).map(|v| v.c);
+            let mut y = pushed_x;
+            if let Some(c) = &slack_start {
+                for (&i, t) in prob.rows.iter().zip(&prob.target) {
+                    if let Target::Slack(k) = *t {
+                        y[k] = c[i];
+                    }
+                }
+            }
+            let y = prob.push_inside(y, s.bound_push, s.bound_frac);
+            let zl = (0..prob.ny)
+                .map(|i| {
+                    if prob.has_lower(i) {
+                        s.bound_mult_init
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let zu = (0..prob.ny)
+                .map(|i| {
+                    if prob.has_upper(i) {
+                        s.bound_mult_init
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            (y, zl, zu, false)
+        }
+    };
+    let mut it = Iterate {
+        y: y0,
+        lambda: vec![0.0; mk],
+        zl: zl0,
+        zu: zu0,
+    };
+    let finish = |status: Status, it: Iterate, cur: Option<&Current>, log, eval, factor| {
+        let solution = solution(prob, status, &it, cur, log, eval, factor, s);
+        Run {
+            solution,
+            it,
+            stopped: false,
+        }
+    };
+    let Some(mut cur) = evaluate(prob, &it.y, &mut eval_time) else {
+        return finish(Status::NonFinite, it, None, log, eval_time, factor_time);
+    };
+    let mut kkt = match Kkt::new(prob) {
+        Ok(k) => k,
+        Err(why) => {
+            return finish(
+                Status::InvalidInput(why),
+                it,
+                Some(&cur),
+                log,
+                eval_time,
+                factor_time,
+            )
+        }
+    };
+    let t = Instant::now();
+    it.lambda = least_squares_lambda(&mut kkt, prob, &it, &cur, s);
+    factor_time += t.elapsed().as_secs_f64();
+
+    let theta0 = cur.vals.theta();
+    let mut filter = Filter::new(s.theta_max_fact * theta0.max(1.0));
+    let theta_min = s.theta_min_fact * theta0.max(1.0);
+    let mut mu = opts.mu_init;
+    let mut adaptive = (s.mu_strategy == MuStrategy::Adaptive).then(|| {
+        let e0 = Measures::new(prob, &it, &cur.g, &cur.jv, &cur.vals.r, 0.0, s.s_max).error();
+        let mean = barrier::average_complementarity(prob, &it.y, &it.zl, &it.zu);
+        Adaptive::new(e0, mean, s)
+    });
+    let mut acceptable_count = 0;
+    let mut last_acceptable: Option<(Iterate, Current)> = None;
+    if s.print && !warm {
+        eprintln!("{}", log_header());
+    }
+
+    let status = loop {
+        let k = log.len();
+        let m0 = Measures::new(prob, &it, &cur.g, &cur.jv, &cur.vals.r, 0.0, s.s_max);
+        let mut entry = IterationLog {
+            iteration: k,
+            objective: cur.vals.f,
+            constraint_violation: m0.primal,
+            stationarity: m0.dual,
+            complementarity: m0.compl,
+            mu,
+            step_norm: 0.0,
+            alpha_primal: 0.0,
+            alpha_dual: 0.0,
+            delta_w: 0.0,
+            delta_c: 0.0,
+            factorizations: 0,
+            line_search_trials: 0,
+            restoration_iterations: 0,
+            kind: StepKind::None,
+            eval_time_s: 0.0,
+            factor_time_s: 0.0,
+        };
+        let (eval0, factor0) = (eval_time, factor_time);
+        // Stop tests.
+        let stop = if m0.converged(s) {
+            Some(Status::Converged)
+        } else {
+            acceptable_count = if m0.acceptable(s) {
+                last_acceptable = Some((it.clone(), cur.clone()));
+                acceptable_count + 1
+            } else {
+                0
+            };
+            if acceptable_count >= s.acceptable_iter {
+                Some(Status::Acceptable)
+            } else if k >= s.max_iter {
+                Some(Status::MaxIterations)
+            } else {
+                None
+            }
+        };
+        if let Some(status) = stop {
+            log.push(entry);
+            break status;
+        }
+        if k > 0 {
+            if let Some(hook) = opts.stop.as_mut() {
+                if hook(&it.y) {
+                    log.push(entry);
+                    let mut out = finish(
+                        Status::Converged,
+                        it,
+                        Some(&cur),
+                        log,
+                        eval_time,
+                        factor_time,
+                    );
+                    out.stopped = true;
+                    return out;
+                }
+            }
+        }
+
+        // Barrier parameter (monotone rule, also the adaptive strategy's fixed mode).
+        if let Some(ad) = adaptive.as_mut() {
+            let mean = barrier::average_complementarity(prob, &it.y, &it.zl, &it.zu);
+            if let Some(mu_fixed) = ad.update(m0.error(), mean, s) {
+                mu = mu_fixed;
+                filter.reset();
+            }
+        }
+        if adaptive.as_ref().is_none_or(|ad| !ad.free) {
+            while mu > barrier::mu_min(s)
+                && Measures::new(prob, &it, &cur.g, &cur.jv, &cur.vals.r, mu, s.s_max).error()
+                    <= s.barrier_tol_factor * mu
+            {
+                mu = barrier::decrease(mu, s);
+                filter.reset();
+            }
+        }
+
+        // Factorisation with inertia correction.
+        let t = Instant::now();
+        let hv = prob.hessian(&it.y, &it.lambda);
+        eval_time += t.elapsed().as_secs_f64();
+        let Some(hv) = hv else {
+            log.push(entry);
+            break Status::NonFinite;
+        };
+        let (dl, du) = prob.distances(&it.y);
+        let sigma: Vec<f64> = (0..prob.ny)
+            .map(|i| {
+                let mut v = 0.0;
+                if prob.has_lower(i) {
+                    v += it.zl[i] / dl[i];
+                }
+                if prob.has_upper(i) {
+                    v += it.zu[i] / du[i];
+                }
+                v
+            })
+            .collect();
+        let t = Instant::now();
+        kkt.set_values(Some(&hv), &cur.jv, &sigma);
+        let corr = kkt.factor_with_correction(mu, s);
+        let Some(corr) = corr else {
+            factor_time += t.elapsed().as_secs_f64();
+            log.push(entry);
+            break Status::SearchDirectionFailed;
+        };
+        entry.delta_w = corr.delta_w;
+        entry.delta_c = corr.delta_c;
+        entry.factorizations = corr.factorizations;
+
+        // Adaptive free mode: Mehrotra probing with the same factorisation.
+        if adaptive.as_ref().is_some_and(|ad| ad.free) {
+            let g0 = prob.barrier_gradient(&cur.g, &it.y, 0.0, 0.0);
+            let mu_max = adaptive.as_ref().map_or(mu, |ad| ad.mu_max);
+            if let Some(aff) =
+                direction::solve(&mut kkt, prob, &it, (&g0, &cur.jv), &cur.vals.r, 0.0)
+            {
+                let probe = barrier::probing(prob, &it, &aff).clamp(barrier::mu_min(s), mu_max);
+                if probe != mu {
+                    mu = probe;
+                    filter.reset();
+                }
+            }
+        }
+        entry.mu = mu;
+
+        // Search direction.
+        let grad_phi = prob.barrier_gradient(&cur.g, &it.y, mu, s.kappa_d);
+        let dir = direction::solve(&mut kkt, prob, &it, (&grad_phi, &cur.jv), &cur.vals.r, mu);
+        factor_time += t.elapsed().as_secs_f64();
+        let Some(dir) = dir else {
+            log.push(entry);
+            break Status::SearchDirectionFailed;
+        };
+        let tau = barrier::tau(mu, s);
+        let reference = Reference {
+            theta: cur.vals.theta(),
+            phi: prob.barrier(cur.vals.f, &it.y, mu, s.kappa_d),
+            slope: grad_phi.iter().zip(&dir.dy).map(|(a, b)| a * b).sum(),
+            theta_min,
+        };
+
+        // Filter line search with second-order corrections.
+        let trial = line_search(
+            prob,
+            s,
+            (&mut kkt, &mut filter),
+            (&it, &cur, &grad_phi, dir),
+            (mu, tau, &reference),
+            (&mut entry, &mut eval_time, &mut factor_time),
+        );
+        let next = match trial {
+            Some(trial) => {
+                let alpha_z = direction::dual_step(prob, &it, &trial.dir, tau);
+                entry.step_norm = norm_inf(&trial.dir.dy);
+                entry.alpha_primal = trial.alpha;
+                entry.alpha_dual = alpha_z;
+                entry.kind = trial.kind;
+                if trial.acceptance == Some(Acceptance::HType) {
+                    filter.augment(reference.theta, reference.phi, s);
+                }
+                let mut next = Iterate {
+                    y: trial.y,
+                    lambda: it.lambda.clone(),
+                    zl: it.zl.clone(),
+                    zu: it.zu.clone(),
+                };
+                for (l, d) in next.lambda.iter_mut().zip(&trial.dir.dlambda) {
+                    *l += trial.alpha * d;
+                }
+                for i in 0..prob.ny {
+                    next.zl[i] += alpha_z * trial.dir.dzl[i];
+                    next.zu[i] += alpha_z * trial.dir.dzu[i];
+                }
+                Ok((next, trial.vals))
+            }
+            None if !opts.restoration => Err(Status::RestorationFailed),
+            None => {
+                filter.augment(reference.theta, reference.phi, s);
+                let outcome = restoration::restore(prob, s, &it, &cur, mu, &filter);
+                if let Some(last) = outcome.infeasible_point {
+                    if let Some(c) = evaluate(prob, &last.y, &mut eval_time) {
+                        it = last;
+                        cur = c;
+                    }
+                }
+                entry.restoration_iterations = outcome.iterations;
+                eval_time += outcome.eval_time_s;
+                factor_time += outcome.factor_time_s;
+                entry.kind = StepKind::Restoration;
+                match outcome.result {
+                    Ok(next) => {
+                        entry.step_norm = next
+                            .y
+                            .iter()
+                            .zip(&it.y)
+                            .fold(0.0, |a: f64, (p, q)| a.max((p - q).abs()));
+                        entry.alpha_primal = 1.0;
+                        entry.alpha_dual = 1.0;
+                        prob.values(&next.y)
+                            .map(|v| (next, v))
+                            .ok_or(Status::RestorationFailed)
+                    }
+                    Err(status) => Err(status),
+                }
+            }
+        };
+        let (mut next, vals) = match next {
+            Ok(pair) => pair,
+            Err(status) => {
+                entry.eval_time_s = eval_time - eval0;
+                entry.factor_time_s = factor_time - factor0;
+                if s.print {
+                    eprintln!("{}", log_line(&entry));
+                }
+                log.push(entry);
+                break status;
+            }
+        };
+        safeguard_multipliers(prob, &mut next, mu, s.kappa_sigma);
+        let t = Instant::now();
+        let derivs = prob.derivatives(&next.y);
+        eval_time += t.elapsed().as_secs_f64();
+        let Some((g, jv)) = derivs else {
+            log.push(entry);
+            it = next;
+            break Status::NonFinite;
+        };
+        cur = Current { vals, g, jv };
+        if entry.kind == StepKind::Restoration {
+            let t = Instant::now();
+            next.lambda = least_squares_lambda(&mut kkt, prob, &next, &cur, s);
+            factor_time += t.elapsed().as_secs_f64();
+        }
+        it = next;
+        entry.eval_time_s = eval_time - eval0;
+        entry.factor_time_s = factor_time - factor0;
+        if s.print {
+            eprintln!("{}", log_line(&entry));
+        }
+        log.push(entry);
+    };
+    let failed = matches!(
+        status,
+        Status::SearchDirectionFailed | Status::RestorationFailed | Status::NonFinite
+    );
+    if let (true, Some((a_it, a_cur))) = (failed, last_acceptable) {
+        return finish(
+            Status::Acceptable,
+            a_it,
+            Some(&a_cur),
+            log,
+            eval_time,
+            factor_time,
+        );
+    }
+    finish(status, it, Some(&cur), log, eval_time, factor_time)
+}
+
+/// The backtracking filter line search from `it` along `dir` (the paper's A-5 with the
+/// second-order correction A-5.5–A-5.10); `None` when `α` falls below `α_min` (restoration).
+fn line_search(
+    prob: &Problem,
+    s: &Settings,
+    (kkt, filter): (&mut Kkt, &mut Filter),
+    (it, cur, grad_phi, dir): (&Iterate, &Current, &[f64], Direction),
+    (mu, tau, reference): (f64, f64, &Reference),
+    (entry, eval_time, factor_time): (&mut IterationLog, &mut f64, &mut f64),
+) -> Option<Trial> {
+    let alpha_max = direction::primal_step(prob, &it.y, &dir.dy, tau);
+    let alpha_min = reference.alpha_min(s);
+    let step = |d: &[f64], alpha: f64| -> Vec<f64> {
+        it.y.iter().zip(d).map(|(y, d)| y + alpha * d).collect()
+    };
+    let trial_values = |y: &[f64], trials: &mut usize, eval_time: &mut f64| {
+        *trials += 1;
+        let t = Instant::now();
+        let v = prob.values(y);
+        *eval_time += t.elapsed().as_secs_f64();
+        v.map(|v| {
+            let theta = v.theta();
+            let phi = prob.barrier(v.f, y, mu, s.kappa_d);
+            (v, theta, phi)
+        })
+    };
+    let tiny =
+        it.y.iter()
+            .zip(&dir.dy)
+            .all(|(y, d)| d.abs() / (1.0 + y.abs()) < 10.0 * f64::EPSILON);
+    let mut trials = 0;
+    let mut alpha = alpha_max;
+    let result = loop {
+        if !tiny && alpha < alpha_min {
+            break None;
+        }
+        let y = step(&dir.dy, alpha);
+        let values = trial_values(&y, &mut trials, eval_time);
+        if let Some((vals, theta, phi)) = values {
+            let acceptance = reference.accept(filter, theta, phi, alpha, s);
+            if acceptance.is_some() || tiny {
+                break Some(Trial {
+                    y,
+                    vals,
+                    alpha,
+                    dir,
+                    kind: StepKind::Normal,
+                    acceptance,
+                });
+            }
+            if trials == 1 && theta >= reference.theta && s.max_soc > 0 {
+                let soc = second_order_correction(
+                    prob,
+                    s,
+                    kkt,
+                    filter,
+                    (it, cur, grad_phi),
+                    (mu, tau, reference, alpha),
+                    (&vals, theta),
+                    (&mut trials, eval_time, factor_time),
+                );
+                if soc.is_some() {
+                    break soc;
+                }
+            }
+        }
+        alpha *= 0.5;
+    };
+    entry.line_search_trials = trials;
+    result
+}
+
+/// Up to `max_soc` second-order corrections after the first trial step `alpha` was
+/// rejected with values `first` and infeasibility `theta_first`.
+#[allow(clippy::too_many_arguments)]
+fn second_order_correction(
+    prob: &Problem,
+    s: &Settings,
+    kkt: &mut Kkt,
+    filter: &Filter,
+    (it, cur, grad_phi): (&Iterate, &Current, &[f64]),
+    (mu, tau, reference, alpha): (f64, f64, &Reference, f64),
+    (first, theta_first): (&Values, f64),
+    (trials, eval_time, factor_time): (&mut usize, &mut f64, &mut f64),
+) -> Option<Trial> {
+    let mut c_soc: Vec<f64> = cur
+        .vals
+        .r
+        .iter()
+        .zip(&first.r)
+        .map(|(a, b)| alpha * a + b)
+        .collect();
+    let mut theta_old = theta_first;
+    for _ in 0..s.max_soc {
+        let t = Instant::now();
+        let d = direction::solve(kkt, prob, it, (grad_phi, &cur.jv), &c_soc, mu);
+        *factor_time += t.elapsed().as_secs_f64();
+        let d = d?;
+        let alpha_soc = direction::primal_step(prob, &it.y, &d.dy, tau);
+        let y: Vec<f64> =
+            it.y.iter()
+                .zip(&d.dy)
+                .map(|(y, d)| y + alpha_soc * d)
+                .collect();
+        *trials += 1;
+        let t = Instant::now();
+        let vals = prob.values(&y);
+        *eval_time += t.elapsed().as_secs_f64();
+        let vals = vals?;
+        let theta = vals.theta();
+        let phi = prob.barrier(vals.f, &y, mu, s.kappa_d);
+        if let Some(acceptance) = reference.accept(filter, theta, phi, alpha, s) {
+            return Some(Trial {
+                y,
+                vals,
+                alpha: alpha_soc,
+                dir: d,
+                kind: StepKind::SecondOrderCorrection,
+                acceptance: Some(acceptance),
+            });
+        }
+        if theta > s.kappa_soc * theta_old {
+            return None;
+        }
+        theta_old = theta;
+        for (c, r) in c_soc.iter_mut().zip(&vals.r) {
+            *c = alpha_soc * *c + r;
+        }
+    }
+    None
+}
+
+/// The [`Solution`] in the original problem's terms at `it`.
+#[allow(clippy::too_many_arguments)]
+fn solution(
+    prob: &Problem,
+    status: Status,
+    it: &Iterate,
+    cur: Option<&Current>,
+    log: Vec<IterationLog>,
+    eval_time_s: f64,
+    factor_time_s: f64,
+    s: &Settings,
+) -> Solution {
+    let n = prob.n;
+    let x = it.y[..n].to_vec();
+    let lambda = prob.full_lambda(&it.lambda);
+    let mut z: Vec<f64> = (0..n).map(|j| it.zl[j] - it.zu[j]).collect();
+    let (objective, violation, stat, grad_norm, m0) = match cur {
+        Some(cur) => {
+            let jtl = prob.jac_transpose_times(&cur.jv, &it.lambda);
+            for j in 0..n {
+                if prob.fixed[j] {
+                    z[j] = cur.g[j] - jtl[j];
+                }
+            }
+            let stat = (0..n).fold(0.0f64, |a, j| a.max((cur.g[j] - jtl[j] - z[j]).abs()));
+            let m0 = Measures::new(prob, it, &cur.g, &cur.jv, &cur.vals.r, 0.0, s.s_max);
+            (
+                cur.vals.f,
+                prob.row_violation(&cur.vals.c),
+                stat,
+                norm_inf(&cur.g[..n]),
+                Some(m0),
+            )
+        }
+        None => (f64::NAN, f64::NAN, f64::NAN, f64::NAN, None),
+    };
+    Solution {
+        status,
+        x,
+        lambda,
+        z,
+        objective,
+        constraint_violation: violation,
+        stationarity: stat / grad_norm.max(1.0),
+        stationarity_abs: stat,
+        stationarity_ipopt: m0.map_or(f64::NAN, |m| stat / m.s_d),
+        complementarity: m0.map_or(f64::NAN, |m| m.compl),
+        iterations: log.len().saturating_sub(1),
+        log,
+        eval_time_s,
+        factor_time_s,
+        wall_time_s: 0.0,
+    }
+}
