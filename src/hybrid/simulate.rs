@@ -216,7 +216,7 @@ enum Guard {
 }
 
 /// How far \[m\] below the height it starts a phase at a point that starts the phase on or near
-/// the ground must return before its touchdown fires (see [`touchdown_levels`]).
+/// the ground must return before its touchdown fires (see `touchdown_levels` in this module).
 pub const TOUCHDOWN_MARGIN: f64 = 1e-12;
 
 /// The height \[m\] at which each point's touchdown guard fires in a phase that starts at `q`:
