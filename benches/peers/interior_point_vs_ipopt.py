@@ -37,10 +37,19 @@ TARGET_GEOMEAN_SPEEDUP = 2.0
 NAMES = {"ipm": "stride's IPM (`stride_solvers::ipm`)", "ripopt": "ripopt"}
 
 
-def run_ours(binary, solver, case, scheme, nodes, repeat):
+def run_ours(binary, solver, case, scheme, nodes, repeat, time_limit):
+    """One `plan_solvers` run; a run beyond `time_limit` seconds is killed and recorded as a
+    failure with that status."""
     cmd = pinned([str(binary), "--solver", solver, "--case", case, "--scheme", scheme,
                   "--nodes", str(nodes), "--repeat", str(repeat)])
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=single_thread_env())
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=single_thread_env(),
+                              timeout=time_limit)
+    except subprocess.TimeoutExpired:
+        return {"status": f"killed after {time_limit:g} s", "converged": False, "iterations": None,
+                "objective": float("nan"), "max_constraint_violation": float("nan"),
+                "solve_cpu_times_s": [float(time_limit)], "solve_time_median_s": float(time_limit),
+                "eval_time_s_last": float("nan")}
     if proc.returncode != 0:
         sys.exit(f"plan_solvers failed ({proc.returncode}): {proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -51,6 +60,10 @@ def ripopt_version():
     lock = (ROOT / "Cargo.lock").read_text()
     block = lock.split('name = "ripopt"\n', 1)
     return block[1].split('"')[1] if len(block) == 2 else "?"
+
+
+def fmt_it(iterations):
+    return "—" if iterations is None else str(iterations)
 
 
 def solved(r):
@@ -100,7 +113,7 @@ def report(raw):
         if speedup is not None:
             speedups.append(speedup)
         lines.append(
-            f"| {r['case']} | {r['scheme']} | {r['nodes']} | {rp['status']} | {rp['iterations']} "
+            f"| {r['case']} | {r['scheme']} | {r['nodes']} | {rp['status']} | {fmt_it(rp['iterations'])} "
             f"| {ip['status']} | {ip['iterations']} | {dj:.1e} | {rc:.3f} | {ic:.3f} "
             f"| {rp['solve_time_median_s']:.3f} | {ip['solve_time_median_s']:.3f} "
             f"| {rp['eval_time_s_last']:.3f} | {'—' if speedup is None else f'{speedup:.2f}'} |")
@@ -134,6 +147,8 @@ def main():
     ap.add_argument("--only", nargs="*", help="combinations case:scheme:N (default: all)")
     ap.add_argument("--out", help="output path without suffix (default results/bench/<solver>_vs_ipopt)")
     ap.add_argument("--report-only", action="store_true", help="rewrite the report from the JSON")
+    ap.add_argument("--time-limit", type=float, default=900.0,
+                    help="seconds after which one run (all its repeats) of ours is killed and failed")
     args = ap.parse_args()
     out = Path(args.out or ROOT / "results" / "bench" / f"{args.solver}_vs_ipopt")
     if args.report_only:
@@ -151,17 +166,18 @@ def main():
     python = PEER / ".venv" / "bin" / "python"
     if not python.exists():
         subprocess.run(["bash", str(PEER / "setup.sh")], check=True)
-    rows = []
+    raw = {"solver": args.solver, "repeat": args.repeat, "machine": platform.platform(),
+           "cpus": os.cpu_count(), "ripopt_version": ripopt_version(), "combinations": []}
     with tempfile.TemporaryDirectory() as tmp:
         for case, scheme, nodes in combos:
             print(f"{case} {scheme} N={nodes} ...", file=sys.stderr, flush=True)
-            ours = run_ours(binary, args.solver, case, scheme, nodes, args.repeat)
+            ours = run_ours(binary, args.solver, case, scheme, nodes, args.repeat, args.time_limit)
             ip = run_peer(python, case, scheme, nodes, args.repeat, tmp)
-            rows.append({"case": case, "scheme": scheme, "nodes": nodes, "ours": ours, "ipopt": ip})
-    raw = {"solver": args.solver, "repeat": args.repeat, "machine": platform.platform(),
-           "cpus": os.cpu_count(), "ripopt_version": ripopt_version(), "combinations": rows}
-    out.with_suffix(".json").write_text(json.dumps(raw, indent=1))
-    out.with_suffix(".md").write_text(report(raw))
+            raw["combinations"].append({"case": case, "scheme": scheme, "nodes": nodes,
+                                        "ours": ours, "ipopt": ip})
+            # Written after every combination: an interrupted run keeps what it finished.
+            out.with_suffix(".json").write_text(json.dumps(raw, indent=1))
+            out.with_suffix(".md").write_text(report(raw))
     print(f"wrote {out}.md and {out}.json", file=sys.stderr)
 
 

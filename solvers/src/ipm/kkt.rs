@@ -13,23 +13,41 @@
 //! pivoting), so by Sylvester's law of inertia the signs of `D` are the inertia of the
 //! matrix.
 //!
-//! Ordering: AMD, then every node whose diagonal is structurally zero (a constraint row, or
-//! a free variable with no Hessian diagonal entry) is delayed until right after the first of
-//! its neighbours, so that its pivot has received a nonzero update (`−a²/d`) and is not an
-//! exact zero by construction. The ordering is computed once with the symbolic analysis.
+//! Ordering and regularisation: plain AMD, computed once with the symbolic analysis. AMD
+//! eliminates most constraint rows before their variables, where a row's pivot is a
+//! structural zero; so once a factorisation meets a zero (or non-finite) pivot, this and every
+//! later factorisation of the solve adds a static regularisation, `+ε` on the primal
+//! diagonal and `−ε` on the rows ([`STATIC_REGULARIZATION`], the quasi-definite form that
+//! factorises without pivoting), and every solve is refined iteratively against the matrix
+//! without it (up to [`REFINEMENT_STEPS`] steps, stopping at a relative residual of
+//! [`REFINEMENT_TOL`] or when the residual stops falling). For a matrix with the wanted inertia
+//! and no eigenvalue near `±ε` the regularised matrix has the same inertia. Measured on the
+//! benchmark NLP (ref_T1.5, trap, N = 40, dimension 2416): `L` has 31 113 entries in AMD order
+//! against 250 661 when each zero-diagonal node was delayed until after a neighbour (the
+//! previous ordering), and the solve's CPU time fell from 2.1 s to 0.26 s.
 //!
 //! Inertia correction (Algorithm IC of the paper): want `(n_y, m, 0)`. First `δ_w = δ_c = 0`;
 //! if the inertia is wrong, the matrix counts as singular when the factorisation hit a zero
-//! pivot, `D` is not finite, or there are fewer than `m` negative pivots (with `δ_c = 0` that
-//! happens only for a rank-deficient `J̃`); then `δ_c = δ̄_c μ^κ_c`. `δ_w` starts at `δ̄_w⁰`
+//! pivot, `D` is not finite, or there are fewer than `m` negative pivots; then
+//! `δ_c = δ̄_c μ^κ_c`. (A rank-deficient `J̃` alone no longer triggers it: the static `−ε` on
+//! the rows already acts as a Jacobian regularisation of that size, and refinement cannot go
+//! below it.) `δ_w` starts at `δ̄_w⁰`
 //! (or `max(δ_w^min, κ_w⁻ δ_w^last)`) and grows by `κ̄_w⁺` (first time) or `κ_w⁺` until the
 //! inertia is right, failing beyond `δ_w^max`.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
 
-use super::problem::{Problem, Target};
+use super::problem::{norm_inf, Problem, Target};
 use super::settings::Settings;
+
+/// Static regularisation `ε` added to the primal diagonal and subtracted on the rows at every
+/// factorisation (see the module documentation).
+pub const STATIC_REGULARIZATION: f64 = 1e-8;
+/// Most iterative-refinement steps per solve.
+pub const REFINEMENT_STEPS: usize = 10;
+/// Refinement stops at `‖b − K x‖∞ ≤ REFINEMENT_TOL · max(1, ‖b‖∞)`.
+pub const REFINEMENT_TOL: f64 = 1e-14;
 
 /// The KKT matrix with its fixed pattern and factorisation.
 pub(super) struct Kkt {
@@ -48,6 +66,14 @@ pub(super) struct Kkt {
     fixed: Vec<bool>,
     ldl: QDLDLFactorisation<f64>,
     all: Vec<usize>,
+    /// Upper-triangular CSC pattern (for products with the unregularised matrix).
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    /// Values of the matrix last factorised, with `δ_w`, `δ_c` but without the static
+    /// regularisation.
+    vals: Vec<f64>,
+    /// Whether the static regularisation is on (from the first factorisation that needed it).
+    regularized: bool,
     /// `δ_w^last` of Algorithm IC.
     delta_w_last: f64,
 }
@@ -72,16 +98,12 @@ impl Kkt {
         let (ny, mk) = (prob.ny, prob.mk());
         let dim = ny + mk;
         let mut entries: Vec<(usize, usize)> = Vec::new();
-        let mut hess_diag = vec![false; ny];
         let hess_idx: Vec<Option<usize>> = prob
             .hess
             .iter()
             .map(|&(i, j)| {
                 if prob.fixed[i] || prob.fixed[j] {
                     return None;
-                }
-                if i == j {
-                    hess_diag[i] = true;
                 }
                 entries.push((i.min(j), i.max(j)));
                 Some(entries.len() - 1)
@@ -116,34 +138,18 @@ impl Kkt {
         let (colptr, rowval, map) = assemble(dim, &entries);
         let pos = |idx: Option<usize>| idx.map(|k| map[k]);
 
-        // Structurally zero diagonals: constraint rows and unbounded variables without a
-        // Hessian diagonal entry.
-        let zero_diag: Vec<bool> = (0..dim)
-            .map(|k| {
-                k >= ny
-                    || (!prob.fixed[k]
-                        && !hess_diag[k]
-                        && !prob.lower[k].is_finite()
-                        && !prob.upper[k].is_finite())
-            })
-            .collect();
         let nnz = rowval.len();
         let ones = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), vec![1.0; nnz]);
-        let symbolic = |perm: Option<Vec<usize>>| {
-            QDLDLFactorisation::new(
-                &ones,
-                Some(QDLDLSettings {
-                    perm,
-                    logical: true,
-                    regularize_enable: false,
-                    ..QDLDLSettings::default()
-                }),
-            )
-            .map_err(|e| format!("KKT symbolic analysis: {e}"))
-        };
-        let amd = symbolic(None)?.perm;
-        let perm = delay_zero_diagonals(&amd, &zero_diag, &colptr, &rowval);
-        let ldl = symbolic(Some(perm))?;
+        // Symbolic analysis once: AMD ordering and the pattern of L.
+        let ldl = QDLDLFactorisation::new(
+            &ones,
+            Some(QDLDLSettings {
+                logical: true,
+                regularize_enable: false,
+                ..QDLDLSettings::default()
+            }),
+        )
+        .map_err(|e| format!("KKT symbolic analysis: {e}"))?;
         Ok(Self {
             ny,
             mk,
@@ -155,6 +161,10 @@ impl Kkt {
             fixed: prob.fixed.clone(),
             ldl,
             all: (0..nnz).collect(),
+            colptr,
+            rowval,
+            vals: vec![0.0; nnz],
+            regularized: false,
             delta_w_last: 0.0,
         })
     }
@@ -195,8 +205,8 @@ impl Kkt {
         for r in 0..self.mk {
             vals[self.diag_pos[self.ny + r]] -= delta_c;
         }
-        self.ldl.update_values(&self.all, &vals);
-        if self.ldl.refactor().is_err() || !self.ldl.D.iter().all(|d| d.is_finite()) {
+        self.vals.copy_from_slice(&vals);
+        if !self.refactor(&mut vals) {
             return Inertia::Wrong { singular: true };
         }
         let positive = self.ldl.positive_inertia();
@@ -207,6 +217,29 @@ impl Kkt {
                 singular: self.ny + self.mk - positive < self.mk,
             }
         }
+    }
+
+    /// Refactors `vals` (the matrix without static regularisation), with the static
+    /// regularisation once one factorisation of this solve has needed it (a zero or non-finite
+    /// pivot without it); whether the factorisation is usable.
+    fn refactor(&mut self, vals: &mut [f64]) -> bool {
+        let usable = |ldl: &mut QDLDLFactorisation<f64>, vals: &[f64], all: &[usize]| {
+            ldl.update_values(all, vals);
+            ldl.refactor().is_ok() && ldl.D.iter().all(|d| d.is_finite() && *d != 0.0)
+        };
+        if !self.regularized {
+            if usable(&mut self.ldl, vals, &self.all) {
+                return true;
+            }
+            self.regularized = true;
+        }
+        for k in 0..self.ny {
+            vals[self.diag_pos[k]] += STATIC_REGULARIZATION;
+        }
+        for r in 0..self.mk {
+            vals[self.diag_pos[self.ny + r]] -= STATIC_REGULARIZATION;
+        }
+        usable(&mut self.ldl, vals, &self.all)
     }
 
     /// Factorises with Algorithm IC (see the module documentation); `None` if `δ_w` exceeds
@@ -261,11 +294,42 @@ impl Kkt {
             .any(|dc| matches!(self.factor(0.0, dc), Inertia::Correct))
     }
 
-    /// Solves with the current factorisation in place; `false` if the solution is not
-    /// finite.
+    /// Solves `K x = rhs` in place with the current factorisation of the regularised matrix,
+    /// refined against `K` itself (see the module documentation); `false` if the solution is
+    /// not finite.
     pub fn solve(&mut self, rhs: &mut [f64]) -> bool {
+        let b = rhs.to_vec();
+        let tol = REFINEMENT_TOL * norm_inf(&b).max(1.0);
         self.ldl.solve(rhs);
+        let mut best = f64::INFINITY;
+        for _ in 0..REFINEMENT_STEPS {
+            let mut r = b.clone();
+            self.subtract_product(rhs, &mut r);
+            let res = norm_inf(&r);
+            // Stop when accurate, or when refinement no longer helps (NaN stops too).
+            if !(res > tol && res < 0.5 * best) {
+                break;
+            }
+            best = res;
+            self.ldl.solve(&mut r);
+            for (x, d) in rhs.iter_mut().zip(&r) {
+                *x += d;
+            }
+        }
         rhs.iter().all(|v| v.is_finite())
+    }
+
+    /// `r −= K x` with the unregularised matrix of the last factorisation.
+    fn subtract_product(&self, x: &[f64], r: &mut [f64]) {
+        for c in 0..x.len() {
+            for p in self.colptr[c]..self.colptr[c + 1] {
+                let (i, v) = (self.rowval[p], self.vals[p]);
+                r[i] -= v * x[c];
+                if i != c {
+                    r[c] -= v * x[i];
+                }
+            }
+        }
     }
 }
 
@@ -290,49 +354,4 @@ fn assemble(ncols: usize, entries: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>
         colptr[c + 1] += colptr[c];
     }
     (colptr, rowval, map)
-}
-
-/// The elimination order `amd` with every structurally-zero-diagonal node moved to right
-/// after its first eliminated neighbour (cascading: a delayed node, once placed, releases
-/// its delayed neighbours). Nodes without neighbours go last.
-fn delay_zero_diagonals(
-    amd: &[usize],
-    zero_diag: &[bool],
-    colptr: &[usize],
-    rowval: &[usize],
-) -> Vec<usize> {
-    let dim = amd.len();
-    let mut adjacency = vec![Vec::new(); dim];
-    for c in 0..dim {
-        for &r in &rowval[colptr[c]..colptr[c + 1]] {
-            if r != c {
-                adjacency[r].push(c);
-                adjacency[c].push(r);
-            }
-        }
-    }
-    let mut placed = vec![false; dim];
-    let mut order = Vec::with_capacity(dim);
-    let mut queue = Vec::new();
-    for &k in amd {
-        if placed[k] || (zero_diag[k] && !adjacency[k].iter().any(|&j| placed[j])) {
-            continue;
-        }
-        queue.push(k);
-        while let Some(v) = queue.pop() {
-            if placed[v] {
-                continue;
-            }
-            placed[v] = true;
-            order.push(v);
-            queue.extend(
-                adjacency[v]
-                    .iter()
-                    .copied()
-                    .filter(|&j| zero_diag[j] && !placed[j]),
-            );
-        }
-    }
-    order.extend((0..dim).filter(|&k| !placed[k]));
-    order
 }
