@@ -1,14 +1,15 @@
 //! Gait-planning hot paths on the benchmark NLP (`ref_T1.5`): building the NLP and its
 //! initial guess, the derivative evaluations one SQP iteration needs (staged and dense paths),
-//! one SQP iteration from the Sec. 7 guess, the whole solves of the trapezoidal N = 20 and
-//! N = 40 cases from that guess (today and with the settings of before), and the thesis's
-//! framework planner (GCIPM BVP, inverse kinematics and dynamics on 200 intervals).
+//! one SQP iteration and one interior-point iteration from the Sec. 7 guess, the whole solves
+//! of the trapezoidal N = 20 and N = 40 cases from that guess (SQP today and with the settings
+//! of before, and the interior-point method), and the thesis's framework planner (GCIPM BVP,
+//! inverse kinematics and dynamics on 200 intervals).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stride::planning::nlp::{DerivativePath, GaitNlp};
 use stride::planning::{self, gcipm, guess, GaitSpec, Scheme};
 use stride_solvers::nlp::Nlp;
-use stride_solvers::sqp;
+use stride_solvers::{ipm, sqp};
 
 fn benches(c: &mut Criterion) {
     for (scheme, n) in [(Scheme::Trap, 40), (Scheme::Hs, 40)] {
@@ -60,6 +61,14 @@ fn benches(c: &mut Criterion) {
         group.bench_function(format!("sqp_iteration_{name}"), |b| {
             b.iter(|| sqp::solve(&nlp, &w0, &one).iterations)
         });
+        // Setup (pattern, symbolic analysis, least-squares multipliers) and one step.
+        let one_ipm = ipm::Settings {
+            max_iter: 1,
+            ..planning::ipm_settings(&planning::default_settings())
+        };
+        group.bench_function(format!("ipm_iteration_{name}"), |b| {
+            b.iter(|| ipm::solve(&nlp, &w0, &one_ipm).iterations)
+        });
         group.finish();
     }
     // Whole solves from the Sec. 7 guess: today's planner, and the state before issue 23
@@ -90,6 +99,14 @@ fn benches(c: &mut Criterion) {
                 })
             });
         }
+        let settings = planning::ipm_settings(&planning::default_settings());
+        group.bench_function(format!("solve_ipm_trap_n{n}"), |b| {
+            b.iter(|| {
+                let sol = ipm::solve(&today.nlp, &today.initial_guess, &settings);
+                assert_eq!(sol.status, ipm::Status::Converged);
+                sol.objective
+            })
+        });
     }
     group.finish();
     // The thesis's framework planner: BVP, inverse kinematics and dynamics on 200 intervals.

@@ -208,9 +208,8 @@ fn solve_sqp(prepared: &Prepared, x0: &[f64], problem: &PlanProblem, a: &Args) -
     if let Some(k) = a.max_iter {
         settings.max_iterations = k;
     }
-    let outcome = prepared.solve_from(x0, &settings);
-    let converged = outcome.converged();
-    let sol = outcome.solution;
+    let sol = stride_solvers::sqp::solve(&prepared.nlp, x0, &settings);
+    let converged = sol.status == stride_solvers::sqp::Status::Converged;
     Solved {
         iterations: sol.iterations,
         fields: fields(serde_json::json!({

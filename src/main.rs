@@ -140,10 +140,15 @@ enum Command {
         /// (FRACTION in [0, 1]; not part of the benchmark).
         #[arg(long, value_name = "FRACTION")]
         clearance_profile: Option<f64>,
-        /// SQP iteration limit (default: the problem's).
+        /// Iteration limit of the solver (default: the problem's).
         #[arg(long)]
         max_iterations: Option<usize>,
-        /// Start the SQP from the `solution` of an earlier run's summary.json (any case with the
+        /// NLP solver: our stabilised SQP (Clarabel QPs) or our primal–dual interior-point
+        /// method (filter line search, IPOPT's scaled test at tol 1e-10 and the problem's
+        /// tol_constraint).
+        #[arg(long, value_enum, default_value = "sqp")]
+        solver: stride::planning::PlanSolver,
+        /// Start the solver from the `solution` of an earlier run's summary.json (any case with the
         /// same scheme and N) instead of the benchmark's Sec. 7 guess.
         #[arg(long, value_name = "SUMMARY.json")]
         warm_start: Option<PathBuf>,
@@ -248,6 +253,7 @@ fn main() {
             objective,
             clearance_profile,
             max_iterations,
+            solver,
             warm_start,
             from_gcipm,
             method,
@@ -260,6 +266,7 @@ fn main() {
             objective: *objective,
             clearance_profile: *clearance_profile,
             max_iterations: *max_iterations,
+            solver: *solver,
             warm_start: warm_start.as_deref(),
             from_gcipm: *from_gcipm,
             method: *method,

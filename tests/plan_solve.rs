@@ -15,24 +15,23 @@ fn trapezoidal_n20_converges_from_the_guess_with_bounded_multipliers() {
     let spec = GaitSpec::reference(20, Scheme::Trap);
     let prepared = planning::prepare(&spec).expect("valid spec");
     let out = prepared.solve(&planning::default_settings());
-    let sol = &out.solution;
-    assert_eq!(
-        sol.status,
-        Status::Converged,
-        "{:?} after {}",
-        sol.status,
+    let sol = out.solution.summary();
+    assert!(
+        out.converged(),
+        "{} after {}",
+        out.solution.status(),
         sol.iterations
     );
     assert!(sol.constraint_violation <= 1e-8);
     assert!(sol.stationarity <= 1e-6);
     // The touchdown impulse is pinned to the cone's vertex: multipliers form a ray. The
     // stabilised SQP must end at its bounded end, not far out on it.
-    assert!(max_abs(&sol.lambda).max(max_abs(&sol.z)) < 10.0);
+    assert!(max_abs(sol.lambda).max(max_abs(sol.z)) < 10.0);
 
     // Independent checks of the optimum on the model: the Section 4 limits hold with the
     // benchmark's numbers, and the touchdown is soft (the impulse must vanish, see the
     // README's finding on the benchmark).
-    let points = metrics::points(&prepared.nlp, &sol.x).expect("finite iterate");
+    let points = metrics::points(&prepared.nlp, sol.x).expect("finite iterate");
     let m = metrics::metrics(&spec, &points).expect("metrics");
     assert!(
         m.zmp_min >= -0.10 - 1e-8 && m.zmp_max <= 0.15 + 1e-8,
@@ -74,8 +73,9 @@ fn perturbed_optimum_is_recovered_quickly() {
     let spec = GaitSpec::reference(20, Scheme::Trap);
     let prepared = planning::prepare(&spec).expect("valid spec");
     let settings = planning::default_settings();
-    let first = prepared.solve(&settings).solution;
-    assert_eq!(first.status, Status::Converged);
+    let first_outcome = prepared.solve(&settings);
+    assert!(first_outcome.converged());
+    let first = first_outcome.solution.summary();
     let (xl, xu) = prepared.nlp.bounds();
     let x0: Vec<f64> = first
         .x
@@ -97,4 +97,34 @@ fn perturbed_optimum_is_recovered_quickly() {
         first.objective
     );
     assert!(max_abs(&again.lambda) < 10.0);
+}
+
+/// `stride plan --solver ipm`'s path: the interior-point method with the planner's settings
+/// reaches the SQP's optimum on trap N = 20 from the guess (the same objective to 1e-6
+/// relative, a point within the tolerances), and its summary uses the common vocabulary.
+#[test]
+#[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
+fn the_interior_point_method_reaches_the_sqp_optimum() {
+    let spec = GaitSpec::reference(20, Scheme::Trap);
+    let prepared = planning::prepare(&spec).expect("valid spec");
+    let settings = planning::default_settings();
+    let sqp = prepared.solve(&settings);
+    let ipm = prepared.solve_ipm_from(&prepared.initial_guess, &planning::ipm_settings(&settings));
+    assert!(
+        sqp.converged() && ipm.converged(),
+        "{}",
+        ipm.solution.status()
+    );
+    assert_eq!(ipm.solution.solver(), planning::PlanSolver::Ipm);
+    let (a, b) = (sqp.solution.summary(), ipm.solution.summary());
+    let rel = (a.objective - b.objective).abs() / a.objective;
+    assert!(
+        rel < 1e-6,
+        "objective {} (ipm) vs {} (sqp)",
+        b.objective,
+        a.objective
+    );
+    assert!(b.constraint_violation <= settings.tol_constraint);
+    assert!(b.qp_time_s.is_none());
+    assert_eq!(ipm.solution.log().len(), b.iterations + 1);
 }

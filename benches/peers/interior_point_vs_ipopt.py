@@ -117,6 +117,17 @@ def report(raw):
             f"| {ip['status']} | {ip['iterations']} | {dj:.1e} | {rc:.3f} | {ic:.3f} "
             f"| {rp['solve_time_median_s']:.3f} | {ip['solve_time_median_s']:.3f} "
             f"| {rp['eval_time_s_last']:.3f} | {'—' if speedup is None else f'{speedup:.2f}'} |")
+    differ = [r for r in rows if solved(r["ours"]) and r["ipopt"]["success"]
+              and abs(r["ours"]["objective"] - r["ipopt"]["objective"])
+              > TOL_OBJECTIVE * abs(r["ipopt"]["objective"])]
+    if differ:
+        lines += ["", "Both converged, to different objectives (counted as not agreeing until a "
+                  "cross-start shows which points each solver accepts):", ""]
+        for r in differ:
+            a, b = r["ours"]["objective"], r["ipopt"]["objective"]
+            lower = solver if a < b else "IPOPT"
+            lines.append(f"- {r['case']} {r['scheme']} N = {r['nodes']}: {solver} {a:.9f}, IPOPT "
+                         f"{b:.9f} (lower: {lower})")
     ref = next((r for r in rows if (r["case"], r["scheme"], r["nodes"]) == ("ref_T1.5", "trap", 40)),
                None)
     n_ok = len(speedups)

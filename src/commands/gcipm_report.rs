@@ -246,13 +246,13 @@ fn nlp_runs(problem: &PlanProblem) -> Result<[NlpRun; 2], CommandError> {
             spec.intervals
         );
         let outcome = prepared.solve_from(x0, &settings);
-        let sol = &outcome.solution;
-        let m = metrics::points(&prepared.nlp, &sol.x)
+        let sol = outcome.solution.summary();
+        let m = metrics::points(&prepared.nlp, sol.x)
             .ok()
             .and_then(|p| metrics::metrics(&spec, &p).ok());
         NlpRun {
             start,
-            status: format!("{:?}", sol.status),
+            status: outcome.solution.status(),
             iterations: sol.iterations,
             solve_time_s: sol.wall_time_s,
             objective: sol.objective,

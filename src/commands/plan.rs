@@ -1,9 +1,11 @@
 //! `stride plan [PROBLEM.toml] [--nodes N] [--scheme trap|hs] [--objective cot|torque2]
-//! [--clearance-profile FRACTION] [--max-iterations N] [--format text|json] [--out DIR]`.
+//! [--clearance-profile FRACTION] [--max-iterations N] [--solver sqp|ipm] [--format text|json]
+//! [--out DIR]`.
 //!
 //! Plans one periodic step of the five-link biped (the benchmark NLP of
-//! `docs/five_link_nlp.md`, by default the embedded `ref_T1.5` case) by SQP from
-//! the benchmark's initial guess, then writes, for the last iterate whether or not it
+//! `docs/five_link_nlp.md`, by default the embedded `ref_T1.5` case) by SQP (or, with
+//! `--solver ipm`, by the interior-point method) from the benchmark's initial guess, then
+//! writes, for the last iterate whether or not it
 //! converged: `nodes.csv` (every collocation point), `summary.json` (status, the Section 6
 //! metrics, the re-integrated cost of transport, the iteration log, the problem) and the
 //! figures of [`stride::report::plan_figures`]. A run that does not converge exits with status 1
@@ -17,12 +19,15 @@ use stride::models::five_link::{NL, TORQUE_NAMES};
 use stride::planning::gcipm::{nlp_start, FrameworkSpec};
 use stride::planning::metrics::{self, PlanMetrics, Point};
 use stride::planning::reintegrate::{reintegrate, Reintegration};
-use stride::planning::{prepare, ClearanceProfile, GaitSpec, Objective, PlanOutcome, Scheme};
+use stride::planning::{
+    ipm_settings, prepare, ClearanceProfile, GaitSpec, Objective, PlanOutcome, PlanSolver, Scheme,
+    SolveSummary,
+};
 use stride::problem::{plan_file_field, PlanProblem, FIVE_LINK_CH2_ORIGIN};
 use stride::report::plan_figures;
 use stride_solvers::sqp::Settings;
 
-/// Number of violated rows named when the SQP does not converge.
+/// Number of violated rows named when the solver does not converge.
 pub const WORST_ROWS: usize = 10;
 
 /// The planner of `stride plan`.
@@ -46,11 +51,13 @@ pub struct PlanOptions<'a> {
     pub objective: Option<Objective>,
     /// Swing-clearance profile fraction in `[0, 1]`.
     pub clearance_profile: Option<f64>,
-    /// SQP iteration limit.
+    /// Iteration limit of the solver.
     pub max_iterations: Option<usize>,
+    /// NLP solver.
+    pub solver: PlanSolver,
     /// Earlier `summary.json` whose `solution` is the starting point (None: the Sec. 7 guess).
     pub warm_start: Option<&'a Path>,
-    /// Start the SQP from the framework gait of the problem's `[framework]` table.
+    /// Start the solver from the framework gait of the problem's `[framework]` table.
     pub from_gcipm: bool,
     /// Which planner.
     pub method: Method,
@@ -127,13 +134,14 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
         (None, false) => prepared.initial_guess.clone(),
     };
     eprintln!(
-        "plan: {} ({}, N = {}: {} variables, {} rows, built in {:.3} s); SQP from {}, at most {} iterations",
+        "plan: {} ({}, N = {}: {} variables, {} rows, built in {:.3} s); {} from {}, at most {} iterations",
         case_name(&problem),
         spec.scheme.name(),
         spec.intervals,
         nlp.num_variables(),
         nlp.num_rows(),
         prepared.build_time_s,
+        o.solver.name().to_uppercase(),
         match (o.warm_start, o.from_gcipm) {
             (Some(p), _) => format!("the solution in {}", p.display()),
             (None, true) => "the GCIPM framework gait".to_string(),
@@ -141,20 +149,29 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
         },
         settings.max_iterations
     );
-    let outcome = prepared.solve_from(&start_point, &settings);
-    let sol = &outcome.solution;
+    let outcome = match o.solver {
+        PlanSolver::Sqp => prepared.solve_from(&start_point, &settings),
+        PlanSolver::Ipm => prepared.solve_ipm_from(&start_point, &ipm_settings(&settings)),
+    };
+    let sol = outcome.solution.summary();
+    let solver = o.solver.name().to_uppercase();
     eprintln!(
-        "plan: SQP {:?} after {} iterations in {:.2} s (QP {:.2} s): constraint violation {:.3e}, stationarity {:.3e}",
-        sol.status, sol.iterations, sol.wall_time_s, sol.qp_time_s, sol.constraint_violation, sol.stationarity
+        "plan: {solver} {} after {} iterations in {:.2} s ({}): constraint violation {:.3e}, stationarity {:.3e}",
+        outcome.solution.status(),
+        sol.iterations,
+        sol.wall_time_s,
+        time_split(&sol),
+        sol.constraint_violation,
+        sol.stationarity
     );
 
-    let points = metrics::points(nlp, &sol.x);
+    let points = metrics::points(nlp, sol.x);
     let evaluated = points
         .as_ref()
         .map_err(|e| e.to_string())
         .and_then(|p| metrics::metrics(&spec, p).map_err(|e| e.to_string()));
-    let replay = reintegrate(nlp, &sol.x).map_err(|e| e.to_string());
-    let worst = nlp.worst_rows(&sol.x, WORST_ROWS);
+    let replay = reintegrate(nlp, sol.x).map_err(|e| e.to_string());
+    let worst = nlp.worst_rows(sol.x, WORST_ROWS);
 
     if let Ok(p) = &points {
         write_file(&o.out.join("nodes.csv"), &nodes_csv(p))?;
@@ -186,8 +203,8 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
     }
     print!("{report}");
     let mut msg = format!(
-        "SQP did not converge: {:?} after {} iterations (constraint violation {:.3e}, stationarity {:.3e}); the outputs in {} are for the last iterate. The {} most violated rows:",
-        sol.status,
+        "{solver} did not converge: {} after {} iterations (constraint violation {:.3e}, stationarity {:.3e}); the outputs in {} are for the last iterate. The {} most violated rows:",
+        outcome.solution.status(),
         sol.iterations,
         sol.constraint_violation,
         sol.stationarity,
@@ -281,33 +298,18 @@ struct Summary<'a> {
 impl Summary<'_> {
     /// `summary.json`.
     fn json(&self, command_wall_time_s: f64) -> serde_json::Value {
-        let sol = &self.outcome.solution;
+        let solved = &self.outcome.solution;
+        let sol = solved.summary();
         let m = self.metrics.as_ref().ok();
-        let log: Vec<serde_json::Value> = sol
-            .log
-            .iter()
-            .map(|l| {
-                serde_json::json!({
-                    "iteration": l.iteration,
-                    "objective": l.objective,
-                    "constraint_violation": l.constraint_violation,
-                    "stationarity": l.stationarity,
-                    "step_norm": l.step_norm,
-                    "alpha": l.alpha,
-                    "qp_time_s": l.qp_time_s,
-                    "kind": format!("{:?}", l.kind),
-                    "stabilization": l.stabilization,
-                    "multiplier_norm": l.multiplier_norm,
-                })
-            })
-            .collect();
+        let log = solved.log();
         let worst: Vec<serde_json::Value> = self
             .worst
             .iter()
             .map(|(row, v)| serde_json::json!({ "row": row, "violation": v }))
             .collect();
         serde_json::json!({
-            "status": format!("{:?}", sol.status),
+            "solver": solved.solver(),
+            "status": solved.status(),
             "converged": self.outcome.converged(),
             "iterations": sol.iterations,
             "objective": sol.objective,
@@ -320,13 +322,13 @@ impl Summary<'_> {
             "max_friction_ratio": m.map(|m| m.friction_ratio_max),
             "wall_time_s": sol.wall_time_s,
             "build_time_s": self.outcome.build_time_s,
-            "qp_time_s": sol.qp_time_s,
+            "qp_time_s": sol.qp_time_s.unwrap_or(0.0),
             "eval_time_s": sol.eval_time_s,
             "factor_time_s": sol.factor_time_s,
             "stationarity_abs": sol.stationarity_abs,
             "stationarity_ipopt_scaled": sol.stationarity_ipopt,
             "complementarity": sol.complementarity,
-            "max_abs_multiplier": sol.lambda.iter().chain(&sol.z).fold(0.0f64, |a, b| a.max(b.abs())),
+            "max_abs_multiplier": sol.lambda.iter().chain(sol.z).fold(0.0f64, |a, b| a.max(b.abs())),
             "nodes": self.spec.intervals,
             "scheme": self.spec.scheme,
             "objective_kind": self.spec.objective,
@@ -356,7 +358,8 @@ impl Summary<'_> {
 
     /// The readable summary.
     fn text(&self, out: &Path, wrote_points: bool) -> String {
-        let (spec, sol) = (self.spec, &self.outcome.solution);
+        let (spec, solved) = (self.spec, &self.outcome.solution);
+        let sol = solved.summary();
         let model = &spec.model;
         let mut s = String::new();
         let _ = writeln!(
@@ -375,13 +378,14 @@ impl Summary<'_> {
         );
         let _ = writeln!(
             s,
-            "status           {:?} after {} SQP iterations (constraint violation {:.3e}, stationarity {:.3e}); solve {:.2} s (QP {:.2} s), build {:.3} s",
-            sol.status,
+            "status           {} after {} {} iterations (constraint violation {:.3e}, stationarity {:.3e}); solve {:.2} s ({}), build {:.3} s",
+            solved.status(),
             sol.iterations,
+            solved.solver().name().to_uppercase(),
             sol.constraint_violation,
             sol.stationarity,
             sol.wall_time_s,
-            sol.qp_time_s,
+            time_split(&sol),
             self.outcome.build_time_s
         );
         let _ = writeln!(s, "objective        {:.6}", sol.objective);
@@ -470,5 +474,17 @@ impl Summary<'_> {
         }
         let _ = writeln!(s, "outputs          {}/{}", out.display(), files.join(", "));
         s
+    }
+}
+
+/// Where the solve's time went, for the log line: the QP time (SQP) or the KKT factorisation
+/// time (IPM), and the evaluations.
+fn time_split(sol: &SolveSummary<'_>) -> String {
+    match sol.qp_time_s {
+        Some(qp) => format!("QP {qp:.2} s, evaluations {:.2} s", sol.eval_time_s),
+        None => format!(
+            "KKT factorisations {:.2} s, evaluations {:.2} s",
+            sol.factor_time_s, sol.eval_time_s
+        ),
     }
 }

@@ -11,7 +11,9 @@
 //!   [`crate::models::five_link`] evaluated on num-dual numbers.
 //! * [`guess`]: the initial guess (inverse kinematics, `numpy.gradient(…, edge_order=2)`,
 //!   inverse dynamics).
-//! * [`prepare`] / [`plan`]: build the NLP and its initial guess, solve by SQP.
+//! * [`prepare`] / [`plan`]: build the NLP and its initial guess, solve by SQP (or, with
+//!   [`Prepared::solve_ipm_from`], by the interior-point method; [`solved`] holds either
+//!   result under one vocabulary).
 //! * [`metrics`]: the Section 6 metrics of a solution vector, with the objective's quadrature.
 //! * [`reintegrate`]: the optimal torques replayed through the model by DOP853 (piecewise
 //!   linear or quadratic in time as the scheme implies), with the work integrals as ODE states.
@@ -24,11 +26,15 @@ pub mod guess;
 pub mod metrics;
 pub mod nlp;
 pub mod reintegrate;
+pub mod solved;
 
 use crate::models::five_link::FiveLink;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use stride_solvers::sqp::{self, Settings, Solution, Status};
+use stride_solvers::ipm;
+use stride_solvers::sqp::{self, Settings};
+
+pub use solved::{LogRow, PlanSolver, SolveSummary, Solved};
 
 /// Collocation scheme (benchmark Section 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -245,22 +251,22 @@ impl GaitSpec {
 pub struct PlanOutcome {
     /// The problem.
     pub spec: GaitSpec,
-    /// The SQP solution (status, last iterate, multipliers, log).
-    pub solution: Solution,
+    /// The solver's result (status, last iterate, multipliers, log).
+    pub solution: Solved,
     /// Wall time to build the NLP (layout, rows, derivative patterns) \[s\].
     pub build_time_s: f64,
-    /// Wall time of the SQP solve \[s\].
+    /// Wall time of the solve \[s\].
     pub solve_time_s: f64,
-    /// Starting point `w_0` of the SQP (the Sec. 7 guess, or a warm start).
+    /// Starting point `w_0` of the solve (the Sec. 7 guess, or a warm start).
     pub initial_guess: Vec<f64>,
     /// Number of variables and rows.
     pub size: (usize, usize),
 }
 
 impl PlanOutcome {
-    /// Whether the SQP converged.
+    /// Whether the solver converged (its own test, not an acceptable level).
     pub fn converged(&self) -> bool {
-        self.solution.status == Status::Converged
+        self.solution.converged()
     }
 }
 
@@ -330,7 +336,19 @@ impl Prepared {
     /// solution of another case with the same scheme and `N`: a warm start).
     pub fn solve_from(&self, x0: &[f64], settings: &Settings) -> PlanOutcome {
         let start = Instant::now();
-        let solution = sqp::solve(&self.nlp, x0, settings);
+        let solution = Solved::Sqp(sqp::solve(&self.nlp, x0, settings));
+        self.outcome(x0, solution, start)
+    }
+
+    /// Solves the NLP by the interior-point method from `x0` (see [`ipm_settings`] for the
+    /// settings the planner derives from its SQP settings).
+    pub fn solve_ipm_from(&self, x0: &[f64], settings: &ipm::Settings) -> PlanOutcome {
+        let start = Instant::now();
+        let solution = Solved::Ipm(ipm::solve(&self.nlp, x0, settings));
+        self.outcome(x0, solution, start)
+    }
+
+    fn outcome(&self, x0: &[f64], solution: Solved, start: Instant) -> PlanOutcome {
         PlanOutcome {
             spec: self.nlp.spec().clone(),
             solution,
@@ -341,6 +359,23 @@ impl Prepared {
         }
     }
 }
+
+/// The interior-point settings of the planner for the planner's SQP `settings` (the problem
+/// file's `[solver]` table): `constr_viol_tol = tol_constraint`, `max_iter = max_iterations`,
+/// and IPOPT's scaled tolerance `tol` at [`PLAN_IPM_TOL`], the value of our IPOPT comparison
+/// (the SQP's relative stationarity `tol_stationarity` has no counterpart in IPOPT's test);
+/// everything else is [`ipm::Settings::default`].
+pub fn ipm_settings(settings: &Settings) -> ipm::Settings {
+    ipm::Settings {
+        tol: PLAN_IPM_TOL,
+        constr_viol_tol: settings.tol_constraint,
+        max_iter: settings.max_iterations,
+        ..ipm::Settings::default()
+    }
+}
+
+/// IPOPT's scaled optimality tolerance `tol` for the planner's interior-point solves.
+pub const PLAN_IPM_TOL: f64 = 1e-10;
 
 /// Builds the NLP of `spec`, its initial guess, and solves it by SQP from that guess.
 pub fn plan(spec: &GaitSpec, settings: &Settings) -> Result<PlanOutcome, PlanError> {
