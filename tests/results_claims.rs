@@ -456,3 +456,76 @@ fn gcipm_tally_counts_computed_rows_only() {
         .expect("a Froude row");
     assert!(froude.trim_end().ends_with("| input |"), "{froude}");
 }
+
+/// The README's interior-point claims are recomputed from `results/bench/ipm_vs_ipopt.json`
+/// (medians of CPU time; a solve counts when ours converged with violation ≤ 1e-8 and IPOPT
+/// succeeded; objectives agree at 1e-6 relative), as the script's report computes them.
+#[test]
+fn interior_point_claims_follow_from_their_json() {
+    // Line breaks do not matter: the README is compared with its whitespace collapsed.
+    let readme = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let raw: serde_json::Value =
+        serde_json::from_str(&read("results/bench/ipm_vs_ipopt.json")).expect("json parses");
+    let rows = raw["combinations"].as_array().expect("combinations");
+    let median = |v: &serde_json::Value| {
+        let mut x: Vec<f64> = v
+            .as_array()
+            .expect("times")
+            .iter()
+            .map(|t| t.as_f64().expect("time"))
+            .collect();
+        x.sort_by(f64::total_cmp);
+        let k = x.len();
+        if k % 2 == 1 {
+            x[k / 2]
+        } else {
+            0.5 * (x[k / 2 - 1] + x[k / 2])
+        }
+    };
+    let num = |v: &serde_json::Value| v.as_f64().expect("a number");
+    let converged: Vec<&serde_json::Value> = rows
+        .iter()
+        .filter(|r| {
+            r["ours"]["converged"].as_bool() == Some(true)
+                && num(&r["ours"]["max_constraint_violation"]) <= 1e-8
+        })
+        .collect();
+    let agreeing: Vec<(&serde_json::Value, f64)> = converged
+        .iter()
+        .filter(|r| {
+            let (a, b) = (num(&r["ours"]["objective"]), num(&r["ipopt"]["objective"]));
+            r["ipopt"]["success"].as_bool() == Some(true) && (a - b).abs() <= 1e-6 * b.abs()
+        })
+        .map(|r| {
+            let speedup =
+                median(&r["ipopt"]["solve_cpu_times_s"]) / median(&r["ours"]["solve_cpu_times_s"]);
+            (*r, speedup)
+        })
+        .collect();
+    let geomean = (agreeing.iter().map(|(_, s)| s.ln()).sum::<f64>() / agreeing.len() as f64).exp();
+    let (reference, ref_speedup) = agreeing
+        .iter()
+        .find(|(r, _)| r["case"] == "ref_T1.5" && r["scheme"] == "trap" && r["nodes"] == 40)
+        .expect("ref trap N = 40 agrees");
+    let claims = [
+        format!("converges on all {} combinations", rows.len()),
+        format!("{} of them at IPOPT's objective", agreeing.len()),
+        format!("{ref_speedup:.2}× faster on `ref_T1.5` trap N = 40"),
+        format!(
+            "({:.2} s against {:.2} s)",
+            median(&reference["ours"]["solve_cpu_times_s"]),
+            median(&reference["ipopt"]["solve_cpu_times_s"])
+        ),
+        format!(
+            "{geomean:.1}× in geometric mean over the {}",
+            agreeing.len()
+        ),
+    ];
+    assert_eq!(converged.len(), rows.len(), "README says all converge");
+    for claim in claims {
+        assert!(readme.contains(&claim), "README lacks `{claim}`");
+    }
+}

@@ -62,12 +62,32 @@ def ripopt_version():
     return block[1].split('"')[1] if len(block) == 2 else "?"
 
 
+def clean(v):
+    """The value with every non-finite float as None (strict JSON has no NaN or Infinity)."""
+    if isinstance(v, float):
+        return v if v == v and abs(v) != float("inf") else None
+    if isinstance(v, dict):
+        return {k: clean(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [clean(x) for x in v]
+    return v
+
+
+def write_json(path, raw):
+    path.write_text(json.dumps(clean(raw), indent=1, allow_nan=False))
+
+
 def fmt_it(iterations):
     return "—" if iterations is None else str(iterations)
 
 
+def num(x):
+    """A JSON number, None (a non-finite value, see `clean`) as NaN."""
+    return float("nan") if x is None else x
+
+
 def solved(r):
-    return r["converged"] and r["max_constraint_violation"] <= TOL_VIOLATION
+    return r["converged"] and num(r["max_constraint_violation"]) <= TOL_VIOLATION
 
 
 def geomean(values):
@@ -105,7 +125,7 @@ def report(raw):
     speedups = []
     for r in rows:
         rp, ip = r["ours"], r["ipopt"]
-        dj = abs(rp["objective"] - ip["objective"]) / abs(ip["objective"])
+        dj = abs(num(rp["objective"]) - ip["objective"]) / abs(ip["objective"])
         rc, ic = median(rp["solve_cpu_times_s"]), median(ip["solve_cpu_times_s"])
         ok = solved(rp) and ip["success"] and dj <= TOL_OBJECTIVE
         speedup = ic / rc if ok else None
@@ -116,7 +136,7 @@ def report(raw):
             f"| {r['case']} | {r['scheme']} | {r['nodes']} | {rp['status']} | {fmt_it(rp['iterations'])} "
             f"| {ip['status']} | {ip['iterations']} | {dj:.1e} | {rc:.3f} | {ic:.3f} "
             f"| {rp['solve_time_median_s']:.3f} | {ip['solve_time_median_s']:.3f} "
-            f"| {rp['eval_time_s_last']:.3f} | {'—' if speedup is None else f'{speedup:.2f}'} |")
+            f"| {num(rp['eval_time_s_last']):.3f} | {'—' if speedup is None else f'{speedup:.2f}'} |")
     differ = [r for r in rows if solved(r["ours"]) and r["ipopt"]["success"]
               and abs(r["ours"]["objective"] - r["ipopt"]["objective"])
               > TOL_OBJECTIVE * abs(r["ipopt"]["objective"])]
@@ -143,7 +163,7 @@ def report(raw):
     lines.append(f"- Solved and agreeing: {n_ok} of {len(rows)}; geometric-mean speed-up over them "
                  f"{gm:.2f}×, target all solved and ≥ {TARGET_GEOMEAN_SPEEDUP:g}×: {verdict}.")
     share = [r["ours"]["eval_time_s_last"] / r["ours"]["solve_time_median_s"] for r in rows
-             if r["ours"]["solve_time_median_s"] > 0]
+             if r["ours"]["eval_time_s_last"] is not None and r["ours"]["solve_time_median_s"] > 0]
     if share:
         lines.append(f"- Share of {solver}'s wall time spent in our callbacks (function and "
                      f"derivative evaluations): median {100 * median(share):.0f} %, the rest is the "
@@ -164,6 +184,7 @@ def main():
     out = Path(args.out or ROOT / "results" / "bench" / f"{args.solver}_vs_ipopt")
     if args.report_only:
         raw = json.loads(out.with_suffix(".json").read_text())
+        write_json(out.with_suffix(".json"), raw)
         out.with_suffix(".md").write_text(report(raw))
         return
     combos = COMBOS
@@ -187,7 +208,7 @@ def main():
             raw["combinations"].append({"case": case, "scheme": scheme, "nodes": nodes,
                                         "ours": ours, "ipopt": ip})
             # Written after every combination: an interrupted run keeps what it finished.
-            out.with_suffix(".json").write_text(json.dumps(raw, indent=1))
+            write_json(out.with_suffix(".json"), raw)
             out.with_suffix(".md").write_text(report(raw))
     print(f"wrote {out}.md and {out}.json", file=sys.stderr)
 
