@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release --example plan_solvers -- --solver sqp|ipm \
 //!     [--case ref_T1.5|fast_T1.0|fast_T1.0_SL0.3] [--scheme trap|hs] [--nodes N] [--repeat R]
-//!     [--x0 summary.json] [--max-iter K] [--adaptive-mu] [--print]
+//!     [--x0 summary.json] [--solution-out FILE] [--max-iter K] [--adaptive-mu] [--print]
 //! cargo run --release --features ripopt --example plan_solvers -- --solver ripopt \
 //!     [...] [--print-level 0..5] [--default-tolerances] [--no-linear-detection]
 //! ```
@@ -31,7 +31,9 @@
 //!   turns off `detect_linear_constraints`.
 //!
 //! Diagnostics: `--x0` starts from the `solution` array of a JSON file (e.g. `stride plan`'s
-//! `summary.json`) instead of the Sec. 7 guess; `--max-iter` overrides the iteration limit. The
+//! `summary.json`) instead of the Sec. 7 guess; `--solution-out` writes the last solve's point
+//! as `{"solution": [...]}` (the form `--x0` and the IPOPT peer's `--x0` read); `--max-iter`
+//! overrides the iteration limit. The
 //! maximum constraint violation is computed here from the NLP's rows and bounds at the returned
 //! point, not taken from the solver.
 
@@ -61,6 +63,7 @@ struct Args {
     print_level: u8,
     default_tolerances: bool,
     x0: Option<PathBuf>,
+    solution_out: Option<PathBuf>,
     max_iter: Option<usize>,
     adaptive_mu: bool,
     no_linear_detection: bool,
@@ -84,6 +87,7 @@ fn parse() -> Result<Args, String> {
         print_level: 0,
         default_tolerances: false,
         x0: None,
+        solution_out: None,
         max_iter: None,
         adaptive_mu: false,
         no_linear_detection: false,
@@ -122,6 +126,7 @@ fn parse() -> Result<Args, String> {
             "--nodes" => a.nodes = value.parse().map_err(|e| bad(format!("{e}")))?,
             "--repeat" => a.repeat = value.parse().map_err(|e| bad(format!("{e}")))?,
             "--x0" => a.x0 = Some(PathBuf::from(value)),
+            "--solution-out" => a.solution_out = Some(PathBuf::from(value)),
             "--max-iter" => a.max_iter = Some(value.parse().map_err(|e| bad(format!("{e}")))?),
             "--print-level" => a.print_level = value.parse().map_err(|e| bad(format!("{e}")))?,
             _ => return Err(format!("unknown option {flag}")),
@@ -355,6 +360,10 @@ fn run() -> Result<(), String> {
         last = Some((prepared, solved));
     }
     let (prepared, solved) = last.expect("repeat ≥ 1");
+    if let Some(path) = &a.solution_out {
+        let text = serde_json::json!({ "solution": solved.x }).to_string();
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     let mut line = fields(serde_json::json!({
         "solver": match a.solver {
             Solver::Sqp => "sqp",

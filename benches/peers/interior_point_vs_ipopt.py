@@ -37,11 +37,11 @@ TARGET_GEOMEAN_SPEEDUP = 2.0
 NAMES = {"ipm": "stride's IPM (`stride_solvers::ipm`)", "ripopt": "ripopt"}
 
 
-def run_ours(binary, solver, case, scheme, nodes, repeat, time_limit):
+def run_ours(binary, solver, case, scheme, nodes, repeat, time_limit, extra=()):
     """One `plan_solvers` run; a run beyond `time_limit` seconds is killed and recorded as a
     failure with that status."""
     cmd = pinned([str(binary), "--solver", solver, "--case", case, "--scheme", scheme,
-                  "--nodes", str(nodes), "--repeat", str(repeat)])
+                  "--nodes", str(nodes), "--repeat", str(repeat), *extra])
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, env=single_thread_env(),
                               timeout=time_limit)
@@ -90,6 +90,40 @@ def solved(r):
     return r["converged"] and num(r["max_constraint_violation"]) <= TOL_VIOLATION
 
 
+def agree(a, b):
+    return abs(num(a) - b) <= TOL_OBJECTIVE * abs(b)
+
+
+def cross_start(binary, python, solver, r, time_limit, tmp):
+    """Each solver started at the other's end point (one untimed solve each)."""
+    case, scheme, nodes = r["case"], r["scheme"], r["nodes"]
+    tmp = Path(tmp)
+    ours_x, peer_x = tmp / "ours_solution.json", tmp / "peer_solution.json"
+    run_ours(binary, solver, case, scheme, nodes, 1, time_limit, ["--solution-out", str(ours_x)])
+    run_peer(python, case, scheme, nodes, 1, tmp, ["--solution-out", str(peer_x)])
+    pick = lambda d, ok: {"objective": d["objective"], "status": d["status"],  # noqa: E731
+                          "iterations": d["iterations"], "converged": ok}
+    ours = run_ours(binary, solver, case, scheme, nodes, 1, time_limit, ["--x0", str(peer_x)])
+    peer = run_peer(python, case, scheme, nodes, 1, tmp, ["--x0", str(ours_x)])
+    return {"ours_from_ipopt": pick(ours, solved(ours)), "ipopt_from_ours": pick(peer, peer["success"])}
+
+
+def accepted(r):
+    """(ours, IPOPT): whether each end point counts. Both must meet their tolerances; then the
+    objectives agree, or the other solver started at that point stays there (a cross-start
+    verifies it as a local minimum)."""
+    rp, ip = r["ours"], r["ipopt"]
+    if not (solved(rp) and ip["success"]):
+        return solved(rp), ip["success"]
+    if agree(rp["objective"], ip["objective"]):
+        return True, True
+    c = r.get("cross")
+    if c is None:
+        return False, False
+    stays = lambda end, at: end["converged"] and agree(end["objective"], at)  # noqa: E731
+    return stays(c["ipopt_from_ours"], rp["objective"]), stays(c["ours_from_ipopt"], ip["objective"])
+
+
 def geomean(values):
     values = [v for v in values if v > 0]
     if not values:
@@ -127,8 +161,9 @@ def report(raw):
         rp, ip = r["ours"], r["ipopt"]
         dj = abs(num(rp["objective"]) - ip["objective"]) / abs(ip["objective"])
         rc, ic = median(rp["solve_cpu_times_s"]), median(ip["solve_cpu_times_s"])
-        ok = solved(rp) and ip["success"] and dj <= TOL_OBJECTIVE
-        speedup = ic / rc if ok else None
+        ours_ok, ipopt_ok = accepted(r)
+        r["accepted"] = ours_ok
+        speedup = ic / rc if ours_ok and ipopt_ok else None
         r["speedup"] = speedup
         if speedup is not None:
             speedups.append(speedup)
@@ -141,13 +176,26 @@ def report(raw):
               and abs(r["ours"]["objective"] - r["ipopt"]["objective"])
               > TOL_OBJECTIVE * abs(r["ipopt"]["objective"])]
     if differ:
-        lines += ["", "Both converged, to different objectives (counted as not agreeing until a "
-                  "cross-start shows which points each solver accepts):", ""]
+        lines += ["", "Both converged, to different objectives. `--cross-check` starts each solver "
+                  "at the other's end point (one untimed solve each); a solver that stays there "
+                  "(same objective to 1e-6) verifies the point as a local minimum, and only then "
+                  "does the row count (without a cross-start it does not). Both solvers first move "
+                  "a start strictly inside the variable bounds (bound push), so a solver leaving "
+                  "the other's point does not by itself show that the point is not a minimum.", "",
+                  f"| case | scheme | N | {solver} | IPOPT | lower | IPOPT from {solver}'s point "
+                  f"| {solver} from IPOPT's point | {solver}'s point verified | IPOPT's point verified |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in differ:
             a, b = r["ours"]["objective"], r["ipopt"]["objective"]
             lower = solver if a < b else "IPOPT"
-            lines.append(f"- {r['case']} {r['scheme']} N = {r['nodes']}: {solver} {a:.9f}, IPOPT "
-                         f"{b:.9f} (lower: {lower})")
+            c = r.get("cross")
+            cell = lambda d: f"{d['objective']:.9f} ({d['status']})"  # noqa: E731
+            ours_ok, ipopt_ok = accepted(r)
+            lines.append(
+                f"| {r['case']} | {r['scheme']} | {r['nodes']} | {a:.9f} | {b:.9f} | {lower} "
+                f"| {cell(c['ipopt_from_ours']) if c else 'not run'} "
+                f"| {cell(c['ours_from_ipopt']) if c else 'not run'} "
+                f"| {'yes' if ours_ok else 'no'} | {'yes' if ipopt_ok else 'no'} |")
     ref = next((r for r in rows if (r["case"], r["scheme"], r["nodes"]) == ("ref_T1.5", "trap", 40)),
                None)
     n_ok = len(speedups)
@@ -159,9 +207,12 @@ def report(raw):
                      f"≥ {TARGET_REF_SPEEDUP:g}×: {verdict}.")
     elif ref is not None:
         lines.append(f"- ref_T1.5 trap N = 40: {solver} did not solve it to the tolerances: **missed**.")
-    verdict = "met" if n_ok == len(rows) and gm >= TARGET_GEOMEAN_SPEEDUP else "**missed**"
-    lines.append(f"- Solved and agreeing: {n_ok} of {len(rows)}; geometric-mean speed-up over them "
-                 f"{gm:.2f}×, target all solved and ≥ {TARGET_GEOMEAN_SPEEDUP:g}×: {verdict}.")
+    n_ours = sum(1 for r in rows if r["accepted"])
+    verdict = ("met" if n_ours == len(rows) and gm >= TARGET_GEOMEAN_SPEEDUP else "**missed**")
+    lines.append(f"- {solver} solved {n_ours} of {len(rows)} (converged, and at IPOPT's objective or "
+                 f"at a verified local minimum); geometric-mean speed-up over the {n_ok} rows where "
+                 f"both count: {gm:.2f}×; target all solved and ≥ {TARGET_GEOMEAN_SPEEDUP:g}×: "
+                 f"{verdict}.")
     share = [r["ours"]["eval_time_s_last"] / r["ours"]["solve_time_median_s"] for r in rows
              if r["ours"]["eval_time_s_last"] is not None and r["ours"]["solve_time_median_s"] > 0]
     if share:
@@ -171,6 +222,19 @@ def report(raw):
     return "\n".join(lines) + "\n"
 
 
+def build(args):
+    """Builds the example (with the ripopt feature for ripopt) and the peer's environment;
+    (example binary, peer python)."""
+    features = ["--features", "ripopt"] if args.solver == "ripopt" else []
+    subprocess.run(["cargo", "build", "--release", *features, "--example", "plan_solvers"],
+                   cwd=ROOT, check=True)
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    python = PEER / ".venv" / "bin" / "python"
+    if not python.exists():
+        subprocess.run(["bash", str(PEER / "setup.sh")], check=True)
+    return target / "release" / "examples" / "plan_solvers", python
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--solver", choices=sorted(NAMES), required=True)
@@ -178,6 +242,8 @@ def main():
     ap.add_argument("--only", nargs="*", help="combinations case:scheme:N (default: all)")
     ap.add_argument("--out", help="output path without suffix (default results/bench/<solver>_vs_ipopt)")
     ap.add_argument("--report-only", action="store_true", help="rewrite the report from the JSON")
+    ap.add_argument("--cross-check", action="store_true",
+                    help="add cross-starts to the rows of the JSON whose objectives differ")
     ap.add_argument("--time-limit", type=float, default=900.0,
                     help="seconds after which one run (all its repeats) of ours is killed and failed")
     args = ap.parse_args()
@@ -187,17 +253,23 @@ def main():
         write_json(out.with_suffix(".json"), raw)
         out.with_suffix(".md").write_text(report(raw))
         return
+    if args.cross_check:
+        raw = json.loads(out.with_suffix(".json").read_text())
+        binary, python = build(args)
+        with tempfile.TemporaryDirectory() as tmp:
+            for r in raw["combinations"]:
+                rp, ip = r["ours"], r["ipopt"]
+                if solved(rp) and ip["success"] and not agree(rp["objective"], ip["objective"]):
+                    print(f"cross-start {r['case']} {r['scheme']} N={r['nodes']} ...",
+                          file=sys.stderr, flush=True)
+                    r["cross"] = cross_start(binary, python, args.solver, r, args.time_limit, tmp)
+        write_json(out.with_suffix(".json"), raw)
+        out.with_suffix(".md").write_text(report(raw))
+        return
     combos = COMBOS
     if args.only:
         combos = [(c, s, int(n)) for c, s, n in (x.split(":") for x in args.only)]
-    features = ["--features", "ripopt"] if args.solver == "ripopt" else []
-    subprocess.run(["cargo", "build", "--release", *features, "--example", "plan_solvers"],
-                   cwd=ROOT, check=True)
-    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    binary = target / "release" / "examples" / "plan_solvers"
-    python = PEER / ".venv" / "bin" / "python"
-    if not python.exists():
-        subprocess.run(["bash", str(PEER / "setup.sh")], check=True)
+    binary, python = build(args)
     raw = {"solver": args.solver, "repeat": args.repeat, "machine": platform.platform(),
            "cpus": os.cpu_count(), "ripopt_version": ripopt_version(), "combinations": []}
     with tempfile.TemporaryDirectory() as tmp:
