@@ -2,13 +2,13 @@
 """An interior-point solver in-process (ours, `ipm`, or ripopt, the pure-Rust crate) against the
 CasADi + IPOPT peer on the benchmark NLP, on this machine.
 
-    python3 benches/peers/interior_point_vs_ipopt.py --solver ipm|ripopt [--repeat 3]
+    python3 benches/peers/interior_point_vs_ipopt.py --solver ipm|ripopt [--repeat 3] [--resume]
         [--only ref_T1.5:trap:40 ...] [--report-only]
 
 Builds `examples/plan_solvers.rs` in release mode (with the `ripopt` feature for ripopt, which
 is never a dependency of the default build), sets up the peer's virtual environment if it is
-missing, then solves every case x scheme x N of `plan_vs_ipopt.py` with both solvers from the
-Sec. 7 guess, IPOPT's "tight" settings on both (tol 1e-10, constr_viol_tol 1e-9, no bound
+missing, then solves all 18 combinations (3 cases x trap/hs x N = 20/40/80) with both solvers
+from the Sec. 7 guess, IPOPT's "tight" settings on both (tol 1e-10, constr_viol_tol 1e-9, no bound
 relaxation, exact Hessian), each pinned to one core, `--repeat` times. Times are the solve's wall
 time and the solving thread's CPU time (the CPU time is what other processes on the machine do
 not inflate); medians over the repeats. Writes `results/bench/<solver>_vs_ipopt.md` and `.json`;
@@ -26,8 +26,11 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plan_vs_ipopt import (COMBOS, PEER, ROOT, TOL_OBJECTIVE, TOL_VIOLATION, median,  # noqa: E402
+from plan_vs_ipopt import (FILES, PEER, ROOT, TOL_OBJECTIVE, TOL_VIOLATION, median,  # noqa: E402
                            pinned, run_peer, single_thread_env)
+
+# Every case x scheme x N (the 18 combinations of the solver suite; `plan_vs_ipopt.py` runs 14).
+COMBOS = [(c, s, n) for c in FILES for s in ("trap", "hs") for n in (20, 40, 80)]
 
 # The IPM target of issue 25 on ref_T1.5 trap N = 40, and over all combinations (geometric mean).
 TARGET_REF_SPEEDUP = 3.0
@@ -242,6 +245,8 @@ def main():
     ap.add_argument("--only", nargs="*", help="combinations case:scheme:N (default: all)")
     ap.add_argument("--out", help="output path without suffix (default results/bench/<solver>_vs_ipopt)")
     ap.add_argument("--report-only", action="store_true", help="rewrite the report from the JSON")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the rows of the existing JSON and run only the missing combinations")
     ap.add_argument("--cross-check", action="store_true",
                     help="add cross-starts to the rows of the JSON whose objectives differ")
     ap.add_argument("--time-limit", type=float, default=900.0,
@@ -259,7 +264,8 @@ def main():
         with tempfile.TemporaryDirectory() as tmp:
             for r in raw["combinations"]:
                 rp, ip = r["ours"], r["ipopt"]
-                if solved(rp) and ip["success"] and not agree(rp["objective"], ip["objective"]):
+                if (solved(rp) and ip["success"] and not agree(rp["objective"], ip["objective"])
+                        and "cross" not in r):
                     print(f"cross-start {r['case']} {r['scheme']} N={r['nodes']} ...",
                           file=sys.stderr, flush=True)
                     r["cross"] = cross_start(binary, python, args.solver, r, args.time_limit, tmp)
@@ -272,13 +278,23 @@ def main():
     binary, python = build(args)
     raw = {"solver": args.solver, "repeat": args.repeat, "machine": platform.platform(),
            "cpus": os.cpu_count(), "ripopt_version": ripopt_version(), "combinations": []}
+    if args.resume and out.with_suffix(".json").exists():
+        raw = json.loads(out.with_suffix(".json").read_text())
+        if raw["repeat"] != args.repeat or raw["solver"] != args.solver:
+            sys.exit(f"--resume needs the same --solver and --repeat as {out}.json")
+    done = {(r["case"], r["scheme"], r["nodes"]) for r in raw["combinations"]}
     with tempfile.TemporaryDirectory() as tmp:
         for case, scheme, nodes in combos:
+            if (case, scheme, nodes) in done:
+                continue
             print(f"{case} {scheme} N={nodes} ...", file=sys.stderr, flush=True)
             ours = run_ours(binary, args.solver, case, scheme, nodes, args.repeat, args.time_limit)
             ip = run_peer(python, case, scheme, nodes, args.repeat, tmp)
             raw["combinations"].append({"case": case, "scheme": scheme, "nodes": nodes,
                                         "ours": ours, "ipopt": ip})
+            key = lambda r: (COMBOS.index(k) if (k := (r["case"], r["scheme"], r["nodes"]))  # noqa: E731
+                             in COMBOS else len(COMBOS))
+            raw["combinations"].sort(key=key)
             # Written after every combination: an interrupted run keeps what it finished.
             write_json(out.with_suffix(".json"), raw)
             out.with_suffix(".md").write_text(report(raw))
