@@ -106,40 +106,124 @@ pub trait Nlp {
     }
 }
 
+/// A reference to a problem is the problem (so an unsized `P`, through `&P`, becomes a
+/// `&dyn Nlp`).
+impl<T: Nlp + ?Sized> Nlp for &T {
+    fn n(&self) -> usize {
+        (**self).n()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (**self).bounds()
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (**self).constraint_bounds()
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        (**self).objective(x)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        (**self).gradient(x, g)
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        (**self).constraints(x, c)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        (**self).jacobian_structure()
+    }
+    fn jacobian_values(&self, x: &[f64], vals: &mut [f64]) {
+        (**self).jacobian_values(x, vals)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (**self).hessian_structure()
+    }
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, weights: &[f64], vals: &mut [f64]) {
+        (**self).hessian_values(x, obj_factor, weights, vals)
+    }
+    fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+        (**self).hessian_blocks()
+    }
+    fn hessian_block_values(
+        &self,
+        x: &[f64],
+        obj_factor: f64,
+        weights: &[f64],
+        blocks: &mut [Vec<f64>],
+    ) {
+        (**self).hessian_block_values(x, obj_factor, weights, blocks)
+    }
+    fn has_exact_hessian(&self) -> bool {
+        (**self).has_exact_hessian()
+    }
+}
+
+/// A bound with the convention of this module: magnitudes `≥` [`INFINITE_BOUND`] become
+/// `±INFINITY`; anything else (NaN included) is returned as it is.
+pub fn normalise_bound(v: f64) -> f64 {
+    if v >= INFINITE_BOUND {
+        f64::INFINITY
+    } else if v <= -INFINITE_BOUND {
+        f64::NEG_INFINITY
+    } else {
+        v
+    }
+}
+
+/// The variable and row bounds of `nlp`, normalised by [`normalise_bound`] and checked for
+/// length: `(x_l, x_u, lo, hi)`. The values themselves (NaN, crossed bounds) are left to the
+/// caller, whose message names the variable or row.
+#[allow(clippy::type_complexity)]
+pub fn read_bounds<P: Nlp + ?Sized>(
+    nlp: &P,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    let n = nlp.n();
+    let (xl, xu) = nlp.bounds();
+    let (cl, cu) = nlp.constraint_bounds();
+    if xl.len() != n || xu.len() != n {
+        return Err(format!(
+            "variable bounds have lengths {} and {}, expected {n}",
+            xl.len(),
+            xu.len()
+        ));
+    }
+    if cu.len() != cl.len() {
+        return Err(format!(
+            "constraint bounds have lengths {} and {}",
+            cl.len(),
+            cu.len()
+        ));
+    }
+    let norm = |v: Vec<f64>| v.into_iter().map(normalise_bound).collect::<Vec<f64>>();
+    Ok((norm(xl), norm(xu), norm(cl), norm(cu)))
+}
+
 /// Max-norm violation of the row bounds at `x`, each row in its own unit; `∞` when a row
 /// value is NaN. Infinite bounds (`|b| ≥ 1e20`) are skipped.
 pub fn max_constraint_violation<P: Nlp + ?Sized>(nlp: &P, x: &[f64]) -> f64 {
     let (lo, hi) = nlp.constraint_bounds();
     let mut c = vec![0.0; lo.len()];
     nlp.constraints(x, &mut c);
-    let mut worst: f64 = 0.0;
-    for ((&l, &h), &ci) in lo.iter().zip(&hi).zip(&c) {
-        if ci.is_nan() {
-            return f64::INFINITY;
-        }
-        if l > -INFINITE_BOUND {
-            worst = worst.max(l - ci);
-        }
-        if h < INFINITE_BOUND {
-            worst = worst.max(ci - h);
-        }
-    }
-    worst
+    max_violation(&lo, &hi, &c)
 }
 
 /// Max-norm violation of the variable bounds at `x`.
 pub fn max_bound_violation<P: Nlp + ?Sized>(nlp: &P, x: &[f64]) -> f64 {
     let (xl, xu) = nlp.bounds();
+    max_violation(&xl, &xu, x)
+}
+
+/// `max_i max(lo_i − v_i, v_i − hi_i, 0)` over the finite sides (`|b| < 1e20`); `∞` if a value
+/// is NaN.
+fn max_violation(lo: &[f64], hi: &[f64], v: &[f64]) -> f64 {
     let mut worst: f64 = 0.0;
-    for ((&l, &u), &xi) in xl.iter().zip(&xu).zip(x) {
-        if xi.is_nan() {
+    for ((&l, &h), &vi) in lo.iter().zip(hi).zip(v) {
+        if vi.is_nan() {
             return f64::INFINITY;
         }
         if l > -INFINITE_BOUND {
-            worst = worst.max(l - xi);
+            worst = worst.max(l - vi);
         }
-        if u < INFINITE_BOUND {
-            worst = worst.max(xi - u);
+        if h < INFINITE_BOUND {
+            worst = worst.max(vi - h);
         }
     }
     worst

@@ -53,7 +53,7 @@
 //! `wall_time_s − eval.total_s()` is ripopt's own work (KKT assembly, factorisation, line
 //! search, bookkeeping).
 
-use crate::nlp::{max_bound_violation, max_constraint_violation, Nlp, INFINITE_BOUND};
+use crate::nlp::{max_bound_violation, max_constraint_violation, read_bounds, Nlp, INFINITE_BOUND};
 use ripopt::{NlpProblem, SolveStatus, SolverOptions};
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
@@ -197,7 +197,8 @@ pub struct RipoptOutcome {
 /// happened and `x` is ripopt's last iterate.
 ///
 /// # Panics
-/// If `x0.len() != nlp.n()` or a derivative pattern indexes outside `m × n` / `n × n`.
+/// If `x0.len() != nlp.n()`, the bounds have the wrong lengths, or a derivative pattern
+/// indexes outside `m × n` / `n × n`.
 pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], options: &RipoptOptions) -> RipoptOutcome {
     let adapter = Adapter::new(nlp, x0);
     let opts = options.solver_options(nlp.has_exact_hessian());
@@ -332,28 +333,11 @@ struct Adapter<'a, P: Nlp + ?Sized> {
     times: Cell<EvalTimes>,
 }
 
-/// Lower bounds `≤ −1e20` become `−∞`, upper bounds `≥ 1e20` become `+∞`.
-fn map_bounds(lo: &mut [f64], hi: &mut [f64]) {
-    for l in lo {
-        if *l <= -INFINITE_BOUND {
-            *l = f64::NEG_INFINITY;
-        }
-    }
-    for h in hi {
-        if *h >= INFINITE_BOUND {
-            *h = f64::INFINITY;
-        }
-    }
-}
-
 impl<'a, P: Nlp + ?Sized> Adapter<'a, P> {
     fn new(nlp: &'a P, x0: &[f64]) -> Self {
         let n = nlp.n();
         assert_eq!(x0.len(), n, "x0 has length {} but n = {n}", x0.len());
-        let (mut xl, mut xu) = nlp.bounds();
-        let (mut gl, mut gu) = nlp.constraint_bounds();
-        map_bounds(&mut xl, &mut xu);
-        map_bounds(&mut gl, &mut gu);
+        let (xl, xu, gl, gu) = read_bounds(nlp).unwrap_or_else(|e| panic!("{e}"));
         let m = gl.len();
         let jac_triplets = nlp.jacobian_structure();
         assert!(

@@ -70,7 +70,7 @@ use barrier::Adaptive;
 use direction::Direction;
 use filter::{Acceptance, Filter, Reference};
 use kkt::Kkt;
-use problem::{norm_inf, Dyn, Problem, Target, Values};
+use problem::{norm_inf, Problem, Target, Values};
 use termination::Measures;
 
 /// A primal–dual iterate of the slack form: `y = (x, s)`, the kept rows' `λ` and the bound
@@ -87,7 +87,10 @@ struct Iterate {
 /// the last iterate is returned with the log).
 pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solution {
     let wall = Instant::now();
-    let wrapped = Dyn(nlp);
+    // `&P` is a sized `Nlp` (the blanket impl in `crate::nlp`), so it becomes a `&dyn Nlp`
+    // even for an unsized `P`: the solver core works on trait objects (the restoration phase
+    // wraps the problem once more).
+    let wrapped = nlp;
     let prob = settings
         .validate()
         .map_err(|e| e.to_string())

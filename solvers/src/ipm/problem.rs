@@ -11,7 +11,7 @@
 //! `∇f − J̃ᵀλ − z_L + z_U = 0`; for a slack it reads `λ_i = z_L − z_U`, so `λ_i ≥ 0` on an
 //! active lower side as the library's convention wants.
 
-use crate::nlp::{Nlp, INFINITE_BOUND};
+use crate::nlp::{read_bounds, Nlp};
 
 /// Validated problem data in the slack form.
 pub(super) struct Problem<'a> {
@@ -79,36 +79,12 @@ impl<'a> Problem<'a> {
         if !nlp.has_exact_hessian() {
             return Err("the interior-point method needs an exact Hessian".to_string());
         }
-        let normalise = |v: f64| {
-            if v >= INFINITE_BOUND {
-                f64::INFINITY
-            } else if v <= -INFINITE_BOUND {
-                f64::NEG_INFINITY
-            } else {
-                v
-            }
-        };
-        let (xl, xu) = nlp.bounds();
-        let (cl, cu) = nlp.constraint_bounds();
-        if xl.len() != n || xu.len() != n {
-            return Err(format!(
-                "variable bounds have lengths {} and {}, expected {n}",
-                xl.len(),
-                xu.len()
-            ));
-        }
+        let (xl, xu, cl, cu) = read_bounds(nlp)?;
         let m = cl.len();
-        if cu.len() != m {
-            return Err(format!(
-                "constraint bounds have lengths {m} and {}",
-                cu.len()
-            ));
-        }
         let bad = |lo: f64, hi: f64| {
             lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY
         };
-        let mut lower: Vec<f64> = xl.into_iter().map(normalise).collect();
-        let mut upper: Vec<f64> = xu.into_iter().map(normalise).collect();
+        let (mut lower, mut upper) = (xl, xu);
         for j in 0..n {
             if bad(lower[j], upper[j]) {
                 return Err(format!(
@@ -121,7 +97,7 @@ impl<'a> Problem<'a> {
         let mut target = Vec::new();
         let mut kept = vec![None; m];
         for i in 0..m {
-            let (lo, hi) = (normalise(cl[i]), normalise(cu[i]));
+            let (lo, hi) = (cl[i], cu[i]);
             if bad(lo, hi) {
                 return Err(format!("invalid bounds [{lo}, {hi}] on constraint row {i}"));
             }
@@ -382,46 +358,6 @@ impl<'a> Problem<'a> {
             }
         }
         y
-    }
-}
-
-/// The problem as a `&dyn Nlp` for a possibly unsized `P` (the restoration phase wraps the
-/// problem once more, so the solver core works on trait objects).
-pub(super) struct Dyn<'a, P: Nlp + ?Sized>(pub &'a P);
-
-impl<P: Nlp + ?Sized> Nlp for Dyn<'_, P> {
-    fn n(&self) -> usize {
-        self.0.n()
-    }
-    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        self.0.bounds()
-    }
-    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        self.0.constraint_bounds()
-    }
-    fn objective(&self, x: &[f64]) -> f64 {
-        self.0.objective(x)
-    }
-    fn gradient(&self, x: &[f64], g: &mut [f64]) {
-        self.0.gradient(x, g)
-    }
-    fn constraints(&self, x: &[f64], c: &mut [f64]) {
-        self.0.constraints(x, c)
-    }
-    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
-        self.0.jacobian_structure()
-    }
-    fn jacobian_values(&self, x: &[f64], vals: &mut [f64]) {
-        self.0.jacobian_values(x, vals)
-    }
-    fn hessian_structure(&self) -> Vec<(usize, usize)> {
-        self.0.hessian_structure()
-    }
-    fn hessian_values(&self, x: &[f64], obj_factor: f64, weights: &[f64], vals: &mut [f64]) {
-        self.0.hessian_values(x, obj_factor, weights, vals)
-    }
-    fn has_exact_hessian(&self) -> bool {
-        self.0.has_exact_hessian()
     }
 }
 

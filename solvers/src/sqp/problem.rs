@@ -3,7 +3,7 @@
 
 use super::qp::clarabel_settings;
 use super::settings::Settings;
-use crate::nlp::{Nlp, INFINITE_BOUND};
+use crate::nlp::{read_bounds, Nlp};
 use clarabel::solver::traits::Settings as _;
 
 /// Kind of a constraint row.
@@ -213,35 +213,8 @@ pub(super) fn validate<P: Nlp + ?Sized>(
             "stabilization range [{mu_lo}, {mu_hi}] must satisfy 0 < min <= max < inf"
         ));
     }
-    let normalise = |v: f64| {
-        if v >= INFINITE_BOUND {
-            f64::INFINITY
-        } else if v <= -INFINITE_BOUND {
-            f64::NEG_INFINITY
-        } else {
-            v
-        }
-    };
-    let (xl, xu) = nlp.bounds();
-    let (cl, cu) = nlp.constraint_bounds();
-    if xl.len() != n || xu.len() != n {
-        return Err(format!(
-            "variable bounds have lengths {} and {}, expected {n}",
-            xl.len(),
-            xu.len()
-        ));
-    }
+    let (xl, xu, cl, cu) = read_bounds(nlp)?;
     let m = cl.len();
-    if cu.len() != m {
-        return Err(format!(
-            "constraint bounds have lengths {m} and {}",
-            cu.len()
-        ));
-    }
-    let xl: Vec<f64> = xl.into_iter().map(normalise).collect();
-    let xu: Vec<f64> = xu.into_iter().map(normalise).collect();
-    let cl: Vec<f64> = cl.into_iter().map(normalise).collect();
-    let cu: Vec<f64> = cu.into_iter().map(normalise).collect();
     for j in 0..n {
         if xl[j].is_nan()
             || xu[j].is_nan()
