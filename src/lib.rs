@@ -40,6 +40,7 @@ pub mod models;
 pub mod planning;
 pub mod problem;
 pub mod report;
+pub mod solver_suite;
 pub mod studies;
 pub mod walker;
 

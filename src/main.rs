@@ -167,6 +167,70 @@ enum Command {
         #[arg(long, default_value = "plan")]
         out: PathBuf,
     },
+    /// Run the solver suite: every NLP solver (our SQP and interior-point method, ripopt when
+    /// built with `--features ripopt`, IPOPT through the CasADi peer) on the five-link
+    /// combinations, the Hock–Schittkowski subset, the GCIPM BVP and the stiffness design NLP;
+    /// one JSON record per (problem, solver), a Markdown table and Dolan–Moré performance
+    /// profiles. Resumable (finished records are kept); shards merge with --merge.
+    BenchSolvers {
+        /// Problem family.
+        #[arg(long, value_enum, default_value = "all")]
+        suite: stride::solver_suite::Suite,
+        /// Solvers, comma-separated (default: sqp,ipm,ipopt, and ripopt in a build with the
+        /// `ripopt` feature).
+        #[arg(long, value_enum, value_delimiter = ',')]
+        solvers: Vec<stride::solver_suite::SuiteSolver>,
+        /// Only the problems whose names start with one of these (e.g. five_link/ref_T1.5,
+        /// hs/HS71); repeatable.
+        #[arg(long)]
+        only: Vec<String>,
+        /// Timed solves per record (the median and spread are reported).
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+        /// Output folder.
+        #[arg(long, default_value = "results/solver_suite")]
+        out: PathBuf,
+        /// Parallel solves, each pinned to its own core.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// A solve longer than this is a failure [s].
+        #[arg(long, default_value_t = 120.0)]
+        time_limit: f64,
+        /// Compute only shard K of N (task i belongs to shard i % N = K − 1).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<stride::studies::journal::Shard>,
+        /// Copy the records of these shard folders into --out, then write the report.
+        #[arg(long, num_args = 1.., value_name = "DIR")]
+        merge: Vec<PathBuf>,
+        /// Rewrite the report from the records only.
+        #[arg(long)]
+        report_only: bool,
+        /// Start the fastest successful solver at every end point with a different objective
+        /// (an untimed solve): if it stays, the point is another local minimum, not a failure.
+        #[arg(long)]
+        cross_check: bool,
+        /// Folder of the IPOPT peer (set up on first use).
+        #[arg(long, default_value = "benches/peers")]
+        peers: PathBuf,
+    },
+    /// One record of the solver suite in this process (used by bench-solvers).
+    #[command(hide = true)]
+    BenchSolve {
+        #[arg(long)]
+        problem: String,
+        #[arg(long, value_enum)]
+        solver: stride::solver_suite::SuiteSolver,
+        #[arg(long, default_value_t = 1)]
+        repeat: usize,
+        #[arg(long, default_value_t = 120.0)]
+        time_limit: f64,
+        #[arg(long)]
+        record: PathBuf,
+        #[arg(long)]
+        solution: PathBuf,
+        #[arg(long)]
+        x0: Option<PathBuf>,
+    },
     /// Identify K_h and B_a from the reference gait (Section 3.5.1).
     Calibrate {
         /// Problem file (TOML).
@@ -246,6 +310,60 @@ fn main() {
             write,
             report,
         } => commands::calibrate::run(problem, *write, report.as_deref()),
+        Command::BenchSolvers {
+            suite,
+            solvers,
+            only,
+            repeat,
+            out,
+            jobs,
+            time_limit,
+            shard,
+            merge,
+            report_only,
+            cross_check,
+            peers,
+        } => {
+            let default: Vec<_> = stride::solver_suite::SuiteSolver::ALL
+                .into_iter()
+                .filter(|s| {
+                    *s != stride::solver_suite::SuiteSolver::Ripopt || s.in_process()
+                })
+                .collect();
+            let command = format!("stride {}", args.join(" "));
+            commands::bench_solvers::run(&commands::bench_solvers::BenchOptions {
+                suite: *suite,
+                solvers: if solvers.is_empty() { &default } else { solvers },
+                only,
+                repeat: *repeat,
+                out,
+                jobs: *jobs,
+                time_limit_s: *time_limit,
+                shard: *shard,
+                merge,
+                report_only: *report_only,
+                cross_check: *cross_check,
+                peers,
+                command: &command,
+            })
+        }
+        Command::BenchSolve {
+            problem,
+            solver,
+            repeat,
+            time_limit,
+            record,
+            solution,
+            x0,
+        } => commands::bench_solvers::solve_one(&commands::bench_solvers::SolveOptions {
+            problem,
+            solver: *solver,
+            repeat: *repeat,
+            time_limit_s: *time_limit,
+            record,
+            solution,
+            x0: x0.as_deref(),
+        }),
         Command::Plan {
             problem,
             nodes,

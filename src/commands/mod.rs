@@ -2,6 +2,7 @@
 //! and writes its results. Errors carry the process exit status: 2 for bad input, 1 for a
 //! solver or model failure (finished results are written first).
 
+pub mod bench_solvers;
 pub mod calibrate;
 pub mod gallery;
 pub mod gcipm_report;

@@ -33,6 +33,8 @@ pub const FIVE_LINK_CH2: &str = include_str!("../../problems/five_link_ch2.toml"
 
 /// How messages name the embedded [`FIVE_LINK_CH2`].
 pub const FIVE_LINK_CH2_ORIGIN: &str = "<embedded five_link_ch2.toml>";
+/// The shipped `problems/five_link_fast.toml` (the fast_T1.0 case of the benchmark NLP).
+pub const FIVE_LINK_FAST: &str = include_str!("../../problems/five_link_fast.toml");
 
 /// The `model` of gait-planning files.
 pub const PLAN_MODEL: &str = "five_link";

@@ -6,4 +6,5 @@ pub mod gcipm;
 pub mod plan_figures;
 pub mod prototype;
 pub mod prototype_flat_foot;
+pub mod solver_suite;
 pub mod study;

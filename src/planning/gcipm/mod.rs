@@ -161,8 +161,11 @@ pub struct FrameworkGait {
     pub bvp: BvpReport,
 }
 
-/// Designs the framework gait of `spec` (the five steps of the [module](self)).
-pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
+/// The framework BVP of `spec` (steps 1–3 of the [module](self): boundary conditions, paths,
+/// collocation), with the boundary conditions and paths it was built from.
+pub fn framework_bvp(
+    spec: &FrameworkSpec,
+) -> Result<(FrameworkBvp, BoundaryConditions, Paths), FrameworkError> {
     if spec.intervals < 2 || !spec.intervals.is_multiple_of(2) {
         return Err(FrameworkError::Intervals(spec.intervals));
     }
@@ -201,6 +204,13 @@ pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
     };
     let paths = Paths { hip, ankle };
     let bvp = FrameworkBvp::new(Gcipm::of(model), paths, &bc, g.period, spec.intervals);
+    Ok((bvp, bc, paths))
+}
+
+/// Designs the framework gait of `spec` (the five steps of the [module](self)).
+pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
+    let model = &spec.gait.model;
+    let (bvp, bc, paths) = framework_bvp(spec)?;
     let clock = Instant::now();
     let solution = root::solve(&bvp, &bvp.initial_guess(), &root::Settings::default());
     let solve_time_s = clock.elapsed().as_secs_f64();

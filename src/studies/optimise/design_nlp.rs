@@ -196,16 +196,15 @@ pub(super) struct SqpRun {
     pub history: Vec<IterationRecord>,
 }
 
-/// Runs the SQP from the solved design `start` for at most `max_iterations` iterations (start
+/// The design NLP started at the solved design `start` and its scaled start point (start
 /// number `start_no` and the number of its earlier iterations `first_iteration`, for the
-/// history).
-pub(super) fn sqp_from(
-    ev: &Evaluator<'_>,
+/// history and the progress lines).
+fn design_nlp<'e, 'a>(
+    ev: &'e Evaluator<'a>,
     start: &Design,
-    max_iterations: usize,
     (start_no, first_iteration): (usize, usize),
-    progress: &(dyn Fn(&str) + Sync),
-) -> SqpRun {
+    progress: &'e (dyn Fn(&str) + Sync),
+) -> (DesignNlp<'e, 'a>, Vec<f64>) {
     let y0: Vec<f64> = ev
         .scale(&start.values)
         .iter()
@@ -255,7 +254,12 @@ pub(super) fn sqp_from(
         };
         nlp.iterates.borrow_mut().push(start.clone());
     }
-    let settings = sqp::Settings {
+    (nlp, y0)
+}
+
+/// The optimiser's SQP settings with at most `max_iterations` iterations.
+pub fn sqp_settings(max_iterations: usize) -> sqp::Settings {
+    sqp::Settings {
         max_iterations,
         tol_constraint: 1e-6,
         tol_stationarity: 1e-5,
@@ -269,7 +273,33 @@ pub(super) fn sqp_from(
         // Regular constraints with unique multipliers: little stabilisation, close to plain SQP.
         stabilization_max: 1e-6,
         ..sqp::Settings::default()
-    };
+    }
+}
+
+/// Hands the design NLP of `ev`, started at the solved design `start`, and its scaled start
+/// point to `solve`.
+pub(super) fn with_design_nlp<R>(
+    ev: &Evaluator<'_>,
+    start: &Design,
+    solve: impl FnOnce(&dyn Nlp, &[f64]) -> R,
+) -> R {
+    let quiet = |_: &str| {};
+    let (nlp, y0) = design_nlp(ev, start, (0, 0), &quiet);
+    solve(&nlp, &y0)
+}
+
+/// Runs the SQP from the solved design `start` for at most `max_iterations` iterations (start
+/// number `start_no` and the number of its earlier iterations `first_iteration`, for the
+/// history).
+pub(super) fn sqp_from(
+    ev: &Evaluator<'_>,
+    start: &Design,
+    max_iterations: usize,
+    (start_no, first_iteration): (usize, usize),
+    progress: &(dyn Fn(&str) + Sync),
+) -> SqpRun {
+    let (nlp, y0) = design_nlp(ev, start, (start_no, first_iteration), progress);
+    let settings = sqp_settings(max_iterations);
     let sol = sqp::solve(&nlp, &y0, &settings);
     let end = nlp.design(&sol.x).unwrap_or_else(|| start.clone());
     let iterates = nlp.iterates.into_inner();

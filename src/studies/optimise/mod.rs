@@ -29,6 +29,7 @@ mod evaluate;
 mod simplex;
 mod slices;
 
+pub use design_nlp::sqp_settings;
 pub use slices::{Slice, SlicePoint, BETTER};
 
 use super::sweep::{check_parameter, check_values, run_branch, set_parameter, Grid, PointResult};
@@ -557,6 +558,30 @@ fn run_start(
         },
         history,
     )
+}
+
+/// Hands the design NLP of problem `p` (scaled variables in `[0, 1]ⁿ`, the rows of the
+/// module docs), started at the problem's own design, and that start to `solve`: the NLP the
+/// optimiser's SQP solves from there ([`sqp_settings`]), without the start grid, the restarts
+/// and the fallback. For solver comparisons (`stride bench-solvers`).
+///
+/// # Errors
+/// [`OptimiseError::Invalid`] for a specification that does not fit `p`,
+/// [`OptimiseError::NoBase`] if the problem's own design has no admissible limit cycle.
+pub fn with_design_nlp<R>(
+    p: &FlatFootProblem,
+    spec: &OptimiseSpec,
+    objective: Objective,
+    solve: impl FnOnce(&dyn stride_solvers::nlp::Nlp, &[f64]) -> R,
+) -> Result<R, OptimiseError> {
+    spec.check_against(p)
+        .map_err(|(field, message)| OptimiseError::Invalid { field, message })?;
+    let ev = Evaluator::new(p, spec, objective);
+    let base = ev
+        .base_design()
+        .map_err(OptimiseError::NoBase)?
+        .ok_or_else(|| OptimiseError::NoBase("its limit cycle violates the heel-off requirement".into()))?;
+    Ok(design_nlp::with_design_nlp(&ev, &base, solve))
 }
 
 /// Runs the optimisation of problem `p` (its own parameters seed the first limit cycle);
