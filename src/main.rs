@@ -228,8 +228,10 @@ enum Command {
         record: PathBuf,
         #[arg(long)]
         solution: PathBuf,
-        #[arg(long)]
+        #[arg(long, requires = "from")]
         x0: Option<PathBuf>,
+        #[arg(long, value_enum, requires = "x0")]
+        from: Option<stride::solver_suite::SuiteSolver>,
     },
     /// Identify K_h and B_a from the reference gait (Section 3.5.1).
     Calibrate {
@@ -326,14 +328,16 @@ fn main() {
         } => {
             let default: Vec<_> = stride::solver_suite::SuiteSolver::ALL
                 .into_iter()
-                .filter(|s| {
-                    *s != stride::solver_suite::SuiteSolver::Ripopt || s.in_process()
-                })
+                .filter(|s| *s != stride::solver_suite::SuiteSolver::Ripopt || s.in_process())
                 .collect();
             let command = format!("stride {}", args.join(" "));
             commands::bench_solvers::run(&commands::bench_solvers::BenchOptions {
                 suite: *suite,
-                solvers: if solvers.is_empty() { &default } else { solvers },
+                solvers: if solvers.is_empty() {
+                    &default
+                } else {
+                    solvers
+                },
                 only,
                 repeat: *repeat,
                 out,
@@ -355,6 +359,7 @@ fn main() {
             record,
             solution,
             x0,
+            from,
         } => commands::bench_solvers::solve_one(&commands::bench_solvers::SolveOptions {
             problem,
             solver: *solver,
@@ -362,7 +367,7 @@ fn main() {
             time_limit_s: *time_limit,
             record,
             solution,
-            x0: x0.as_deref(),
+            cross_start: x0.as_deref().zip(*from),
         }),
         Command::Plan {
             problem,

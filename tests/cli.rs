@@ -685,3 +685,76 @@ fn plan_gcipm_reports_a_failed_bvp_and_rejects_bad_framework_tables() {
         assert!(err.contains(field), "{to}: {err}");
     }
 }
+
+/// The fields of the suite records under `dir` that do not depend on timing, one line each.
+fn untimed(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = stride::solver_suite::record::read_all(dir)
+        .unwrap()
+        .into_iter()
+        .map(|r| {
+            format!(
+                "{} {} {} {:?} {:?}",
+                r.problem, r.solver, r.status, r.iterations, r.objective
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// `stride bench-solvers` on the HS subset: two shards merged hold exactly the records of the
+/// unsharded run; a second run resumes (computes nothing); the report and both profiles are
+/// written; a damaged record is named, not skipped.
+#[test]
+fn the_solver_suite_shards_merges_and_resumes() {
+    let base = fresh_dir("suite");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "bench-solvers",
+            "--suite",
+            "hs",
+            "--solvers",
+            "sqp,ipm",
+            "--repeat",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        stride(&args)
+    };
+    let whole = base.join("whole");
+    let (code, out, err) = run(&["--out", whole.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("20 records (20 computed now)"), "{out}");
+    for f in [
+        "suite.md",
+        "suite.json",
+        "profile_time.svg",
+        "profile_time.png",
+    ] {
+        assert!(whole.join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(whole.join("suite.md")).unwrap();
+    assert!(md.contains("| hs/HS71 |"), "{md}");
+    let (code, out, _) = run(&["--out", whole.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(out.contains("(0 computed now)"), "{out}");
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        let dir = base.join(format!("shard{k}"));
+        let shard = format!("{k}/2");
+        let (code, _, err) = run(&["--shard", &shard, "--out", dir.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        shards.push(dir);
+    }
+    let merged = base.join("merged");
+    let mut args = vec!["--out", merged.to_str().unwrap(), "--merge"];
+    args.extend(shards.iter().map(|d| d.to_str().unwrap()));
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(untimed(&merged), untimed(&whole));
+    assert_eq!(untimed(&whole).len(), 20);
+    std::fs::write(shards[0].join("records/sqp/hs__HS1.json"), "{").unwrap();
+    let (code, _, err) = run(&["--out", shards[0].to_str().unwrap(), "--report-only"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("hs__HS1.json"), "{err}");
+}

@@ -55,13 +55,17 @@ pub fn run(o: &BenchOptions<'_>) -> Result<String, CommandError> {
     if o.repeat == 0 {
         return Err(CommandError::Input("--repeat must be at least 1".into()));
     }
-    if !(o.time_limit_s > 0.0) {
+    if o.time_limit_s.is_nan() || o.time_limit_s <= 0.0 {
         return Err(CommandError::Input("--time-limit must be positive".into()));
     }
     if o.jobs == 0 {
         return Err(CommandError::Input("--jobs must be at least 1".into()));
     }
-    if let Some(s) = o.solvers.iter().find(|s| **s == SuiteSolver::Ripopt && !s.in_process()) {
+    if let Some(s) = o
+        .solvers
+        .iter()
+        .find(|s| **s == SuiteSolver::Ripopt && !s.in_process())
+    {
         return Err(CommandError::Input(format!(
             "--solvers {}: this stride was built without the `ripopt` feature (cargo build --release --features ripopt)",
             s.name()
@@ -97,7 +101,10 @@ pub fn run(o: &BenchOptions<'_>) -> Result<String, CommandError> {
             .collect();
         let skipped = all.len() - pending.len();
         if skipped > 0 {
-            eprintln!("bench-solvers: {skipped} records already in {}, kept", o.out.display());
+            eprintln!(
+                "bench-solvers: {skipped} records already in {}, kept",
+                o.out.display()
+            );
         }
         if pending.iter().any(|t| t.solver == SuiteSolver::Ipopt) {
             ensure_peer(o.peers)?;
@@ -154,7 +161,20 @@ fn report(
     let md = markdown(&data, o.command, &figures);
     let path = o.out.join("suite.md");
     write(&path, &md)?;
-    let json = serde_json::json!({ "records": judged, "cross_starts": cross, "runs": runs });
+    // Each record with its verdict and the summary of its times.
+    let rows: Vec<serde_json::Value> = judged
+        .iter()
+        .map(|j| {
+            let mut v = serde_json::to_value(j).expect("serialises");
+            let r = &j.record;
+            v["success"] = j.verdict.success().into();
+            v["wall_median_s"] = r.wall_median_s().into();
+            v["wall_spread_s"] = r.wall_spread_s().into();
+            v["cpu_median_s"] = r.cpu_median_s().into();
+            v
+        })
+        .collect();
+    let json = serde_json::json!({ "records": rows, "cross_starts": cross, "runs": runs });
     write(
         &o.out.join("suite.json"),
         &(serde_json::to_string_pretty(&json).expect("serialises") + "\n"),
@@ -198,7 +218,19 @@ fn run_pool(pending: &[Task], o: &BenchOptions<'_>) -> Result<(), CommandError> 
                             bar.println(line);
                         }
                     }
-                    Err(e) => errors.lock().expect("errors").push(e),
+                    Err(e) => {
+                        let line = format!(
+                            "{} {}: could not run: {e} (no record written; a resumed run retries)",
+                            task.solver.name(),
+                            task.problem
+                        );
+                        if bar.is_hidden() {
+                            eprintln!("bench-solvers: {line}");
+                        } else {
+                            bar.println(line);
+                        }
+                        errors.lock().expect("errors").push(e)
+                    }
                 }
                 bar.inc(1);
             });
@@ -330,28 +362,11 @@ fn run_task(task: &Task, core: usize, o: &BenchOptions<'_>) -> Result<Record, Co
         // The peer reports no progress: all its repeats within one deadline.
         let done = run_with_deadline(cmd, o.time_limit_s * o.repeat as f64, None)
             .map_err(CommandError::Failed)?;
-        let r = done
-            .then(|| peer_record(&task.problem, &tmp))
-            .transpose()?;
+        let r = done.then(|| peer_record(&task.problem, &tmp)).transpose()?;
         let _ = std::fs::remove_file(&tmp);
         r
     } else {
-        let exe = std::env::current_exe().map_err(|e| CommandError::Failed(e.to_string()))?;
-        let args = vec![
-            "bench-solve".to_string(),
-            "--problem".into(),
-            task.problem.name(),
-            "--solver".into(),
-            task.solver.name().into(),
-            "--repeat".into(),
-            o.repeat.to_string(),
-            "--time-limit".into(),
-            o.time_limit_s.to_string(),
-            "--record".into(),
-            path.display().to_string(),
-            "--solution".into(),
-            solution.display().to_string(),
-        ];
+        let (exe, args) = bench_solve(task, o.repeat, o.time_limit_s, &path, &solution)?;
         let progress = path.with_extension("progress");
         let done = run_with_deadline(pinned(core, &exe, &args), o.time_limit_s, Some(&progress))
             .map_err(CommandError::Failed)?;
@@ -377,9 +392,40 @@ fn run_task(task: &Task, core: usize, o: &BenchOptions<'_>) -> Result<Record, Co
     Ok(r)
 }
 
+/// This program and the arguments of `stride bench-solve` for `task`.
+fn bench_solve(
+    task: &Task,
+    repeat: usize,
+    time_limit_s: f64,
+    record: &Path,
+    solution: &Path,
+) -> Result<(PathBuf, Vec<String>), CommandError> {
+    let exe = std::env::current_exe().map_err(|e| CommandError::Failed(e.to_string()))?;
+    let args = vec![
+        "bench-solve".to_string(),
+        "--problem".into(),
+        task.problem.name(),
+        "--solver".into(),
+        task.solver.name().into(),
+        "--repeat".into(),
+        repeat.to_string(),
+        "--time-limit".into(),
+        time_limit_s.to_string(),
+        "--record".into(),
+        record.display().to_string(),
+        "--solution".into(),
+        solution.display().to_string(),
+    ];
+    Ok((exe, args))
+}
+
 /// The peer's Python (its virtual environment).
 fn peer_python(peers: &Path) -> PathBuf {
-    peers.join("five_link_ipopt").join(".venv").join("bin").join("python")
+    peers
+        .join("five_link_ipopt")
+        .join(".venv")
+        .join("bin")
+        .join("python")
 }
 
 /// Sets up the peer's virtual environment if it is missing.
@@ -394,7 +440,10 @@ fn ensure_peer(peers: &Path) -> Result<(), CommandError> {
             setup.display()
         )));
     }
-    eprintln!("bench-solvers: setting up the IPOPT peer ({})", setup.display());
+    eprintln!(
+        "bench-solvers: setting up the IPOPT peer ({})",
+        setup.display()
+    );
     let status = Command::new("bash")
         .arg(&setup)
         .status()
@@ -424,7 +473,11 @@ fn peer_command(
             scheme,
             nodes,
         } => vec![
-            o.peers.join("five_link_ipopt").join("five_link_ipopt.py").display().to_string(),
+            o.peers
+                .join("five_link_ipopt")
+                .join("five_link_ipopt.py")
+                .display()
+                .to_string(),
             "--case".into(),
             case.name().into(),
             "--scheme".into(),
@@ -437,11 +490,7 @@ fn peer_command(
             "--problem".into(),
             name.to_string(),
         ],
-        p => {
-            return Err(CommandError::Input(format!(
-                "ipopt does not apply to {p}"
-            )))
-        }
+        p => return Err(CommandError::Input(format!("ipopt does not apply to {p}"))),
     };
     let repeat = if x0.is_some() { 1 } else { o.repeat };
     args.extend([
@@ -462,6 +511,11 @@ fn peer_command(
 fn peer_record(problem: &SuiteProblem, json: &Path) -> Result<Record, CommandError> {
     let text = std::fs::read_to_string(json)
         .map_err(|e| CommandError::Failed(format!("{}: {e}", json.display())))?;
+    // Python's json writes NaN and ±Infinity, which strict JSON has not: read them as null.
+    let text = text
+        .replace("-Infinity", "null")
+        .replace("Infinity", "null")
+        .replace("NaN", "null");
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| CommandError::Failed(format!("{}: {e}", json.display())))?;
     let v = if let Some(a) = v.as_array() {
@@ -471,9 +525,9 @@ fn peer_record(problem: &SuiteProblem, json: &Path) -> Result<Record, CommandErr
     };
     let f = |k: &str| v.get(k).and_then(|x| x.as_f64());
     let list = |k: &str| -> Vec<f64> {
-        v.get(k)
-            .and_then(|x| x.as_array())
-            .map_or(Vec::new(), |a| a.iter().filter_map(|x| x.as_f64()).collect())
+        v.get(k).and_then(|x| x.as_array()).map_or(Vec::new(), |a| {
+            a.iter().filter_map(|x| x.as_f64()).collect()
+        })
     };
     let violation = match (f("max_constraint_violation"), f("max_bound_violation")) {
         (Some(a), Some(b)) => Some(a.max(b)),
@@ -498,12 +552,18 @@ fn peer_record(problem: &SuiteProblem, json: &Path) -> Result<Record, CommandErr
             .unwrap_or("?")
             .to_string(),
         converged: v.get("success").and_then(|x| x.as_bool()).unwrap_or(false),
-        iterations: v.get("iterations").and_then(|x| x.as_u64()).map(|k| k as usize),
+        iterations: v
+            .get("iterations")
+            .and_then(|x| x.as_u64())
+            .map(|k| k as usize),
         objective: f("objective"),
         max_violation: violation,
         stationarity: f("kkt_stationarity_inf"),
         size: match (v.get("n_vars"), v.get("n_rows")) {
-            (Some(a), Some(b)) => a.as_u64().zip(b.as_u64()).map(|(a, b)| (a as usize, b as usize)),
+            (Some(a), Some(b)) => a
+                .as_u64()
+                .zip(b.as_u64())
+                .map(|(a, b)| (a as usize, b as usize)),
             _ => None,
         },
         wall_times_s: list("solve_times_s"),
@@ -519,7 +579,11 @@ fn peer_record(problem: &SuiteProblem, json: &Path) -> Result<Record, CommandErr
 /// best value, started at the record's end point.
 fn cross_check(problems: &[SuiteProblem], o: &BenchOptions<'_>) -> Result<(), CommandError> {
     let failed = |e: record::RecordError| CommandError::Failed(e.to_string());
-    let records = record::read_all(o.out).map_err(failed)?;
+    let records: Vec<Record> = record::read_all(o.out)
+        .map_err(failed)?
+        .into_iter()
+        .filter(|r| o.solvers.iter().any(|s| s.name() == r.solver))
+        .collect();
     for p in problems {
         let judged = verdict::judge(p, &records, &[]);
         let Some(best) = judged
@@ -546,10 +610,17 @@ fn cross_check(problems: &[SuiteProblem], o: &BenchOptions<'_>) -> Result<(), Co
             }
             let x0 = record::solution_path(o.out, p, from);
             if !x0.exists() {
-                eprintln!("bench-solvers: no end point of {} on {p} to cross-start from", from.name());
+                eprintln!(
+                    "bench-solvers: no end point of {} on {p} to cross-start from",
+                    from.name()
+                );
                 continue;
             }
-            eprintln!("bench-solvers: {} from {}'s end point on {p}", checker.name(), from.name());
+            eprintln!(
+                "bench-solvers: {} from {}'s end point on {p}",
+                checker.name(),
+                from.name()
+            );
             let c = cross_start(p, checker, from, &x0, o)?;
             if let Some(dir) = out.parent() {
                 std::fs::create_dir_all(dir).map_err(|e| CommandError::Output {
@@ -583,54 +654,44 @@ fn cross_start(
     let cmd = if solver == SuiteSolver::Ipopt {
         peer_command(&task, 0, o, &tmp, &sol, Some(x0))?
     } else {
-        let exe = std::env::current_exe().map_err(|e| CommandError::Failed(e.to_string()))?;
-        let args = vec![
-            "bench-solve".to_string(),
-            "--problem".into(),
-            p.name(),
-            "--solver".into(),
-            solver.name().into(),
-            "--repeat".into(),
-            "1".into(),
-            "--time-limit".into(),
-            o.time_limit_s.to_string(),
-            "--record".into(),
-            tmp.display().to_string(),
-            "--solution".into(),
-            sol.display().to_string(),
+        let (exe, mut args) = bench_solve(&task, 1, o.time_limit_s, &tmp, &sol)?;
+        args.extend([
             "--x0".into(),
             x0.display().to_string(),
-        ];
+            "--from".into(),
+            from.name().into(),
+        ]);
         pinned(0, &exe, &args)
     };
     let done = run_with_deadline(cmd, o.time_limit_s, None).map_err(CommandError::Failed)?;
-    let r = if !done {
-        None
-    } else if solver == SuiteSolver::Ipopt {
-        Some(peer_record(p, &tmp)?)
-    } else {
-        Some(record::read(&tmp).map_err(|e| CommandError::Failed(e.to_string()))?)
-    };
-    let _ = std::fs::remove_file(&tmp);
-    let _ = std::fs::remove_file(&sol);
-    Ok(match r {
-        Some(r) => CrossStart {
-            problem: p.name(),
-            from_solver: from.name().into(),
-            solver: solver.name().into(),
-            converged: r.converged,
-            objective: r.objective,
-            status: r.status,
-        },
-        None => CrossStart {
+    let c = if !done {
+        CrossStart {
             problem: p.name(),
             from_solver: from.name().into(),
             solver: solver.name().into(),
             converged: false,
             objective: None,
             status: format!("killed after the time limit of {} s", o.time_limit_s),
-        },
-    })
+        }
+    } else if solver == SuiteSolver::Ipopt {
+        let r = peer_record(p, &tmp)?;
+        CrossStart {
+            problem: p.name(),
+            from_solver: from.name().into(),
+            solver: solver.name().into(),
+            converged: r.converged,
+            objective: r.objective,
+            status: r.status,
+        }
+    } else {
+        let text = std::fs::read_to_string(&tmp)
+            .map_err(|e| CommandError::Failed(format!("{}: {e}", tmp.display())))?;
+        serde_json::from_str(&text)
+            .map_err(|e| CommandError::Failed(format!("{}: {e}", tmp.display())))?
+    };
+    let _ = std::fs::remove_file(&tmp);
+    let _ = std::fs::remove_file(&sol);
+    Ok(c)
 }
 
 /// Options of the hidden `stride bench-solve` (one record, in this process).
@@ -647,37 +708,36 @@ pub struct SolveOptions<'a> {
     pub record: &'a Path,
     /// Where the end point goes (`{"solution": [...]}`).
     pub solution: &'a Path,
-    /// Start from the `solution` array of this file (a cross-start).
-    pub x0: Option<&'a Path>,
+    /// A cross-start instead: one untimed solve from the `solution` array of this file, the
+    /// end point of that solver; the record file then holds a [`CrossStart`].
+    pub cross_start: Option<(&'a Path, SuiteSolver)>,
 }
 
 /// `stride bench-solve`: one record.
 pub fn solve_one(o: &SolveOptions<'_>) -> Result<String, CommandError> {
-    let problem = SuiteProblem::parse(o.problem)
-        .ok_or_else(|| CommandError::Input(format!("--problem {}: not a suite problem", o.problem)))?;
-    let x0 = o.x0.map(read_solution).transpose()?;
-    let (r, x) = match &x0 {
-        Some(x0) => {
-            let c = run::cross_start(&problem, o.solver, o.solver, x0)
-                .map_err(CommandError::Failed)?;
-            let mut r = Record::failed(&problem, o.solver, c.status, 0.0);
-            r.converged = c.converged;
-            r.objective = c.objective;
-            (r, Vec::new())
-        }
-        None => {
-            let progress = o.record.with_extension("progress");
-            let tick = |k: usize| {
-                let _ = std::fs::write(&progress, k.to_string());
-            };
-            let r = run::solve_reporting(&problem, o.solver, o.repeat, o.time_limit_s, &tick);
-            let _ = std::fs::remove_file(&progress);
-            r.map_err(CommandError::Failed)?
-        }
-    };
-    if !x.is_empty() {
-        write(o.solution, &serde_json::json!({ "solution": x }).to_string())?;
+    let problem = SuiteProblem::parse(o.problem).ok_or_else(|| {
+        CommandError::Input(format!("--problem {}: not a suite problem", o.problem))
+    })?;
+    if let Some((x0, from)) = o.cross_start {
+        let c = run::cross_start(&problem, o.solver, from, &read_solution(x0)?)
+            .map_err(CommandError::Failed)?;
+        write(
+            o.record,
+            &(serde_json::to_string_pretty(&c).expect("serialises") + "\n"),
+        )?;
+        return Ok(c.status + "\n");
     }
+    let progress = o.record.with_extension("progress");
+    let tick = |k: usize| {
+        let _ = std::fs::write(&progress, k.to_string());
+    };
+    let solved = run::solve_reporting(&problem, o.solver, o.repeat, o.time_limit_s, &tick);
+    let _ = std::fs::remove_file(&progress);
+    let (r, x) = solved.map_err(CommandError::Failed)?;
+    write(
+        o.solution,
+        &serde_json::json!({ "solution": x }).to_string(),
+    )?;
     record::write(o.record, &r).map_err(|e| CommandError::Failed(e.to_string()))?;
     Ok(r.status + "\n")
 }
@@ -692,6 +752,40 @@ fn read_solution(path: &Path) -> Result<Vec<f64>, CommandError> {
         .and_then(|x| x.as_array())
         .ok_or_else(|| bad("no `solution` array".into()))?;
     a.iter()
-        .map(|x| x.as_f64().ok_or_else(|| bad("a `solution` entry is not a number".into())))
+        .map(|x| {
+            x.as_f64()
+                .ok_or_else(|| bad("a `solution` entry is not a number".into()))
+        })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The peer's JSON (Python's, with NaN) becomes a record: violation the larger of rows and
+    /// bounds, acceptable-level success as convergence, the CasADi versions kept.
+    #[test]
+    fn a_peer_line_with_nan_becomes_a_record() {
+        let path = tempfile_path("peer-test.json");
+        std::fs::write(
+            &path,
+            r#"[{"problem": "HS71", "n_vars": 4, "n_rows": 2, "status": "Solved_To_Acceptable_Level",
+                "success": true, "objective": 17.0140173, "iterations": 9,
+                "solve_times_s": [0.004, 0.003], "solve_cpu_times_s": [0.004, 0.003],
+                "max_constraint_violation": 1e-12, "max_bound_violation": 2e-12,
+                "kkt_stationarity_inf": NaN, "ipopt_t_wall_total_s_last": -Infinity,
+                "versions": {"casadi": "3.7.2"}}]"#,
+        )
+        .unwrap();
+        let r = peer_record(&SuiteProblem::Hs("HS71"), &path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert!(r.converged);
+        assert_eq!(r.iterations, Some(9));
+        assert_eq!(r.max_violation, Some(2e-12));
+        assert_eq!(r.stationarity, None);
+        assert_eq!(r.size, Some((4, 2)));
+        assert_eq!(r.cpu_times_s, vec![0.004, 0.003]);
+        assert_eq!(r.versions.get("casadi").map(String::as_str), Some("3.7.2"));
+    }
 }

@@ -110,7 +110,8 @@ pub fn markdown(d: &SuiteData<'_>, command: &str, figures: &[PathBuf]) -> String
     );
     if let Some(r) = d.judged.first() {
         let m = &r.record.machine;
-        let _ = writeln!(
+        let _ =
+            writeln!(
             s,
             "Machine: {} ({} logical CPUs, {}). Every solve ran pinned to one core, one thread; \
              times are the median CPU time of the solving thread over the timed repeats (the \
@@ -137,7 +138,9 @@ pub fn markdown(d: &SuiteData<'_>, command: &str, figures: &[PathBuf]) -> String
             covered.len()
         );
         for f in figures {
-            let name = f.file_name().map_or(String::new(), |n| n.to_string_lossy().into());
+            let name = f
+                .file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into());
             let _ = writeln!(s, "![{name}]({name})\n");
         }
     }
@@ -234,11 +237,14 @@ fn summary(s: &mut String, d: &SuiteData<'_>) {
             .iter()
             .map(|j| j.record.cpu_times_s.iter().sum::<f64>())
             .sum();
-        let (wins, solved) = prof
-            .as_ref()
-            .map_or(("—".into(), "—".into()), |p: &Vec<Profile>| {
-                (format!("{:.2}", p[i].at(1.0)), format!("{:.2}", p[i].solved))
-            });
+        let (wins, solved) =
+            prof.as_ref()
+                .map_or(("—".into(), "—".into()), |p: &Vec<Profile>| {
+                    (
+                        format!("{:.2}", p[i].at(1.0)),
+                        format!("{:.2}", p[i].solved),
+                    )
+                });
         let _ = writeln!(
             s,
             "| {} | {} | {ok} | {} | {wins} | {solved} | {} |",
@@ -287,37 +293,57 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
         }
         let ipm = d.successful_times(&five, SuiteSolver::Ipm);
         let ipopt = d.successful_times(&five, SuiteSolver::Ipopt);
-        let converged = five
-            .iter()
-            .filter(|p| d.find(p, SuiteSolver::Ipm).is_some_and(|j| j.record.converged))
-            .count();
+        let converged_times = |sv| -> Vec<Option<f64>> {
+            five.iter()
+                .map(|p| {
+                    d.find(p, sv)
+                        .filter(|j| j.record.converged)
+                        .and_then(|j| j.record.cpu_median_s())
+                })
+                .collect()
+        };
+        let (ipm_c, ipopt_c) = (
+            converged_times(SuiteSolver::Ipm),
+            converged_times(SuiteSolver::Ipopt),
+        );
+        let converged = ipm_c.iter().filter(|t| t.is_some()).count();
         let counted = ipm.iter().filter(|t| t.is_some()).count();
         let _ = writeln!(
             s,
-            "- IPM converges on {converged} of {} five-link combinations (target: all): {}; {counted} count as successes.",
+            "- IPM converges on {converged} of {} five-link combinations (target: all): {}; {counted} of them are successes (at the best known objective or a verified other minimum).",
             five.len(),
             met(converged == five.len())
         );
-        let both = ipm
-            .iter()
-            .zip(&ipopt)
-            .filter(|(a, b)| a.is_some() && b.is_some())
-            .count();
-        match geometric_mean_ratio(&ipopt, &ipm) {
+        let pairs = |a: &[Option<f64>], b: &[Option<f64>]| {
+            a.iter()
+                .zip(b)
+                .filter(|(x, y)| x.is_some() && y.is_some())
+                .count()
+        };
+        match geometric_mean_ratio(&ipopt_c, &ipm_c) {
             Some(g) => {
+                let n = pairs(&ipm_c, &ipopt_c);
                 let _ = writeln!(
                     s,
-                    "- Geometric-mean CPU-time ratio IPOPT / IPM over the {both} five-link combinations both solve: {g:.2}× (target ≥ {TARGET_GEOMEAN_SPEEDUP}× over all {}): {}.",
+                    "- Geometric-mean CPU-time ratio IPOPT / IPM over the {n} five-link combinations where both converge (whichever minimum): {g:.2}× (target ≥ {TARGET_GEOMEAN_SPEEDUP}× over all {}): {}.",
                     five.len(),
-                    met(g >= TARGET_GEOMEAN_SPEEDUP && both == five.len())
+                    met(g >= TARGET_GEOMEAN_SPEEDUP && n == five.len())
                 );
             }
             None => {
                 let _ = writeln!(
                     s,
-                    "- Geometric-mean ratio: no five-link combination solved by both: **missed**."
+                    "- Geometric-mean ratio: no five-link combination where both converge: **missed**."
                 );
             }
+        }
+        if let Some(g) = geometric_mean_ratio(&ipopt, &ipm) {
+            let _ = writeln!(
+                s,
+                "- The same over the {} combinations both solve (same objective to {:.0e}, or a verified other minimum): {g:.2}×.",
+                pairs(&ipm, &ipopt),
+                verdict::TOL_OBJECTIVE
+            );
         }
     }
     let full: Vec<&RunLog> = d.runs.iter().collect();
@@ -378,10 +404,7 @@ pub fn write_profiles(dir: &Path, d: &SuiteData<'_>) -> Result<Vec<PathBuf>, Fig
         let path = dir.join(file);
         line_plot(
             &path,
-            &format!(
-                "Performance profile by {what} ({} problems)",
-                covered.len()
-            ),
+            &format!("Performance profile by {what} ({} problems)", covered.len()),
             &format!("log₂ τ, τ = {what} / best solver's {what} [–]"),
             "fraction of problems solved ρ(τ) [–]",
             &series,

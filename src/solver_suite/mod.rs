@@ -58,8 +58,19 @@ impl Suite {
 }
 
 /// A solver of the suite (`--solvers`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[derive(clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SuiteSolver {
     /// Our stabilised SQP with Clarabel QPs ([`stride_solvers::sqp`]).
@@ -166,7 +177,8 @@ mod tests {
     fn the_shards_partition_the_tasks() {
         let all = tasks(&Suite::All.problems(), &SuiteSolver::ALL);
         let mut seen: Vec<Task> = (1..=3)
-            .flat_map(|k| shard(all.clone(), Shard { k, n: 3 })).collect();
+            .flat_map(|k| shard(all.clone(), Shard { k, n: 3 }))
+            .collect();
         assert_eq!(seen.len(), all.len());
         for t in &all {
             let i = seen.iter().position(|s| s == t).expect("task in a shard");

@@ -87,13 +87,15 @@ pub fn five_link() -> Vec<SuiteProblem> {
     FiveLinkCase::ALL
         .into_iter()
         .flat_map(|case| {
-            [Scheme::Trap, Scheme::Hs].into_iter().flat_map(move |scheme| {
-                [20, 40, 80].map(|nodes| SuiteProblem::FiveLink {
-                    case,
-                    scheme,
-                    nodes,
+            [Scheme::Trap, Scheme::Hs]
+                .into_iter()
+                .flat_map(move |scheme| {
+                    [20, 40, 80].map(|nodes| SuiteProblem::FiveLink {
+                        case,
+                        scheme,
+                        nodes,
+                    })
                 })
-            })
         })
         .collect()
 }
@@ -200,8 +202,7 @@ impl SuiteProblem {
                 nodes,
             } => {
                 let sqp = case.problem()?.settings();
-                let prepared =
-                    prepare(&case.spec(*scheme, *nodes)?).map_err(|e| e.to_string())?;
+                let prepared = prepare(&case.spec(*scheme, *nodes)?).map_err(|e| e.to_string())?;
                 Ok(solve(Setup {
                     nlp: &prepared.nlp,
                     x0: &prepared.initial_guess,

@@ -52,7 +52,12 @@ pub struct Record {
 impl Record {
     /// A record of a solve that produced nothing (killed, crashed, could not start): `status`
     /// says why, the times are what was spent.
-    pub fn failed(problem: &SuiteProblem, solver: SuiteSolver, status: String, spent_s: f64) -> Self {
+    pub fn failed(
+        problem: &SuiteProblem,
+        solver: SuiteSolver,
+        status: String,
+        spent_s: f64,
+    ) -> Self {
         Record {
             problem: problem.name(),
             solver: solver.name().into(),
@@ -288,9 +293,18 @@ pub struct CrossStart {
 }
 
 /// The file of the cross-start of `solver` from `from`'s end point on `problem`.
-pub fn cross_path(out: &Path, problem: &SuiteProblem, from: SuiteSolver, solver: SuiteSolver) -> PathBuf {
-    out.join("cross_starts")
-        .join(format!("{}__from_{}__{}.json", solver.name(), from.name(), problem.slug()))
+pub fn cross_path(
+    out: &Path,
+    problem: &SuiteProblem,
+    from: SuiteSolver,
+    solver: SuiteSolver,
+) -> PathBuf {
+    out.join("cross_starts").join(format!(
+        "{}__from_{}__{}.json",
+        solver.name(),
+        from.name(),
+        problem.slug()
+    ))
 }
 
 /// The file of the end point (`{"solution": [...]}`) of `solver` on `problem`.

@@ -7,7 +7,7 @@
 //! Settings: the SQP runs with the settings of the problem's own command
 //! ([`super::problems::Setup::sqp`]); the IPM with [`ipm::Settings::ipopt_peer`] (tol 1e-10,
 //! constr_viol_tol 1e-9: the IPOPT peer's "tight" settings); ripopt with
-//! [`RipoptOptions::ipopt_peer`](stride_solvers::ripopt_nlp::RipoptOptions::ipopt_peer).
+//! `ripopt_nlp::RipoptOptions::ipopt_peer` (feature `ripopt`).
 //! A failed solve, or one longer than the time limit, is not repeated: a failure's time enters
 //! no comparison.
 
@@ -122,8 +122,8 @@ fn solve_from(
             if let (Some(c0), Some(c1)) = (cpu0, thread_cpu_s()) {
                 cpu.push(c1 - c0);
             }
-            let violation = max_constraint_violation(setup.nlp, &s.x)
-                .max(max_bound_violation(setup.nlp, &s.x));
+            let violation =
+                max_constraint_violation(setup.nlp, &s.x).max(max_bound_violation(setup.nlp, &s.x));
             Ok((
                 s,
                 (setup.nlp.n(), setup.nlp.constraint_bounds().0.len()),
@@ -133,10 +133,7 @@ fn solve_from(
         after_solve(k + 1);
         let t = *wall.last().expect("one solve timed");
         let stop = if !solved.converged {
-            Some(format!(
-                "not repeated: solve {} did not converge",
-                k + 1
-            ))
+            Some(format!("not repeated: solve {} did not converge", k + 1))
         } else if t > time_limit_s {
             Some(format!(
                 "not repeated: solve {} took {t:.1} s, over the time limit of {time_limit_s} s",
@@ -267,7 +264,10 @@ mod tests {
         let (r, _) = solve(&SuiteProblem::Hs("HS13"), SuiteSolver::Sqp, 3, 60.0).expect("runs");
         assert!(!r.converged);
         assert_eq!(r.wall_times_s.len(), 1);
-        assert!(r.note.as_deref().unwrap_or("").contains("not repeated"), "{r:?}");
+        assert!(
+            r.note.as_deref().unwrap_or("").contains("not repeated"),
+            "{r:?}"
+        );
     }
 
     /// The IPM started at the SQP's HS71 optimum stays there.

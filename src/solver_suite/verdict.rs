@@ -190,9 +190,9 @@ pub fn profiles(
             solvers
                 .iter()
                 .map(|s| {
-                    let j = judged.iter().find(|j| {
-                        j.record.problem == p.name() && j.record.solver == s.name()
-                    })?;
+                    let j = judged
+                        .iter()
+                        .find(|j| j.record.problem == p.name() && j.record.solver == s.name())?;
                     if !j.verdict.success() {
                         return None;
                     }
@@ -294,8 +294,13 @@ mod tests {
             record("hs/HS71", "ipm", true, 18.0, 0.0),
         ];
         let j = judge(&p, &r, &[]);
-        let prof = profiles(&[p], &[SuiteSolver::Sqp, SuiteSolver::Ipm], &j, Cost::CpuTime)
-            .expect("profiles");
+        let prof = profiles(
+            &[p],
+            &[SuiteSolver::Sqp, SuiteSolver::Ipm],
+            &j,
+            Cost::CpuTime,
+        )
+        .expect("profiles");
         assert_eq!(prof[0].solved, 1.0);
         assert_eq!(prof[1].solved, 0.0);
     }

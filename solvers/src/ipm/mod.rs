@@ -39,7 +39,7 @@
 //! `max(‖λ‖∞, ‖z‖∞) ≤ multiplier_max · max(1, ‖∇f‖∞)`: dividing by `s_d` alone certifies limits
 //! where the multipliers diverge and no KKT point exists (HS13 ends with `λ ≈ 7e13` and all
 //! scaled residuals below 1e-8). [`Status::Acceptable`] when the looser `acceptable_*` levels
-//! hold for `acceptable_iter` consecutive iterates, or (as IPOPT does) when the search
+//! (with the same bound on the multipliers) hold for `acceptable_iter` consecutive iterates, or (as IPOPT does) when the search
 //! direction, the restoration phase or an evaluation fails after some iterate met them: the
 //! last such iterate is returned. The barrier problem's error `E_μ` is the same with
 //! `Z D e − μ e`.

@@ -48,9 +48,10 @@ pub struct Settings {
     pub acceptable_dual_inf_tol: f64,
     /// Acceptable level of the complementarity.
     pub acceptable_compl_inf_tol: f64,
-    /// [`Status::Converged`] also needs `max(‖λ‖∞, ‖z‖∞) ≤ multiplier_max · max(1, ‖∇f‖∞)`:
-    /// the `s_d` scaling would otherwise certify limits where the multipliers diverge (no KKT
-    /// point, e.g. HS13); such points can still end [`Status::Acceptable`].
+    /// [`Status::Converged`] and [`Status::Acceptable`] also need
+    /// `max(‖λ‖∞, ‖z‖∞) ≤ multiplier_max · max(1, ‖∇f‖∞)`: the `s_d` scaling would otherwise
+    /// certify limits where the multipliers diverge (no KKT point, e.g. HS13; IPOPT reports
+    /// `Solve_Succeeded` there).
     pub multiplier_max: f64,
     /// Iteration limit.
     pub max_iter: usize,

@@ -82,9 +82,11 @@ impl Measures {
             && self.compl <= s.compl_inf_tol
     }
 
-    /// The acceptable level (measures taken at `μ = 0`).
+    /// The acceptable level (measures taken at `μ = 0`), also with bounded multipliers: a
+    /// limit without a KKT point is never reported as any kind of convergence.
     pub fn acceptable(&self, s: &Settings) -> bool {
         self.error() <= s.acceptable_tol
+            && self.multiplier_ratio <= s.multiplier_max
             && self.primal <= s.acceptable_constr_viol_tol
             && self.dual <= s.acceptable_dual_inf_tol
             && self.compl <= s.acceptable_compl_inf_tol

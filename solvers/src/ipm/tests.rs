@@ -28,7 +28,12 @@ fn check_subset(settings: &Settings) -> Vec<(&'static str, usize)> {
         let sol = solve(e.nlp.as_ref(), &e.start, settings);
         iterations.push((e.name, sol.iterations));
         if !e.has_kkt_point {
-            assert_ne!(sol.status, Status::Converged, "{}", e.name);
+            assert!(
+                !matches!(sol.status, Status::Converged | Status::Acceptable),
+                "{}: {}",
+                e.name,
+                sol.status
+            );
             continue;
         }
         assert_eq!(sol.status, Status::Converged, "{}: {}", e.name, sol.status);

@@ -580,7 +580,9 @@ pub fn with_design_nlp<R>(
     let base = ev
         .base_design()
         .map_err(OptimiseError::NoBase)?
-        .ok_or_else(|| OptimiseError::NoBase("its limit cycle violates the heel-off requirement".into()))?;
+        .ok_or_else(|| {
+            OptimiseError::NoBase("its limit cycle violates the heel-off requirement".into())
+        })?;
     Ok(design_nlp::with_design_nlp(&ev, &base, solve))
 }
 
