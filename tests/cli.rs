@@ -758,3 +758,80 @@ fn the_solver_suite_shards_merges_and_resumes() {
     assert_eq!(code, 1);
     assert!(err.contains("hs__HS1.json"), "{err}");
 }
+
+/// Copies the folder `from` (recursively) into `to`.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+/// The committed suite reports follow from the records beside them: rewritten from a copy of
+/// the records (`--report-only`, in a build without ripopt), each `suite.md` equals the
+/// committed one except for the line naming the command; and the README's sentence on the
+/// second solve slowing the IPM "by about half and IPOPT hardly at all" holds for ref_T1.5 trap
+/// N = 40 between the two-job suite and the one-job run.
+#[test]
+fn the_committed_solver_suite_reports_follow_from_their_records() {
+    let base = fresh_dir("suite-committed");
+    for (dir, suite, solvers) in [
+        ("results/solver_suite", "all", "sqp,ipm,ipopt,ripopt"),
+        ("results/solver_suite/one_job", "five-link", "ipm,ipopt"),
+    ] {
+        let copy = base.join(dir.replace('/', "_"));
+        for part in ["records", "cross_starts"] {
+            copy_tree(&std::path::Path::new(dir).join(part), &copy.join(part));
+        }
+        std::fs::copy(format!("{dir}/runs.json"), copy.join("runs.json")).unwrap();
+        let (code, _, err) = stride(&[
+            "bench-solvers",
+            "--suite",
+            suite,
+            "--solvers",
+            solvers,
+            "--report-only",
+            "--out",
+            copy.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let made = std::fs::read_to_string(copy.join("suite.md")).unwrap();
+        let committed = std::fs::read_to_string(format!("{dir}/suite.md")).unwrap();
+        let body = |t: &str| -> Vec<String> {
+            t.lines()
+                .filter(|l| !l.starts_with("Made by `"))
+                .map(String::from)
+                .collect()
+        };
+        assert_eq!(body(&made), body(&committed), "{dir}/suite.md is stale");
+    }
+    let cpu = |dir: &str, solver: &str| -> f64 {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(format!("{dir}/suite.json")).unwrap())
+                .unwrap();
+        v["records"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| {
+                r["record"]["problem"] == "five_link/ref_T1.5/trap/40"
+                    && r["record"]["solver"] == solver
+            })
+            .and_then(|r| r["cpu_median_s"].as_f64())
+            .unwrap()
+    };
+    let slow =
+        |solver| cpu("results/solver_suite", solver) / cpu("results/solver_suite/one_job", solver);
+    assert!((1.3..1.8).contains(&slow("ipm")), "ipm {}", slow("ipm"));
+    assert!(
+        (0.9..1.15).contains(&slow("ipopt")),
+        "ipopt {}",
+        slow("ipopt")
+    );
+}

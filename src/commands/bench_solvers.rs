@@ -61,13 +61,14 @@ pub fn run(o: &BenchOptions<'_>) -> Result<String, CommandError> {
     if o.jobs == 0 {
         return Err(CommandError::Input("--jobs must be at least 1".into()));
     }
+    let runs_solves = !o.report_only && o.merge.is_empty();
     if let Some(s) = o
         .solvers
         .iter()
-        .find(|s| **s == SuiteSolver::Ripopt && !s.in_process())
+        .find(|s| **s == SuiteSolver::Ripopt && !s.in_process() && (runs_solves || o.cross_check))
     {
         return Err(CommandError::Input(format!(
-            "--solvers {}: this stride was built without the `ripopt` feature (cargo build --release --features ripopt)",
+            "--solvers {}: this stride was built without the `ripopt` feature (cargo build --release --features ripopt); a build without it can still --merge and --report-only ripopt records",
             s.name()
         )));
     }
@@ -93,7 +94,7 @@ pub fn run(o: &BenchOptions<'_>) -> Result<String, CommandError> {
         all = shard(all, s);
     }
     let mut ran = 0;
-    if !o.report_only && o.merge.is_empty() {
+    if runs_solves {
         let pending: Vec<Task> = all
             .iter()
             .filter(|t| !record::path(o.out, &t.problem, t.solver).exists())
