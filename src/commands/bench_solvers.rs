@@ -199,6 +199,13 @@ fn run_pool(pending: &[Task], o: &BenchOptions<'_>) -> Result<(), CommandError> 
     std::thread::scope(|scope| {
         for worker in 0..o.jobs.min(pending.len().max(1)) {
             let (queue, errors, bar) = (&queue, &errors, &bar);
+            let say = move |line: String| {
+                if bar.is_hidden() {
+                    eprintln!("bench-solvers: {line}");
+                } else {
+                    bar.println(line);
+                }
+            };
             scope.spawn(move || loop {
                 let Some(task) = queue.lock().expect("queue").next() else {
                     break;
@@ -207,29 +214,19 @@ fn run_pool(pending: &[Task], o: &BenchOptions<'_>) -> Result<(), CommandError> 
                 match run_task(task, worker % cores, o) {
                     Ok(r) => {
                         let t = r.cpu_median_s().unwrap_or(f64::NAN);
-                        let line = format!(
+                        say(format!(
                             "{} {}: {} ({t:.3} s CPU)",
                             task.solver.name(),
                             task.problem,
                             r.status
-                        );
-                        if bar.is_hidden() {
-                            eprintln!("bench-solvers: {line}");
-                        } else {
-                            bar.println(line);
-                        }
+                        ));
                     }
                     Err(e) => {
-                        let line = format!(
+                        say(format!(
                             "{} {}: could not run: {e} (no record written; a resumed run retries)",
                             task.solver.name(),
                             task.problem
-                        );
-                        if bar.is_hidden() {
-                            eprintln!("bench-solvers: {line}");
-                        } else {
-                            bar.println(line);
-                        }
+                        ));
                         errors.lock().expect("errors").push(e)
                     }
                 }
@@ -666,24 +663,10 @@ fn cross_start(
     };
     let done = run_with_deadline(cmd, o.time_limit_s, None).map_err(CommandError::Failed)?;
     let c = if !done {
-        CrossStart {
-            problem: p.name(),
-            from_solver: from.name().into(),
-            solver: solver.name().into(),
-            converged: false,
-            objective: None,
-            status: format!("killed after the time limit of {} s", o.time_limit_s),
-        }
+        let status = format!("killed after the time limit of {} s", o.time_limit_s);
+        CrossStart::of(Record::failed(p, solver, status, o.time_limit_s), from)
     } else if solver == SuiteSolver::Ipopt {
-        let r = peer_record(p, &tmp)?;
-        CrossStart {
-            problem: p.name(),
-            from_solver: from.name().into(),
-            solver: solver.name().into(),
-            converged: r.converged,
-            objective: r.objective,
-            status: r.status,
-        }
+        CrossStart::of(peer_record(p, &tmp)?, from)
     } else {
         let text = std::fs::read_to_string(&tmp)
             .map_err(|e| CommandError::Failed(format!("{}: {e}", tmp.display())))?;

@@ -292,6 +292,20 @@ pub struct CrossStart {
     pub status: String,
 }
 
+impl CrossStart {
+    /// The cross-start that `record` (a solve from `from`'s end point) amounts to.
+    pub fn of(record: Record, from: SuiteSolver) -> Self {
+        CrossStart {
+            problem: record.problem,
+            from_solver: from.name().into(),
+            solver: record.solver,
+            converged: record.converged,
+            objective: record.objective,
+            status: record.status,
+        }
+    }
+}
+
 /// The file of the cross-start of `solver` from `from`'s end point on `problem`.
 pub fn cross_path(
     out: &Path,

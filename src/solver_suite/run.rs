@@ -64,14 +64,7 @@ pub fn cross_start(
     x0: &[f64],
 ) -> Result<CrossStart, String> {
     let (r, _) = solve_from(problem, solver, Some(x0), 1, f64::INFINITY, &|_| {})?;
-    Ok(CrossStart {
-        problem: r.problem,
-        from_solver: from_solver.name().into(),
-        solver: r.solver,
-        converged: r.converged,
-        objective: r.objective,
-        status: r.status,
-    })
+    Ok(CrossStart::of(r, from_solver))
 }
 
 /// [`solve`] from `x0` instead of the problem's own start where given.
