@@ -835,3 +835,47 @@ fn the_committed_solver_suite_reports_follow_from_their_records() {
         slow("ipopt")
     );
 }
+
+/// Bad `bench-solvers` and `bench-solve` options exit 2 and name the option.
+#[test]
+fn bad_solver_suite_options_name_the_option_and_exit_2() {
+    let out = fresh_dir("suite-bad");
+    let out = out.to_str().unwrap();
+    let suite = |extra: &[&str]| {
+        let mut a = vec!["bench-solvers", "--suite", "hs", "--out", out];
+        a.extend_from_slice(extra);
+        stride(&a)
+    };
+    for (extra, needle) in [
+        (&["--repeat", "0"][..], "--repeat"),
+        (&["--jobs", "0"][..], "--jobs"),
+        (&["--time-limit=-1"][..], "--time-limit"),
+        (&["--time-limit", "nan"][..], "--time-limit"),
+        (&["--only", "hs/HS999"][..], "--only"),
+        (&["--shard", "3/2"][..], "shard"),
+        (&["--solvers", "sqp,simplex"][..], "simplex"),
+    ] {
+        let (code, _, err) = suite(extra);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+    if !cfg!(feature = "ripopt") {
+        let (code, _, err) = suite(&["--solvers", "ripopt"]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("ripopt"), "{err}");
+    }
+    let (code, _, err) = stride(&[
+        "bench-solve",
+        "--problem",
+        "hs/HS999",
+        "--solver",
+        "sqp",
+        "--record",
+        "/tmp/x.json",
+        "--solution",
+        "/tmp/y.json",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--problem"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

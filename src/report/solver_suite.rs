@@ -262,6 +262,16 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
     let five: Vec<SuiteProblem> = crate::solver_suite::problems::five_link();
     let have = |sv| d.solvers.contains(&sv);
     let with_five_link = five.iter().all(|p| d.problems.contains(p));
+    // The speed targets are for one solve at a time: with several jobs the solves slow each
+    // other down (they share the machine's caches and memory bandwidth).
+    let jobs = d.runs.iter().map(|r| r.jobs).max().unwrap_or(1);
+    let speed_verdict = |ok: bool| {
+        if jobs == 1 {
+            met(ok).to_string()
+        } else {
+            format!("not judged here ({jobs} solves ran at once; the target is for one at a time, `--jobs 1`)")
+        }
+    };
     if with_five_link && have(SuiteSolver::Ipm) && have(SuiteSolver::Ipopt) {
         let reference = SuiteProblem::FiveLink {
             case: crate::solver_suite::FiveLinkCase::Reference,
@@ -281,7 +291,7 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
                     Seconds(a),
                     Seconds(b),
                     b / a,
-                    met(b / a >= TARGET_REFERENCE_SPEEDUP)
+                    speed_verdict(b / a >= TARGET_REFERENCE_SPEEDUP)
                 );
             }
             _ => {
@@ -327,7 +337,7 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
                     s,
                     "- Geometric-mean CPU-time ratio IPOPT / IPM over the {n} five-link combinations where both converge (whichever minimum): {g:.2}× (target ≥ {TARGET_GEOMEAN_SPEEDUP}× over all {}): {}.",
                     five.len(),
-                    met(g >= TARGET_GEOMEAN_SPEEDUP && n == five.len())
+                    speed_verdict(g >= TARGET_GEOMEAN_SPEEDUP && n == five.len())
                 );
             }
             None => {
