@@ -15,13 +15,21 @@ fn benches(c: &mut Criterion) {
     let Problem::FlatFoot(p) = Problem::load(None).expect("embedded problem") else {
         unreachable!("the embedded problem is the flat-foot walker")
     };
-    let fixed = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let fixed = limit_cycle::flat_foot(
+        &p.spec,
+        [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ],
+    );
     assert!(fixed.converged, "reference gait: {}", fixed.status);
     let u = fixed.fixed_point.flat_foot_state();
-    let (x, y) = (p.actuation.k_ft, p.actuation.ratio);
+    let (x, y) = (p.spec.actuation.k_ft, p.spec.actuation.ratio);
     let w = DVector::from_row_slice(&[u[0], u[1], u[2], x]);
-    let fold = FoldCondition::new(&p, "actuation.k_ft", "actuation.ratio").expect("condition");
-    let heel = HeelOffCondition::new(&p, "actuation.k_ft", "actuation.ratio").expect("condition");
+    let fold = FoldCondition::new(&p.spec, "actuation.k_ft", "actuation.ratio").expect("condition");
+    let heel =
+        HeelOffCondition::new(&p.spec, "actuation.k_ft", "actuation.ratio").expect("condition");
     let mut g = c.benchmark_group("boundary_curve");
     g.sample_size(10);
     g.bench_function("fold_condition", |b| {

@@ -24,9 +24,16 @@ fn reference() -> stride::problem::FlatFootProblem {
 
 fn benches(c: &mut Criterion) {
     let p = reference();
-    let w = limit_cycle::walker(&p);
-    let settings = limit_cycle::sim_settings(&p.solver);
-    let fixed = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let w = limit_cycle::walker(&p.spec);
+    let settings = limit_cycle::sim_settings(&p.spec.solver);
+    let fixed = limit_cycle::flat_foot(
+        &p.spec,
+        [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ],
+    );
     assert!(
         fixed.converged,
         "reference gait must converge: {}",
@@ -73,7 +80,7 @@ fn benches(c: &mut Criterion) {
     let guess = [u[0] + 1e-2, u[1] - 1e-2, u[2] + 1e-2];
     g.bench_function("newton_solve_perturbed_1e-2", |b| {
         b.iter(|| {
-            let fp = limit_cycle::solve(&map, black_box(guess), &p.solver);
+            let fp = limit_cycle::solve(&map, black_box(guess), &p.spec.solver);
             let h = fp.jacobian.expect("converged");
             stride_solvers::newton::floquet_multipliers(&h)
         })

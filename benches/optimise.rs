@@ -13,39 +13,46 @@ fn benches(c: &mut Criterion) {
     let Problem::FlatFoot(p) = Problem::load(None).expect("embedded problem") else {
         unreachable!("the embedded problem is the flat-foot walker")
     };
-    let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let r = limit_cycle::flat_foot(
+        &p.spec,
+        [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ],
+    );
     let u = r.fixed_point.flat_foot_state();
     let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
         .iter()
         .map(|s| s.to_string())
         .collect();
     let mut q = (*p).clone();
-    q.actuation.k_h += 0.05;
+    q.spec.actuation.k_h += 0.05;
     c.bench_function("optimise/gradient_evaluation", |b| {
         b.iter(|| {
-            let r = limit_cycle::flat_foot(&q, u);
+            let r = limit_cycle::flat_foot(&q.spec, u);
             assert!(r.converged);
             let v = r.fixed_point.flat_foot_state();
-            let s = Sensitivity::at(&q, &v, &names).expect("sensitivities");
-            s.radius(&q, &v).expect("radius gradient")
+            let s = Sensitivity::at(&q.spec, &v, &names).expect("sensitivities");
+            s.radius(&q.spec, &v).expect("radius gradient")
         })
     });
     c.bench_function("optimise/sensitivities_only", |b| {
-        b.iter(|| Sensitivity::at(&p, &u, &names).expect("sensitivities"))
+        b.iter(|| Sensitivity::at(&p.spec, &u, &names).expect("sensitivities"))
     });
-    let s = Sensitivity::at(&p, &u, &names).expect("sensitivities");
+    let s = Sensitivity::at(&p.spec, &u, &names).expect("sensitivities");
     c.bench_function("optimise/radius_gradient", |b| {
-        b.iter(|| s.radius(&p, &u).expect("radius gradient"))
+        b.iter(|| s.radius(&p.spec, &u).expect("radius gradient"))
     });
     c.bench_function("optimise/warm_limit_cycle", |b| {
         b.iter(|| {
-            let r = limit_cycle::flat_foot(&q, u);
+            let r = limit_cycle::flat_foot(&q.spec, u);
             assert!(r.converged);
             r.spectral_radius
         })
     });
     let mut one = (*p).clone();
-    one.actuation.k_ft = 0.1;
+    one.spec.actuation.k_ft = 0.1;
     let spec = OptimiseSpec {
         variables: vec![Variable {
             parameter: "actuation.k_h".into(),
@@ -61,7 +68,7 @@ fn benches(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("sqp_one_parameter", |b| {
         b.iter(|| {
-            optimise(&one, &spec, Objective::Cot, &|_| {})
+            optimise(&one.spec, &spec, Objective::Cot, &|_| {})
                 .expect("optimum")
                 .best
                 .objective

@@ -24,14 +24,14 @@ fn prototype() -> KneedProblem {
 
 fn benches(c: &mut Criterion) {
     let p = prototype();
-    let w = p.walker();
-    let (fp, u) = fixed_point(&p, &w, p.guess_state());
+    let w = p.spec.walker();
+    let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
     assert_eq!(
         fp.status,
         stride_solvers::newton::Status::Converged,
         "the prototype's cycle must converge"
     );
-    let m = map(&p, &w);
+    let m = map(&p.spec, &w);
     let mut g = c.benchmark_group("prototype");
     g.bench_function("return_map_f64", |b| {
         b.iter(|| <_ as ReturnMap<4>>::apply(&m, black_box(u)).expect("map"))
@@ -43,7 +43,7 @@ fn benches(c: &mut Criterion) {
     let guess = u.map(|x| x + 1e-2);
     g.bench_function("newton_solve_perturbed_1e-2", |b| {
         b.iter(|| {
-            let fp = solve::<_, 4>(&m, black_box(guess), &p.solver);
+            let fp = solve::<_, 4>(&m, black_box(guess), &p.spec.solver);
             fp.jacobian.expect("converged")
         })
     });

@@ -20,14 +20,14 @@ fn problem() -> KneedProblem {
 
 fn benches(c: &mut Criterion) {
     let p = problem();
-    let (w, kind) = p.flat_walker().expect("on flat feet");
-    let (fp, u) = fixed_point(&p, &w, kind, p.flat_guess());
+    let (w, kind) = p.spec.flat_walker().expect("on flat feet");
+    let (fp, u) = fixed_point(&p.spec, &w, kind, p.spec.flat_guess());
     assert_eq!(
         fp.status,
         stride_solvers::newton::Status::Converged,
         "the cycle must converge"
     );
-    let m = map(&p, &w, kind);
+    let m = map(&p.spec, &w, kind);
     let x = m.project(&u);
     let u6: [f64; 6] = std::array::from_fn(|i| x[i]);
     let mut g = c.benchmark_group("prototype_flat_foot");
@@ -42,7 +42,7 @@ fn benches(c: &mut Criterion) {
     let guess = u6.map(|v| v + 1e-3);
     g.bench_function("newton_solve_perturbed_1e-3", |b| {
         b.iter(|| {
-            let fp = solve::<_, 6>(&m, black_box(guess), &p.solver);
+            let fp = solve::<_, 6>(&m, black_box(guess), &p.spec.solver);
             fp.jacobian.expect("converged")
         })
     });

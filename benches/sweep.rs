@@ -38,7 +38,7 @@ fn benches(c: &mut Criterion) {
     c.bench_function("sweep/branch_5_points", |b| {
         b.iter(|| {
             let out = Mutex::new(Vec::<PointResult>::new());
-            run_branch(&p, &grid, 0, &[1.0], &|_| None, &|r| {
+            run_branch(&p.spec, &grid, 0, &[1.0], &|_| None, &|r| {
                 out.lock().expect("lock").push(r)
             });
             let n = out.into_inner().expect("lock").len();

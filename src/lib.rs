@@ -6,14 +6,27 @@
 //! Walking: Gait Characteristics, Energy Efficiency, and Experimentation* (full citation in
 //! the repository's `docs/README.md`).
 //!
-//! Intended layers (dependencies should flow downwards only): [`mechanics`] (point-mass
-//! Lagrangian mechanics by automatic differentiation) → [`models`] → [`hybrid`] (contact sets,
-//! events, impacts, step maps) → [`studies`] (limit cycles, sweeps, calibration), with [`gait`]
-//! (metrics) used by all of them; the command line (the `stride` binary) sits on top and is not
-//! part of the library. The code does not keep this rule everywhere yet: `models::simplest`
-//! implements a `hybrid` trait, and [`problem`] (the file layer) and [`studies`] import each
-//! other (the repository's `docs/architecture.md` lists the exceptions).
-//! The numerics that know nothing about legs are the [`solvers`] crate, re-exported.
+//! ## Layers
+//!
+//! Dependencies flow downwards only: a module uses modules on lower floors, never one on its
+//! own floor or above (`tests/layering.rs` reads every `crate::` path and keeps this true).
+//! Bottom first:
+//!
+//! 1. [`gait`], [`mechanics`]: gait metrics; point-mass Lagrangian mechanics by automatic
+//!    differentiation.
+//! 2. [`models`]: the walkers' bodies (kinematics, parameters, actuators).
+//! 3. [`hybrid`], [`planning`]: contact sets, events, impacts and step maps; the Chapter 2
+//!    gait-planning NLP and the thesis's GCIPM framework.
+//! 4. [`studies`]: limit cycles, sweeps, continuation, calibration, co-optimisation, the
+//!    thesis's tables; they run on typed specs ([`studies::spec`]), never on files.
+//! 5. [`problem`]: the file layer: TOML schema and validation, read into the specs.
+//! 6. [`solver_suite`], [`walker`]: the NLP solver benchmark; the Chapter 3 walker as a library
+//!    facade.
+//! 7. [`report`]: CSV, JSON, Markdown and figures.
+//!
+//! The command line (the `stride` binary) sits on top and is not part of the library; tests
+//! may use any floor. The numerics that know nothing about legs are the [`solvers`] crate
+//! (re-exported), below every floor.
 //!
 //! As a library, start from [`walker`] (the Chapter 3 walker: build, limit cycle, Floquet
 //! multipliers, one-parameter sweeps) and [`planning`] (the Chapter 2 five-link gait planner):

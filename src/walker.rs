@@ -32,10 +32,9 @@ use crate::hybrid::simulate::Failure;
 use crate::hybrid::step_map::FlatFootMap;
 use crate::hybrid::ReturnMap;
 use crate::models::flat_foot::{Actuation, Geometry};
-use crate::problem::{
-    FlatFootGuess, FlatFootProblem, Problem, ProblemError, SolverSpec, REFERENCE_GAIT,
-};
+use crate::problem::{FlatFootProblem, Problem, ProblemError, REFERENCE_GAIT};
 use crate::studies::limit_cycle::{self, LimitCycleStatus, Metrics, UnknownName, FLAT_FOOT_STATES};
+use crate::studies::spec::{FlatFootGuess, SolverSpec};
 use crate::studies::sweep::{self, AxisSpec, Grid, PointResult, SweepSpec, PARAMETERS};
 use nalgebra::Complex;
 use std::sync::Mutex;
@@ -227,17 +226,17 @@ impl FlatFootWalker {
 
     /// Masses \[kg\] and lengths \[m\].
     pub fn geometry(&self) -> &Geometry {
-        &self.problem.geometry
+        &self.problem.spec.geometry
     }
 
     /// Springs, damper and hip torque.
     pub fn actuation(&self) -> Actuation<f64> {
-        self.problem.actuation.actuation()
+        self.problem.spec.actuation.actuation()
     }
 
     /// The Newton starting point of [`limit_cycle`](Self::limit_cycle).
     pub fn guess(&self) -> SectionState {
-        let g = &self.problem.guess;
+        let g = &self.problem.spec.guess;
         SectionState {
             theta1: g.theta1,
             theta2: g.theta2,
@@ -248,8 +247,8 @@ impl FlatFootWalker {
     /// One step of the walker (the Poincaré map of the section): the section state after one
     /// step from `u`, with the legs relabelled.
     pub fn step(&self, u: SectionState) -> Result<SectionState, Error> {
-        let walker = limit_cycle::walker(&self.problem);
-        let settings = limit_cycle::sim_settings(&self.problem.solver);
+        let walker = limit_cycle::walker(&self.problem.spec);
+        let settings = limit_cycle::sim_settings(&self.problem.spec.solver);
         let map = FlatFootMap {
             walker: &walker,
             settings: &settings,
@@ -266,7 +265,7 @@ impl FlatFootWalker {
     /// dual-number Jacobian of the step map; [`Error::NoLimitCycle`] with the typed status when
     /// Newton fails or the converged step does not simulate.
     pub fn limit_cycle_from(&self, guess: SectionState) -> Result<LimitCycle, Error> {
-        let r = limit_cycle::flat_foot(&self.problem, guess.to_array());
+        let r = limit_cycle::flat_foot(&self.problem.spec, guess.to_array());
         let no_cycle = |status: LimitCycleStatus| Error::NoLimitCycle {
             status,
             iterations: r.newton_iterations,
@@ -325,7 +324,7 @@ pub struct WalkerBuilder {
 impl WalkerBuilder {
     /// Sets `parameter` to `value` (in its unit, see [`Parameter`]).
     pub fn set(mut self, parameter: Parameter, value: f64) -> Self {
-        if sweep::set_parameter(&mut self.problem, parameter.name(), value).is_err() {
+        if sweep::set_parameter(&mut self.problem.spec, parameter.name(), value).is_err() {
             self.unknown.get_or_insert(parameter.name().to_string());
         }
         self
@@ -358,13 +357,13 @@ impl WalkerBuilder {
 
     /// The whole geometry (masses \[kg\], lengths \[m\], gravity [m/s²]).
     pub fn geometry(mut self, geometry: Geometry) -> Self {
-        self.problem.geometry = geometry;
+        self.problem.spec.geometry = geometry;
         self
     }
 
     /// The Newton starting point.
     pub fn guess(mut self, guess: SectionState) -> Self {
-        self.problem.guess = FlatFootGuess {
+        self.problem.spec.guess = FlatFootGuess {
             theta1: guess.theta1,
             theta2: guess.theta2,
             dtheta1: guess.dtheta1,
@@ -374,7 +373,7 @@ impl WalkerBuilder {
 
     /// Integration and Newton settings.
     pub fn solver(mut self, solver: SolverSpec) -> Self {
-        self.problem.solver = solver;
+        self.problem.spec.solver = solver;
         self
     }
 
@@ -476,7 +475,7 @@ impl SweepBuilder<'_> {
         let base = &self.walker.problem;
         for &v in grid.continuation_values() {
             let mut p = base.clone();
-            sweep::set_parameter(&mut p, name, v).map_err(|_| Error::UnknownParameter {
+            sweep::set_parameter(&mut p.spec, name, v).map_err(|_| Error::UnknownParameter {
                 name: name.to_string(),
             })?;
             checked(p, &format!("sweep point {name} = {v}"))?;
@@ -487,7 +486,7 @@ impl SweepBuilder<'_> {
                 v.push(p);
             }
         };
-        sweep::run_branch(base, &grid, 0, &[], &|_| None, &emit);
+        sweep::run_branch(&base.spec, &grid, 0, &[], &|_| None, &emit);
         let mut found = found.into_inner().unwrap_or_else(|e| e.into_inner());
         found.sort_by_key(|p| p.index);
         let points = grid

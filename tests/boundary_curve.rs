@@ -16,13 +16,14 @@ use stride::studies::boundary_curve::heel_off::HeelOffCondition;
 use stride::studies::boundary_curve::{trace_curve, Condition, Zeros};
 use stride::studies::family::{trace, Family};
 use stride::studies::limit_cycle;
+use stride::studies::spec::FlatFootSpec;
 use stride::studies::sweep::problem_at;
 use stride_solvers::continuation::{BifurcationKind, ParametrisedMap, Settings};
 
 const NAMES: [&str; 2] = ["actuation.ratio", "actuation.k_ft"];
 
-fn walker_at(r: f64, k_ft: f64) -> FlatFootProblem {
-    problem_at(&base(), &NAMES.map(String::from), &[r, k_ft]).unwrap()
+fn walker_at(r: f64, k_ft: f64) -> FlatFootSpec {
+    problem_at(&base().spec, &NAMES.map(String::from), &[r, k_ft]).unwrap()
 }
 
 fn base() -> FlatFootProblem {
@@ -119,7 +120,7 @@ fn the_heel_off_onset_separates_flat_single_support_from_heel_off_on_the_real_ma
     let below = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
     assert!(below.converged && !below.heel_off);
     let base = base();
-    let condition = HeelOffCondition::new(&base, NAMES[1], NAMES[0]).unwrap();
+    let condition = HeelOffCondition::new(&base.spec, NAMES[1], NAMES[0]).unwrap();
     let u = below.fixed_point.flat_foot_state();
     let mut w = DVector::from_row_slice(&[u[0], u[1], u[2], k]);
     // The dual Jacobian against central differences (step 1e-6) at the cycle.

@@ -2,8 +2,7 @@
 //! for `stride plan` also the outputs of a run that does not converge and the file families kept
 //! apart.
 
-mod common;
-use common::stride;
+use crate::common::stride;
 use stride::problem::{model_name, PlanProblem, Problem, PLAN_MODEL};
 
 fn temp_problem(name: &str, text: &str) -> std::path::PathBuf {

@@ -1,6 +1,5 @@
 //! Physics invariants of the flat-foot walker: mass matrix, energy, impacts, constraint drift,
 //! AD Jacobians against central differences, and the Appendix C oracle.
-#![allow(clippy::needless_range_loop)]
 
 use stride::hybrid::contact::{ContactPoint, ContactSet};
 use stride::hybrid::dynamics::{evaluate, impact, point_index};

@@ -3,8 +3,7 @@
 //! limit, dual-number Jacobians against central differences, the motor's work against the
 //! change of mechanical energy.
 
-mod common;
-use common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
+use crate::common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
 use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
 
 use stride::mechanics::{angle_states, point_states};
@@ -22,17 +21,17 @@ use stride_solvers::{newton, ode};
 fn passive_cycles_lose_in_impacts_what_gravity_supplies() {
     for name in ["round_foot_walker", "kneed_walker"] {
         let p = load(name);
-        let w = p.walker();
-        let (fp, u) = fixed_point(&p, &w, p.guess_state());
+        let w = p.spec.walker();
+        let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
         assert_eq!(
             fp.status,
             newton::Status::Converged,
             "{name}: {:?}",
             fp.status
         );
-        let m = metrics(&p, &w, &u).expect("the cycle simulates");
+        let m = metrics(&p.spec, &w, &u).expect("the cycle simulates");
         let s = &m.steps[0];
-        let supplied = m.mass_kg * p.ground.gravity * s.length_m * p.ground.slope.sin();
+        let supplied = m.mass_kg * p.spec.ground.gravity * s.length_m * p.spec.ground.slope.sin();
         let lost = s.impact_loss_j[0] + s.impact_loss_j[1];
         assert!(
             (lost - supplied).abs() < 1e-8 * supplied,
@@ -46,8 +45,8 @@ fn passive_cycles_lose_in_impacts_what_gravity_supplies() {
 #[test]
 fn heel_strike_conserves_angular_momentum_about_the_new_contact() {
     let p = load("kneed_walker");
-    let w = p.walker();
-    let (_, u) = fixed_point(&p, &w, p.guess_state());
+    let w = p.spec.walker();
+    let (_, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
     let u = [u[0] + 0.01, u[1] - 0.05, u[2] + 0.1, 0.0];
     let step = w.step(0, &u, &tight(), 5.0, None).expect("a step");
     let momentum = |stance: usize, y: &[f64], contact_leg: usize| -> f64 {
@@ -149,7 +148,7 @@ fn simplest_walker_is_the_point_foot_limit() {
 
 fn asymmetric_servo_walker() -> KneedWalker<f64> {
     let p = load("kneed_walker");
-    let mut w = p.walker();
+    let mut w = p.spec.walker();
     w.body.legs[0].thigh.mass *= 1.4;
     w.body.legs[0].thigh.inertia = 2e-3;
     w.body.legs[1].shank.inertia = 1e-3;
@@ -210,10 +209,10 @@ fn motor_work_is_the_change_of_mechanical_energy() {
 #[test]
 fn prototype_cycle_has_the_thesis_event_order_and_balances_energy() {
     let p = load("prototype");
-    let w = p.walker();
-    let (fp, u) = fixed_point(&p, &w, p.guess_state());
+    let w = p.spec.walker();
+    let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
     assert_eq!(fp.status, newton::Status::Converged);
-    let m = metrics(&p, &w, &u).expect("the cycle simulates");
+    let m = metrics(&p.spec, &w, &u).expect("the cycle simulates");
     assert_eq!(
         m.steps.len(),
         2,
@@ -243,13 +242,13 @@ fn prototype_cycle_has_the_thesis_event_order_and_balances_energy() {
 #[test]
 fn a_graze_inside_one_integrator_step_is_a_scuff() {
     let mut p = load("prototype");
-    p.motor_housing = None;
-    p.hip_mass = 3.0;
-    let hip = p.hip.as_mut().expect("servo");
+    p.spec.motor_housing = None;
+    p.spec.hip_mass = 3.0;
+    let hip = p.spec.hip.as_mut().expect("servo");
     hip.stiffness = 4.0;
     hip.amplitude = 0.7822167969;
     hip.motor_delay = 0.1498784637;
-    let w = p.walker();
+    let w = p.spec.walker();
     let u = [
         -0.16266539834847996,
         0.8657236212205975,
@@ -257,8 +256,8 @@ fn a_graze_inside_one_integrator_step_is_a_scuff() {
         -0.7818516026938928,
     ];
     let ode = ode::Settings {
-        rtol: p.solver.rtol,
-        atol: p.solver.atol,
+        rtol: p.spec.solver.rtol,
+        atol: p.spec.solver.atol,
         ..ode::Settings::default()
     };
     match w.step(0, &u, &ode, 3.0, None) {

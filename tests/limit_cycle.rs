@@ -19,16 +19,20 @@ fn reference() -> FlatFootProblem {
 }
 
 fn guess(p: &FlatFootProblem) -> [f64; 3] {
-    [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]
+    [
+        p.spec.guess.theta1,
+        p.spec.guess.theta2,
+        p.spec.guess.dtheta1,
+    ]
 }
 
 /// Relative residuals of the fitted Section 3.5.1 targets (θ1, θ2, θ̇1, step length, period,
 /// W_act) at `(K_h, B_a)`, the quantities `stride calibrate` fits.
 fn calibration_residuals(p: &FlatFootProblem, k_h: f64, b_a: f64) -> Vec<f64> {
     let mut q = p.clone();
-    q.actuation.k_h = k_h;
-    q.actuation.b_a = b_a;
-    let r = limit_cycle::flat_foot(&q, guess(p));
+    q.spec.actuation.k_h = k_h;
+    q.spec.actuation.b_a = b_a;
+    let r = limit_cycle::flat_foot(&q.spec, guess(p));
     assert!(r.converged, "K_h {k_h}, B_a {b_a}: {}", r.status);
     let Some(Metrics::FlatFoot(m)) = r.metrics else {
         panic!("metrics missing")
@@ -44,7 +48,7 @@ fn calibration_residuals(p: &FlatFootProblem, k_h: f64, b_a: f64) -> Vec<f64> {
 #[test]
 fn reference_gait_converges_and_is_stable() {
     let p = reference();
-    let r = limit_cycle::flat_foot(&p, guess(&p));
+    let r = limit_cycle::flat_foot(&p.spec, guess(&p));
     assert!(r.converged, "{}", r.status);
     assert!(r.residual < 1e-10);
     assert!(r.stable && r.spectral_radius < 1.0);
@@ -93,13 +97,13 @@ fn reference_gait_converges_and_is_stable() {
 #[test]
 fn dual_jacobian_matches_central_differences() {
     let p = reference();
-    let w = limit_cycle::walker(&p);
-    let s = limit_cycle::sim_settings(&p.solver);
+    let w = limit_cycle::walker(&p.spec);
+    let s = limit_cycle::sim_settings(&p.spec.solver);
     let map = FlatFootMap {
         walker: &w,
         settings: &s,
     };
-    let r = limit_cycle::flat_foot(&p, guess(&p));
+    let r = limit_cycle::flat_foot(&p.spec, guess(&p));
     let u = r.fixed_point.values();
     let (_, jac) = value_and_jacobian(&map, &DVector::from_column_slice(&u)).unwrap();
     let h = 1e-6;
@@ -128,7 +132,7 @@ fn simplest_walker_matches_garcia_et_al() {
     else {
         panic!("simplest_walker.toml must be a simplest_walker problem")
     };
-    let r = limit_cycle::simplest(&p);
+    let r = limit_cycle::simplest(&p.spec);
     assert!(r.converged, "{}", r.status);
     // Garcia et al. (1998), γ = 0.009: θ* = 0.20031090049483, θ̇* = −0.19983247291764.
     assert!((r.fixed_point.get("theta").unwrap() - 0.200_310_900_494_83).abs() < 1e-9);
@@ -137,7 +141,7 @@ fn simplest_walker_matches_garcia_et_al() {
     // Its dual Jacobian agrees with central differences, and so do its Floquet multipliers
     // with the eigenvalues of the central-difference Jacobian (a second method).
     let w = SimplestWalker {
-        slope: p.slope,
+        slope: p.spec.slope,
         ode: Default::default(),
         max_step_time: 20.0,
     };
@@ -201,7 +205,7 @@ fn eq_3_21_dependent_section_states_follow_from_the_constraints() {
         ("θ̇f2", -3.8574, 6 + 5),
     ];
     let state = |u: &[f64; 3]| -> Vec<f64> {
-        let (q, qd) = section_state(&p.geometry, u).unwrap();
+        let (q, qd) = section_state(&p.spec.geometry, u).unwrap();
         q.iter().chain(&qd).copied().collect()
     };
     let ours = state(&u);
@@ -230,7 +234,7 @@ fn eq_3_21_dependent_section_states_follow_from_the_constraints() {
 #[test]
 fn calibrated_parameters_are_the_least_squares_optimum() {
     let p = reference();
-    let (k_h, b_a) = (p.actuation.k_h, p.actuation.b_a);
+    let (k_h, b_a) = (p.spec.actuation.k_h, p.spec.actuation.b_a);
     let cost = |lk: f64, lb: f64| {
         0.5 * calibration_residuals(&p, k_h * lk.exp(), b_a * lb.exp())
             .iter()

@@ -1,8 +1,7 @@
 //! `stride optimise`: exact gradients against central differences, a one-parameter optimum
 //! against a fine scan, and bad input.
 
-mod common;
-use common::stride;
+use crate::common::stride;
 use stride::problem::{FlatFootProblem, Problem};
 use stride::studies::limit_cycle::{self, Metrics};
 use stride::studies::optimise::{optimise, Objective, OptimiseSpec, Variable};
@@ -20,8 +19,8 @@ fn reference() -> FlatFootProblem {
 /// `guess`.
 fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (f64, f64, f64) {
     let mut q = p.clone();
-    set_parameter(&mut q, name, value).unwrap();
-    let r = limit_cycle::flat_foot(&q, guess);
+    set_parameter(&mut q.spec, name, value).unwrap();
+    let r = limit_cycle::flat_foot(&q.spec, guess);
     assert!(r.converged, "{}", r.status);
     let Some(Metrics::FlatFoot(m)) = r.metrics else {
         panic!("metrics missing")
@@ -32,15 +31,19 @@ fn metrics_at(p: &FlatFootProblem, name: &str, value: f64, guess: [f64; 3]) -> (
 /// Fine scan in K_h by continuation: `(K_h, cot, spectral radius)` of every converged point of
 /// `n + 1` equally spaced values from `from` to `to`.
 fn scan_k_h(p: &FlatFootProblem, from: f64, to: f64, n: usize) -> Vec<(f64, f64, f64)> {
-    let mut guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let mut guess = [
+        p.spec.guess.theta1,
+        p.spec.guess.theta2,
+        p.spec.guess.dtheta1,
+    ];
     let mut out = Vec::new();
     for i in 0..=n {
         let mut q = p.clone();
-        q.actuation.k_h = from + (to - from) * i as f64 / n as f64;
-        let r = limit_cycle::flat_foot(&q, guess);
+        q.spec.actuation.k_h = from + (to - from) * i as f64 / n as f64;
+        let r = limit_cycle::flat_foot(&q.spec, guess);
         if let (true, Some(Metrics::FlatFoot(m))) = (r.converged, &r.metrics) {
             guess = r.fixed_point.flat_foot_state();
-            out.push((q.actuation.k_h, m.cot, r.spectral_radius));
+            out.push((q.spec.actuation.k_h, m.cot, r.spectral_radius));
         }
     }
     out
@@ -49,15 +52,26 @@ fn scan_k_h(p: &FlatFootProblem, from: f64, to: f64, n: usize) -> Vec<(f64, f64,
 #[test]
 fn exact_gradients_match_central_differences() {
     let p = reference();
-    let r = limit_cycle::flat_foot(&p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let r = limit_cycle::flat_foot(
+        &p.spec,
+        [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ],
+    );
     let u = r.fixed_point.flat_foot_state();
     let names: Vec<String> = ["actuation.k_ft", "actuation.ratio", "actuation.k_h"]
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let s = Sensitivity::at(&p, &u, &names).unwrap();
-    let rho = s.radius(&p, &u).unwrap();
-    let base = [p.actuation.k_ft, p.actuation.ratio, p.actuation.k_h];
+    let s = Sensitivity::at(&p.spec, &u, &names).unwrap();
+    let rho = s.radius(&p.spec, &u).unwrap();
+    let base = [
+        p.spec.actuation.k_ft,
+        p.spec.actuation.ratio,
+        p.spec.actuation.k_h,
+    ];
     for (k, name) in names.iter().enumerate() {
         // r = 1 sits on the branch switch of Eq. 3.1: differentiate r one-sidedly above it.
         let h = 1e-5 * base[k].max(1.0);
@@ -106,7 +120,7 @@ fn one_parameter_optimum_matches_a_fine_scan() {
         starts: 1,
         ..OptimiseSpec::default()
     };
-    let opt = optimise(&p, &spec, Objective::Cot, &|_| {}).unwrap();
+    let opt = optimise(&p.spec, &spec, Objective::Cot, &|_| {}).unwrap();
     let best = scan_k_h(&p, 16.0, 22.0, 48)
         .into_iter()
         .map(|(kh, cot, _)| (cot, kh))
@@ -220,7 +234,7 @@ fn bad_optimise_tables_are_named_and_exit_2() {
 #[ignore = "a few seconds in release mode; run by .ci/run with --release -- --ignored"]
 fn active_radius_constraint_is_met_with_equality() {
     let mut p = reference();
-    p.actuation.k_ft = 0.1;
+    p.spec.actuation.k_ft = 0.1;
     let rho_max = 0.75;
     let spec = OptimiseSpec {
         variables: vec![Variable {
@@ -233,7 +247,7 @@ fn active_radius_constraint_is_met_with_equality() {
         starts: 1,
         ..OptimiseSpec::default()
     };
-    let opt = optimise(&p, &spec, Objective::Cot, &|_| {}).unwrap();
+    let opt = optimise(&p.spec, &spec, Objective::Cot, &|_| {}).unwrap();
     assert!(opt.best.feasible, "{:?}", opt.status);
     assert!(
         (opt.best.spectral_radius - rho_max).abs() < 2e-3,
@@ -310,8 +324,12 @@ fn default_optimisation_beats_the_grid_and_writes_its_fields() {
     // the best Table 3.4 corner of the box, K_ft = 0.1, r = 1 (the thesis's lowest c_amt at
     // r = 1, 0.0290).
     let p = reference();
-    let guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-    let (reference_cot, _, _) = metrics_at(&p, "actuation.k_h", p.actuation.k_h, guess);
+    let guess = [
+        p.spec.guess.theta1,
+        p.spec.guess.theta2,
+        p.spec.guess.dtheta1,
+    ];
+    let (reference_cot, _, _) = metrics_at(&p, "actuation.k_h", p.spec.actuation.k_h, guess);
     let (corner_cot, _, _) = metrics_at(&p, "actuation.k_ft", 0.1, guess);
     let objective = v["objective"].as_f64().unwrap();
     assert!(

@@ -34,13 +34,13 @@ fn regression_all_twelve_postures_of_table_3_1_are_reachable() {
     let mut seen = BTreeSet::new();
     for (k_h, k_ft, ratio, tau, th1, scale) in scenarios {
         let mut p = reference();
-        p.actuation.k_h = k_h;
-        p.actuation.k_ft = k_ft;
-        p.actuation.ratio = ratio;
-        p.actuation.tau_hip = tau;
-        let w = limit_cycle::walker(&p);
-        let s = limit_cycle::sim_settings(&p.solver);
-        let u = [th1, p.guess.theta2, p.guess.dtheta1 * scale];
+        p.spec.actuation.k_h = k_h;
+        p.spec.actuation.k_ft = k_ft;
+        p.spec.actuation.ratio = ratio;
+        p.spec.actuation.tau_hip = tau;
+        let w = limit_cycle::walker(&p.spec);
+        let s = limit_cycle::sim_settings(&p.spec.solver);
+        let u = [th1, p.spec.guess.theta2, p.spec.guess.dtheta1 * scale];
         for step in walk(&w, &u, 4, &s, None).steps {
             seen.extend(step.postures.into_iter().map(|n| n.0));
         }

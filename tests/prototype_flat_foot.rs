@@ -3,8 +3,7 @@
 //! points that stay on the ground, the dual-number Jacobian of the stride map against central
 //! differences, and the shipped cycle's energy budget recomputed from its raw numbers.
 
-mod common;
-use common::{assert_jacobian_matches_central_differences, kneed_problem, tight};
+use crate::common::{assert_jacobian_matches_central_differences, kneed_problem, tight};
 use stride::hybrid::kneed_flat_foot::{FlatKneedMap, FlatKneedWalker, SectionKind};
 use stride::mechanics::Kinematics;
 use stride::models::kneed_flat_foot::{Point, NQ};
@@ -16,7 +15,7 @@ use stride_solvers::newton;
 
 fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
     let p = kneed_problem("prototype_flat_foot");
-    let (w, kind) = p.flat_walker().expect("on flat feet");
+    let (w, kind) = p.spec.flat_walker().expect("on flat feet");
     (p, w, kind)
 }
 
@@ -26,7 +25,7 @@ fn shipped() -> (KneedProblem, FlatKneedWalker<f64>, SectionKind) {
 #[test]
 fn a_step_balances_motor_work_against_impacts_and_dampers() {
     let (p, w, kind) = shipped();
-    let u = p.flat_guess();
+    let u = p.spec.flat_guess();
     let step = w.step(1, kind, &u, &tight(), 3.0, None).expect("a step");
     let start = w.section_state(0, &u).expect("section");
     let e0 = w.energy(w.frame(0), &start);
@@ -61,7 +60,7 @@ fn dual_jacobian_matches_central_differences() {
         ode: tight(),
         max_time: 3.0,
     };
-    let g = map.project(&p.flat_guess());
+    let g = map.project(&p.spec.flat_guess());
     let u0: [f64; 6] = std::array::from_fn(|i| g[i]);
     assert_jacobian_matches_central_differences(&map, u0, 1e-6, 1e-5);
 }
@@ -73,11 +72,11 @@ fn dual_jacobian_matches_central_differences() {
 #[test]
 fn shipped_cycle_is_stable_and_its_energy_budget_adds_up() {
     let (p, w, kind) = shipped();
-    let (fp, u) = fixed_point(&p, &w, kind, p.flat_guess());
+    let (fp, u) = fixed_point(&p.spec, &w, kind, p.spec.flat_guess());
     assert_eq!(fp.status, newton::Status::Converged);
     let report = limit_cycle::LimitCycleReport::from_newton("x", &fp, Default::default());
     assert!(report.stable, "spectral radius {}", report.spectral_radius);
-    let (m, steps) = metrics(&p, &w, kind, &u).expect("the cycle simulates");
+    let (m, steps) = metrics(&p.spec, &w, kind, &u).expect("the cycle simulates");
     assert_eq!(steps.len(), 2, "the housing makes the legs differ");
     for (s, step) in m.steps.iter().zip(&steps) {
         let weight_distance = m.mass_kg * 9.81 * s.length_m;
@@ -94,9 +93,9 @@ fn shipped_cycle_is_stable_and_its_energy_budget_adds_up() {
         assert!((s.speed_m_s - s.length_m / s.period_s).abs() < 1e-12);
     }
     assert!((m.mass_kg - 5.0).abs() < 1e-12, "total mass {}", m.mass_kg);
-    let settings = ode_settings(&p);
-    assert_eq!(settings.rtol, p.solver.rtol);
-    let full = stride::studies::kneed::limit_cycle(&p);
+    let settings = ode_settings(&p.spec);
+    assert_eq!(settings.rtol, p.spec.solver.rtol);
+    let full = stride::studies::kneed::limit_cycle(&p.spec);
     assert!(full.converged);
     assert!(matches!(full.metrics, Some(Metrics::FlatKneed(_))));
 }

@@ -2,9 +2,7 @@
 //! method), the written optimum file against an independent `stride limit-cycle` run, and the
 //! report's slice verdict against the slice data it comes from.
 
-mod common;
-
-use common::stride;
+use crate::common::stride;
 use stride::problem::{KneedProblem, Problem};
 use stride::studies::kneed::{fixed_point, metrics};
 use stride::studies::kneed_optimise::{optimise, KneedOptimiseSpec};
@@ -41,29 +39,30 @@ fn one_variable_optimum_matches_a_fine_scan() {
         starts: 0,
         ..KneedOptimiseSpec::default()
     };
-    let opt = optimise(&base, &spec, Objective::Cot, &|_| {}).expect("the file's design walks");
+    let opt =
+        optimise(&base.spec, &spec, Objective::Cot, &|_| {}).expect("the file's design walks");
     assert!(opt.best.feasible);
     assert!(opt.best.objective <= opt.base.objective);
     // The scan: natural-parameter continuation in A from the file's value both ways, the total
     // CoT recomputed here from the steps' energies.
-    let g = base.ground.gravity;
-    let a0 = base.hip.as_ref().unwrap().amplitude;
+    let g = base.spec.ground.gravity;
+    let a0 = base.spec.hip.as_ref().unwrap().amplitude;
     let mut scan = Vec::new();
     for direction in [-1.0, 1.0] {
-        let mut u = base.guess_state();
+        let mut u = base.spec.guess_state();
         for k in 0..=80 {
             let a = a0 + direction * 0.005 * k as f64;
             if !(lower..=upper).contains(&a) {
                 break;
             }
             let mut p = base.clone();
-            p.hip.as_mut().unwrap().amplitude = a;
-            let w = p.walker();
-            let (fp, next) = fixed_point(&p, &w, u);
+            p.spec.hip.as_mut().unwrap().amplitude = a;
+            let w = p.spec.walker();
+            let (fp, next) = fixed_point(&p.spec, &w, u);
             if fp.status != Status::Converged {
                 break;
             }
-            let m = metrics(&p, &w, &next).expect("a converged cycle steps");
+            let m = metrics(&p.spec, &w, &next).expect("a converged cycle steps");
             let steps: Vec<(f64, f64, f64)> = m
                 .steps
                 .iter()
@@ -78,11 +77,11 @@ fn one_variable_optimum_matches_a_fine_scan() {
     assert!(scan.len() > 20, "the scan finds the family: {scan:?}");
     // The optimiser's objective is the total CoT of its cycle, recomputed here.
     let mut p = base.clone();
-    p.hip.as_mut().unwrap().amplitude = opt.best.values[0];
-    let w = p.walker();
-    let (fp, u) = fixed_point(&p, &w, opt.best.fixed_point);
+    p.spec.hip.as_mut().unwrap().amplitude = opt.best.values[0];
+    let w = p.spec.walker();
+    let (fp, u) = fixed_point(&p.spec, &w, opt.best.fixed_point);
     assert_eq!(fp.status, Status::Converged);
-    let m = metrics(&p, &w, &u).unwrap();
+    let m = metrics(&p.spec, &w, &u).unwrap();
     let steps: Vec<(f64, f64, f64)> = m
         .steps
         .iter()

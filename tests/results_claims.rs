@@ -41,7 +41,7 @@ fn committed_census_files_match_their_points() {
         let (points, command, p) = study(dir);
         assert_eq!(
             read(&format!("{dir}/census.md")),
-            census(&p, &points, &command),
+            census(&p.spec, &points, &command),
             "{dir}/census.md is stale: rerun `{command}`"
         );
     }
@@ -105,7 +105,7 @@ fn heel_off_report_quotes_the_first_posture_census() {
     let (mut points, _, p) = study("results/stiffness_ratio");
     let (extended, _, _) = study("results/heel_off_onset");
     points.extend(extended);
-    let table = first_posture_table(&p, &points);
+    let table = first_posture_table(&p.spec, &points);
     let text = read("results/stiffness_ratio/heel_off.md");
     assert!(
         text.contains(&table),
@@ -218,7 +218,7 @@ fn prototype_optimisation_claims_follow_from_their_json() {
             .zip(r["best"]["values"].as_array().unwrap())
         {
             let name = name.as_str().unwrap();
-            let got = stride::studies::kneed_optimise::file_value(&p, name);
+            let got = stride::studies::kneed_optimise::file_value(&p.spec, name);
             assert_eq!(got, num(x), "{dir}/optimum.toml: {name}");
         }
     }

@@ -36,8 +36,8 @@ fn cell(k_ft: f64) -> FlatFootProblem {
         panic!("the study is a flat-foot problem")
     };
     let mut p = *p;
-    p.actuation.k_ft = k_ft;
-    p.actuation.ratio = 10.0;
+    p.spec.actuation.k_ft = k_ft;
+    p.spec.actuation.ratio = 10.0;
     p.sweep = None;
     p
 }
@@ -51,12 +51,12 @@ const TRIAL: [f64; 3] = [0.2213114681447012, -0.2283940907177018, -1.02839761282
 
 fn cycle_023() -> (Walker<f64>, SimSettings, [f64; 3]) {
     let p = cell(0.23);
-    let rep = limit_cycle::flat_foot(&p, U022);
+    let rep = limit_cycle::flat_foot(&p.spec, U022);
     assert!(rep.converged, "{}", rep.status);
     let u = std::array::from_fn(|i| rep.fixed_point.values()[i]);
     (
-        limit_cycle::walker(&p),
-        limit_cycle::sim_settings(&p.solver),
+        limit_cycle::walker(&p.spec),
+        limit_cycle::sim_settings(&p.spec.solver),
         u,
     )
 }
@@ -64,7 +64,7 @@ fn cycle_023() -> (Walker<f64>, SimSettings, [f64; 3]) {
 #[test]
 fn the_cell_has_a_stable_period_one_cycle_with_a_second_foot_slap() {
     let p = cell(0.23);
-    let rep = limit_cycle::flat_foot(&p, U022);
+    let rep = limit_cycle::flat_foot(&p.spec, U022);
     assert!(rep.converged, "{}", rep.status);
     assert!(
         rep.newton_iterations <= 6,
@@ -86,8 +86,8 @@ fn the_cell_has_a_stable_period_one_cycle_with_a_second_foot_slap() {
 #[test]
 fn a_toe_rebound_inside_the_first_integration_step_still_lands() {
     let p = cell(0.23);
-    let w = limit_cycle::walker(&p);
-    let s = limit_cycle::sim_settings(&p.solver);
+    let w = limit_cycle::walker(&p.spec);
+    let s = limit_cycle::sim_settings(&p.spec.solver);
     let st = step(&w, &TRIAL, &s, None).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(st.postures[0].0, "DSP:L1TD:L2HO");
     assert_eq!(st.postures[1].0, "DIP:L1FS:L2HO");
@@ -298,9 +298,9 @@ fn print_report_tables() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.23);
     let p = cell(k);
-    let w = limit_cycle::walker(&p);
-    let s = limit_cycle::sim_settings(&p.solver);
-    let rep = limit_cycle::flat_foot(&p, U022);
+    let w = limit_cycle::walker(&p.spec);
+    let s = limit_cycle::sim_settings(&p.spec.solver);
+    let rep = limit_cycle::flat_foot(&p.spec, U022);
     let u: [f64; 3] = std::array::from_fn(|i| rep.fixed_point.values()[i]);
     println!(
         "K_ft = {k}: {} ({} iterations), u* = {u:?}, multipliers {:?}, postures {}",

@@ -5,33 +5,34 @@
 //! problem's own guess. Release only (each dual step map costs ~0.5 s in debug).
 
 use nalgebra::DVector;
-use stride::problem::{FlatFootProblem, Problem};
+use stride::problem::Problem;
 use stride::studies::family::{settle, Family, Settlement};
 use stride::studies::limit_cycle;
+use stride::studies::spec::FlatFootSpec;
 use stride::studies::sweep::problem_at;
 use stride_solvers::continuation::{BifurcationKind, ParametrisedMap};
 
 /// The stiffness-ratio study's walker at `(r, K_ft)`.
-fn walker_at(r: f64, k_ft: f64) -> FlatFootProblem {
+fn walker_at(r: f64, k_ft: f64) -> FlatFootSpec {
     let Problem::FlatFoot(p) =
         Problem::load(Some(std::path::Path::new("problems/stiffness_ratio.toml"))).unwrap()
     else {
         unreachable!("a flat-foot problem")
     };
     problem_at(
-        &p,
+        &p.spec,
         &["actuation.ratio".into(), "actuation.k_ft".into()],
         &[r, k_ft],
     )
     .unwrap()
 }
 
-fn cycle(p: &FlatFootProblem, guess: [f64; 3]) -> Option<[f64; 3]> {
+fn cycle(p: &FlatFootSpec, guess: [f64; 3]) -> Option<[f64; 3]> {
     let r = limit_cycle::flat_foot(p, guess);
     r.converged.then(|| r.fixed_point.flat_foot_state())
 }
 
-fn guess(p: &FlatFootProblem) -> [f64; 3] {
+fn guess(p: &FlatFootSpec) -> [f64; 3] {
     [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]
 }
 

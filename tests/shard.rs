@@ -3,20 +3,19 @@
 //! incomplete, duplicated, mixed or foreign shard sets, naming the folder; bad `--shard` values
 //! are usage errors.
 
+use crate::common::stride;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-mod common;
-use common::stride;
 
 fn dir(name: &str) -> PathBuf {
-    common::temp_dir("shard", name)
+    crate::common::temp_dir("shard", name)
 }
 
 /// `problems/stiffness_ratio.toml` cut to K_ft ∈ {0.19, 0.20} × r ∈ {1, 2.5, 5}: three
 /// branches of two points (with `compare`, so comparison.md is written too).
 fn small_problem(d: &Path) -> PathBuf {
-    common::small_stiffness_ratio(d, "0.19", "0.20", "[1.0, 2.5, 5.0]")
+    crate::common::small_stiffness_ratio(d, "0.19", "0.20", "[1.0, 2.5, 5.0]")
 }
 
 /// Starts `stride ARGS` in `cwd`.

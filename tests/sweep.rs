@@ -1,20 +1,19 @@
 //! `stride sweep`: agreement with single limit-cycle solves, thread-count independence,
 //! resumption after an interruption, and clear errors for bad grids.
 
+use crate::common::stride;
 use std::path::{Path, PathBuf};
-mod common;
-use common::stride;
 use stride::problem::Problem;
 use stride::studies::limit_cycle::{self, Metrics};
 use stride::studies::sweep::{set_parameter, PointResult};
 
 fn dir(name: &str) -> PathBuf {
-    common::temp_dir("sweep", name)
+    crate::common::temp_dir("sweep", name)
 }
 
 /// A six-point study: K_ft ∈ {0.19, 0.20, 0.21} × r ∈ {1, 2.5}.
 fn small_problem(d: &Path) -> PathBuf {
-    common::small_stiffness_ratio(d, "0.19", "0.21", "[1.0, 2.5]")
+    crate::common::small_stiffness_ratio(d, "0.19", "0.21", "[1.0, 2.5]")
 }
 
 /// A three-point branch in the hip torque τ_hip ∈ {0, 0.45, 0.5} N·m (continuation down from the
@@ -73,10 +72,17 @@ fn small_grid_matches_single_limit_cycles_and_threads_do_not_matter() {
         assert!(p.converged, "{:?}: {}", p.parameters, p.status);
         let mut q = (*base).clone();
         for (k, v) in &p.parameters {
-            set_parameter(&mut q, k, *v).unwrap();
+            set_parameter(&mut q.spec, k, *v).unwrap();
         }
         // The full engine from the thesis's guess finds the same cycle and metrics.
-        let r = limit_cycle::flat_foot(&q, [q.guess.theta1, q.guess.theta2, q.guess.dtheta1]);
+        let r = limit_cycle::flat_foot(
+            &q.spec,
+            [
+                q.spec.guess.theta1,
+                q.spec.guess.theta2,
+                q.spec.guess.dtheta1,
+            ],
+        );
         assert!(r.converged, "{}", r.status);
         for (i, name) in ["theta1", "theta2", "dtheta1"].iter().enumerate() {
             assert!(

@@ -8,6 +8,8 @@
 //!   Hessian in fixed arrays, for one-pass Hessians of small scalar functions.
 //! * [`ode`]: Dormand–Prince 8(5,3) (default) or 5(4) integration of fixed-size systems with
 //!   dense output and exact, sensitivity-aware event location.
+//! * [`return_map`]: the [`return_map::ReturnMap`] trait (a Poincaré map generic over the
+//!   scalar) and its value and Jacobian by forward-mode AD.
 //! * [`newton`]: Newton iteration for fixed points of (Poincaré) maps and Floquet multipliers.
 //! * [`least_squares`]: Levenberg–Marquardt for small, expensive parameter-identification fits.
 //! * [`nlp`]: the [`nlp::Nlp`] trait for sparse constrained NLPs and a derivative checker.
@@ -43,6 +45,7 @@ pub mod newton;
 pub mod nlp;
 pub mod ode;
 pub mod performance_profile;
+pub mod return_map;
 #[cfg(feature = "ripopt")]
 pub mod ripopt_nlp;
 pub mod root;

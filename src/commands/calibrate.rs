@@ -14,7 +14,8 @@ pub fn run(problem: &Path, write: bool, report: Option<&Path>) -> Result<String,
     let p = match Problem::load(Some(problem))? {
         Problem::FlatFoot(p) => p,
         Problem::Kneed(k) => {
-            k.require_round_feet("calibrate")
+            k.spec
+                .require_round_feet("calibrate")
                 .map_err(CommandError::Input)?;
             if write {
                 return Err(CommandError::Input(format!(
@@ -41,7 +42,7 @@ pub fn run(problem: &Path, write: bool, report: Option<&Path>) -> Result<String,
         }
     };
     let cmd = command_line();
-    let cal = calibrate(&p, &cmd).map_err(|e| CommandError::Failed(e.to_string()))?;
+    let cal = calibrate(&p.spec, &cmd).map_err(|e| CommandError::Failed(e.to_string()))?;
     let md = markdown(&p, &cal, &cmd);
     if write {
         record_in_file(problem, &cal)?;
@@ -108,7 +109,7 @@ fn markdown(p: &FlatFootProblem, cal: &Calibration, cmd: &str) -> String {
         s,
         "Table 3.2 gives neither the hip stiffness K_h nor the ankle damping B_a. They were fitted \
          to the reference gait (uniform ankle stiffness K_ft = {} N·m/rad, τ_hip = {} N·m):\n",
-        p.actuation.k_ft, p.actuation.tau_hip
+        p.spec.actuation.k_ft, p.spec.actuation.tau_hip
     );
     let _ = writeln!(
         s,
@@ -145,8 +146,12 @@ fn markdown(p: &FlatFootProblem, cal: &Calibration, cmd: &str) -> String {
     let _ = writeln!(s, "Check of the thesis's own arithmetic: 0.3841 / (1.6 · 9.81 · 0.82) = {:.5}; 0.82 / 1.95 = {:.4}; with our fixed point the feet are {:.4} m apart at the section (heel to heel), so 0.82 is about twice the foot separation.\n",
         0.3841 / (1.6 * 9.81 * 0.82), 0.82 / 1.95, m.plain.step_length_m);
     // Eq. 3.21: the dependent section states from the thesis's rounded independent ones.
-    let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-    if let Ok((q, qd)) = stride::hybrid::step_map::section_state(&p.geometry, &u) {
+    let u = [
+        p.spec.guess.theta1,
+        p.spec.guess.theta2,
+        p.spec.guess.dtheta1,
+    ];
+    if let Ok((q, qd)) = stride::hybrid::step_map::section_state(&p.spec.geometry, &u) {
         let _ = writeln!(s, "## Eq. 3.21: dependent states at the section\n");
         let _ = writeln!(s, "From the thesis's θ1 = {}, θ2 = {}, θ̇1 = {} and the five contact constraints of DSP:L1F:L2HO (no dynamics involved):\n", u[0], u[1], u[2]);
         let _ = writeln!(s, "| quantity | thesis | stride | difference |");
@@ -168,10 +173,10 @@ fn markdown(p: &FlatFootProblem, cal: &Calibration, cmd: &str) -> String {
     }
     // Foot-mass reading.
     let mut toe = p.clone();
-    toe.actuation.k_h = cal.k_h;
-    toe.actuation.b_a = cal.b_a;
-    toe.geometry.foot_mass_from = FootMassReference::Toe;
-    let r = limit_cycle::flat_foot(&toe, cal.fixed_point);
+    toe.spec.actuation.k_h = cal.k_h;
+    toe.spec.actuation.b_a = cal.b_a;
+    toe.spec.geometry.foot_mass_from = FootMassReference::Toe;
+    let r = limit_cycle::flat_foot(&toe.spec, cal.fixed_point);
     let _ = writeln!(s, "## Foot-mass location (Table 3.2's l_fc)\n");
     let _ = writeln!(s, "The prose measures l_fc = 0.04 m from the toe; Eq. 3.9 and Appendix C from the ankle (our default). With the fitted K_h, B_a the other reading gives:\n");
     match (r.converged, &r.metrics) {
@@ -197,7 +202,7 @@ fn markdown(p: &FlatFootProblem, cal: &Calibration, cmd: &str) -> String {
                 "\nSpectral radius: ankle reading {:.4}, toe reading {:.4}.",
                 limit_cycle::flat_foot(
                     &{
-                        let mut q = toe.clone();
+                        let mut q = toe.spec.clone();
                         q.geometry.foot_mass_from = FootMassReference::Ankle;
                         q
                     },

@@ -14,11 +14,19 @@ pub fn run(
 ) -> Result<String, CommandError> {
     let report = match Problem::load(problem)? {
         Problem::FlatFoot(p) => {
-            let guess = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
-            limit_cycle::flat_foot(&p, guess)
+            let guess = [
+                p.spec.guess.theta1,
+                p.spec.guess.theta2,
+                p.spec.guess.dtheta1,
+            ];
+            limit_cycle::flat_foot(&p.spec, guess)
         }
-        Problem::Simplest(p) => limit_cycle::simplest(&p),
-        Problem::Kneed(p) => stride::studies::kneed::limit_cycle(&p),
+        Problem::Simplest(p) => limit_cycle::simplest(&p.spec),
+        // The report names the whole file (model, title, walker), as every result does.
+        Problem::Kneed(p) => LimitCycleReport {
+            parameters: serde_json::to_value(&p).expect("a problem serializes"),
+            ..stride::studies::kneed::limit_cycle(&p.spec)
+        },
     };
     let text = match format {
         Format::Json => serde_json::to_string_pretty(&report).expect("report serializes") + "\n",

@@ -17,6 +17,7 @@ use super::{CommandError, Format};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use stride::problem::FlatFootProblem;
 use stride::studies::journal::{fingerprint, Journal, JournalHeader, ShardRecord, CODE_VERSION};
 use stride::studies::sweep::{Grid, PointResult};
 
@@ -25,6 +26,8 @@ struct ShardOutput<'a> {
     dir: &'a Path,
     header: JournalHeader,
     record: ShardRecord,
+    /// The problem the header carries.
+    problem: FlatFootProblem,
     journal: Journal,
 }
 
@@ -77,10 +80,13 @@ fn read_shard(dir: &Path) -> Result<ShardOutput<'_>, CommandError> {
             "the problem stored in the header does not match its fingerprint (the journal was edited)",
         ));
     }
+    let problem = serde_json::from_value(record.problem.clone())
+        .map_err(|e| input(&path, format!("the problem stored in the header: {e}")))?;
     Ok(ShardOutput {
         dir,
         header,
         record,
+        problem,
         journal,
     })
 }
@@ -142,7 +148,7 @@ pub fn run(dirs: &[PathBuf], out: &Path, format: Format) -> Result<String, Comma
         )));
     }
     let record = &by_k[&1].record;
-    let p = &record.problem;
+    let p = &by_k[&1].problem;
     let spec = p
         .sweep
         .as_ref()

@@ -62,7 +62,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     let p = match Problem::load(o.problem)? {
         Problem::FlatFoot(p) => p,
         Problem::Kneed(k) => {
-            k.require_round_feet("optimise").map_err(CommandError::Input)?;
+            k.spec.require_round_feet("optimise").map_err(CommandError::Input)?;
             let origin = o.problem.map_or(String::new(), |p| p.display().to_string());
             let (spinner, progress) = progress_line();
             let mut k = *k;
@@ -87,7 +87,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     restrict(&mut spec.variables, o.variables)?;
     let objective = o.objective.unwrap_or(spec.objective);
     let (spinner, progress) = progress_line();
-    let result = optimise(&p, &spec, objective, &progress);
+    let result = optimise(&p.spec, &spec, objective, &progress);
     if let Some(b) = &spinner {
         b.finish_and_clear();
     }
@@ -103,7 +103,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     })?;
     let wall = start.elapsed().as_secs_f64();
     let mut best_problem = (*p).clone();
-    apply(&mut best_problem, &opt.names, &opt.best.values).map_err(CommandError::Input)?;
+    apply(&mut best_problem.spec, &opt.names, &opt.best.values).map_err(CommandError::Input)?;
     let design: serde_json::Map<String, serde_json::Value> = opt
         .names
         .iter()
@@ -263,8 +263,13 @@ fn figures_of(
     )
     .map_err(err)?;
     slice_figure(&out.join("slices.svg"), opt, spec).map_err(err)?;
-    let w = walker(best);
-    let (samples, _) = sampled_walk(&w, &opt.best.fixed_point, 2, &sim_settings(&best.solver));
+    let w = walker(&best.spec);
+    let (samples, _) = sampled_walk(
+        &w,
+        &opt.best.fixed_point,
+        2,
+        &sim_settings(&best.spec.solver),
+    );
     if !samples.is_empty() {
         figures::phase_portrait(
             &out.join("phase_portrait.svg"),
@@ -405,7 +410,7 @@ fn best_grid_point(p: &FlatFootProblem) -> Result<Option<PointResult>, CommandEr
     grid.branches()
         .par_iter()
         .enumerate()
-        .for_each(|(b, fixed)| run_branch(p, &grid, b, fixed, &|_| None, &emit));
+        .for_each(|(b, fixed)| run_branch(&p.spec, &grid, b, fixed, &|_| None, &emit));
     let points = points
         .into_inner()
         .map_err(|e| CommandError::Failed(format!("grid of {STIFFNESS_RATIO_ORIGIN}: {e}")))?;
@@ -491,14 +496,21 @@ fn report(
     let _ = writeln!(s, "Design variables and bounds: {}. Constraints: spectral radius ≤ {}, Froude ≥ {}, heel-off {:?}. Everything else as the calibrated reference walker.\n",
         spec.variables.iter().map(|v| format!("{} ∈ [{}, {}]", v.parameter, v.lower, v.upper)).collect::<Vec<_>>().join(", "),
         spec.max_spectral_radius, spec.min_froude, spec.heel_off);
-    let reference = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+    let reference = limit_cycle::flat_foot(
+        &p.spec,
+        [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ],
+    );
     let _ = writeln!(
         s,
         "| | reference gait (Section 3.5.1) | best stable point of the Section 3.5.2 grid (r × K_ft of `problems/stiffness_ratio.toml`, this walker) | optimum |"
     );
     let _ = writeln!(s, "|---|---|---|---|");
     let param = |q: &FlatFootProblem, n: &str| {
-        stride::studies::sweep::get_parameter(q, n).unwrap_or(f64::NAN)
+        stride::studies::sweep::get_parameter(&q.spec, n).unwrap_or(f64::NAN)
     };
     for n in &opt.names {
         let g = match grid {

@@ -27,7 +27,7 @@ pub fn run(
     let start = Instant::now();
     let spec = p.optimise.clone().unwrap_or_default();
     let objective = objective.unwrap_or(spec.objective);
-    let opt = optimise(p, &spec, objective, progress).map_err(|e| match e {
+    let opt = optimise(&p.spec, &spec, objective, progress).map_err(|e| match e {
         KneedOptimiseError::Invalid(..) => CommandError::Input(format!("{origin}: {e}")),
         KneedOptimiseError::NoStart(_) => CommandError::Failed(format!("{origin}: {e}")),
     })?;
@@ -82,14 +82,14 @@ pub fn run(
 fn best_problem(p: &KneedProblem, opt: &KneedOptimum) -> Result<KneedProblem, CommandError> {
     let mut best = p.clone();
     for (n, v) in opt.names.iter().zip(&opt.best.values) {
-        set_parameter(&mut best, n, *v).map_err(CommandError::Input)?;
+        set_parameter(&mut best.spec, n, *v).map_err(CommandError::Input)?;
     }
     let u = opt.best.fixed_point;
-    best.guess.theta1 = u[0];
-    best.guess.dtheta1 = u[1];
-    best.guess.dtheta2 = u[2];
-    if best.hip.is_some() {
-        best.guess.psi = Some(u[3]);
+    best.spec.guess.theta1 = u[0];
+    best.spec.guess.dtheta1 = u[1];
+    best.spec.guess.dtheta2 = u[2];
+    if best.spec.hip.is_some() {
+        best.spec.guess.psi = Some(u[3]);
     }
     best.title = format!("{} — optimum of `{}`", p.title, command_line());
     Ok(best)

@@ -65,9 +65,13 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
     if steps == 0 {
         return Err(CommandError::Input("--steps must be at least 1".into()));
     }
-    let w = walker(&p);
-    let settings = sim_settings(&p.solver);
-    let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+    let w = walker(&p.spec);
+    let settings = sim_settings(&p.spec.solver);
+    let u = [
+        p.spec.guess.theta1,
+        p.spec.guess.theta2,
+        p.spec.guess.dtheta1,
+    ];
     let (samples, result) = sampled_walk(&w, &u, steps, &settings);
     let done = result.steps.len();
     let log: Vec<(usize, &EventRecord)> = result

@@ -131,7 +131,7 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         branches: branches.len(),
         points: grid.len(),
         problem_path: o.problem.display().to_string(),
-        problem: p.clone(),
+        problem: serde_json::to_value(&p).expect("a validated problem serializes"),
     });
     let mut previous: BTreeMap<(usize, usize), PointResult> = BTreeMap::new();
     if o.resume && journal.exists() {
@@ -203,7 +203,7 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
                     }
                     s.results.insert((r.branch, r.index), r);
                 };
-                run_branch(&p, &grid, b, fixed, &done, &emit);
+                run_branch(&p.spec, &grid, b, fixed, &done, &emit);
             })
     };
     match o.threads {
@@ -307,7 +307,7 @@ pub fn write_outputs(
     draw_plane(out, p, grid, results, command)?;
     write_file(
         &out.join("census.md"),
-        &stride::studies::census::census(p, results, command),
+        &stride::studies::census::census(&p.spec, results, command),
     )?;
     if grid.compare.is_some() {
         let md = stride::studies::thesis_tables::comparison(results, command)
@@ -415,7 +415,7 @@ fn boundary_curve(
     let (stem, name) = kind.name();
     eprintln!("tracing the {name} by two-parameter continuation");
     let started = std::time::Instant::now();
-    match from_sweep(kind, base, &grid.names, results) {
+    match from_sweep(kind, &base.spec, &grid.names, results) {
         Some(Ok(curve)) => {
             write_file(
                 &out.join(format!("{stem}.csv")),
@@ -434,7 +434,7 @@ fn boundary_curve(
                 comparison(kind, &curve, boundaries, &grid.names, tolerance, command);
             if kind == CurveKind::HeelOffOnset {
                 let [y_name, x_name] = [&grid.names[0], &grid.names[1]];
-                match sign_checks(base, x_name, y_name, &curve, HEEL_OFF_SIGN_DELTA) {
+                match sign_checks(&base.spec, x_name, y_name, &curve, HEEL_OFF_SIGN_DELTA) {
                     Ok(checks) => {
                         table += &sign_check_table(&checks, [x_name, y_name], HEEL_OFF_SIGN_DELTA)
                     }

@@ -1054,7 +1054,7 @@ mod tests {
         let Ok(Problem::Kneed(p)) = Problem::load(Some(std::path::Path::new(path))) else {
             panic!("the shipped flat-foot prototype loads")
         };
-        let (w, kind) = p.flat_walker().expect("it is on flat feet");
+        let (w, kind) = p.spec.flat_walker().expect("it is on flat feet");
         (*p, w, kind)
     }
 
@@ -1072,7 +1072,7 @@ mod tests {
     #[test]
     fn section_state_lies_on_the_constraints() {
         let (p, w, _) = shipped();
-        let y = w.section_state(0, &p.flat_guess()).unwrap();
+        let y = w.section_state(0, &p.spec.flat_guess()).unwrap();
         let c = heights_and_rates(&w, 0, &y);
         for (i, [h, v]) in c.iter().take(2).enumerate() {
             assert!(
@@ -1094,7 +1094,7 @@ mod tests {
     #[test]
     fn heel_strike_obeys_the_impact_laws() {
         let (p, w, kind) = shipped();
-        let y = w.section_state(0, &p.flat_guess()).unwrap();
+        let y = w.section_state(0, &p.spec.flat_guess()).unwrap();
         let frame = w.frame(0);
         let body = Body {
             frame,

@@ -675,13 +675,17 @@ mod tests {
         let Ok(Problem::FlatFoot(p)) = Problem::load(None) else {
             panic!("embedded problem must be the flat-foot walker")
         };
-        let w = limit_cycle::walker(&p);
+        let w = limit_cycle::walker(&p.spec);
         let walker = Walker {
             geometry: w.geometry.clone(),
             actuation: w.actuation.lift::<Dual64>(),
             fall_angle: w.fall_angle,
         };
-        let u = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
+        let u = [
+            p.spec.guess.theta1,
+            p.spec.guess.theta2,
+            p.spec.guess.dtheta1,
+        ];
         let (q, qd) = section_state(&w.geometry, &u).unwrap();
         let mode = initial_mode(&w.geometry, section_contacts(), &q, &qd);
         // The same state seeded along θ1 (a) and along θ̇1 (b).

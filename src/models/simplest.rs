@@ -16,8 +16,8 @@
 //! The Poincaré section is right after heel strike, where `φ = 2θ` and `φ̇ = (1 − cos 2θ) θ̇`, so
 //! the independent states are `(θ, θ̇)`.
 
-use crate::hybrid::ReturnMap;
 use stride_solvers::ode::{self, Direction, OdeSystem};
+use stride_solvers::return_map::ReturnMap;
 use stride_solvers::{re, Real};
 
 /// Garcia's simplest walker on slope `slope` \[rad\].

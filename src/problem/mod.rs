@@ -17,10 +17,15 @@ pub mod parameters;
 pub use kneed::KneedProblem;
 
 use crate::models::five_link::FiveLink;
-use crate::models::flat_foot::{Actuation, Geometry};
+use crate::models::flat_foot::Geometry;
 use crate::planning::{default_settings, gcipm, ClearanceProfile, GaitSpec, Objective, Scheme};
+use crate::studies::calibrate::CalibrationRecord;
+use crate::studies::optimise::OptimiseSpec;
+use crate::studies::spec::{
+    ActuationSpec, Checker, FlatFootGuess, FlatFootSpec, SimplestGuess, SimplestSpec, SolverSpec,
+};
+use crate::studies::sweep::SweepSpec;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::path::Path;
 use stride_solvers::sqp::Settings;
 
@@ -70,187 +75,139 @@ pub enum ProblemError {
     },
 }
 
-/// Integration and Newton settings.
+/// A flat-foot walker problem file (`model = "flat_foot"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SolverSpec {
-    /// Relative tolerance of the Runge–Kutta integrator.
-    pub rtol: f64,
-    /// Absolute tolerance of the integrator.
-    pub atol: f64,
-    /// Newton convergence threshold on `|Δu|∞`.
-    pub newton_tol: f64,
-    /// Newton iteration limit.
-    pub max_iterations: usize,
-    /// Longest simulated step \[s\] before the step map gives up.
-    pub max_step_time: f64,
-}
-
-impl Default for SolverSpec {
-    fn default() -> Self {
-        Self {
-            rtol: 1e-10,
-            atol: 1e-12,
-            newton_tol: 1e-10,
-            max_iterations: 30,
-            max_step_time: 10.0,
-        }
-    }
-}
-
-/// Spring, damper and torque parameters as written in a file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActuationSpec {
-    /// Frontside ankle stiffness `K_ft` [N·m/rad].
-    pub k_ft: f64,
-    /// Backside-to-frontside stiffness ratio `r` [-] (1: uniform ankle stiffness).
-    #[serde(default = "one")]
-    pub ratio: f64,
-    /// Hip spring stiffness `K_h` [N·m/rad] (not in Table 3.2: identified by `stride calibrate`).
-    pub k_h: f64,
-    /// Ankle damping `B_a` [N·m·s/rad] (not in Table 3.2: identified by `stride calibrate`).
-    pub b_a: f64,
-    /// Hip torque `τ_hip` [N·m] applied in single support.
-    pub tau_hip: f64,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-impl ActuationSpec {
-    /// As model parameters.
-    pub fn actuation(&self) -> Actuation<f64> {
-        Actuation {
-            k_ft: self.k_ft,
-            ratio: self.ratio,
-            k_h: self.k_h,
-            b_a: self.b_a,
-            tau_hip: self.tau_hip,
-        }
-    }
-}
-
-/// Initial guess of the section state `(θ1, θ2, θ̇1)` [rad, rad, rad/s].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FlatFootGuess {
-    /// Leg 1 (front, flat foot) angle \[rad\].
-    pub theta1: f64,
-    /// Leg 2 (rear, on its toe) angle \[rad\].
-    pub theta2: f64,
-    /// Leg 1 angular velocity [rad/s].
-    pub dtheta1: f64,
-}
-
-/// Record of a `stride calibrate` run, kept in the problem file it produced.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CalibrationRecord {
-    /// Method and settings, in words.
-    pub method: String,
-    /// Command that regenerates it.
-    pub command: String,
-    /// Parameters fitted (dotted names).
-    pub fitted: Vec<String>,
-    /// Weighted least-squares cost `½ Σ r_i²` at the optimum.
-    pub cost: f64,
-    /// Relative residual (ours − thesis) / thesis per target.
-    pub residuals: BTreeMap<String, f64>,
-    /// Optimiser iterations.
-    pub iterations: usize,
-}
-
-impl CalibrationRecord {
-    /// Checks the record: fitted names are parameters, the cost is finite and ≥ 0, residuals
-    /// are finite and named after calibration targets; errors name the field.
-    fn validate(&self) -> Result<(), (String, String)> {
-        use crate::studies::calibrate::REFERENCE_TARGETS;
-        for (i, name) in self.fitted.iter().enumerate() {
-            crate::studies::sweep::check_parameter(&format!("calibration.fitted[{i}]"), name)?;
-        }
-        let mut c = Checker::default();
-        c.non_negative("calibration.cost", self.cost);
-        for (name, v) in &self.residuals {
-            let field = format!("calibration.residuals.{name}");
-            if REFERENCE_TARGETS.iter().any(|t| t.name == name) {
-                c.finite(&field, *v);
-            } else {
-                let known: Vec<&str> = REFERENCE_TARGETS.iter().map(|t| t.name).collect();
-                c.fail(
-                    &field,
-                    format!("is not a calibration target (known: {})", known.join(", ")),
-                );
-            }
-        }
-        c.result()
-    }
-}
-
-/// A flat-foot walker problem (`model = "flat_foot"`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "FlatFootFile", into = "FlatFootFile")]
 pub struct FlatFootProblem {
     /// Must be `"flat_foot"`.
     pub model: String,
     /// Free text.
-    #[serde(default)]
     pub title: String,
-    /// Masses and lengths (defaults: Table 3.2).
-    #[serde(default)]
-    pub geometry: Geometry,
-    /// Springs, damper and hip torque.
-    pub actuation: ActuationSpec,
-    /// Stance-leg angle beyond which the walker has fallen \[deg\].
-    #[serde(default = "sixty")]
-    pub fall_angle_deg: f64,
-    /// Newton starting point.
-    pub guess: FlatFootGuess,
-    /// Solver settings.
-    #[serde(default)]
-    pub solver: SolverSpec,
+    /// The walker: the file's `[geometry]`, `[actuation]`, `fall_angle_deg`, `[guess]` and
+    /// `[solver]`.
+    pub spec: FlatFootSpec,
     /// How the unknown parameters were identified, if they were.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationRecord>,
     /// A parameter study (`stride sweep`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sweep: Option<crate::studies::sweep::SweepSpec>,
+    pub sweep: Option<SweepSpec>,
     /// A design optimisation (`stride optimise`); defaults apply without it.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub optimise: Option<crate::studies::optimise::OptimiseSpec>,
+    pub optimise: Option<OptimiseSpec>,
 }
 
-fn sixty() -> f64 {
-    60.0
-}
-
-/// Guess for the simplest walker's section state `(θ, θ̇)`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The file's layout: the walker's fields at the top level beside `model`, `title` and the
+/// study tables (each documented on [`FlatFootSpec`]).
+#[derive(Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SimplestGuess {
-    /// Stance-leg angle from the slope normal right after heel strike \[rad\].
-    pub theta: f64,
-    /// Its rate [rad/s, in units of √(g/l)].
-    pub dtheta: f64,
+struct FlatFootFile {
+    model: String,
+    #[serde(default)]
+    title: String,
+    #[serde(default)]
+    geometry: Geometry,
+    actuation: ActuationSpec,
+    #[serde(default = "fall_angle_deg")]
+    fall_angle_deg: f64,
+    guess: FlatFootGuess,
+    #[serde(default)]
+    solver: SolverSpec,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    calibration: Option<CalibrationRecord>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    sweep: Option<SweepSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    optimise: Option<OptimiseSpec>,
+}
+
+fn fall_angle_deg() -> f64 {
+    FlatFootSpec::FALL_ANGLE_DEG
+}
+
+impl From<FlatFootFile> for FlatFootProblem {
+    fn from(f: FlatFootFile) -> Self {
+        FlatFootProblem {
+            model: f.model,
+            title: f.title,
+            spec: FlatFootSpec {
+                geometry: f.geometry,
+                actuation: f.actuation,
+                fall_angle_deg: f.fall_angle_deg,
+                guess: f.guess,
+                solver: f.solver,
+            },
+            calibration: f.calibration,
+            sweep: f.sweep,
+            optimise: f.optimise,
+        }
+    }
+}
+
+impl From<FlatFootProblem> for FlatFootFile {
+    fn from(p: FlatFootProblem) -> Self {
+        let w = p.spec;
+        FlatFootFile {
+            model: p.model,
+            title: p.title,
+            geometry: w.geometry,
+            actuation: w.actuation,
+            fall_angle_deg: w.fall_angle_deg,
+            guess: w.guess,
+            solver: w.solver,
+            calibration: p.calibration,
+            sweep: p.sweep,
+            optimise: p.optimise,
+        }
+    }
 }
 
 /// The simplest walking model of Garcia et al. (1998) (`model = "simplest_walker"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "SimplestFile", into = "SimplestFile")]
 pub struct SimplestProblem {
     /// Must be `"simplest_walker"`.
     pub model: String,
     /// Free text.
-    #[serde(default)]
     pub title: String,
-    /// Slope angle γ \[rad\].
-    pub slope: f64,
-    /// Newton starting point.
-    pub guess: SimplestGuess,
-    /// Solver settings.
+    /// The walker: the file's `slope`, `[guess]` and `[solver]`.
+    pub spec: SimplestSpec,
+}
+
+/// The file's layout (fields documented on [`SimplestSpec`]).
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SimplestFile {
+    model: String,
     #[serde(default)]
-    pub solver: SolverSpec,
+    title: String,
+    slope: f64,
+    guess: SimplestGuess,
+    #[serde(default)]
+    solver: SolverSpec,
+}
+
+impl From<SimplestFile> for SimplestProblem {
+    fn from(f: SimplestFile) -> Self {
+        SimplestProblem {
+            model: f.model,
+            title: f.title,
+            spec: SimplestSpec {
+                slope: f.slope,
+                guess: f.guess,
+                solver: f.solver,
+            },
+        }
+    }
+}
+
+impl From<SimplestProblem> for SimplestFile {
+    fn from(p: SimplestProblem) -> Self {
+        SimplestFile {
+            model: p.model,
+            title: p.title,
+            slope: p.spec.slope,
+            guess: p.spec.guess,
+            solver: p.spec.solver,
+        }
+    }
 }
 
 /// Any problem.
@@ -366,9 +323,9 @@ impl Problem {
     /// Solver settings of either model.
     pub fn solver(&self) -> &SolverSpec {
         match self {
-            Problem::FlatFoot(p) => &p.solver,
-            Problem::Simplest(p) => &p.solver,
-            Problem::Kneed(p) => &p.solver,
+            Problem::FlatFoot(p) => &p.spec.solver,
+            Problem::Simplest(p) => &p.spec.solver,
+            Problem::Kneed(p) => &p.spec.solver,
         }
     }
 
@@ -381,58 +338,16 @@ impl Problem {
     fn validate(&self) -> Result<(), (String, String)> {
         match self {
             Problem::FlatFoot(p) => {
-                p.validate_model()?;
+                p.spec.validate()?;
                 p.validate_studies()
             }
-            Problem::Simplest(p) => {
-                let mut c = Checker::default();
-                c.range("slope", p.slope, 0.0, 0.1);
-                c.range("guess.theta", p.guess.theta, 0.0, 1.0);
-                c.finite("guess.dtheta", p.guess.dtheta);
-                check_solver(&mut c, &p.solver);
-                c.result()
-            }
+            Problem::Simplest(p) => p.spec.validate(),
             Problem::Kneed(p) => p.validate(),
         }
     }
 }
 
 impl FlatFootProblem {
-    /// Checks the model, the guess and the solver settings for physical sense, as when the
-    /// problem is read from a file (the study tables are checked separately); `Err((field,
-    /// message))` names the first offending field. Every problem variant a study generates
-    /// goes through this ([`crate::studies::sweep::problem_at`]).
-    pub fn validate_model(&self) -> Result<(), (String, String)> {
-        let mut c = Checker::default();
-        let g = &self.geometry;
-        for (name, v) in [
-            ("hip_mass", g.hip_mass),
-            ("leg_mass", g.leg_mass),
-            ("foot_mass", g.foot_mass),
-            ("leg_length", g.leg_length),
-            ("ankle_to_toe", g.ankle_to_toe),
-            ("ankle_to_heel", g.ankle_to_heel),
-            ("ankle_height", g.ankle_height),
-            ("gravity", g.gravity),
-        ] {
-            c.positive(&format!("geometry.{name}"), v);
-        }
-        c.range("geometry.leg_com", g.leg_com, 0.0, g.leg_length);
-        c.range("geometry.foot_com", g.foot_com, 0.0, g.ankle_to_toe);
-        let a = &self.actuation;
-        c.positive("actuation.k_ft", a.k_ft);
-        c.positive("actuation.ratio", a.ratio);
-        c.non_negative("actuation.k_h", a.k_h);
-        c.non_negative("actuation.b_a", a.b_a);
-        c.finite("actuation.tau_hip", a.tau_hip);
-        c.range("fall_angle_deg", self.fall_angle_deg, 1.0, 89.0);
-        c.range("guess.theta1", self.guess.theta1, -1.5, 1.5);
-        c.range("guess.theta2", self.guess.theta2, -1.5, 1.5);
-        c.finite("guess.dtheta1", self.guess.dtheta1);
-        check_solver(&mut c, &self.solver);
-        c.result()
-    }
-
     /// The calibration record, and the `[optimise]` and `[sweep]` tables, each value they generate checked against the
     /// problem: a grid value or a design-variable bound that gives an invalid problem is
     /// rejected here, naming the grid axis or the bound.
@@ -442,40 +357,12 @@ impl FlatFootProblem {
         }
         if let Some(spec) = &self.optimise {
             spec.validate()?;
-            spec.check_against(self)?;
+            spec.check_against(&self.spec)?;
         }
         if let Some(spec) = &self.sweep {
-            crate::studies::sweep::Grid::for_problem(spec, self)?;
+            crate::studies::sweep::Grid::for_problem(spec, &self.spec)?;
         }
         Ok(())
-    }
-
-    /// A copy without the study tables and calibration record (the model, guess and solver
-    /// settings only), cheap to clone however large the `[sweep]` table.
-    pub fn model_only(&self) -> FlatFootProblem {
-        FlatFootProblem {
-            model: self.model.clone(),
-            title: self.title.clone(),
-            geometry: self.geometry.clone(),
-            actuation: self.actuation.clone(),
-            fall_angle_deg: self.fall_angle_deg,
-            guess: self.guess.clone(),
-            solver: self.solver.clone(),
-            calibration: None,
-            sweep: None,
-            optimise: None,
-        }
-    }
-}
-
-/// The solver-table checks shared by both walker models.
-fn check_solver(c: &mut Checker, s: &SolverSpec) {
-    c.range("solver.rtol", s.rtol, 1e-14, 1e-3);
-    c.range("solver.atol", s.atol, 1e-16, 1e-3);
-    c.range("solver.newton_tol", s.newton_tol, 1e-15, 1e-2);
-    c.positive("solver.max_step_time", s.max_step_time);
-    if s.max_iterations == 0 {
-        c.fail("solver.max_iterations", "must be at least 1".into());
     }
 }
 
@@ -815,48 +702,6 @@ pub fn plan_file_field(field: &str) -> String {
         _ => return field.to_string(),
     };
     format!("{table}.{field}")
-}
-
-/// Collects the first validation failure.
-#[derive(Default)]
-struct Checker {
-    first: Option<(String, String)>,
-}
-
-impl Checker {
-    fn fail(&mut self, field: &str, message: String) {
-        if self.first.is_none() {
-            self.first = Some((field.to_string(), message));
-        }
-    }
-    fn finite(&mut self, field: &str, v: f64) -> bool {
-        if !v.is_finite() {
-            self.fail(field, format!("must be a finite number, got {v}"));
-            return false;
-        }
-        true
-    }
-    fn positive(&mut self, field: &str, v: f64) {
-        if self.finite(field, v) && v <= 0.0 {
-            self.fail(field, format!("must be > 0, got {v}"));
-        }
-    }
-    fn non_negative(&mut self, field: &str, v: f64) {
-        if self.finite(field, v) && v < 0.0 {
-            self.fail(field, format!("must be ≥ 0, got {v}"));
-        }
-    }
-    fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
-        if self.finite(field, v) && !(lo..=hi).contains(&v) {
-            self.fail(field, format!("must lie in [{lo}, {hi}], got {v}"));
-        }
-    }
-    fn result(self) -> Result<(), (String, String)> {
-        match self.first {
-            None => Ok(()),
-            Some(e) => Err(e),
-        }
-    }
 }
 
 #[cfg(test)]

@@ -90,14 +90,14 @@ pub struct Solved {
 
 /// Solves a kneed problem's limit cycle.
 pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, ReportError> {
-    let walker = problem.walker();
-    let (fp, u) = fixed_point(&problem, &walker, problem.guess_state());
+    let walker = problem.spec.walker();
+    let (fp, u) = fixed_point(&problem.spec, &walker, problem.spec.guess_state());
     if fp.status != Status::Converged {
         return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
-    let metrics =
-        metrics(&problem, &walker, &u).map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
+    let metrics = metrics(&problem.spec, &walker, &u)
+        .map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
     Ok(Solved {
         problem,
         walker,
@@ -207,9 +207,9 @@ pub fn validation_markdown(mcgeer: &Solved, chen: &Solved) -> String {
         let st = &w.metrics.steps[0];
         let lost = st.impact_loss_j[0] + st.impact_loss_j[1];
         let supplied = w.metrics.mass_kg
-            * w.problem.ground.gravity
+            * w.problem.spec.ground.gravity
             * st.length_m
-            * w.problem.ground.slope.sin();
+            * w.problem.spec.ground.slope.sin();
         let _ = writeln!(
             s,
             "| {name} | {lost:.9} | {supplied:.9} | {:.1e} |",
@@ -225,7 +225,7 @@ fn trajectory(
     stance: usize,
     u: &[f64; 4],
 ) -> Result<(KneedStep<f64>, Samples), ReportError> {
-    sample_step(&solved.problem, &solved.walker, stance, u, 4)
+    sample_step(&solved.problem.spec, &solved.walker, stance, u, 4)
         .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))
 }
 
@@ -451,8 +451,8 @@ pub fn scan(
     for &v in values {
         let mut p = base.clone();
         set(&mut p, v);
-        let w = p.walker();
-        let (fp, next) = fixed_point(&p, &w, u);
+        let w = p.spec.walker();
+        let (fp, next) = fixed_point(&p.spec, &w, u);
         if fp.status != Status::Converged {
             return (
                 out,
@@ -463,7 +463,7 @@ pub fn scan(
             );
         }
         let (_, rho) = floquet(&fp);
-        match metrics(&p, &w, &next) {
+        match metrics(&p.spec, &w, &next) {
             Ok(m) => out.push(ScanPoint {
                 value: v,
                 period_s: m.mean(|s| s.period_s),
@@ -586,14 +586,14 @@ pub fn comparison_markdown(twin: &Solved) -> String {
     }
     let amplitudes: Vec<f64> = (0..=24).map(|i| 0.35 + 0.025 * i as f64).collect();
     let (pa, sa) = scan(&twin.problem, twin.u, &amplitudes, |p, v| {
-        if let Some(h) = p.hip.as_mut() {
+        if let Some(h) = p.spec.hip.as_mut() {
             h.amplitude = v;
         }
-        p.guess.psi = Some(-v);
+        p.spec.guess.psi = Some(-v);
     });
     let stiffness: Vec<f64> = (0..=12).map(|i| 3.0 + 0.5 * i as f64).collect();
     let (pk, sk) = scan(&twin.problem, twin.u, &stiffness, |p, v| {
-        if let Some(h) = p.hip.as_mut() {
+        if let Some(h) = p.spec.hip.as_mut() {
             h.stiffness = v;
         }
     });
@@ -624,14 +624,14 @@ pub fn calibration_markdown(p: &KneedProblem) -> String {
     let mut s = format!(
         "Levenberg–Marquardt on the relative errors of the mean step period and step length of the twin's cycle (`src/studies/kneed_calibrate.rs`), fitting {} within their bounds (`BOUNDS` there) and among stable cycles only, from the values in `problems/prototype.toml` (the thighs take up the hip-mass change, so the total stays {:.2} kg). Three parameters from two numbers: at least one direction of the parameters is not identifiable (a family of fits); the singular values of the scaled residual Jacobian say how well the other two are.\n\n",
         FITTED.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", "),
-        p.walker().body.walker_mass()
+        p.spec.walker().body.walker_mass()
     );
     s += "| reading | target period [s] | target length [m] | fitted k [N·m/rad] | fitted A [rad] | fitted hip mass [kg] | reached period [s] | reached length [m] | residuals (relative) | spectral radius | singular values | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, target) in [
         ("per step", [t, l]),
         ("per stride (two steps)", [t / 2.0, l / 2.0]),
     ] {
-        let f = fit(p, name, target);
+        let f = fit(&p.spec, name, target);
         let _ = writeln!(
             s,
             "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} | {:+.3}, {:+.3} | {:.3} | {} | {} ({} iterations{}) |",
@@ -736,7 +736,10 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
             flat_foot::comparison_markdown(&flat, &twin, &same)
         ),
     )?);
-    let cycle = crate::studies::kneed::limit_cycle(&flat.problem);
+    let cycle = crate::studies::limit_cycle::LimitCycleReport {
+        parameters: serde_json::to_value(&flat.problem).expect("a problem serializes"),
+        ..crate::studies::kneed::limit_cycle(&flat.problem.spec)
+    };
     files.push(write(
         "flat_foot/limit_cycle.json",
         serde_json::to_string_pretty(&cycle).expect("a report serializes") + "\n",

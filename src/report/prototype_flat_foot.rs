@@ -42,14 +42,15 @@ pub struct SolvedFlat {
 /// Solves the limit cycle of a problem on flat feet.
 pub fn solve(name: &'static str, problem: KneedProblem) -> Result<SolvedFlat, ReportError> {
     let (walker, kind) = problem
+        .spec
         .flat_walker()
         .ok_or_else(|| ReportError::NoCycle(name, "not a walker on flat feet".into()))?;
-    let (fp, u) = fixed_point(&problem, &walker, kind, problem.flat_guess());
+    let (fp, u) = fixed_point(&problem.spec, &walker, kind, problem.spec.flat_guess());
     if fp.status != Status::Converged {
         return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
-    let (metrics, _) = metrics(&problem, &walker, kind, &u)
+    let (metrics, _) = metrics(&problem.spec, &walker, kind, &u)
         .map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
     Ok(SolvedFlat {
         problem,
@@ -66,10 +67,10 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<SolvedFlat, Re
 /// differ only in the feet (and the shank mass that moved into them).
 pub fn same_actuation(twin: &KneedProblem, flat: &KneedProblem) -> KneedProblem {
     let mut p = twin.clone();
-    if let (Some(h), Some(f)) = (p.hip.as_mut(), flat.hip.as_ref()) {
+    if let (Some(h), Some(f)) = (p.spec.hip.as_mut(), flat.spec.hip.as_ref()) {
         h.amplitude = f.amplitude;
         h.motor_delay = f.motor_delay;
-        p.guess.psi = Some(-f.amplitude);
+        p.spec.guess.psi = Some(-f.amplitude);
     }
     p
 }
@@ -83,7 +84,8 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let mut s = String::new();
     let _ = writeln!(s, "Variant: `problems/prototype_flat_foot.toml` (its header lists the choices and what differs from the twin). Stride map of two steps; Floquet multipliers {} (spectral radius {:.4}, {}).\n", format_multipliers(&flat.multipliers), flat.spectral_radius, if flat.spectral_radius < 1.0 { "stable" } else { "unstable" });
     let hip = |p: &KneedProblem| {
-        p.hip
+        p.spec
+            .hip
             .as_ref()
             .map_or((0.0, 0.0), |h| (h.amplitude, h.motor_delay))
     };
@@ -203,7 +205,7 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let _ = writeln!(s, "\nSingle-support heel-off: {}. Section: right before heel strike, stance foot {}. Scuffing: the swinging foot dips at most {:.3} mm below the ground, for {:.3} s per step (permitted in this file, Ch. 3's assumption (b)).\n", if heel_off { "yes" } else { "no" }, match flat.kind { SectionKind::Flat => "flat", SectionKind::HeelOff => "on its toe" }, depth * 1e3, time);
     let _ = writeln!(s, "Figures: `postures.svg` (the stance leg's step at its contact events), `ground_forces.svg` (normal force under each heel and toe over the stride).\n");
     let _ = writeln!(s, "## Two-sided ankle stiffness\n\nNatural-parameter continuation of the cycle in the ratio r = K_bk / K_ft of Eq. 3.1 (the file's r = 1 is uniform), from the file's cycle upwards and downwards in steps of 0.025, each solve warm-started at the last cycle; every other parameter as in the file.\n");
-    let base = flat.problem.ankle.as_ref().map_or(1.0, |a| a.ratio);
+    let base = flat.problem.spec.ankle.as_ref().map_or(1.0, |a| a.ratio);
     let up: Vec<f64> = (1..=40).map(|i| base + 0.025 * i as f64).collect();
     let down: Vec<f64> = (1..=40)
         .map(|i| base - 0.025 * i as f64)
@@ -243,19 +245,19 @@ fn scan_ratio(flat: &SolvedFlat, values: &[f64]) -> (Vec<ScanPoint>, Option<Stri
     let mut out = Vec::new();
     for &r in values {
         let mut p = flat.problem.clone();
-        if let Some(a) = p.ankle.as_mut() {
+        if let Some(a) = p.spec.ankle.as_mut() {
             a.ratio = r;
         }
-        let Some((w, kind)) = p.flat_walker() else {
+        let Some((w, kind)) = p.spec.flat_walker() else {
             return (out, Some("without flat feet".into()));
         };
-        let (fp, next) = fixed_point(&p, &w, kind, u);
+        let (fp, next) = fixed_point(&p.spec, &w, kind, u);
         if fp.status != Status::Converged {
             let why = crate::studies::limit_cycle::LimitCycleStatus::of_newton(&fp.status);
             return (out, Some(format!("at r = {r:.3}: {why}")));
         }
         let (_, rho) = floquet(&fp);
-        match metrics(&p, &w, kind, &next) {
+        match metrics(&p.spec, &w, kind, &next) {
             Ok((m, _)) => out.push(ScanPoint {
                 value: r,
                 period_s: m.mean(|x| x.period_s),
@@ -328,8 +330,8 @@ fn trace(
             landing,
             flat.kind,
             u,
-            &ode_settings(&flat.problem),
-            flat.problem.solver.max_step_time,
+            &ode_settings(&flat.problem.spec),
+            flat.problem.spec.solver.max_step_time,
             Some(&mut obs),
         )
         .map_err(|e| ReportError::NoCycle("flat-foot trajectory", e.to_string()))?;

@@ -239,7 +239,7 @@ impl SuiteProblem {
                 };
                 let spec = p.optimise.clone().unwrap_or_default();
                 let settings = optimise::sqp_settings(spec.max_iterations);
-                optimise::with_design_nlp(&p, &spec, Objective::Cot, |nlp, x0| {
+                optimise::with_design_nlp(&p.spec, &spec, Objective::Cot, |nlp, x0| {
                     solve(Setup {
                         nlp,
                         x0,

@@ -11,11 +11,12 @@
 //! `K_h × B_a` supplies the start with the smallest cost.
 
 use crate::gait::GaitMetrics;
-use crate::problem::{CalibrationRecord, FlatFootProblem};
 use crate::studies::limit_cycle::{self, Metrics};
-use crate::studies::sweep::problem_at;
-use serde::Serialize;
+use crate::studies::spec::{Checker, FlatFootSpec};
+use crate::studies::sweep::{check_parameter, problem_at};
+use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
+use std::collections::BTreeMap;
 use stride_solvers::least_squares::{self, Status};
 
 /// A published reference number.
@@ -88,6 +89,49 @@ pub fn value_of(name: &str, u: &[f64; 3], m: &GaitMetrics) -> f64 {
     }
 }
 
+/// Record of a `stride calibrate` run, kept in the problem file it produced.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationRecord {
+    /// Method and settings, in words.
+    pub method: String,
+    /// Command that regenerates it.
+    pub command: String,
+    /// Parameters fitted (dotted names).
+    pub fitted: Vec<String>,
+    /// Weighted least-squares cost `½ Σ r_i²` at the optimum.
+    pub cost: f64,
+    /// Relative residual (ours − thesis) / thesis per target.
+    pub residuals: BTreeMap<String, f64>,
+    /// Optimiser iterations.
+    pub iterations: usize,
+}
+
+impl CalibrationRecord {
+    /// Checks the record: fitted names are parameters, the cost is finite and ≥ 0, residuals
+    /// are finite and named after calibration targets; errors name the field.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (i, name) in self.fitted.iter().enumerate() {
+            check_parameter(&format!("calibration.fitted[{i}]"), name)?;
+        }
+        let mut c = Checker::default();
+        c.non_negative("calibration.cost", self.cost);
+        for (name, v) in &self.residuals {
+            let field = format!("calibration.residuals.{name}");
+            if REFERENCE_TARGETS.iter().any(|t| t.name == name) {
+                c.finite(&field, *v);
+            } else {
+                let known: Vec<&str> = REFERENCE_TARGETS.iter().map(|t| t.name).collect();
+                c.fail(
+                    &field,
+                    format!("is not a calibration target (known: {})", known.join(", ")),
+                );
+            }
+        }
+        c.result()
+    }
+}
+
 /// Outcome of a calibration.
 #[derive(Clone, Debug, Serialize)]
 pub struct Calibration {
@@ -121,7 +165,7 @@ pub enum CalibrationError {
 /// Fixed point and metrics of `p` with `(K_h, B_a)` set (the variant validated like a problem
 /// file), Newton from `guess`; or why there is none.
 fn solve_at(
-    p: &FlatFootProblem,
+    p: &FlatFootSpec,
     k_h: f64,
     b_a: f64,
     guess: [f64; 3],
@@ -147,7 +191,7 @@ fn residuals(u: &[f64; 3], m: &GaitMetrics) -> Vec<f64> {
 }
 
 /// Runs the calibration of `K_h` and `B_a` for problem `p`; `command` is recorded.
-pub fn calibrate(p: &FlatFootProblem, command: &str) -> Result<Calibration, CalibrationError> {
+pub fn calibrate(p: &FlatFootSpec, command: &str) -> Result<Calibration, CalibrationError> {
     let guess0 = [p.guess.theta1, p.guess.theta2, p.guess.dtheta1];
     let cost_at = |kh: f64, ba: f64| {
         solve_at(p, kh, ba, guess0)

@@ -8,7 +8,7 @@
 //! that ends in running counts as a posture change).
 
 use super::sweep::{get_parameter, PointResult};
-use crate::problem::FlatFootProblem;
+use crate::studies::spec::FlatFootSpec;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -135,7 +135,7 @@ pub fn settled_table(points: &[PointResult], continuation: &str) -> String {
 }
 
 /// Backside stiffness `r·K_ft` [N·m/rad] of a point (parameters first, then `base`).
-pub fn backside_stiffness(base: &FlatFootProblem, p: &PointResult) -> Option<f64> {
+pub fn backside_stiffness(base: &FlatFootSpec, p: &PointResult) -> Option<f64> {
     let get = |n: &str| {
         p.parameters
             .iter()
@@ -152,7 +152,7 @@ pub fn backside_stiffness(base: &FlatFootProblem, p: &PointResult) -> Option<f64
 /// first postures merged into one band; per band the postures, how many points, and how many
 /// of them have single-support heel-off. A band with two postures means points at the same
 /// `r·K_ft` start differently.
-pub fn first_posture_table(base: &FlatFootProblem, points: &[PointResult]) -> String {
+pub fn first_posture_table(base: &FlatFootSpec, points: &[PointResult]) -> String {
     // r·K_ft in units of 1e-9 → (posture → (points, with heel-off)).
     type Postures<'a> = BTreeMap<&'a str, (usize, usize)>;
     let mut by: BTreeMap<i64, Postures<'_>> = BTreeMap::new();
@@ -201,7 +201,7 @@ pub fn first_posture_table(base: &FlatFootProblem, points: &[PointResult]) -> St
 }
 
 /// The census file a sweep writes beside its points (`census.md`).
-pub fn census(base: &FlatFootProblem, points: &[PointResult], command: &str) -> String {
+pub fn census(base: &FlatFootSpec, points: &[PointResult], command: &str) -> String {
     // The continuation axis is the last of a point's parameters (grid order).
     let continuation = points
         .first()

@@ -10,9 +10,9 @@
 
 use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::hybrid::step_map;
-use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::{sim_settings, walker};
 use crate::studies::sensitivity::seeded;
+use crate::studies::spec::FlatFootSpec;
 use nalgebra::{Const, DMatrix, DVector, U1};
 use num_dual::DualSVec64;
 use serde::{Deserialize, Serialize};
@@ -26,7 +26,7 @@ type D = DualSVec64<4>;
 
 /// The step map of a flat-foot problem with actuation parameter `parameter` free.
 pub struct Family<'a> {
-    problem: &'a FlatFootProblem,
+    problem: &'a FlatFootSpec,
     parameter: String,
     settings: SimSettings,
 }
@@ -35,7 +35,7 @@ impl<'a> Family<'a> {
     /// The family of `problem` in `parameter` (one of
     /// [`DIFFERENTIABLE`](crate::studies::sensitivity::DIFFERENTIABLE)); `Err` names a
     /// parameter without an exact derivative.
-    pub fn new(problem: &'a FlatFootProblem, parameter: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, parameter: &str) -> Result<Self, String> {
         let act = problem.actuation.actuation();
         seeded::<f64>(&act, &[parameter.to_string()], |_, v| v).map_err(|e| e.to_string())?;
         Ok(Self {
@@ -46,7 +46,7 @@ impl<'a> Family<'a> {
     }
 
     /// The problem with the free parameter set to `lambda`, validated like a problem file.
-    pub fn problem_at(&self, lambda: f64) -> Result<FlatFootProblem, String> {
+    pub fn problem_at(&self, lambda: f64) -> Result<FlatFootSpec, String> {
         crate::studies::sweep::problem_at(
             self.problem,
             std::slice::from_ref(&self.parameter),

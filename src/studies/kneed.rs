@@ -17,7 +17,7 @@ use crate::hybrid::kneed::{
     Event, KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
 };
 use crate::models::hip_servo::KneeControl;
-use crate::problem::KneedProblem;
+use crate::studies::spec::KneedSpec;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -116,7 +116,7 @@ pub type Samples = Vec<(f64, Phase, [f64; NX])>;
 /// integrator settings, sampled at `per_segment` evenly spaced points of every accepted
 /// integrator step.
 pub fn sample_step(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &KneedWalker<f64>,
     stance: usize,
     u: &[f64; 4],
@@ -140,7 +140,7 @@ pub fn sample_step(
 }
 
 fn step_metrics(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &KneedWalker<f64>,
     stance: usize,
     u: &[f64; 4],
@@ -229,7 +229,7 @@ impl EnergyBudget {
     /// The budget of a step in which the motor did `positive_work` \[J\], over
     /// `weight_distance` = weight × step length \[J\].
     pub fn of(
-        p: &KneedProblem,
+        p: &KneedSpec,
         walker: &KneedWalker<f64>,
         positive_work: f64,
         weight_distance: f64,
@@ -251,7 +251,7 @@ impl EnergyBudget {
 }
 
 /// The return map of a problem.
-pub fn map<'a>(p: &KneedProblem, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
+pub fn map<'a>(p: &KneedSpec, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
     KneedMap {
         walker,
         ode: ode_settings(p),
@@ -260,7 +260,7 @@ pub fn map<'a>(p: &KneedProblem, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
 }
 
 /// The problem's integrator settings.
-pub fn ode_settings(p: &KneedProblem) -> ode::Settings {
+pub fn ode_settings(p: &KneedSpec) -> ode::Settings {
     ode::Settings {
         rtol: p.solver.rtol,
         atol: p.solver.atol,
@@ -270,7 +270,7 @@ pub fn ode_settings(p: &KneedProblem) -> ode::Settings {
 
 /// Newton–Poincaré on the problem's return map from `guess` (`ψ` ignored without a servo).
 pub fn fixed_point(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &KneedWalker<f64>,
     guess: [f64; 4],
 ) -> (FixedPoint, [f64; 4]) {
@@ -288,7 +288,7 @@ pub fn fixed_point(
 
 /// Metrics of the steps of one return from section state `u`.
 pub fn metrics(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &KneedWalker<f64>,
     u: &[f64; 4],
 ) -> Result<KneedMetrics, StepFailure> {
@@ -312,7 +312,7 @@ pub fn metrics(
 }
 
 /// `stride limit-cycle` on a kneed walker (on round or flat feet).
-pub fn limit_cycle(p: &KneedProblem) -> LimitCycleReport {
+pub fn limit_cycle(p: &KneedSpec) -> LimitCycleReport {
     if let Some((walker, kind)) = p.flat_walker() {
         return super::kneed_flat_foot::limit_cycle(p, &walker, kind);
     }

@@ -11,7 +11,7 @@
 
 use super::kneed::{fixed_point, metrics};
 use super::limit_cycle::floquet;
-use crate::problem::KneedProblem;
+use crate::studies::spec::KneedSpec;
 use nalgebra::DMatrix;
 use serde::Serialize;
 use stride_solvers::least_squares::{self, Fit, Status as FitStatus};
@@ -56,7 +56,7 @@ pub struct PrototypeFit {
 pub const BOUNDS: [[f64; 2]; 3] = [[0.5, 50.0], [0.05, 1.0], [1.0, 3.5]];
 
 /// The problem with fitted parameters `x` (as [`FITTED`]); `None` outside [`BOUNDS`].
-pub fn with_parameters(base: &KneedProblem, x: &[f64]) -> Option<KneedProblem> {
+pub fn with_parameters(base: &KneedSpec, x: &[f64]) -> Option<KneedSpec> {
     let mut p = base.clone();
     let hip = p.hip.as_mut()?;
     if x.iter()
@@ -78,7 +78,7 @@ pub fn with_parameters(base: &KneedProblem, x: &[f64]) -> Option<KneedProblem> {
 }
 
 /// Mean step period and length of the cycle of `p` found from `guess`; the section state too.
-fn gait(p: &KneedProblem, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), String> {
+fn gait(p: &KneedSpec, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), String> {
     let w = p.walker();
     let (fp, u) = fixed_point(p, &w, guess);
     if fp.status != Status::Converged {
@@ -90,7 +90,7 @@ fn gait(p: &KneedProblem, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), 
 }
 
 /// Fits [`FITTED`] to `target` (mean step period, step length) from the problem's values.
-pub fn fit(base: &KneedProblem, reading: &'static str, target: [f64; 2]) -> PrototypeFit {
+pub fn fit(base: &KneedSpec, reading: &'static str, target: [f64; 2]) -> PrototypeFit {
     let start = [
         base.hip.as_ref().map_or(0.0, |h| h.stiffness),
         base.hip.as_ref().map_or(0.0, |h| h.amplitude),

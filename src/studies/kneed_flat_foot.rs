@@ -16,7 +16,7 @@ use crate::hybrid::kneed_flat_foot::{
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::Leg;
 use crate::models::kneed_flat_foot::{Point, NQ};
-use crate::problem::KneedProblem;
+use crate::studies::spec::KneedSpec;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -87,7 +87,7 @@ impl FlatKneedMetrics {
 
 /// The return map of a problem on flat feet.
 pub fn map<'a>(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &'a FlatKneedWalker<f64>,
     kind: SectionKind,
 ) -> FlatKneedMap<'a> {
@@ -102,7 +102,7 @@ pub fn map<'a>(
 /// Newton–Poincaré on the return map from the full section state `guess`; the fixed point as
 /// a full section state.
 pub fn fixed_point(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &FlatKneedWalker<f64>,
     kind: SectionKind,
     guess: Section<f64>,
@@ -120,7 +120,7 @@ pub fn fixed_point(
 /// One step from section state `u` (physical leg `landing` strikes first) with how deep and
 /// how long its swinging foot is below the ground.
 fn observed_step(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &FlatKneedWalker<f64>,
     kind: SectionKind,
     landing: usize,
@@ -157,7 +157,7 @@ fn observed_step(
 }
 
 fn step_metrics(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &FlatKneedWalker<f64>,
     stance: usize,
     step: &FlatKneedStep<f64>,
@@ -189,7 +189,7 @@ fn step_metrics(
 
 /// The steps of one return from section state `u` and their metrics.
 pub fn metrics(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &FlatKneedWalker<f64>,
     kind: SectionKind,
     u: &Section<f64>,
@@ -223,7 +223,7 @@ pub fn metrics(
 
 /// `stride limit-cycle` on a kneed walker on flat feet.
 pub fn limit_cycle(
-    p: &KneedProblem,
+    p: &KneedSpec,
     walker: &FlatKneedWalker<f64>,
     kind: SectionKind,
 ) -> LimitCycleReport {

@@ -35,7 +35,7 @@ use super::optimise::{
     check_radius_and_iterations, check_variables, default_objective, default_radius, Objective,
     Variable,
 };
-use crate::problem::KneedProblem;
+use crate::studies::spec::KneedSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -164,7 +164,7 @@ impl Default for KneedOptimiseSpec {
 
 /// Sets the design variable `name` of `p` to `v` (the set point also moves the guess of the
 /// neutral angle to `−v`).
-pub fn set_parameter(p: &mut KneedProblem, name: &str, v: f64) -> Result<(), String> {
+pub fn set_parameter(p: &mut KneedSpec, name: &str, v: f64) -> Result<(), String> {
     let no_hip = || format!("`{name}` needs a [hip] table (a series-elastic hip)");
     match name {
         "hip.stiffness" => p.hip.as_mut().ok_or_else(no_hip)?.stiffness = v,
@@ -205,7 +205,7 @@ pub fn unit(name: &str) -> &'static str {
 impl KneedOptimiseSpec {
     /// Checks names and bounds against `base`: both bounds of every variable, set into it, must
     /// give a valid problem. Errors name the field.
-    pub fn validate(&self, base: &KneedProblem) -> Result<(), (String, String)> {
+    pub fn validate(&self, base: &KneedSpec) -> Result<(), (String, String)> {
         check_variables(&self.variables, true, |field, name| {
             let mut p = base.clone();
             set_parameter(&mut p, name, file_value(base, name)).map_err(|m| (field.into(), m))
@@ -367,7 +367,7 @@ pub enum KneedOptimiseError {
 
 /// The design space of one optimisation.
 struct Space<'a> {
-    base: &'a KneedProblem,
+    base: &'a KneedSpec,
     spec: &'a KneedOptimiseSpec,
     objective: Objective,
     solves: AtomicUsize,
@@ -388,7 +388,7 @@ impl Space<'_> {
             .collect()
     }
 
-    fn problem_at(&self, x: &[f64]) -> KneedProblem {
+    fn problem_at(&self, x: &[f64]) -> KneedSpec {
         let mut p = self.base.clone();
         p.solver.max_iterations = p.solver.max_iterations.min(NEWTON_ITERATIONS);
         for (v, x) in self.spec.variables.iter().zip(x) {
@@ -542,7 +542,7 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
 /// Optimises `objective` over `spec`'s variables from the problem `base`; `progress` receives
 /// one line per stage.
 pub fn optimise(
-    base: &KneedProblem,
+    base: &KneedSpec,
     spec: &KneedOptimiseSpec,
     objective: Objective,
     progress: &(dyn Fn(&str) + Sync),
@@ -661,7 +661,7 @@ pub fn optimise(
 }
 
 /// The file's value of a design variable.
-pub fn file_value(p: &KneedProblem, name: &str) -> f64 {
+pub fn file_value(p: &KneedSpec, name: &str) -> f64 {
     let hip = p.hip.as_ref();
     match name {
         "hip.stiffness" => hip.map_or(f64::NAN, |h| h.stiffness),
@@ -767,9 +767,9 @@ mod tests {
     use super::*;
     use crate::problem::Problem;
 
-    fn prototype() -> KneedProblem {
+    fn prototype() -> KneedSpec {
         match Problem::load(Some(std::path::Path::new("problems/prototype.toml"))) {
-            Ok(Problem::Kneed(p)) => *p,
+            Ok(Problem::Kneed(p)) => p.spec,
             _ => panic!("problems/prototype.toml is a kneed problem"),
         }
     }

@@ -6,7 +6,7 @@ use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap, Step};
 use crate::hybrid::{value_and_jacobian, ReturnMap};
 use crate::models::flat_foot::Geometry;
 use crate::models::simplest::SimplestWalker;
-use crate::problem::{FlatFootProblem, SimplestProblem, SolverSpec};
+use crate::studies::spec::{FlatFootSpec, SimplestSpec, SolverSpec};
 use nalgebra::DVector;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -354,7 +354,7 @@ pub fn step_metrics(g: &Geometry, s: &Step<f64>) -> GaitMetrics {
 }
 
 /// Builds the f64 walker of a problem.
-pub fn walker(p: &FlatFootProblem) -> Walker<f64> {
+pub fn walker(p: &FlatFootSpec) -> Walker<f64> {
     Walker {
         geometry: p.geometry.clone(),
         actuation: p.actuation.actuation(),
@@ -363,14 +363,14 @@ pub fn walker(p: &FlatFootProblem) -> Walker<f64> {
 }
 
 /// Limit cycle of the flat-foot walker from `guess`.
-pub fn flat_foot(p: &FlatFootProblem, guess: [f64; 3]) -> LimitCycleReport {
+pub fn flat_foot(p: &FlatFootSpec, guess: [f64; 3]) -> LimitCycleReport {
     flat_foot_with(p, guess, &newton_settings(&p.solver))
 }
 
 /// [`flat_foot`] with explicit Newton settings (the problem's solver table sets only the
 /// integration).
 pub fn flat_foot_with(
-    p: &FlatFootProblem,
+    p: &FlatFootSpec,
     guess: [f64; 3],
     newton: &newton::Settings,
 ) -> LimitCycleReport {
@@ -419,7 +419,7 @@ pub fn flat_foot_with(
 }
 
 /// Limit cycle of the simplest walker.
-pub fn simplest(p: &SimplestProblem) -> LimitCycleReport {
+pub fn simplest(p: &SimplestSpec) -> LimitCycleReport {
     let start = Instant::now();
     let w = SimplestWalker {
         slope: p.slope,

@@ -13,6 +13,7 @@ pub mod kneed_optimise;
 pub mod limit_cycle;
 pub mod optimise;
 pub mod sensitivity;
+pub mod spec;
 pub mod sweep;
 pub mod thesis_ch2;
 pub mod thesis_ch4;

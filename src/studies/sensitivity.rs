@@ -18,8 +18,8 @@
 use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map;
 use crate::models::flat_foot::{Actuation, Geometry};
-use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::sim_settings;
+use crate::studies::spec::FlatFootSpec;
 use nalgebra::{Complex, Vector3 as V3};
 use nalgebra::{Const, Matrix3, Vector3, U1};
 use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
@@ -91,11 +91,7 @@ pub fn froude_of<S: Real>(g: &Geometry, period: S, advance: S) -> S {
 
 impl Sensitivity {
     /// [`sensitivities`] of a problem's walker at its fixed point `u`.
-    pub fn at(
-        p: &FlatFootProblem,
-        u: &[f64; 3],
-        names: &[String],
-    ) -> Result<Self, SensitivityError> {
+    pub fn at(p: &FlatFootSpec, u: &[f64; 3], names: &[String]) -> Result<Self, SensitivityError> {
         sensitivities(
             &p.geometry,
             &p.actuation.actuation(),
@@ -110,7 +106,7 @@ impl Sensitivity {
     /// were taken at.
     pub fn radius(
         &self,
-        p: &FlatFootProblem,
+        p: &FlatFootSpec,
         u: &[f64; 3],
     ) -> Result<(f64, Vec<f64>), SensitivityError> {
         radius_gradient(

@@ -19,10 +19,10 @@ use crate::gait::GaitMetrics;
 use crate::hybrid::simulate::{Failure, SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
 use crate::hybrid::ReturnMap;
-use crate::problem::FlatFootProblem;
 use crate::studies::boundary_curve::CurveKind;
 use crate::studies::family::{settle, Family, Settlement, Verdict};
 use crate::studies::limit_cycle::{self, sim_settings, step_metrics, walker};
+use crate::studies::spec::FlatFootSpec;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -87,7 +87,7 @@ pub const PARAMETERS: [&str; 9] = [
 ];
 
 /// Reads a parameter of a problem by its dotted name.
-pub fn get_parameter(p: &FlatFootProblem, name: &str) -> Option<f64> {
+pub fn get_parameter(p: &FlatFootSpec, name: &str) -> Option<f64> {
     Some(match name {
         "actuation.k_ft" => p.actuation.k_ft,
         "actuation.ratio" => p.actuation.ratio,
@@ -103,7 +103,7 @@ pub fn get_parameter(p: &FlatFootProblem, name: &str) -> Option<f64> {
 }
 
 /// Sets a parameter of a problem by its dotted name.
-pub fn set_parameter(p: &mut FlatFootProblem, name: &str, v: f64) -> Result<(), String> {
+pub fn set_parameter(p: &mut FlatFootSpec, name: &str, v: f64) -> Result<(), String> {
     let slot = match name {
         "actuation.k_ft" => &mut p.actuation.k_ft,
         "actuation.ratio" => &mut p.actuation.ratio,
@@ -145,7 +145,7 @@ pub fn check_parameter(field: &str, name: &str) -> Result<(), (String, String)> 
 pub const MAX_GRID_POINTS: usize = 100_000;
 
 /// Why a problem variant (a sweep grid point, an optimiser's trial design) is not a valid
-/// problem: the same checks as a problem file ([`FlatFootProblem::validate_model`]).
+/// problem: the same checks as a problem file ([`FlatFootSpec::validate`]).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum VariantError {
     /// A parameter name that is not one of [`PARAMETERS`].
@@ -321,10 +321,10 @@ impl Grid {
 
     /// [`Grid::new`], and every value of every axis checked against `base`: set alone into
     /// the base problem, each must give a valid problem ([`check_values`]). Every check of
-    /// [`FlatFootProblem::validate_model`] on a sweepable parameter is an interval on that one
+    /// [`FlatFootSpec::validate`] on a sweepable parameter is an interval on that one
     /// parameter (the others fixed), so then every grid point, and every point on the
     /// continuation paths between them and the base, is a valid problem too.
-    pub fn for_problem(spec: &SweepSpec, base: &FlatFootProblem) -> Result<Grid, (String, String)> {
+    pub fn for_problem(spec: &SweepSpec, base: &FlatFootSpec) -> Result<Grid, (String, String)> {
         let grid = Grid::new(spec)?;
         for (i, axis) in spec.axes.iter().enumerate() {
             let k = grid
@@ -461,17 +461,17 @@ struct Anchor {
 }
 
 /// The problem `base` with parameters `names` set to `values`, validated like a problem file
-/// ([`FlatFootProblem::validate_model`]; the study tables are not copied into the variant).
+/// ([`FlatFootSpec::validate`]; the study tables are not copied into the variant).
 pub fn problem_at(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     names: &[String],
     values: &[f64],
-) -> Result<FlatFootProblem, VariantError> {
-    let mut p = base.model_only();
+) -> Result<FlatFootSpec, VariantError> {
+    let mut p = base.clone();
     for (n, v) in names.iter().zip(values) {
         set_parameter(&mut p, n, *v).map_err(|_| VariantError::UnknownParameter(n.clone()))?;
     }
-    p.validate_model()
+    p.validate()
         .map_err(|(field, message)| VariantError::Invalid {
             assignment: names
                 .iter()
@@ -488,7 +488,7 @@ pub fn problem_at(
 /// `Err((field, message))` naming `field` (a grid axis or a design variable) when setting
 /// parameter `name` of `base` to one of `values` gives an invalid problem.
 pub fn check_values(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     field: &str,
     name: &str,
     values: &[f64],
@@ -512,7 +512,7 @@ struct Solved {
 /// converges in a handful; more means the step was too long.
 const CONTINUATION_ITERATIONS: usize = 12;
 
-fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
+fn newton_at(p: &FlatFootSpec, guess: [f64; 3]) -> Result<Solved, String> {
     let w = walker(p);
     let s = sim_settings(&p.solver);
     let map = FlatFootMap {
@@ -541,7 +541,7 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
 /// parameter space, halving the step when Newton fails. Returns the solution and the Newton
 /// iterations spent, or the last good anchor and the failure message.
 fn continue_to(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     names: &[String],
     from: &Anchor,
     target: &[f64],
@@ -612,7 +612,7 @@ fn continue_to(
 }
 
 /// Posture sequence of one step of `p` from `u`, or why the step fails.
-fn postures_at(p: &FlatFootProblem, u: &[f64; 3]) -> Result<Vec<String>, Failure> {
+fn postures_at(p: &FlatFootSpec, u: &[f64; 3]) -> Result<Vec<String>, Failure> {
     let w = walker(p);
     step_map::step(&w, u, &sim_settings(&p.solver), None)
         .map(|s| s.postures.into_iter().map(|n| n.0).collect())
@@ -638,7 +638,7 @@ impl ReturnMap<3> for TwoStep<'_> {
 
 /// Full record of a converged point (metrics, postures, heel-off) of period `period`.
 fn record(
-    p: &FlatFootProblem,
+    p: &FlatFootSpec,
     branch: usize,
     index: usize,
     params: Vec<(String, f64)>,
@@ -804,7 +804,7 @@ fn classify(
 /// both ways and then settled from their converged neighbours by arclength continuation
 /// ([`crate::studies::family::settle`]).
 pub fn run_branch(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     grid: &Grid,
     branch: usize,
     fixed: &[f64],
@@ -849,7 +849,7 @@ pub fn run_branch(
 /// there); otherwise the point keeps its failure, prefixed by what each trace found (a fold, a
 /// flip, the family's end).
 fn settle_failures(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     grid: &Grid,
     branch: usize,
     params_of: &dyn Fn(usize) -> Vec<f64>,
@@ -941,7 +941,7 @@ fn settle_failures(
 
 /// Natural-parameter continuation of one branch, up from the start point and then down.
 fn sweep_branch(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     grid: &Grid,
     fixed: &[f64],
     branch: usize,
@@ -1191,14 +1191,14 @@ mod tests {
             unreachable!("the embedded reference gait is a flat-foot problem")
         };
         let names = ["actuation.k_ft".to_string()];
-        let err = problem_at(&base, &names, &[0.0]).unwrap_err();
+        let err = problem_at(&base.spec, &names, &[0.0]).unwrap_err();
         assert_eq!(
             err.to_string(),
             "actuation.k_ft = 0 gives an invalid problem: actuation.k_ft must be > 0, got 0"
         );
-        let ok = problem_at(&base, &names, &[0.3]).unwrap();
+        let ok = problem_at(&base.spec, &names, &[0.3]).unwrap();
         assert_eq!(ok.actuation.k_ft, 0.3);
-        let typo = problem_at(&base, &["actuation.kft".to_string()], &[0.3]).unwrap_err();
+        let typo = problem_at(&base.spec, &["actuation.kft".to_string()], &[0.3]).unwrap_err();
         assert_eq!(typo, VariantError::UnknownParameter("actuation.kft".into()));
     }
 }

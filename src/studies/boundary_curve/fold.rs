@@ -7,9 +7,9 @@
 
 use super::{Condition, Plane, Start};
 use crate::hybrid::step_map;
-use crate::problem::FlatFootProblem;
 use crate::studies::family::{trace, Family, Settlement};
 use crate::studies::limit_cycle::sim_settings;
+use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::{problem_at, PointResult};
 use nalgebra::{Const, DMatrix, DVector, Matrix3, RowSVector, Vector3};
 use num_dual::{Derivative, HyperDualSVec64};
@@ -33,7 +33,7 @@ fn adjugate(a: &Matrix3<f64>) -> Matrix3<f64> {
 
 impl<'a> FoldCondition<'a> {
     /// The condition for `problem` with free parameters `x` (continued family) and `y`.
-    pub fn new(problem: &'a FlatFootProblem, x: &str, y: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, String> {
         Plane::new(problem, x, y, sim_settings(&problem.solver)).map(Self)
     }
 }
@@ -132,7 +132,7 @@ fn seed(points: &[PointResult], middle: f64) -> Option<FoldSeed> {
 /// The first point of the fold curve of a sweep: its settled fold nearest `middle` in `y`,
 /// located again by one-parameter continuation from its converged neighbour.
 pub(crate) fn start<'a>(
-    base: &'a FlatFootProblem,
+    base: &'a FlatFootSpec,
     [x_name, y_name]: &[String; 2],
     points: &[PointResult],
     middle: f64,

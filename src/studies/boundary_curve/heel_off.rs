@@ -11,8 +11,8 @@
 use super::{Condition, Plane, Start};
 use crate::hybrid::simulate::SimSettings;
 use crate::hybrid::step_map;
-use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::sim_settings;
+use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::PointResult;
 use nalgebra::{DMatrix, DVector};
 use stride_solvers::continuation::{Evaluation, ParametrisedMap};
@@ -27,7 +27,7 @@ pub struct HeelOffCondition<'a>(Plane<'a>);
 
 impl<'a> HeelOffCondition<'a> {
     /// The condition for `problem` with free parameters `x` and `y`.
-    pub fn new(problem: &'a FlatFootProblem, x: &str, y: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, String> {
         let settings = SimSettings {
             hold_stance_heel: true,
             ..sim_settings(&problem.solver)
@@ -160,7 +160,7 @@ impl SignCheck {
 /// margin `g` must change sign between them. Unlike comparing with a grid boundary (only known
 /// to half a grid step), this places the curve to `δ`.
 pub fn sign_checks(
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     x_name: &str,
     y_name: &str,
     curve: &super::Curve,
@@ -213,7 +213,7 @@ pub fn sign_check_table(checks: &[SignCheck], names: [&str; 2], delta: f64) -> S
 /// located by [`HeelOffCondition::onset_between`]; pairs are tried by the distance of their
 /// `y` from `middle` until one succeeds.
 pub(crate) fn start<'a>(
-    base: &'a FlatFootProblem,
+    base: &'a FlatFootSpec,
     [x_name, y_name]: &[String; 2],
     points: &[PointResult],
     middle: f64,

@@ -13,8 +13,8 @@ pub mod fold;
 pub mod heel_off;
 
 use crate::hybrid::simulate::{SimSettings, Walker};
-use crate::problem::FlatFootProblem;
 use crate::studies::sensitivity::seeded;
+use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::{problem_at, PointResult};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -65,7 +65,7 @@ impl CurveKind {
 /// A problem's walkers in the plane of two of its actuation parameters `(x, y)`, simulated
 /// with `settings`.
 pub(crate) struct Plane<'a> {
-    problem: &'a FlatFootProblem,
+    problem: &'a FlatFootSpec,
     names: [String; 2],
     settings: SimSettings,
 }
@@ -73,7 +73,7 @@ pub(crate) struct Plane<'a> {
 impl<'a> Plane<'a> {
     /// The plane of `x` and `y` (differentiable actuation parameters, else an error).
     pub(crate) fn new(
-        problem: &'a FlatFootProblem,
+        problem: &'a FlatFootSpec,
         x: &str,
         y: &str,
         settings: SimSettings,
@@ -176,7 +176,7 @@ pub fn trace_curve<C: Condition + ?Sized>(
 /// that range. `None` when the sweep shows no such boundary.
 pub fn from_sweep(
     kind: CurveKind,
-    base: &FlatFootProblem,
+    base: &FlatFootSpec,
     names: &[String],
     points: &[PointResult],
 ) -> Option<Result<Curve, String>> {

@@ -9,9 +9,9 @@
 
 use super::{Design, HeelOff, Objective, OptimiseSpec};
 use crate::gait::GaitMetrics;
-use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::{self, LimitCycleReport, LimitCycleStatus, Metrics};
 use crate::studies::sensitivity::{Sensitivity, SensitivityError, DIFFERENTIABLE};
+use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::{problem_at, PointResult};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use stride_solvers::newton::{self, Status};
@@ -107,7 +107,7 @@ pub(super) enum GradientError {
 /// Solves designs of one optimisation problem; shared by all starts.
 pub(super) struct Evaluator<'a> {
     /// The problem whose parameters are varied.
-    pub base: &'a FlatFootProblem,
+    pub base: &'a FlatFootSpec,
     /// Design variable names.
     pub names: Vec<String>,
     lower: Vec<f64>,
@@ -122,7 +122,7 @@ pub(super) struct Evaluator<'a> {
 
 impl<'a> Evaluator<'a> {
     /// Evaluator of `spec`'s design variables of `base`.
-    pub fn new(base: &'a FlatFootProblem, spec: &'a OptimiseSpec, objective: Objective) -> Self {
+    pub fn new(base: &'a FlatFootSpec, spec: &'a OptimiseSpec, objective: Objective) -> Self {
         let names: Vec<String> = spec.variables.iter().map(|v| v.parameter.clone()).collect();
         Evaluator {
             exact: names.len() <= 5 && names.iter().all(|n| DIFFERENTIABLE.contains(&n.as_str())),
@@ -232,7 +232,7 @@ impl<'a> Evaluator<'a> {
     /// The problem at design `x`, validated like a problem file. `optimise` checked both
     /// bounds of every variable ([`super::OptimiseSpec::check_against`]); every check is an
     /// interval on one parameter, so every design in the box is valid and this cannot fail.
-    fn problem(&self, x: &[f64]) -> FlatFootProblem {
+    fn problem(&self, x: &[f64]) -> FlatFootSpec {
         problem_at(self.base, &self.names, x)
             .expect("designs in the checked box are valid problems")
     }

@@ -34,7 +34,7 @@ pub use slices::{Slice, SlicePoint, BETTER};
 
 use super::sweep::{check_parameter, check_values, run_branch, set_parameter, Grid, PointResult};
 use crate::gait::GaitMetrics;
-use crate::problem::FlatFootProblem;
+use crate::studies::spec::FlatFootSpec;
 use evaluate::Evaluator;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -265,7 +265,7 @@ impl OptimiseSpec {
     /// Checks that both bounds of every variable, set into `base`, give a valid problem (then
     /// every design in the box does: each check is an interval on one parameter); errors name
     /// the bound, `optimise.variables[i].lower` or `.upper`.
-    pub fn check_against(&self, base: &FlatFootProblem) -> Result<(), (String, String)> {
+    pub fn check_against(&self, base: &FlatFootSpec) -> Result<(), (String, String)> {
         for (i, v) in self.variables.iter().enumerate() {
             for (end, x) in [("lower", v.lower), ("upper", v.upper)] {
                 let field = format!("optimise.variables[{i}].{end}");
@@ -569,7 +569,7 @@ fn run_start(
 /// [`OptimiseError::Invalid`] for a specification that does not fit `p`,
 /// [`OptimiseError::NoBase`] if the problem's own design has no admissible limit cycle.
 pub fn with_design_nlp<R>(
-    p: &FlatFootProblem,
+    p: &FlatFootSpec,
     spec: &OptimiseSpec,
     objective: Objective,
     solve: impl FnOnce(&dyn stride_solvers::nlp::Nlp, &[f64]) -> R,
@@ -589,7 +589,7 @@ pub fn with_design_nlp<R>(
 /// Runs the optimisation of problem `p` (its own parameters seed the first limit cycle);
 /// `progress` receives one-line messages as the grid and the starts advance.
 pub fn optimise(
-    p: &FlatFootProblem,
+    p: &FlatFootSpec,
     spec: &OptimiseSpec,
     objective: Objective,
     progress: &(dyn Fn(&str) + Sync),
@@ -714,7 +714,7 @@ fn status_of(
 }
 
 /// Checks that every named variable exists and sets it (used by tests and commands).
-pub fn apply(p: &mut FlatFootProblem, names: &[String], x: &[f64]) -> Result<(), String> {
+pub fn apply(p: &mut FlatFootSpec, names: &[String], x: &[f64]) -> Result<(), String> {
     for (n, v) in names.iter().zip(x) {
         set_parameter(p, n, *v)?;
     }

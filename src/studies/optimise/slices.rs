@@ -184,7 +184,7 @@ mod tests {
             max_spectral_radius: 1.0,
             ..OptimiseSpec::default()
         };
-        let ev = Evaluator::new(&p, &spec, Objective::Cot);
+        let ev = Evaluator::new(&p.spec, &spec, Objective::Cot);
         let at = ev
             .base_design()
             .expect("reference gait has a limit cycle")
@@ -202,8 +202,15 @@ mod tests {
             at.objective
         );
         let mut q = (*p).clone();
-        q.actuation.k_h = better.values[0];
-        let cold = limit_cycle::flat_foot(&q, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
+        q.spec.actuation.k_h = better.values[0];
+        let cold = limit_cycle::flat_foot(
+            &q.spec,
+            [
+                p.spec.guess.theta1,
+                p.spec.guess.theta2,
+                p.spec.guess.dtheta1,
+            ],
+        );
         assert!(cold.converged, "{}", cold.status);
         let Some(Metrics::FlatFoot(m)) = cold.metrics else {
             panic!("flat-foot metrics")

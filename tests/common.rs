@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// A fresh, empty temporary folder `stride-{suite}-{pid}-{name}`.
-#[allow(dead_code)] // not every test binary that shares this module writes files
 pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("stride-{suite}-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -14,7 +13,6 @@ pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
 
 /// `problems/stiffness_ratio.toml` cut to K_ft from `from` to `to` (step 0.01) and the stiffness
 /// ratios `ratios` (a TOML list), written to `d/small.toml`.
-#[allow(dead_code)] // not every test binary that shares this module sweeps
 pub fn small_stiffness_ratio(d: &Path, from: &str, to: &str, ratios: &str) -> PathBuf {
     let text = std::fs::read_to_string("problems/stiffness_ratio.toml")
         .unwrap()
@@ -32,7 +30,6 @@ pub fn small_stiffness_ratio(d: &Path, from: &str, to: &str, ratios: &str) -> Pa
 }
 
 /// Runs the `stride` binary; returns (exit status, stdout, stderr).
-#[allow(dead_code)] // not every test binary that shares this module runs the binary
 pub fn stride(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_stride"))
         .args(args)
@@ -47,7 +44,6 @@ pub fn stride(args: &[&str]) -> (i32, String, String) {
 
 /// Asserts that the dual-number Jacobian of `map` at `u0` equals central differences with step
 /// `h`, entry by entry to `tol · (1 + |cd|)`.
-#[allow(dead_code)] // not every test binary that shares this module checks a Jacobian
 pub fn assert_jacobian_matches_central_differences<M, const D: usize>(
     map: &M,
     u0: [f64; D],
@@ -77,7 +73,6 @@ pub fn assert_jacobian_matches_central_differences<M, const D: usize>(
 }
 
 /// A shipped kneed-walker problem, `problems/{name}.toml`.
-#[allow(dead_code)] // not every test binary that shares this module loads one
 pub fn kneed_problem(name: &str) -> stride::problem::KneedProblem {
     let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     match stride::problem::Problem::load(Some(std::path::Path::new(&path)))
@@ -89,7 +84,6 @@ pub fn kneed_problem(name: &str) -> stride::problem::KneedProblem {
 }
 
 /// Integrator settings tight enough for derivative and energy checks.
-#[allow(dead_code)] // not every test binary that shares this module integrates
 pub fn tight() -> stride_solvers::ode::Settings {
     stride_solvers::ode::Settings {
         rtol: 1e-12,
