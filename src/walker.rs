@@ -28,8 +28,8 @@
 //! ```
 
 use crate::gait::GaitMetrics;
-use crate::hybrid::simulate::Failure;
 use crate::hybrid::step_map::FlatFootMap;
+use crate::hybrid::Failure;
 use crate::hybrid::ReturnMap;
 use crate::models::flat_foot::{Actuation, Geometry};
 use crate::problem::{

@@ -5,7 +5,8 @@
 
 mod common;
 use common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
-use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
+use stride::hybrid::kneed::{KneedMap, KneedWalker, Section};
+use stride::hybrid::Failure;
 
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
@@ -262,7 +263,7 @@ fn a_graze_inside_one_integrator_step_is_a_scuff() {
         ..ode::Settings::default()
     };
     match w.step(0, &u, &ode, 3.0, None) {
-        Err(StepFailure::Scuff { t, .. }) => assert!((0.3..0.34).contains(&t), "t = {t}"),
+        Err(Failure::Scuff { t, .. }) => assert!((0.3..0.34).contains(&t), "t = {t}"),
         other => panic!("expected a scuff, got {:?}", other.map(|s| s.events)),
     }
 }

@@ -20,9 +20,10 @@
 use stride::hybrid::contact::{ContactPoint, ContactSet};
 use stride::hybrid::dynamics::{evaluate, impact_candidates, point_index};
 use stride::hybrid::simulate::{
-    initial_mode, run_step, EventKind, HybridState, Mode, SimSettings, Walker, NX,
+    initial_mode, run_step, HybridState, Mode, SimSettings, Walker, NX,
 };
 use stride::hybrid::step_map::{section_contacts, section_state, step};
+use stride::hybrid::EventKind;
 use stride::models::flat_foot::{Leg, NQ, THETA};
 use stride::problem::{FlatFootProblem, Problem};
 use stride::solvers::ode::Segment;
@@ -252,10 +253,10 @@ fn every_impact_and_release_of_the_cycle_has_exactly_one_consistent_contact_set(
         // The posture after the impact: the unique consistent subset at the post-impact state.
         let after = consistent_postures(&w, &q, &imp.qdot, imp.contacts, mode);
         assert_eq!(after.len(), 1, "after the impact at {} s: {after:?}", e.t);
-        assert_eq!(after[0].posture_name(Leg::One), e.posture);
+        assert_eq!(Some(after[0].posture_name(Leg::One)), e.posture);
         strikes.push((
             e.impact.clone().unwrap().0,
-            e.posture.0.clone(),
+            e.posture.clone().unwrap().0,
             imp.energy_loss,
         ));
     }
@@ -416,7 +417,7 @@ fn print_report_tables() {
                 println!();
             }
         }
-        println!("stride: {:?} → {}", e.impact, e.posture);
+        println!("stride: {:?} → {}", e.impact, e.posture.as_ref().unwrap());
     }
 }
 

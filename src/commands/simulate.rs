@@ -4,8 +4,9 @@ use super::{command_line, write_file, CommandError};
 use std::fmt::Write;
 use std::path::Path;
 use stride::hybrid::dynamics::evaluate;
-use stride::hybrid::simulate::{EventRecord, Mode, SimSettings, Walker, NX};
+use stride::hybrid::simulate::{Mode, SimSettings, Walker, NX};
 use stride::hybrid::step_map::{walk, Walk};
+use stride::hybrid::EventRecord;
 use stride::models::flat_foot::{Leg, NQ};
 use stride::problem::Problem;
 use stride::report::figures::{self, Sample};
@@ -118,7 +119,7 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
             "{k},{:.9},{kind},{point},{},{},{imp},{}",
             e.t,
             e.impact.as_ref().map_or(String::new(), |n| n.0.clone()),
-            e.posture,
+            e.posture.as_ref().map_or("", |n| n.0.as_str()),
             e.energy_loss.map_or(String::new(), |x| format!("{x:.6}"))
         );
     }

@@ -9,12 +9,12 @@
 //! latches once the bolt is out. The next heel strike is valid only with the swing knee latched
 //! and every timer run out.
 
-use super::kneed::StepFailure;
 use crate::models::hip_servo::{HipActuation, KneeControl};
+use serde::Serialize;
 use stride_solvers::{re, Real};
 
 /// State of the swing knee.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum SwingKnee {
     /// Flexing freely.
     Free,
@@ -37,12 +37,22 @@ pub struct Controller {
     pub motor: bool,
 }
 
-/// Index of the latch-pull timer among [`Controller::timer_guards`].
-pub const TIMER_PULL: usize = 0;
-/// Index of the solenoid-off timer.
-pub const TIMER_SOLENOID: usize = 1;
-/// Index of the motor-start timer.
-pub const TIMER_MOTOR: usize = 2;
+/// The controller's timers, measured from heel strike; as an index (`timer as usize`) the
+/// position of each in [`Controller::timer_guards`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Timer {
+    /// `release_delay` after heel strike: the solenoid pulls the latch bolt.
+    Pull,
+    /// `release_delay + solenoid_time` after heel strike: the solenoid releases the bolt.
+    SolenoidOff,
+    /// `motor_delay` after heel strike: the hip motor starts.
+    MotorStart,
+}
+
+impl Timer {
+    /// Every timer, in the order of [`Controller::timer_guards`].
+    pub const ALL: [Timer; 3] = [Timer::Pull, Timer::SolenoidOff, Timer::MotorStart];
+}
 
 impl Controller {
     /// The controller right after heel strike, before any timer has run.
@@ -127,27 +137,5 @@ impl Controller {
         } else {
             SwingKnee::Latched
         };
-    }
-
-    /// A heel strike at time `t` is valid only with the swing knee latched (otherwise the new
-    /// stance knee would buckle) and every timer run out (otherwise the controller would be
-    /// re-triggered).
-    pub fn check_heel_strike(&self, t: f64) -> Result<(), StepFailure> {
-        if self.knee != SwingKnee::Latched {
-            return Err(StepFailure::KneeUnlatched { t, knee: self.knee });
-        }
-        if self.solenoid || !self.pulled {
-            return Err(StepFailure::EarlyStrike {
-                t,
-                timer: "latch solenoid was off again",
-            });
-        }
-        if !self.motor {
-            return Err(StepFailure::EarlyStrike {
-                t,
-                timer: "motor started",
-            });
-        }
-        Ok(())
     }
 }

@@ -28,7 +28,11 @@
 //! starts at `t = r θ1` (rolling point at the origin).
 
 pub use super::controller::SwingKnee;
-use super::controller::{Controller, TIMER_MOTOR, TIMER_PULL, TIMER_SOLENOID};
+use super::controller::{Controller, Timer};
+use super::engine::{
+    run, split, EventKind, EventRecord, Failure, Next, Phases, SegmentObserver, Stall, Start,
+};
+use super::kneed_common::{self, check_heel_strike, knee_row, ControllerGuard, KneeController};
 use super::ReturnMap;
 use crate::mechanics::{
     add_rotational_dynamics, angle_states, free_dynamics, gravity_energy, kinetic_energy,
@@ -71,121 +75,9 @@ pub struct KneedWalker<S> {
     pub allow_scuffing: bool,
 }
 
-/// Why a step failed.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum StepFailure {
-    /// The hip fell below half the leg length.
-    #[error("fall at t = {t:.3} s: hip below half the leg length")]
-    Fall {
-        /// Time since heel strike \[s\].
-        t: f64,
-    },
-    /// The swing foot touched the ground behind the stance foot, or grazed it ahead of the
-    /// stance foot between two integrator steps without a heel strike being located.
-    #[error("scuffing at t = {t:.3} s: the swing foot touches the ground {}", if *ahead { "ahead of the stance foot and leaves it again (a grazing contact)" } else { "behind the stance foot" })]
-    Scuff {
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// Whether the swing foot was already ahead of the stance foot.
-        ahead: bool,
-    },
-    /// The normal force of the stance foot (on flat feet: of every contact) fell to zero.
-    #[error("stance foot lifts off at t = {t:.3} s (normal force 0)")]
-    LiftOff {
-        /// Time since heel strike \[s\].
-        t: f64,
-    },
-    /// Heel strike while the swing knee was not latched.
-    #[error(
-        "knee buckling: heel strike at t = {t:.3} s with the swing knee {knee:?} (not latched)"
-    )]
-    KneeUnlatched {
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// The knee's state.
-        knee: SwingKnee,
-    },
-    /// Heel strike before a controller timer ran out.
-    #[error(
-        "heel strike at t = {t:.3} s before the {timer} (the controller would be re-triggered)"
-    )]
-    EarlyStrike {
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// Which timer.
-        timer: &'static str,
-    },
-    /// The old stance foot would not leave the ground at heel strike.
-    #[error("double support at heel strike (t = {t:.3} s): the trailing foot does not leave the ground (normal velocity {velocity:.3e} m/s); this model has no double-support phase")]
-    DoubleSupport {
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// Post-impact normal velocity of the trailing foot \[m/s\].
-        velocity: f64,
-    },
-    /// An impact would need a pulling ground impulse.
-    #[error("{impact} at t = {t:.3} s needs a pulling ground impulse ({impulse:.3e} N·s)")]
-    PullingImpulse {
-        /// Which impact.
-        impact: &'static str,
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// Normal impulse \[N·s\].
-        impulse: f64,
-    },
-    /// No consistent contact set (flat feet).
-    #[error("contact failure at t = {t:.3} s in {posture}: {message}")]
-    Contact {
-        /// Time since heel strike \[s\].
-        t: f64,
-        /// Posture (Table 3.1 name, step frame).
-        posture: String,
-        /// Details.
-        message: String,
-    },
-    /// No heel strike within the longest step.
-    #[error("no heel strike within {t:.2} s")]
-    NoStrike {
-        /// Time reached \[s\].
-        t: f64,
-    },
-    /// The section state is not reachable (stance angle beyond what the swing leg can meet).
-    #[error("section state not reachable: {0}")]
-    Section(String),
-    /// Singular constrained dynamics or integrator failure.
-    #[error("{0}")]
-    Numerics(String),
-}
-
 /// Independent states at the section: `(θ1, θ̇1, θ̇2, ψ)` [rad, rad/s, rad/s, rad]; `ψ` is 0
 /// and ignored without a hip servo.
 pub type Section<S> = [S; 4];
-
-/// What happened at one event of a step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Event {
-    /// Time since heel strike \[s\].
-    pub t: f64,
-    /// What it was (`latch released`, `knee strike`, `solenoid off`, `motor start`, `stop left`,
-    /// `swing foot passes`, `scuff (permitted)`, `heel strike`).
-    pub kind: &'static str,
-}
-
-impl Event {
-    pub(crate) fn at(t: f64, kind: &'static str) -> Self {
-        Event { t, kind }
-    }
-
-    /// The events as `(t [s], what)` pairs, for reports.
-    pub fn log(events: &[Event]) -> Vec<(f64, String)> {
-        events.iter().map(|e| (e.t, e.kind.to_string())).collect()
-    }
-
-    /// Time of the first event of kind `kind` \[s\].
-    pub fn first(events: &[Event], kind: &str) -> Option<f64> {
-        events.iter().find(|e| e.kind == kind).map(|e| e.t)
-    }
-}
 
 /// One step from the section.
 #[derive(Clone, Debug)]
@@ -201,7 +93,7 @@ pub struct KneedStep<S> {
     /// Kinetic energy lost in the knee strike and in the heel strike \[J\] (real parts).
     pub impact_losses: [f64; 2],
     /// Events in time order.
-    pub events: Vec<Event>,
+    pub events: Vec<EventRecord>,
     /// State right before heel strike (`q`, `q̇`, `ψ`, clock, works).
     pub pre_strike: [S; NX],
 }
@@ -231,9 +123,6 @@ pub struct Phase {
     pub motor: bool,
 }
 
-/// Callback receiving every accepted integrator segment of a step with its phase.
-pub type StepObserver<'a, S> = dyn FnMut(Phase, &ode::Segment<S, NX>) + 'a;
-
 /// Discrete mode of the step.
 #[derive(Clone, Copy, Debug)]
 struct Mode {
@@ -250,13 +139,6 @@ struct Rows<S> {
 const ROW_TANGENT: usize = 0;
 const ROW_NORMAL: usize = 1;
 const ROW_STANCE_KNEE: usize = 2;
-
-fn knee_row<S: Real>(leg: usize) -> [S; NQ] {
-    let mut a = [S::from(0.0); NQ];
-    a[shank(leg)] = S::from(1.0);
-    a[thigh(leg)] = S::from(-1.0);
-    a
-}
 
 /// Rolling rows of foot `leg` (tangential, normal), then both knee rows or the stance one.
 fn rows<S: Real>(
@@ -323,8 +205,7 @@ impl<S: Real> KneedWalker<S> {
         y: &[S; NX],
         mode: &Mode,
     ) -> Result<Dynamics<S>, SolveError> {
-        let q: [S; NQ] = std::array::from_fn(|i| y[i]);
-        let qd: [S; NQ] = std::array::from_fn(|i| y[NQ + i]);
+        let (q, qd) = split(y);
         let (pts, free) = self.free(frame, &q, &qd);
         let mut f: [S; NQ] = std::array::from_fn(|i| -free.bias[i]);
         let mut psi_rate = S::from(0.0);
@@ -386,8 +267,7 @@ impl<S: Real> KneedWalker<S> {
 
     /// Total mechanical energy (kinetic, gravity, hip spring) of state `y` \[J\].
     pub fn energy(&self, frame: &StepFrame<'_>, y: &[S; NX]) -> S {
-        let q: [S; NQ] = std::array::from_fn(|i| y[i]);
-        let qd: [S; NQ] = std::array::from_fn(|i| y[NQ + i]);
+        let (q, qd) = split(y);
         let pts = point_states(frame, &q, &qd);
         let angles = angle_states(frame, &q, &qd);
         let mut e = kinetic_energy(frame, &pts)
@@ -401,17 +281,17 @@ impl<S: Real> KneedWalker<S> {
 
     /// Full state at the section from the independent states, in the frame with physical leg
     /// `stance` in stance.
-    pub fn section_state(&self, stance: usize, u: &Section<S>) -> Result<[S; NX], StepFailure> {
+    pub fn section_state(&self, stance: usize, u: &Section<S>) -> Result<[S; NX], Failure> {
         let frame = self.body.step_frame(stance);
         let (l1, l2) = (frame.leg(0).length(), frame.leg(1).length());
         let r = self.body.foot_radius;
         let (th1, w1, w2) = (u[0], u[1], u[2]);
         let c = th1.cos() * (l1 / l2);
         if re(c).abs() >= 1.0 || !re(c).is_finite() || re(th1) >= 0.0 {
-            return Err(StepFailure::Section(format!(
+            return Err(Failure::Section { message: format!(
                 "stance angle θ1 = {:.4} rad must be negative (the landed foot ahead) and the trailing foot must reach the ground",
                 re(th1)
-            )));
+            ) });
         }
         let th2 = c.acos();
         let zero = S::from(0.0);
@@ -433,28 +313,7 @@ impl<S: Real> KneedWalker<S> {
         Ok(y)
     }
 
-    /// The solenoid pulls the swing knee's latch bolt: the knee is free if, held at its stop,
-    /// it would flex (stop torque ≤ 0).
-    fn pull_latch(
-        &self,
-        frame: &StepFrame<'_>,
-        y: &[S; NX],
-        mode: &mut Mode,
-    ) -> Result<(), StepFailure> {
-        let held = Mode {
-            ctl: Controller {
-                knee: SwingKnee::AtStop,
-                ..mode.ctl
-            },
-            ..*mode
-        };
-        let d = self
-            .dynamics(frame, y, &held)
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-        mode.ctl.pull(&self.knees, re(d.forces[3]) > 0.0);
-        Ok(())
-    }
-
+    /// The controller and flags right after heel strike.
     fn initial_mode(&self) -> Mode {
         Mode {
             ctl: Controller::at_heel_strike(&self.knees, self.hip.is_some()),
@@ -472,20 +331,18 @@ impl<S: Real> KneedWalker<S> {
         foot: usize,
         what: &'static str,
         t: f64,
-    ) -> Result<([S; NQ], f64), StepFailure> {
-        let q: [S; NQ] = std::array::from_fn(|i| y[i]);
-        let qd: [S; NQ] = std::array::from_fn(|i| y[NQ + i]);
+    ) -> Result<([S; NQ], f64), Failure> {
+        let (q, qd) = split(y);
         let (pts, free) = self.free(frame, &q, &[S::from(0.0); NQ]);
         let f: [S; NQ] = std::array::from_fn(|i| {
             (0..NQ).fold(S::from(0.0), |acc, j| acc + free.mass[i][j] * qd[j])
         });
         let mut r = rows(&pts, foot, false, true);
         r.rows.push(knee_row(1), S::from(0.0));
-        let (plus, lambda) = solve_saddle(&free.mass, &f, &r.rows)
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
+        let (plus, lambda) = solve_saddle(&free.mass, &f, &r.rows).map_err(Failure::numerics)?;
         let weight = self.body.walker_mass() * self.body.gravity;
         if re(lambda[ROW_NORMAL]) < -FORCE_TOL * weight {
-            return Err(StepFailure::PullingImpulse {
+            return Err(Failure::PullingImpulse {
                 impact: what,
                 t,
                 impulse: re(lambda[ROW_NORMAL]),
@@ -510,172 +367,66 @@ impl<S: Real> KneedWalker<S> {
         u: &Section<S>,
         ode: &ode::Settings,
         max_time: f64,
-        observer: Option<&mut StepObserver<'_, S>>,
-    ) -> Result<KneedStep<S>, StepFailure> {
-        let frame = self.body.step_frame(stance);
-        let mut y = self.section_state(stance, u)?;
-        let start_contact = u[0] * self.body.foot_radius;
+        observer: Option<&mut SegmentObserver<'_, S, Phase, NX>>,
+    ) -> Result<KneedStep<S>, Failure> {
+        let mut stepping = Stepping {
+            walker: self,
+            frame: self.body.step_frame(stance),
+            weight: self.body.walker_mass() * self.body.gravity,
+            start_contact: u[0] * self.body.foot_radius,
+            knee_loss: 0.0,
+        };
+        let x = self.section_state(stance, u)?;
         let mut mode = self.initial_mode();
-        let mut t = S::from(0.0);
-        let mut events = Vec::new();
-        let mut losses = [0.0; 2];
-        let weight = self.body.walker_mass() * self.body.gravity;
-        let mut observer = observer;
-        let mut h_init = ode.h_init;
-        let (pull, motor) = mode.ctl.due_at_start(&self.knees, self.hip.as_ref());
-        if pull {
-            self.pull_latch(&frame, &y, &mut mode)?;
-            events.push(Event::at(0.0, "latch released"));
-        }
-        if motor {
-            mode.ctl.motor = true;
-            events.push(Event::at(0.0, "motor start"));
-        }
-        for _ in 0..64 {
-            let mut sys = System {
-                walker: self,
-                frame,
-                mode,
-                weight,
-                last: None,
-            };
-            let settings = ode::Settings { h_init, ..*ode };
-            let phase = Phase {
-                knee: mode.ctl.knee,
-                motor: mode.ctl.motor,
-            };
-            let out = match observer.as_deref_mut() {
-                Some(obs) => {
-                    let mut each = |seg: &ode::Segment<S, NX>| obs(phase, seg);
-                    ode::integrate(&mut sys, t, y, max_time, &settings, Some(&mut each))
-                }
-                None => ode::integrate(&mut sys, t, y, max_time, &settings, None),
-            }
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-            h_init = out.next_h_init().or(ode.h_init);
-            t = out.t;
-            y = out.y;
-            let tr = re(t);
-            let index = match out.stop {
-                ode::Stop::EndTime => return Err(StepFailure::NoStrike { t: tr }),
-                ode::Stop::Event { index } => index,
-            };
-            match index {
-                EV_PULL => {
-                    self.pull_latch(&frame, &y, &mut mode)?;
-                    events.push(Event::at(tr, "latch released"));
-                }
-                EV_SOLENOID => {
-                    mode.ctl.solenoid_off();
-                    events.push(Event::at(tr, "solenoid off"));
-                }
-                EV_MOTOR => {
-                    mode.ctl.motor = true;
-                    events.push(Event::at(tr, "motor start"));
-                }
-                EV_KNEE => {
-                    let (plus, loss) = self.impact(&frame, &y, 0, "knee strike", tr)?;
-                    y[NQ..2 * NQ].copy_from_slice(&plus);
-                    losses[0] += loss;
-                    mode.ctl.knee_strike();
-                    events.push(Event::at(tr, "knee strike"));
-                }
-                EV_STOP => {
-                    mode.ctl.knee = SwingKnee::Free;
-                    events.push(Event::at(tr, "stop left"));
-                }
-                EV_PASS => {
-                    mode.passed = true;
-                    events.push(Event::at(tr, "swing foot passes"));
-                }
-                EV_GROUND if !mode.passed => {
-                    if !self.allow_scuffing {
-                        return Err(StepFailure::Scuff {
-                            t: tr,
-                            ahead: false,
-                        });
-                    }
-                    events.push(Event::at(tr, "scuff (permitted)"));
-                }
-                EV_GROUND => {
-                    mode.ctl.check_heel_strike(tr)?;
-                    events.push(Event::at(tr, "heel strike"));
-                    return self.finish(&frame, y, t, start_contact, losses, events);
-                }
-                EV_DIP => {
-                    let frame_pts = point_states(
-                        &frame,
-                        &std::array::from_fn(|i| y[i]),
-                        &std::array::from_fn(|i| y[NQ + i]),
-                    );
-                    let clearance =
-                        re(frame_pts.pos[Point::ArcCentre(1).index()][1]) - self.body.foot_radius;
-                    if clearance < 0.0 && !self.allow_scuffing {
-                        return Err(StepFailure::Scuff {
-                            t: tr,
-                            ahead: mode.passed,
-                        });
-                    }
-                }
-                EV_LIFT => return Err(StepFailure::LiftOff { t: tr }),
-                _ => return Err(StepFailure::Fall { t: tr }),
-            }
-        }
-        Err(StepFailure::Numerics(
-            "more than 64 events in one step".into(),
-        ))
-    }
-
-    /// Heel-strike impact, checks and relabelling.
-    fn finish(
-        &self,
-        frame: &StepFrame<'_>,
-        y: [S; NX],
-        t: S,
-        start_contact: S,
-        mut losses: [f64; 2],
-        events: Vec<Event>,
-    ) -> Result<KneedStep<S>, StepFailure> {
-        let tr = re(t);
-        let (plus, loss) = self.impact(frame, &y, 1, "heel strike", tr)?;
-        let q: [S; NQ] = std::array::from_fn(|i| y[i]);
-        let pts = point_states(frame, &q, &plus);
-        let trailing = re(pts.vel[Point::Rolling(0).index()][1]);
-        if trailing < -1e-9 {
-            return Err(StepFailure::DoubleSupport {
-                t: tr,
-                velocity: trailing,
-            });
-        }
-        losses[1] = loss;
-        let new_contact = pts.pos[Point::ArcCentre(1).index()][0];
-        let next = [q[shank(1)], plus[shank(1)], plus[shank(0)], -y[PSI]];
-        Ok(KneedStep {
-            next,
-            period: t,
-            length: new_contact - start_contact,
-            motor_work: [y[W_SIGNED], y[W_POSITIVE], y[W_ABS]],
-            impact_losses: losses,
-            events,
-            pre_strike: y,
-        })
+        let log = kneed_common::at_heel_strike(&stepping, &mut mode, &x)?;
+        let start = Start {
+            mode,
+            t: S::from(0.0),
+            x,
+            log,
+        };
+        let (mut step, events) = run(&mut stepping, start, max_time, ode, MAX_EVENTS, observer)?;
+        step.events = events;
+        Ok(step)
     }
 }
 
-const EV_PULL: usize = 0;
-const EV_SOLENOID: usize = 1;
-const EV_MOTOR: usize = 2;
-const EV_KNEE: usize = 3;
-const EV_STOP: usize = 4;
-const EV_PASS: usize = 5;
-const EV_GROUND: usize = 6;
-const EV_LIFT: usize = 7;
-const EV_FALL: usize = 8;
-/// The swing foot's lowest point stops descending (a local minimum of its height): a ground
-/// contact whose two crossings fall inside one integrator step would escape `EV_GROUND`, so the
-/// height is checked at every such minimum.
-const EV_DIP: usize = 9;
-const N_EVENTS: usize = 10;
+/// Most events in one step.
+const MAX_EVENTS: usize = 64;
+
+/// A guard of the round-foot kneed walker.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Guard {
+    /// Timers, knee strike, stop left (each inactive, at +1, outside its knee state).
+    Controller(ControllerGuard),
+    /// The swing arc centre passes the stance arc centre (once per step).
+    Passing,
+    /// The swing foot's lowest point reaches the ground: heel strike, or a scuff before
+    /// passing.
+    Ground,
+    /// The stance foot's normal force falls to zero.
+    LiftOff,
+    /// The hip falls below half the leg length.
+    Fall,
+    /// The swing foot's lowest point stops descending (a local minimum of its height): a ground
+    /// contact whose two crossings fall inside one integrator step would escape
+    /// [`Guard::Ground`], so the height is checked at every such minimum.
+    Dip,
+}
+
+/// Every phase has the same guards, in this order (the integrator's event indices).
+const GUARDS: [Guard; 10] = [
+    Guard::Controller(ControllerGuard::Timer(Timer::Pull)),
+    Guard::Controller(ControllerGuard::Timer(Timer::SolenoidOff)),
+    Guard::Controller(ControllerGuard::Timer(Timer::MotorStart)),
+    Guard::Controller(ControllerGuard::KneeStrike),
+    Guard::Controller(ControllerGuard::StopLeft),
+    Guard::Passing,
+    Guard::Ground,
+    Guard::LiftOff,
+    Guard::Fall,
+    Guard::Dip,
+];
 
 /// The ODE system of one mode.
 struct System<'a, S> {
@@ -724,49 +475,196 @@ impl<S: Real> OdeSystem<S, NX> for System<'_, S> {
     }
 
     fn event_count(&self) -> usize {
-        N_EVENTS
+        GUARDS.len()
     }
 
     fn events(&mut self, _t: S, y: &[S; NX], out: &mut [S]) -> Result<(), SolveError> {
         let one = S::from(1.0);
-        let timers =
-            self.mode
-                .ctl
-                .timer_guards(y[CLOCK], &self.walker.knees, self.walker.hip.as_ref());
-        out[EV_PULL] = timers[TIMER_PULL];
-        out[EV_SOLENOID] = timers[TIMER_SOLENOID];
-        out[EV_MOTOR] = timers[TIMER_MOTOR];
-        out[EV_KNEE] = if self.mode.ctl.knee == SwingKnee::Free {
-            y[shank(1)] - y[thigh(1)]
-        } else {
-            one
-        };
+        let ctl = self.mode.ctl;
+        let timers = ctl.timer_guards(y[CLOCK], &self.walker.knees, self.walker.hip.as_ref());
         let d = self.dynamics(y)?;
-        out[EV_STOP] = if self.mode.ctl.knee == SwingKnee::AtStop {
-            d.forces[3]
-        } else {
-            one
-        };
         let arc1 = d.pts.pos[Point::ArcCentre(0).index()];
         let arc2 = d.pts.pos[Point::ArcCentre(1).index()];
-        out[EV_PASS] = if self.mode.passed {
-            one
-        } else {
-            arc2[0] - arc1[0]
-        };
-        out[EV_GROUND] = arc2[1] - self.walker.body.foot_radius;
-        out[EV_LIFT] = d.forces[1] / self.weight;
         let l = self.frame.leg(0).length();
-        out[EV_FALL] = y[N_H] - (self.walker.body.foot_radius + 0.5 * l);
-        out[EV_DIP] = d.pts.vel[Point::ArcCentre(1).index()][1];
+        for (o, guard) in out.iter_mut().zip(GUARDS) {
+            *o = match guard {
+                Guard::Controller(ControllerGuard::KneeStrike) if ctl.knee != SwingKnee::Free => {
+                    one
+                }
+                Guard::Controller(ControllerGuard::StopLeft) if ctl.knee != SwingKnee::AtStop => {
+                    one
+                }
+                Guard::Controller(g) => g.value(&timers, y, d.forces[3]),
+                Guard::Passing if self.mode.passed => one,
+                Guard::Passing => arc2[0] - arc1[0],
+                Guard::Ground => arc2[1] - self.walker.body.foot_radius,
+                Guard::LiftOff => d.forces[1] / self.weight,
+                Guard::Fall => y[N_H] - (self.walker.body.foot_radius + 0.5 * l),
+                Guard::Dip => d.pts.vel[Point::ArcCentre(1).index()][1],
+            };
+        }
         Ok(())
     }
 
     fn direction(&self, index: usize) -> Direction {
-        match index {
-            EV_PULL | EV_SOLENOID | EV_MOTOR | EV_PASS | EV_DIP => Direction::Rising,
-            _ => Direction::Falling,
+        match GUARDS[index] {
+            Guard::Controller(g) => g.direction(),
+            Guard::Passing | Guard::Dip => Direction::Rising,
+            Guard::Ground | Guard::LiftOff | Guard::Fall => Direction::Falling,
         }
+    }
+}
+
+/// One step of a round-foot kneed walker in the frame of its stance leg, for [`run`].
+struct Stepping<'a, S> {
+    walker: &'a KneedWalker<S>,
+    frame: StepFrame<'a>,
+    /// Walker weight \[N\] (normalizes the lift-off guard).
+    weight: f64,
+    /// Position of the stance foot's contact point along the slope at the start \[m\].
+    start_contact: S,
+    /// Kinetic energy lost in knee strikes so far \[J\].
+    knee_loss: f64,
+}
+
+impl<S: Real> Stepping<'_, S> {
+    /// Heel-strike impact at time `t` and state `y`, checks and relabelling.
+    fn finish(&self, y: [S; NX], t: S) -> Result<KneedStep<S>, Failure> {
+        let frame = &self.frame;
+        let tr = re(t);
+        let (plus, loss) = self.walker.impact(frame, &y, 1, "heel strike", tr)?;
+        let q: [S; NQ] = split(&y).0;
+        let pts = point_states(frame, &q, &plus);
+        let trailing = re(pts.vel[Point::Rolling(0).index()][1]);
+        if trailing < -1e-9 {
+            return Err(Failure::DoubleSupport {
+                t: tr,
+                velocity: trailing,
+            });
+        }
+        let new_contact = pts.pos[Point::ArcCentre(1).index()][0];
+        let next = [q[shank(1)], plus[shank(1)], plus[shank(0)], -y[PSI]];
+        Ok(KneedStep {
+            next,
+            period: t,
+            length: new_contact - self.start_contact,
+            motor_work: [y[W_SIGNED], y[W_POSITIVE], y[W_ABS]],
+            impact_losses: [self.knee_loss, loss],
+            events: Vec::new(),
+            pre_strike: y,
+        })
+    }
+}
+
+impl<S: Real> Phases<S, NX> for Stepping<'_, S> {
+    type Mode = Mode;
+    type Guard = Guard;
+    type View = Phase;
+    type Done = KneedStep<S>;
+    type Phase<'p>
+        = System<'p, S>
+    where
+        Self: 'p;
+
+    fn phase(&self, mode: &Mode, _x: &[S; NX]) -> System<'_, S> {
+        System {
+            walker: self.walker,
+            frame: self.frame,
+            mode: *mode,
+            weight: self.weight,
+            last: None,
+        }
+    }
+
+    fn guard(_phase: &System<'_, S>, index: usize) -> Guard {
+        GUARDS[index]
+    }
+
+    fn view(mode: &Mode) -> Phase {
+        Phase {
+            knee: mode.ctl.knee,
+            motor: mode.ctl.motor,
+        }
+    }
+
+    fn handle(
+        &mut self,
+        guard: Guard,
+        mode: &mut Mode,
+        t: S,
+        x: &mut [S; NX],
+        log: &mut Vec<EventRecord>,
+    ) -> Result<Next<KneedStep<S>>, Failure> {
+        let tr = re(t);
+        match guard {
+            Guard::Controller(g) => kneed_common::arm(self, g, mode, tr, x, log)?,
+            Guard::Passing => {
+                mode.passed = true;
+                log.push(EventRecord::at(tr, EventKind::Passing));
+            }
+            Guard::Ground if !mode.passed => {
+                if !self.walker.allow_scuffing {
+                    return Err(Failure::Scuff {
+                        t: tr,
+                        ahead: false,
+                    });
+                }
+                log.push(EventRecord::at(tr, EventKind::ScuffPermitted));
+            }
+            Guard::Ground => {
+                check_heel_strike(&mode.ctl, tr)?;
+                log.push(EventRecord::at(tr, EventKind::HeelStrike));
+                return self.finish(*x, t).map(Next::Finished);
+            }
+            Guard::Dip => {
+                let (q, qd) = split(x);
+                let frame_pts = point_states(&self.frame, &q, &qd);
+                let clearance = re(frame_pts.pos[Point::ArcCentre(1).index()][1])
+                    - self.walker.body.foot_radius;
+                if clearance < 0.0 && !self.walker.allow_scuffing {
+                    return Err(Failure::Scuff {
+                        t: tr,
+                        ahead: mode.passed,
+                    });
+                }
+            }
+            Guard::LiftOff => return Err(Failure::LiftOff { t: tr }),
+            Guard::Fall => return Err(Failure::HipFall { t: tr }),
+        }
+        Ok(Next::Continue)
+    }
+
+    fn stalled(&self, _mode: &Mode, stall: Stall) -> Failure {
+        kneed_common::stalled(stall, MAX_EVENTS)
+    }
+}
+
+impl<S: Real> KneeController<S, NX> for Stepping<'_, S> {
+    fn controller(mode: &mut Mode) -> &mut Controller {
+        &mut mode.ctl
+    }
+
+    fn knees(&self) -> &KneeControl<S> {
+        &self.walker.knees
+    }
+
+    fn hip(&self) -> Option<&HipActuation<S>> {
+        self.walker.hip.as_ref()
+    }
+
+    fn stop_torque(&self, mode: &Mode, x: &[S; NX]) -> Result<S, Failure> {
+        let d = self
+            .walker
+            .dynamics(&self.frame, x, mode)
+            .map_err(Failure::numerics)?;
+        Ok(d.forces[3])
+    }
+
+    fn knee_impact(&mut self, _mode: &mut Mode, t: f64, x: &mut [S; NX]) -> Result<(), Failure> {
+        let (plus, loss) = self.walker.impact(&self.frame, x, 0, "knee strike", t)?;
+        x[NQ..2 * NQ].copy_from_slice(&plus);
+        self.knee_loss += loss;
+        Ok(())
     }
 }
 
@@ -814,7 +712,7 @@ pub struct KneedMap<'a> {
 
 impl KneedMap<'_> {
     /// Steps of one return (one or two), from section state `u` with physical leg 0 in stance.
-    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<KneedStep<S>>, StepFailure> {
+    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<KneedStep<S>>, Failure> {
         let walker = self.walker.lift::<S>();
         let first = walker.step(0, u, &self.ode, self.max_time, None)?;
         if walker.body.symmetric() {
@@ -824,23 +722,23 @@ impl KneedMap<'_> {
         Ok(vec![first, second])
     }
 
-    fn next<S: Real>(&self, u: Section<S>) -> Result<Section<S>, StepFailure> {
+    fn next<S: Real>(&self, u: Section<S>) -> Result<Section<S>, Failure> {
         let steps = self.steps(&u)?;
         Ok(steps[steps.len() - 1].next)
     }
 }
 
 impl ReturnMap<3> for KneedMap<'_> {
-    type Failure = StepFailure;
-    fn apply<S: Real>(&self, u: [S; 3]) -> Result<[S; 3], StepFailure> {
+    type Failure = Failure;
+    fn apply<S: Real>(&self, u: [S; 3]) -> Result<[S; 3], Failure> {
         let n = self.next([u[0], u[1], u[2], S::from(0.0)])?;
         Ok([n[0], n[1], n[2]])
     }
 }
 
 impl ReturnMap<4> for KneedMap<'_> {
-    type Failure = StepFailure;
-    fn apply<S: Real>(&self, u: [S; 4]) -> Result<[S; 4], StepFailure> {
+    type Failure = Failure;
+    fn apply<S: Real>(&self, u: [S; 4]) -> Result<[S; 4], Failure> {
         self.next(u)
     }
 }

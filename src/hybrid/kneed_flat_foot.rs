@@ -37,11 +37,15 @@
 //! does not reach the section and is reported as such.
 
 use super::contact::{ContactPoint, ContactSet, PostureName};
-use super::controller::{Controller, SwingKnee, TIMER_MOTOR, TIMER_PULL, TIMER_SOLENOID};
+use super::controller::{Controller, SwingKnee, Timer};
 use super::dynamics::{
     consistent_posture, plastic_impact, posture_dynamics, ContactBody, ContactError, Evaluation,
 };
-use super::kneed::{Event, KneedWalker, StepFailure};
+use super::engine::{
+    run, split, EventKind, EventRecord, Failure, Next, Phases, SegmentObserver, Stall, Start,
+};
+use super::kneed::KneedWalker;
+use super::kneed_common::{self, check_heel_strike, knee_row, ControllerGuard, KneeController};
 use super::simulate::{touchdown_level, PENETRATION_TOL};
 use super::ReturnMap;
 use crate::mechanics::{
@@ -50,7 +54,7 @@ use crate::mechanics::{
     ConstraintRows, FreeDynamics, PointStates, SolveError,
 };
 use crate::models::flat_foot::{AnkleBranch, Leg};
-use crate::models::hip_servo::work_rates;
+use crate::models::hip_servo::{work_rates, HipActuation, KneeControl};
 use crate::models::kneed::{shank, thigh, N_H, T_H};
 use crate::models::kneed_flat_foot::{
     foot, AnkleSprings, FlatFoot, FlatFootFrame, Point, FIRST_CONTACT_POINT, NP, NQ,
@@ -69,9 +73,6 @@ pub const CLOCK: usize = 2 * NQ + 1;
 const W_SIGNED: usize = 2 * NQ + 2;
 const W_ABS: usize = 2 * NQ + 4;
 const DAMPED: usize = 2 * NQ + 5;
-
-/// Most events in one step.
-const MAX_EVENTS: usize = 200;
 
 /// States at the section, `(θ1, φ1f, φ2f, θ̇1, φ̇1f, θ̇2, φ̇2f, ψ)` [rad ×3, rad/s ×4, rad].
 pub type Section<S> = [S; 8];
@@ -157,7 +158,7 @@ pub struct FlatKneedStep<S> {
     /// Energy dissipated by the ankle and hip dampers \[J\].
     pub damping_loss: S,
     /// Events in time order.
-    pub events: Vec<Event>,
+    pub events: Vec<EventRecord>,
     /// Postures and impacts in order (Table 3.1 names, step frame).
     pub postures: Vec<PostureName>,
     /// State right after the heel-strike impact and relabelling.
@@ -165,9 +166,6 @@ pub struct FlatKneedStep<S> {
     /// State right before the next heel strike.
     pub pre_strike: [S; NX],
 }
-
-/// Callback receiving every accepted integrator segment of a step with its mode.
-pub type StepObserver<'a, S> = dyn FnMut(&Mode, &ode::Segment<S, NX>) + 'a;
 
 /// Forces and energy at one state of a step.
 #[derive(Clone, Copy, Debug)]
@@ -188,13 +186,6 @@ pub struct Observation<S> {
 struct Body<'a> {
     frame: FlatFootFrame<'a>,
     swing_knee_held: bool,
-}
-
-fn knee_row<S: Real>(leg: usize) -> [S; NQ] {
-    let mut a = [S::from(0.0); NQ];
-    a[shank(leg)] = S::from(1.0);
-    a[thigh(leg)] = S::from(-1.0);
-    a
 }
 
 impl<S: Real> ContactBody<S, NQ, NP> for Body<'_> {
@@ -241,13 +232,6 @@ struct Dynamics<S> {
     power: S,
 }
 
-fn split<S: Real>(y: &[S; NX]) -> ([S; NQ], [S; NQ]) {
-    (
-        std::array::from_fn(|i| y[i]),
-        std::array::from_fn(|i| y[NQ + i]),
-    )
-}
-
 /// The contact set with the legs' roles swapped (relabelling at heel strike).
 fn swap_legs(set: ContactSet) -> ContactSet {
     ContactSet(((set.0 & 0b0011) << 2) | ((set.0 & 0b1100) >> 2))
@@ -272,21 +256,6 @@ fn relabel<S: Real>(y: &[S; NX]) -> [S; NX] {
     }
     out
 }
-
-/// Event names by contact point (step frame).
-const LIFT_OFF: [&str; 4] = [
-    "heel1 lift-off",
-    "toe1 lift-off",
-    "heel2 lift-off",
-    "toe2 lift-off",
-];
-const TOUCHDOWN: [&str; 4] = [
-    "heel1 touchdown",
-    "toe1 touchdown",
-    "heel2 touchdown",
-    "toe2 touchdown",
-];
-const ANKLE_SWITCH: [&str; 2] = ["ankle1 switch", "ankle2 switch"];
 
 impl<S: Real> FlatKneedWalker<S> {
     /// The kinematics with physical leg `stance` as leg 0.
@@ -370,16 +339,18 @@ impl<S: Real> FlatKneedWalker<S> {
 
     /// Full state right before heel strike from the section states, physical leg `stance` on
     /// the ground (toe at the origin), both knees latched.
-    pub fn section_state(&self, stance: usize, u: &Section<S>) -> Result<[S; NX], StepFailure> {
+    pub fn section_state(&self, stance: usize, u: &Section<S>) -> Result<[S; NX], Failure> {
         let frame = self.frame(stance);
         let (l1, l2) = (frame.leg_length(0), frame.leg_length(1));
         let f = &self.foot;
         let (th1, phi1, phi2, w1, wf1, w2, wf) = (u[0], u[1], u[2], u[3], u[4], u[5], u[6]);
         if re(phi1) < -1e-9 {
-            return Err(StepFailure::Section(format!(
-                "stance foot angle φ1f = {:.4} rad: the heel would be below the ground",
-                re(phi1)
-            )));
+            return Err(Failure::Section {
+                message: format!(
+                    "stance foot angle φ1f = {:.4} rad: the heel would be below the ground",
+                    re(phi1)
+                ),
+            });
         }
         // Ankle of a foot pivoting on its toe at the origin, and its velocity.
         let (sp, cp) = phi1.sin_cos();
@@ -399,11 +370,11 @@ impl<S: Real> FlatKneedWalker<S> {
         let c2 = (hip[1] - ankle2) / l2;
         let toe2 = ankle2 - cf * f.ankle_height - sf * f.ankle_to_toe;
         if re(c2).abs() >= 1.0 || !re(c2).is_finite() || re(toe2) <= 0.0 {
-            return Err(StepFailure::Section(format!(
+            return Err(Failure::Section { message: format!(
                 "no heel strike with θ1 = {:.4} rad and swing-foot angle φ2f = {:.4} rad: the swing heel cannot reach the ground, or the toe would be below it",
                 re(th1),
                 re(phi2)
-            )));
+            ) });
         }
         let th2 = -c2.acos();
         let zero = S::from(0.0);
@@ -463,14 +434,14 @@ impl<S: Real> FlatKneedWalker<S> {
         mode: &Mode,
         y: &[S; NX],
         t: f64,
-    ) -> Result<(), StepFailure> {
+    ) -> Result<(), Failure> {
         let (q, _) = split(y);
         let pos = crate::mechanics::Kinematics::points(&frame, &q);
         let depth = |p: ContactPoint| -re(pos[FIRST_CONTACT_POINT + p.index()][1]);
         match ContactPoint::all().into_iter().find(|&p| {
             mode.armed[p.index()] && !mode.contacts.contains(p) && depth(p) > PENETRATION_TOL
         }) {
-            Some(p) => Err(StepFailure::Contact {
+            Some(p) => Err(Failure::KneedContact {
                 t,
                 posture: mode.contacts.posture_name(Leg::One).0,
                 message: format!(
@@ -490,13 +461,13 @@ impl<S: Real> FlatKneedWalker<S> {
         candidates: ContactSet,
         y: &[S; NX],
         t: f64,
-    ) -> Result<(), StepFailure> {
+    ) -> Result<(), Failure> {
         let (q, qd) = split(y);
         let (f, _, _) = self.drive(y, mode);
         let (set, _) = consistent_posture(&self.body(frame, mode), &q, &qd, candidates, |_| f)
             .map_err(|e| contact_failure(e, t, mode))?;
         if set.is_empty() {
-            return Err(StepFailure::LiftOff { t });
+            return Err(Failure::LiftOff { t });
         }
         self.update_mode(frame, mode, set, y);
         Ok(())
@@ -512,7 +483,7 @@ impl<S: Real> FlatKneedWalker<S> {
         y: &mut [S; NX],
         striker: Option<ContactPoint>,
         t: f64,
-    ) -> Result<(f64, ContactSet), StepFailure> {
+    ) -> Result<(f64, ContactSet), Failure> {
         let (q, qd) = split(y);
         let imp = plastic_impact(&self.body(frame, mode), &q, &qd, mode.contacts, striker)
             .map_err(|e| contact_failure(e, t, mode))?;
@@ -520,27 +491,6 @@ impl<S: Real> FlatKneedWalker<S> {
         let candidates = imp.contacts.with_set(resting(frame, y, mode.contacts));
         self.settle(frame, mode, candidates, y, t)?;
         Ok((imp.energy_loss, imp.contacts))
-    }
-
-    /// The solenoid pulls the swing knee's latch: free if, held at its stop, it would flex.
-    fn pull_latch(
-        &self,
-        frame: FlatFootFrame<'_>,
-        y: &[S; NX],
-        mode: &mut Mode,
-    ) -> Result<(), StepFailure> {
-        let held = Mode {
-            ctl: Controller {
-                knee: SwingKnee::AtStop,
-                ..mode.ctl
-            },
-            ..*mode
-        };
-        let d = self
-            .dynamics(frame, y, &held)
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-        mode.ctl.pull(&self.kneed.knees, re(d.ev.joint[1]) > 0.0);
-        Ok(())
     }
 
     /// One step from the section state `u` of kind `kind` taken with physical leg `1 − landing`
@@ -553,8 +503,8 @@ impl<S: Real> FlatKneedWalker<S> {
         u: &Section<S>,
         ode: &ode::Settings,
         max_time: f64,
-        mut observer: Option<&mut StepObserver<'_, S>>,
-    ) -> Result<FlatKneedStep<S>, StepFailure> {
+        observer: Option<&mut SegmentObserver<'_, S, Mode, NX>>,
+    ) -> Result<FlatKneedStep<S>, Failure> {
         let before = self.frame(1 - landing);
         let pre = self.section_state(1 - landing, u)?;
         let stance_foot = kind.contacts();
@@ -578,11 +528,9 @@ impl<S: Real> FlatKneedWalker<S> {
         .map_err(|e| contact_failure(e, 0.0, &mode))?;
         let mut y = pre;
         y[NQ..2 * NQ].copy_from_slice(&imp.qdot);
-        let mut y = relabel(&y);
+        let y = relabel(&y);
         let frame = self.frame(landing);
         let released = resting(before, &pre_after(&pre, &imp.qdot), stance_foot);
-        let mut losses = [imp.energy_loss, 0.0, 0.0];
-        let mut events = Vec::new();
         mode = Mode {
             contacts: ContactSet(0b1111),
             branches: self.branches(&y),
@@ -592,164 +540,46 @@ impl<S: Real> FlatKneedWalker<S> {
         };
         let candidates = swap_legs(imp.contacts.with_set(released));
         self.settle(frame, &mut mode, candidates, &y, 0.0)?;
-        let mut postures = vec![
-            swap_legs(imp.contacts).impact_name(Leg::One, Leg::One),
-            mode.contacts.posture_name(Leg::One),
-        ];
-        let start = y;
-        let heel = |y: &[S; NX], leg: usize| {
-            let (q, _) = split(y);
-            crate::mechanics::Kinematics::points(&frame, &q)[Point::Heel(leg).index()][0]
+        let mut stepping = Stepping {
+            walker: self,
+            frame,
+            stance_foot,
+            losses: [imp.energy_loss, 0.0, 0.0],
+            postures: vec![
+                swap_legs(imp.contacts).impact_name(Leg::One, Leg::One),
+                mode.contacts.posture_name(Leg::One),
+            ],
+            start: y,
+            start_heel: heel_x(frame, &y, 0),
         };
-        let start_heel = heel(&y, 0);
-        let (pull, motor) = mode
-            .ctl
-            .due_at_start(&self.kneed.knees, self.kneed.hip.as_ref());
-        if pull {
-            self.pull_latch(frame, &y, &mut mode)?;
-            events.push(Event::at(0.0, "latch released"));
-        }
-        if motor {
-            mode.ctl.motor = true;
-            events.push(Event::at(0.0, "motor start"));
-        }
-        let mut t = S::from(0.0);
-        let mut h_init = ode.h_init;
-        for _ in 0..MAX_EVENTS {
-            let mut phase = Phase::new(self, frame, mode, &y);
-            let settings = ode::Settings { h_init, ..*ode };
-            let out = match observer.as_deref_mut() {
-                Some(obs) => {
-                    let m = mode;
-                    let mut each = |seg: &ode::Segment<S, NX>| obs(&m, seg);
-                    ode::integrate(&mut phase, t, y, max_time, &settings, Some(&mut each))
-                }
-                None => ode::integrate(&mut phase, t, y, max_time, &settings, None),
-            }
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
-            h_init = out.next_h_init().or(ode.h_init);
-            t = out.t;
-            y = out.y;
-            let tr = re(t);
-            self.check_no_missed_touchdown(frame, &mode, &y, tr)?;
-            let index = match out.stop {
-                ode::Stop::EndTime => return Err(StepFailure::NoStrike { t: tr }),
-                ode::Stop::Event { index } => index,
-            };
-            let contacts = mode.contacts;
-            match phase.guards[index].0 {
-                Guard::LiftOff(p) => {
-                    self.settle(frame, &mut mode, contacts.without(p), &y, tr)?;
-                    events.push(Event::at(tr, LIFT_OFF[p.index()]));
-                }
-                Guard::Touchdown(p)
-                    if p == ContactPoint::heel(Leg::Two) && !contacts.touches(Leg::Two) =>
-                {
-                    mode.ctl.check_heel_strike(tr)?;
-                    if contacts != stance_foot {
-                        return Err(StepFailure::Section(format!(
-                            "heel strike at t = {tr:.3} s in {}, not in the section's {}",
-                            contacts.posture_name(Leg::One),
-                            stance_foot.posture_name(Leg::One)
-                        )));
-                    }
-                    events.push(Event::at(tr, "heel strike"));
-                    let (q, qd) = split(&y);
-                    let next = [
-                        q[thigh(0)],
-                        q[foot(0)],
-                        q[foot(1)],
-                        qd[thigh(0)],
-                        qd[foot(0)],
-                        qd[thigh(1)],
-                        qd[foot(1)],
-                        y[PSI],
-                    ];
-                    return Ok(FlatKneedStep {
-                        next,
-                        period: t,
-                        length: heel(&y, 1) - start_heel,
-                        motor_work: [y[W_SIGNED], y[W_SIGNED + 1], y[W_ABS]],
-                        impact_losses: losses,
-                        damping_loss: y[DAMPED],
-                        events,
-                        postures,
-                        start,
-                        pre_strike: y,
-                    });
-                }
-                Guard::Touchdown(p) if p.leg() == Leg::Two && !contacts.touches(Leg::Two) => {
-                    return Err(StepFailure::Section(format!(
-                        "the swing foot lands toe first at t = {tr:.3} s: the section (heel strike) is not reached"
-                    )));
-                }
-                Guard::Touchdown(p) => {
-                    let (loss, after) = self.impact(frame, &mut mode, &mut y, Some(p), tr)?;
-                    losses[2] += loss;
-                    postures.push(after.impact_name(p.leg(), Leg::One));
-                    events.push(Event::at(tr, TOUCHDOWN[p.index()]));
-                }
-                Guard::Scuff(_) => {
-                    return Err(StepFailure::Scuff {
-                        t: tr,
-                        ahead: false,
-                    })
-                }
-                Guard::Dip(p) => {
-                    let (q, _) = split(&y);
-                    let pos = crate::mechanics::Kinematics::points(&frame, &q);
-                    if re(pos[FIRST_CONTACT_POINT + p.index()][1]) < 0.0
-                        && !self.kneed.allow_scuffing
-                    {
-                        return Err(StepFailure::Scuff { t: tr, ahead: true });
-                    }
-                }
-                Guard::Arm(p) => mode.armed[p.index()] = true,
-                Guard::Passing => {
-                    mode.passed = true;
-                    self.update_mode(frame, &mut mode, contacts, &y);
-                    events.push(Event::at(tr, "swing foot passes"));
-                }
-                Guard::AnkleSwitch(leg) => {
-                    let b = &mut mode.branches[leg];
-                    *b = match *b {
-                        AnkleBranch::Front => AnkleBranch::Back,
-                        AnkleBranch::Back => AnkleBranch::Front,
-                    };
-                    events.push(Event::at(tr, ANKLE_SWITCH[leg]));
-                }
-                Guard::KneeStrike => {
-                    mode.ctl.knee = SwingKnee::Latched;
-                    losses[1] += self.impact(frame, &mut mode, &mut y, None, tr)?.0;
-                    mode.ctl.knee_strike();
-                    events.push(Event::at(tr, "knee strike"));
-                }
-                Guard::StopLeft => {
-                    mode.ctl.knee = SwingKnee::Free;
-                    events.push(Event::at(tr, "stop left"));
-                }
-                Guard::Timer(TIMER_PULL) => {
-                    self.pull_latch(frame, &y, &mut mode)?;
-                    events.push(Event::at(tr, "latch released"));
-                }
-                Guard::Timer(TIMER_SOLENOID) => {
-                    mode.ctl.solenoid_off();
-                    events.push(Event::at(tr, "solenoid off"));
-                }
-                Guard::Timer(_) => {
-                    mode.ctl.motor = true;
-                    events.push(Event::at(tr, "motor start"));
-                }
-                Guard::Fall => return Err(StepFailure::Fall { t: tr }),
-            }
-            let name = mode.contacts.posture_name(Leg::One);
-            if postures.last() != Some(&name) {
-                postures.push(name);
-            }
-        }
-        Err(StepFailure::Numerics(format!(
-            "more than {MAX_EVENTS} events in one step"
-        )))
+        let log = kneed_common::at_heel_strike(&stepping, &mut mode, &y)?;
+        let start = Start {
+            mode,
+            t: S::from(0.0),
+            x: y,
+            log,
+        };
+        let (next, events) = run(&mut stepping, start, max_time, ode, MAX_EVENTS, observer)?;
+        let (t, y) = next;
+        let Stepping {
+            losses,
+            postures,
+            start,
+            start_heel,
+            ..
+        } = stepping;
+        Ok(FlatKneedStep {
+            next: section_of(&y),
+            period: t,
+            length: heel_x(frame, &y, 1) - start_heel,
+            motor_work: [y[W_SIGNED], y[W_SIGNED + 1], y[W_ABS]],
+            impact_losses: losses,
+            damping_loss: y[DAMPED],
+            events,
+            postures,
+            start,
+            pre_strike: y,
+        })
     }
 
     /// Power dissipated by the ankle dampers and the hip's viscous friction at `y` \[W\].
@@ -795,8 +625,8 @@ fn resting<S: Real>(frame: FlatFootFrame<'_>, y: &[S; NX], was: ContactSet) -> C
         .fold(ContactSet::default(), ContactSet::with)
 }
 
-fn contact_failure(e: ContactError, t: f64, mode: &Mode) -> StepFailure {
-    StepFailure::Contact {
+fn contact_failure(e: ContactError, t: f64, mode: &Mode) -> Failure {
+    Failure::KneedContact {
         t,
         posture: mode.contacts.posture_name(Leg::One).0,
         message: e.to_string(),
@@ -816,9 +646,7 @@ enum Guard {
     Dip(ContactPoint),
     Passing,
     AnkleSwitch(usize),
-    KneeStrike,
-    StopLeft,
-    Timer(usize),
+    Controller(ControllerGuard),
     Fall,
 }
 
@@ -871,13 +699,14 @@ impl<'a, S: Real> Phase<'a, S> {
             };
             guards.push((Guard::AnkleSwitch(leg), dir));
         }
-        match mode.ctl.knee {
-            SwingKnee::Free => guards.push((Guard::KneeStrike, Direction::Falling)),
-            SwingKnee::AtStop => guards.push((Guard::StopLeft, Direction::Falling)),
-            SwingKnee::Latched => {}
-        }
-        for timer in [TIMER_PULL, TIMER_SOLENOID, TIMER_MOTOR] {
-            guards.push((Guard::Timer(timer), Direction::Rising));
+        let knee = match mode.ctl.knee {
+            SwingKnee::Free => Some(ControllerGuard::KneeStrike),
+            SwingKnee::AtStop => Some(ControllerGuard::StopLeft),
+            SwingKnee::Latched => None,
+        };
+        let timers = Timer::ALL.map(ControllerGuard::Timer);
+        for g in knee.into_iter().chain(timers) {
+            guards.push((Guard::Controller(g), g.direction()));
         }
         guards.push((Guard::Fall, Direction::Falling));
         let (q, _) = split(y);
@@ -934,9 +763,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
                 Guard::Dip(p) => pts.vel[FIRST_CONTACT_POINT + p.index()][1],
                 Guard::Passing => ankle(1)[0] - ankle(0)[0],
                 Guard::AnkleSwitch(leg) => AnkleSprings::deflection(&q, &qd, leg).0,
-                Guard::KneeStrike => q[shank(1)] - q[thigh(1)],
-                Guard::StopLeft => d.ev.joint[1],
-                Guard::Timer(i) => timers[i],
+                Guard::Controller(g) => g.value(&timers, y, d.ev.joint[1]),
                 Guard::Fall => q[N_H] - (w.foot.ankle_height + 0.5 * self.frame.leg_length(0)),
             };
         }
@@ -945,6 +772,189 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
 
     fn direction(&self, index: usize) -> Direction {
         self.guards[index].1
+    }
+}
+
+/// Most events in one step.
+const MAX_EVENTS: usize = 200;
+
+/// Position along the ground \[m\] of the heel of step-frame leg `leg` at state `y`.
+fn heel_x<S: Real>(frame: FlatFootFrame<'_>, y: &[S; NX], leg: usize) -> S {
+    let (q, _): ([S; NQ], _) = split(y);
+    crate::mechanics::Kinematics::points(&frame, &q)[Point::Heel(leg).index()][0]
+}
+
+/// The section states of the state `y` right before heel strike.
+fn section_of<S: Real>(y: &[S; NX]) -> Section<S> {
+    let (q, qd): ([S; NQ], [S; NQ]) = split(y);
+    [
+        q[thigh(0)],
+        q[foot(0)],
+        q[foot(1)],
+        qd[thigh(0)],
+        qd[foot(0)],
+        qd[thigh(1)],
+        qd[foot(1)],
+        y[PSI],
+    ]
+}
+
+/// One step of the kneed flat-foot walker in the frame of its landed leg, for [`run`].
+struct Stepping<'a, S> {
+    walker: &'a FlatKneedWalker<S>,
+    frame: FlatFootFrame<'a>,
+    /// The stance foot's contact set the section requires at the next heel strike.
+    stance_foot: ContactSet,
+    /// Kinetic energy lost at heel strike, at knee strike and at the other impacts \[J\].
+    losses: [f64; 3],
+    /// Postures and impacts so far (Table 3.1 names, step frame).
+    postures: Vec<PostureName>,
+    /// State right after the heel-strike impact and relabelling.
+    start: [S; NX],
+    /// Position of the landed heel along the ground at the start \[m\].
+    start_heel: S,
+}
+
+impl<S: Real> Phases<S, NX> for Stepping<'_, S> {
+    type Mode = Mode;
+    type Guard = Guard;
+    type View = Mode;
+    /// Time of the next heel strike \[s\] and the state right before it.
+    type Done = (S, [S; NX]);
+    type Phase<'p>
+        = Phase<'p, S>
+    where
+        Self: 'p;
+
+    fn phase(&self, mode: &Mode, x: &[S; NX]) -> Phase<'_, S> {
+        Phase::new(self.walker, self.frame, *mode, x)
+    }
+
+    fn guard(phase: &Phase<'_, S>, index: usize) -> Guard {
+        phase.guards[index].0
+    }
+
+    fn view(mode: &Mode) -> Mode {
+        *mode
+    }
+
+    fn check(&self, mode: &Mode, t: f64, x: &[S; NX]) -> Result<(), Failure> {
+        self.walker
+            .check_no_missed_touchdown(self.frame, mode, x, t)
+    }
+
+    fn handle(
+        &mut self,
+        guard: Guard,
+        mode: &mut Mode,
+        t: S,
+        y: &mut [S; NX],
+        log: &mut Vec<EventRecord>,
+    ) -> Result<Next<(S, [S; NX])>, Failure> {
+        let (w, frame, tr) = (self.walker, self.frame, re(t));
+        let contacts = mode.contacts;
+        match guard {
+            Guard::LiftOff(p) => {
+                w.settle(frame, mode, contacts.without(p), y, tr)?;
+                log.push(EventRecord::at(tr, EventKind::LiftOff(p.name())));
+            }
+            Guard::Touchdown(p)
+                if p == ContactPoint::heel(Leg::Two) && !contacts.touches(Leg::Two) =>
+            {
+                check_heel_strike(&mode.ctl, tr)?;
+                if contacts != self.stance_foot {
+                    return Err(Failure::Section {
+                        message: format!(
+                            "heel strike at t = {tr:.3} s in {}, not in the section's {}",
+                            contacts.posture_name(Leg::One),
+                            self.stance_foot.posture_name(Leg::One)
+                        ),
+                    });
+                }
+                log.push(EventRecord::at(tr, EventKind::HeelStrike));
+                return Ok(Next::Finished((t, *y)));
+            }
+            Guard::Touchdown(p) if p.leg() == Leg::Two && !contacts.touches(Leg::Two) => {
+                return Err(Failure::Section {
+                    message: format!(
+                        "the swing foot lands toe first at t = {tr:.3} s: the section (heel strike) is not reached"
+                    ),
+                });
+            }
+            Guard::Touchdown(p) => {
+                let (loss, after) = w.impact(frame, mode, y, Some(p), tr)?;
+                self.losses[2] += loss;
+                self.postures.push(after.impact_name(p.leg(), Leg::One));
+                log.push(EventRecord::at(tr, EventKind::Touchdown(p.name())));
+            }
+            Guard::Scuff(_) => {
+                return Err(Failure::Scuff {
+                    t: tr,
+                    ahead: false,
+                })
+            }
+            Guard::Dip(p) => {
+                let (q, _) = split(y);
+                let pos = crate::mechanics::Kinematics::points(&frame, &q);
+                if re(pos[FIRST_CONTACT_POINT + p.index()][1]) < 0.0 && !w.kneed.allow_scuffing {
+                    return Err(Failure::Scuff { t: tr, ahead: true });
+                }
+            }
+            Guard::Arm(p) => mode.armed[p.index()] = true,
+            Guard::Passing => {
+                mode.passed = true;
+                w.update_mode(frame, mode, contacts, y);
+                log.push(EventRecord::at(tr, EventKind::Passing));
+            }
+            Guard::AnkleSwitch(leg) => {
+                let b = &mut mode.branches[leg];
+                *b = match *b {
+                    AnkleBranch::Front => AnkleBranch::Back,
+                    AnkleBranch::Back => AnkleBranch::Front,
+                };
+                log.push(EventRecord::at(tr, EventKind::AnkleSwitch(leg as u8 + 1)));
+            }
+            Guard::Controller(g) => kneed_common::arm(self, g, mode, tr, y, log)?,
+            Guard::Fall => return Err(Failure::HipFall { t: tr }),
+        }
+        let name = mode.contacts.posture_name(Leg::One);
+        if self.postures.last() != Some(&name) {
+            self.postures.push(name);
+        }
+        Ok(Next::Continue)
+    }
+
+    fn stalled(&self, _mode: &Mode, stall: Stall) -> Failure {
+        kneed_common::stalled(stall, MAX_EVENTS)
+    }
+}
+
+impl<S: Real> KneeController<S, NX> for Stepping<'_, S> {
+    fn controller(mode: &mut Mode) -> &mut Controller {
+        &mut mode.ctl
+    }
+
+    fn knees(&self) -> &KneeControl<S> {
+        &self.walker.kneed.knees
+    }
+
+    fn hip(&self) -> Option<&HipActuation<S>> {
+        self.walker.kneed.hip.as_ref()
+    }
+
+    fn stop_torque(&self, mode: &Mode, x: &[S; NX]) -> Result<S, Failure> {
+        let d = self
+            .walker
+            .dynamics(self.frame, x, mode)
+            .map_err(Failure::numerics)?;
+        Ok(d.ev.joint[1])
+    }
+
+    /// The knee lock engages in whatever contact set is active (both knees held).
+    fn knee_impact(&mut self, mode: &mut Mode, t: f64, x: &mut [S; NX]) -> Result<(), Failure> {
+        mode.ctl.knee = SwingKnee::Latched;
+        self.losses[1] += self.walker.impact(self.frame, mode, x, None, t)?.0;
+        Ok(())
     }
 }
 
@@ -977,7 +987,7 @@ pub struct FlatKneedMap<'a> {
 
 impl FlatKneedMap<'_> {
     /// Steps of one return (one or two) from section state `u`.
-    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<FlatKneedStep<S>>, StepFailure> {
+    pub fn steps<S: Real>(&self, u: &Section<S>) -> Result<Vec<FlatKneedStep<S>>, Failure> {
         let walker = self.walker.lift::<S>();
         let first = walker.step(1, self.kind, u, &self.ode, self.max_time, None)?;
         if walker.kneed.body.symmetric() {
@@ -1010,13 +1020,15 @@ impl FlatKneedMap<'_> {
         }
     }
 
-    fn next<S: Real, const D: usize>(&self, u: [S; D]) -> Result<[S; D], StepFailure> {
+    fn next<S: Real, const D: usize>(&self, u: [S; D]) -> Result<[S; D], Failure> {
         let dim = self.kind.states().len();
         if D != dim {
-            return Err(StepFailure::Section(format!(
-                "a {:?} section has {dim} independent states, not {D}",
-                self.kind
-            )));
+            return Err(Failure::Section {
+                message: format!(
+                    "a {:?} section has {dim} independent states, not {D}",
+                    self.kind
+                ),
+            });
         }
         let steps = self.steps(&self.embed(&u))?;
         let n = steps[steps.len() - 1].next;
@@ -1028,15 +1040,15 @@ impl FlatKneedMap<'_> {
 }
 
 impl ReturnMap<6> for FlatKneedMap<'_> {
-    type Failure = StepFailure;
-    fn apply<S: Real>(&self, u: [S; 6]) -> Result<[S; 6], StepFailure> {
+    type Failure = Failure;
+    fn apply<S: Real>(&self, u: [S; 6]) -> Result<[S; 6], Failure> {
         self.next(u)
     }
 }
 
 impl ReturnMap<8> for FlatKneedMap<'_> {
-    type Failure = StepFailure;
-    fn apply<S: Real>(&self, u: [S; 8]) -> Result<[S; 8], StepFailure> {
+    type Failure = Failure;
+    fn apply<S: Real>(&self, u: [S; 8]) -> Result<[S; 8], Failure> {
         self.next(u)
     }
 }

@@ -1,13 +1,22 @@
-//! Hybrid (contact-set) simulation of the flat-foot walker and the return-map abstraction used
-//! by the Newton–Poincaré engine.
+//! Hybrid (contact-set) simulation of the walkers and the return-map abstraction used by the
+//! Newton–Poincaré engine.
+//!
+//! Every engine (the flat-foot walker in [`simulate`], the kneed walkers in [`kneed`] and
+//! [`kneed_flat_foot`]) runs its phases through the one event loop of [`engine`]; the two kneed
+//! engines share their controller's guards and arms ([`kneed_common`], [`controller`]).
 
 pub mod contact;
 pub mod controller;
 pub mod dynamics;
+pub mod engine;
+mod failure;
 pub mod kneed;
+pub mod kneed_common;
 pub mod kneed_flat_foot;
 pub mod simulate;
 pub mod step_map;
+
+pub use engine::{EventKind, EventRecord, Failure};
 
 use nalgebra::{DMatrix, DVector};
 use stride_solvers::{FlatDual, Real};

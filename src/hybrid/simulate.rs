@@ -26,11 +26,13 @@
 //!
 //! Running (the vertical ground force vanishing, i.e. no contact left) is a failure too.
 
-use super::contact::{ContactPoint, ContactSet, FootStatus, PostureName};
+use super::contact::{ContactPoint, ContactSet, FootStatus};
 use super::dynamics::{accelerations, consistent_contacts, impact, point_index, ContactError};
-use crate::mechanics::Kinematics;
+use super::engine::{
+    run, split, EventKind, EventRecord, Failure, Next, Phases, SegmentObserver, Stall, Start,
+};
+use crate::mechanics::{Kinematics, SolveError};
 use crate::models::flat_foot::{Actuation, AnkleBranch, Geometry, Leg, NQ, THETA, THETA_F};
-use serde::Serialize;
 use stride_solvers::ode::{self, Direction, OdeSystem};
 use stride_solvers::scalar::provably_identical;
 use stride_solvers::{re, Real};
@@ -86,95 +88,6 @@ impl<S: Real> HybridState<S> {
     pub fn qdot(&self) -> [S; NQ] {
         std::array::from_fn(|i| self.x[NQ + i])
     }
-}
-
-/// What happened at an event.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", content = "point", rename_all = "snake_case")]
-pub enum EventKind {
-    /// Normal force at the point reached zero.
-    LiftOff(&'static str),
-    /// The point landed (plastic impact).
-    Touchdown(&'static str),
-    /// The point was armed for touchdown (scuffing rule).
-    Armed(&'static str),
-    /// The swing leg passed the stance leg.
-    Passing,
-    /// Ankle spring of leg 1 / 2 changed branch (Eq. 3.1).
-    AnkleSwitch(u8),
-    /// Hip power changed sign.
-    HipPowerZero,
-}
-
-/// Log entry of one event.
-#[derive(Clone, Debug, Serialize)]
-pub struct EventRecord {
-    /// Time \[s\].
-    pub t: f64,
-    /// The event.
-    pub event: EventKind,
-    /// Impact name (touchdowns only), e.g. `DIP:L1F:L2HS`.
-    pub impact: Option<PostureName>,
-    /// Posture after the event, e.g. `SSP:L1F:L2S`.
-    pub posture: PostureName,
-    /// Normal impulses [N·s] at heel1, toe1, heel2, toe2 (touchdowns only).
-    pub impulses: Option<[f64; 4]>,
-    /// Kinetic energy lost \[J\] (touchdowns only).
-    pub energy_loss: Option<f64>,
-}
-
-/// Why a simulation stopped early.
-#[derive(Clone, Debug, thiserror::Error, Serialize)]
-#[serde(tag = "failure", rename_all = "snake_case")]
-pub enum Failure {
-    /// A leg in contact passed the fall angle.
-    #[error("fall at t = {t:.4} s (leg {leg} beyond the fall angle) in {posture}")]
-    Fall {
-        /// Time \[s\].
-        t: f64,
-        /// Physical leg number.
-        leg: u8,
-        /// Posture at the fall.
-        posture: String,
-    },
-    /// No contact left: the walker would run.
-    #[error("running at t = {t:.4} s (total vertical ground force reached zero) after {posture}")]
-    Running {
-        /// Time \[s\].
-        t: f64,
-        /// Last posture with contact.
-        posture: String,
-    },
-    /// No consistent contact set or a singular contact problem.
-    #[error("contact failure at t = {t:.4} s in {posture}: {message}")]
-    Contact {
-        /// Time \[s\].
-        t: f64,
-        /// Posture.
-        posture: String,
-        /// Details.
-        message: String,
-    },
-    /// The integrator failed.
-    #[error("integration failure at t = {t:.4} s in {posture}: {message}")]
-    Integration {
-        /// Time \[s\].
-        t: f64,
-        /// Posture.
-        posture: String,
-        /// Details.
-        message: String,
-    },
-    /// The step did not end within the time or event budget.
-    #[error("no foot-strike within {t:.2} s / {events} events (last posture {posture})")]
-    NoSection {
-        /// Time reached \[s\].
-        t: f64,
-        /// Events processed.
-        events: usize,
-        /// Last posture.
-        posture: String,
-    },
 }
 
 /// Limits and tolerances of a simulation.
@@ -318,11 +231,19 @@ impl<'a, S: Real> Phase<'a, S> {
     }
 }
 
-fn split<S: Real>(y: &[S; NX]) -> ([S; NQ], [S; NQ]) {
-    (
-        std::array::from_fn(|i| y[i]),
-        std::array::from_fn(|i| y[NQ + i]),
-    )
+impl<S: Real> Phase<'_, S> {
+    /// Constrained accelerations `q̈` and normal forces \[N\] of the phase's mode at `(q, q̇)`.
+    fn accelerations(&self, q: &[S; NQ], qd: &[S; NQ]) -> Result<([S; NQ], [S; 4]), SolveError> {
+        let w = self.walker;
+        accelerations(
+            &w.geometry,
+            &w.actuation,
+            q,
+            qd,
+            self.mode.contacts,
+            self.mode.branches,
+        )
+    }
 }
 
 impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
@@ -331,14 +252,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
     fn rhs(&mut self, _t: S, y: &[S; NX]) -> Result<[S; NX], ContactError> {
         let (q, qd) = split(y);
         let w = self.walker;
-        let (qddot, normal) = accelerations(
-            &w.geometry,
-            &w.actuation,
-            &q,
-            &qd,
-            self.mode.contacts,
-            self.mode.branches,
-        )?;
+        let (qddot, normal) = self.accelerations(&q, &qd)?;
         self.last = Some((*y, normal));
         let mut dx = [S::from(0.0); NX];
         dx[..NQ].copy_from_slice(&qd);
@@ -371,15 +285,7 @@ impl<S: Real> OdeSystem<S, NX> for Phase<'_, S> {
         let normal = if let Some(n) = cached.filter(|_| needs_forces) {
             n
         } else if needs_forces {
-            accelerations(
-                &w.geometry,
-                &w.actuation,
-                &q,
-                &qd,
-                self.mode.contacts,
-                self.mode.branches,
-            )?
-            .1
+            self.accelerations(&q, &qd)?.1
         } else {
             [S::from(0.0); 4]
         };
@@ -473,9 +379,6 @@ pub struct StepRun<S> {
     pub events: Vec<EventRecord>,
 }
 
-/// Observer of accepted integration segments: `(segment, mode)`.
-pub type SegmentObserver<'o, S> = &'o mut dyn FnMut(&ode::Segment<S, NX>, &Mode);
-
 /// Simulates from `start` until the foot of `stance.other()` strikes flat: the Poincaré section
 /// (right after foot-strike). `stance` is the step frame's leg 1, used for posture names.
 pub fn run_step<S: Real>(
@@ -483,107 +386,144 @@ pub fn run_step<S: Real>(
     start: HybridState<S>,
     stance: Leg,
     settings: &SimSettings,
-    mut observer: Option<SegmentObserver<'_, S>>,
+    observer: Option<&mut SegmentObserver<'_, S, Mode, NX>>,
 ) -> Result<StepRun<S>, Failure> {
-    let geo = &walker.geometry;
-    let striker_leg = stance.other();
-    let mut state = start;
-    let mut events = Vec::new();
     let t_start = re(start.t);
-    let name = |m: &Mode| m.contacts.posture_name(stance).0;
-    // Each segment starts with the step size the previous one proposed.
-    let mut ode_settings = settings.ode;
-    for _ in 0..settings.max_events {
-        let q0: [S; NQ] = std::array::from_fn(|i| state.x[i]);
-        let mut phase = Phase::new(walker, state.mode, &q0, settings.hold_stance_heel);
-        let t_end = t_start + settings.max_step_time;
-        let mut wrapped;
-        let obs: Option<&mut ode::Observer<'_, S, NX>> = match observer.as_mut() {
-            Some(o) => {
-                let mode = state.mode;
-                wrapped = move |seg: &ode::Segment<S, NX>| o(seg, &mode);
-                Some(&mut wrapped)
-            }
-            None => None,
-        };
-        let out = ode::integrate(&mut phase, state.t, state.x, t_end, &ode_settings, obs).map_err(
-            |e| Failure::Integration {
-                t: re(state.t),
-                posture: name(&state.mode),
-                message: e.to_string(),
-            },
-        )?;
-        ode_settings.h_init = out.next_h_init().or(settings.ode.h_init);
-        let index = match out.stop {
-            ode::Stop::EndTime => {
-                return Err(Failure::NoSection {
-                    t: re(out.t) - t_start,
-                    events: events.len(),
-                    posture: name(&state.mode),
-                })
-            }
-            ode::Stop::Event { index } => index,
-        };
-        state.t = out.t;
-        state.x = out.y;
-        let (q, qd) = split(&state.x);
-        let t = re(state.t);
-        let contact_failure = |e: ContactError, m: &Mode| Failure::Contact {
-            t,
-            posture: name(m),
-            message: e.to_string(),
-        };
-        // An armed point off the ground must not be found below it: its touchdown would have
-        // fired. (Disarmed points of a swinging foot may scuff, assumption (b).)
-        let pts = geo.points(&q);
-        if let Some(p) = ContactPoint::all().into_iter().find(|&p| {
-            state.mode.armed[p.index()]
-                && !state.mode.contacts.contains(p)
-                && re(pts[point_index(p)][1]) < -PENETRATION_TOL
+    let mut stepping = Stepping {
+        walker,
+        stance,
+        hold_stance_heel: settings.hold_stance_heel,
+        t_start,
+    };
+    let first = Start {
+        mode: start.mode,
+        t: start.t,
+        x: start.x,
+        log: Vec::new(),
+    };
+    let t_end = t_start + settings.max_step_time;
+    let (end, events) = run(
+        &mut stepping,
+        first,
+        t_end,
+        &settings.ode,
+        settings.max_events,
+        observer,
+    )?;
+    Ok(StepRun { end, events })
+}
+
+/// One step of the flat-foot walker, for [`run`].
+struct Stepping<'a, S> {
+    walker: &'a Walker<S>,
+    /// The step frame's leg 1 (posture names).
+    stance: Leg,
+    /// As in [`SimSettings`].
+    hold_stance_heel: bool,
+    /// Time at the start of the step \[s\].
+    t_start: f64,
+}
+
+impl<S> Stepping<'_, S> {
+    fn posture(&self, mode: &Mode) -> String {
+        mode.contacts.posture_name(self.stance).0
+    }
+}
+
+impl<S: Real> Phases<S, NX> for Stepping<'_, S> {
+    type Mode = Mode;
+    type Guard = Guard;
+    type View = Mode;
+    type Done = HybridState<S>;
+    type Phase<'p>
+        = Phase<'p, S>
+    where
+        Self: 'p;
+
+    fn phase(&self, mode: &Mode, x: &[S; NX]) -> Phase<'_, S> {
+        Phase::new(self.walker, *mode, &split(x).0, self.hold_stance_heel)
+    }
+
+    fn guard(phase: &Phase<'_, S>, index: usize) -> Guard {
+        phase.guards[index].0
+    }
+
+    fn view(mode: &Mode) -> Mode {
+        *mode
+    }
+
+    /// An armed point off the ground must not be found below it: its touchdown would have
+    /// fired. (Disarmed points of a swinging foot may scuff, assumption (b).)
+    fn check(&self, mode: &Mode, t: f64, x: &[S; NX]) -> Result<(), Failure> {
+        let pts = self.walker.geometry.points(&split(x).0);
+        let height = |p: ContactPoint| re(pts[point_index(p)][1]);
+        match ContactPoint::all().into_iter().find(|&p| {
+            mode.armed[p.index()] && !mode.contacts.contains(p) && height(p) < -PENETRATION_TOL
         }) {
-            return Err(Failure::Contact {
+            Some(p) => Err(Failure::Contact {
                 t,
-                posture: name(&state.mode),
+                posture: self.posture(mode),
                 message: format!(
                     "{} is {:.3e} m below the ground: its touchdown was not detected",
                     p.name(),
-                    -re(pts[point_index(p)][1])
+                    -height(p)
                 ),
-            });
+            }),
+            None => Ok(()),
         }
+    }
+
+    fn handle(
+        &mut self,
+        guard: Guard,
+        mode: &mut Mode,
+        t: S,
+        x: &mut [S; NX],
+        log: &mut Vec<EventRecord>,
+    ) -> Result<Next<HybridState<S>>, Failure> {
+        let (walker, stance) = (self.walker, self.stance);
+        let geo = &walker.geometry;
+        let (q, qd) = split(x);
+        let tr = re(t);
+        let contact_failure = |e: ContactError, m: &Mode| Failure::Contact {
+            t: tr,
+            posture: self.posture(m),
+            message: e.to_string(),
+        };
+        let running = |m: &Mode| Failure::Running {
+            t: tr,
+            posture: self.posture(m),
+        };
         let mut record = |event, impact, mode: &Mode, imp: Option<([f64; 4], f64)>| {
-            events.push(EventRecord {
-                t,
+            log.push(EventRecord {
+                t: tr,
                 event,
                 impact,
-                posture: mode.contacts.posture_name(stance),
+                posture: Some(mode.contacts.posture_name(stance)),
                 impulses: imp.map(|x| x.0),
                 energy_loss: imp.map(|x| x.1),
             })
         };
-        match phase.guards[index].0 {
+        match guard {
             Guard::LiftOff(p) => {
                 let (set, _) = consistent_contacts(
                     geo,
                     &walker.actuation,
                     &q,
                     &qd,
-                    state.mode.contacts.without(p),
-                    state.mode.branches,
+                    mode.contacts.without(p),
+                    mode.branches,
                 )
-                .map_err(|e| contact_failure(e, &state.mode))?;
+                .map_err(|e| contact_failure(e, mode))?;
                 if set.is_empty() {
-                    return Err(Failure::Running {
-                        t,
-                        posture: name(&state.mode),
-                    });
+                    return Err(running(mode));
                 }
-                update_mode(geo, &mut state.mode, set, &q, &qd);
-                record(EventKind::LiftOff(p.name()), None, &state.mode, None);
+                update_mode(geo, mode, set, &q, &qd);
+                record(EventKind::LiftOff(p.name()), None, mode, None);
             }
             Guard::Touchdown(p) => {
-                let imp = impact(geo, &q, &qd, state.mode.contacts, p)
-                    .map_err(|e| contact_failure(e, &state.mode))?;
+                let imp =
+                    impact(geo, &q, &qd, mode.contacts, p).map_err(|e| contact_failure(e, mode))?;
                 let impact_name = imp.contacts.impact_name(p.leg(), stance);
                 let (set, _) = consistent_contacts(
                     geo,
@@ -591,43 +531,44 @@ pub fn run_step<S: Real>(
                     &q,
                     &imp.qdot,
                     imp.contacts,
-                    state.mode.branches,
+                    mode.branches,
                 )
-                .map_err(|e| contact_failure(e, &state.mode))?;
+                .map_err(|e| contact_failure(e, mode))?;
                 if set.is_empty() {
-                    return Err(Failure::Running {
-                        t,
-                        posture: name(&state.mode),
-                    });
+                    return Err(running(mode));
                 }
-                state.x[NQ..2 * NQ].copy_from_slice(&imp.qdot);
-                update_mode(geo, &mut state.mode, set, &q, &imp.qdot);
+                x[NQ..2 * NQ].copy_from_slice(&imp.qdot);
+                update_mode(geo, mode, set, &q, &imp.qdot);
                 let impulses = imp.normal_impulse.map(re);
                 record(
                     EventKind::Touchdown(p.name()),
                     Some(impact_name),
-                    &state.mode,
+                    mode,
                     Some((impulses, imp.energy_loss)),
                 );
-                let struck_flat = imp.contacts.foot(striker_leg)
-                    == super::contact::FootStatus::Flat
-                    && p.leg() == striker_leg;
+                let striker_leg = stance.other();
+                let struck_flat =
+                    imp.contacts.foot(striker_leg) == FootStatus::Flat && p.leg() == striker_leg;
                 if struck_flat {
-                    return Ok(StepRun { end: state, events });
+                    return Ok(Next::Finished(HybridState {
+                        t,
+                        x: *x,
+                        mode: *mode,
+                    }));
                 }
             }
             Guard::Arm(p) => {
-                state.mode.armed[p.index()] = true;
-                record(EventKind::Armed(p.name()), None, &state.mode, None);
+                mode.armed[p.index()] = true;
+                record(EventKind::Armed(p.name()), None, mode, None);
             }
             Guard::Passing(_) => {
-                state.mode.passed = true;
-                let contacts = state.mode.contacts;
-                update_mode(geo, &mut state.mode, contacts, &q, &qd);
-                record(EventKind::Passing, None, &state.mode, None);
+                mode.passed = true;
+                let contacts = mode.contacts;
+                update_mode(geo, mode, contacts, &q, &qd);
+                record(EventKind::Passing, None, mode, None);
             }
             Guard::AnkleSwitch(leg) => {
-                let b = &mut state.mode.branches[leg.index()];
+                let b = &mut mode.branches[leg.index()];
                 *b = match *b {
                     AnkleBranch::Front => AnkleBranch::Back,
                     AnkleBranch::Back => AnkleBranch::Front,
@@ -635,28 +576,40 @@ pub fn run_step<S: Real>(
                 record(
                     EventKind::AnkleSwitch(leg.index() as u8 + 1),
                     None,
-                    &state.mode,
+                    mode,
                     None,
                 );
             }
             Guard::Fall(leg) => {
                 return Err(Failure::Fall {
-                    t,
+                    t: tr,
                     leg: leg.index() as u8 + 1,
-                    posture: name(&state.mode),
+                    posture: self.posture(mode),
                 })
             }
             Guard::PowerZero(_) => {
-                state.mode.power_sign = -state.mode.power_sign;
-                record(EventKind::HipPowerZero, None, &state.mode, None);
+                mode.power_sign = -mode.power_sign;
+                record(EventKind::HipPowerZero, None, mode, None);
             }
         }
+        Ok(Next::Continue)
     }
-    Err(Failure::NoSection {
-        t: re(state.t) - t_start,
-        events: events.len(),
-        posture: name(&state.mode),
-    })
+
+    fn stalled(&self, mode: &Mode, stall: Stall) -> Failure {
+        let posture = self.posture(mode);
+        match stall {
+            Stall::Integration { t, message } => Failure::Integration {
+                t,
+                posture,
+                message,
+            },
+            Stall::EndTime { t, events } | Stall::MaxEvents { t, events } => Failure::NoSection {
+                t: t - self.t_start,
+                events,
+                posture,
+            },
+        }
+    }
 }
 
 #[cfg(test)]

@@ -11,10 +11,8 @@
 
 use super::contact::{ContactPoint, ContactSet, FootStatus, PostureName};
 use super::dynamics::{consistent_contacts, point_index};
-use super::simulate::{
-    initial_mode, run_step, EventRecord, Failure, HybridState, Mode, SegmentObserver, SimSettings,
-    Walker, NX, WORK,
-};
+use super::engine::{EventRecord, Failure, SegmentObserver};
+use super::simulate::{initial_mode, run_step, HybridState, Mode, SimSettings, Walker, NX, WORK};
 use super::ReturnMap;
 use crate::mechanics::{point_states, Kinematics, Square};
 use crate::models::flat_foot::{Geometry, Leg, NQ, THETA, THETA_F, X_H, Y_H};
@@ -117,8 +115,8 @@ pub fn posture_sequence(
         if let Some(imp) = &e.impact {
             seq.push(imp.clone());
         }
-        if seq.last() != Some(&e.posture) {
-            seq.push(e.posture.clone());
+        if let Some(posture) = e.posture.as_ref().filter(|&p| seq.last() != Some(p)) {
+            seq.push(posture.clone());
         }
     }
     seq
@@ -136,7 +134,7 @@ pub fn step<S: Real>(
     walker: &Walker<S>,
     u: &[S; 3],
     settings: &SimSettings,
-    observer: Option<SegmentObserver<'_, S>>,
+    observer: Option<&mut SegmentObserver<'_, S, Mode, NX>>,
 ) -> Result<Step<S>, Failure> {
     let geo = &walker.geometry;
     let (q, qd) = section_state(geo, u)?;

@@ -6,6 +6,7 @@ use super::figures::{
 };
 use super::prototype_flat_foot as flat_foot;
 use crate::hybrid::kneed::{KneedStep, KneedWalker, NX, PSI, W_POSITIVE};
+use crate::hybrid::EventKind;
 use crate::mechanics::Kinematics;
 use crate::models::kneed::thigh;
 use crate::models::kneed::{Point, NQ};
@@ -361,17 +362,17 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
     // events closer than 5 % of the step to the last one drawn are folded into its label.
     let mut times: Vec<(f64, String)> = vec![(0.0, "heel strike".to_string())];
     let kinds = [
-        "latch released",
-        "motor start",
-        "solenoid off",
-        "knee strike",
+        EventKind::LatchReleased,
+        EventKind::MotorStart,
+        EventKind::SolenoidOff,
+        EventKind::KneeStrike,
     ];
-    for e in step.events.iter().filter(|e| kinds.contains(&e.kind)) {
+    for e in step.events.iter().filter(|e| kinds.contains(&e.event)) {
         match times.last_mut() {
             Some(last) if e.t - last.0 < 0.05 * step.period => {
-                last.1 = format!("{}, {}", last.1, e.kind);
+                last.1 = format!("{}, {}", last.1, e.event);
             }
-            _ => times.push((e.t, e.kind.to_string())),
+            _ => times.push((e.t, e.event.to_string())),
         }
     }
     times.push((step.period, "heel strike".to_string()));

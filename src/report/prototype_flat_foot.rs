@@ -5,6 +5,7 @@
 use super::figures::{line_plot, stick_poses, Series, SeriesStyle, StickLeg, StickPose};
 use super::prototype::{in_a_row, scan_table, ReportError, ScanPoint, Solved};
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Mode, Section, SectionKind, NX};
+use crate::hybrid::EventKind;
 use crate::mechanics::Kinematics;
 use crate::models::kneed::{leg_points, shank, slope_to_world, thigh, N_H, T_H};
 use crate::models::kneed_flat_foot::{Point, NQ};
@@ -316,7 +317,7 @@ fn trace(
     per_segment: usize,
 ) -> Result<(crate::hybrid::kneed_flat_foot::FlatKneedStep<f64>, Trace), ReportError> {
     let mut out = Vec::new();
-    let mut obs = |m: &Mode, seg: &ode::Segment<f64, NX>| {
+    let mut obs = |seg: &ode::Segment<f64, NX>, m: &Mode| {
         for k in 0..per_segment {
             let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / per_segment as f64;
             out.push((t, *m, seg.eval(t)));
@@ -339,18 +340,22 @@ fn trace(
 /// The postures of the first step at its contact and knee events, 0.3 m apart.
 pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError> {
     let (step, pts) = trace(flat, 1, &flat.u, 4)?;
-    let kinds = ["toe2 lift-off", "toe1 touchdown", "knee strike"];
+    let kinds = [
+        EventKind::LiftOff("toe2"),
+        EventKind::Touchdown("toe1"),
+        EventKind::KneeStrike,
+    ];
     let mut times: Vec<(f64, String)> = vec![(0.0, "heel strike".into())];
-    for e in step.events.iter().filter(|e| kinds.contains(&e.kind)) {
-        if times.iter().any(|(_, k)| k == e.kind) {
+    for e in step.events.iter().filter(|e| kinds.contains(&e.event)) {
+        if times.iter().any(|(_, k)| *k == e.event.to_string()) {
             continue;
         }
-        let name = match e.kind {
-            "toe2 lift-off" => "toe-off",
-            "toe1 touchdown" => "foot flat",
-            other => other,
+        let name = match e.event {
+            EventKind::LiftOff("toe2") => "toe-off".to_string(),
+            EventKind::Touchdown("toe1") => "foot flat".to_string(),
+            other => other.to_string(),
         };
-        times.push((e.t, name.to_string()));
+        times.push((e.t, name));
     }
     times.push((step.period, "next heel strike".into()));
     let (poses, labels) = in_a_row(&times, |t| {

@@ -13,9 +13,8 @@
 //!   CoT = (electrical motor input + solenoid) / (m g · step length), as Sec. 4.4.5 combines them.
 
 use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
-use crate::hybrid::kneed::{
-    Event, KneedMap, KneedStep, KneedWalker, Phase, StepFailure, NX, PSI, W_POSITIVE,
-};
+use crate::hybrid::kneed::{KneedMap, KneedStep, KneedWalker, Phase, NX, PSI, W_POSITIVE};
+use crate::hybrid::{EventKind, EventRecord, Failure};
 use crate::models::hip_servo::KneeControl;
 use crate::problem::KneedProblem;
 use serde::Serialize;
@@ -121,12 +120,12 @@ pub fn sample_step(
     stance: usize,
     u: &[f64; 4],
     per_segment: usize,
-) -> Result<(KneedStep<f64>, Samples), StepFailure> {
+) -> Result<(KneedStep<f64>, Samples), Failure> {
     let mut points = Vec::new();
-    let mut obs = |phase: Phase, seg: &ode::Segment<f64, NX>| {
+    let mut obs = |seg: &ode::Segment<f64, NX>, phase: &Phase| {
         for k in 0..per_segment {
             let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / per_segment as f64;
-            points.push((t, phase, seg.eval(t)));
+            points.push((t, *phase, seg.eval(t)));
         }
     };
     let step = walker.step(
@@ -144,7 +143,7 @@ fn step_metrics(
     walker: &KneedWalker<f64>,
     stance: usize,
     u: &[f64; 4],
-) -> Result<(StepMetrics, KneedStep<f64>), StepFailure> {
+) -> Result<(StepMetrics, KneedStep<f64>), Failure> {
     let (step, samples) = sample_step(p, walker, stance, u, 8)?;
     let mass = walker.body.walker_mass();
     let g = walker.body.gravity;
@@ -161,7 +160,7 @@ fn step_metrics(
     for (t, phase, y) in &samples {
         let o = walker
             .observe(stance, *phase, y)
-            .map_err(|e| StepFailure::Numerics(e.to_string()))?;
+            .map_err(Failure::numerics)?;
         knee[0] = knee[0].min(o.forces[2]);
         knee[1] = knee[1].max(o.forces[2]);
         match (o.forces[2] < 0.0, open) {
@@ -193,8 +192,8 @@ fn step_metrics(
         length_m: step.length,
         speed_m_s: speed,
         froude: speed / (g * leg).sqrt(),
-        events: Event::log(&step.events),
-        knee_strike_s: Event::first(&step.events, "knee strike"),
+        events: EventRecord::log(&step.events),
+        knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
         motor_work_j: step.motor_work,
         motor_electrical_j: budget.motor_electrical_j,
         solenoid_j: budget.solenoid_j,
@@ -291,7 +290,7 @@ pub fn metrics(
     p: &KneedProblem,
     walker: &KneedWalker<f64>,
     u: &[f64; 4],
-) -> Result<KneedMetrics, StepFailure> {
+) -> Result<KneedMetrics, Failure> {
     let (first, step) = step_metrics(p, walker, 0, u)?;
     let mut steps = vec![first];
     if !walker.body.symmetric() {

@@ -9,10 +9,10 @@
 
 use super::kneed::{ode_settings, EnergyBudget};
 use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
-use crate::hybrid::kneed::{Event, StepFailure};
 use crate::hybrid::kneed_flat_foot::{
     FlatKneedMap, FlatKneedStep, FlatKneedWalker, Mode, Section, SectionKind, NX, PSI,
 };
+use crate::hybrid::{EventKind, EventRecord, Failure};
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::Leg;
 use crate::models::kneed_flat_foot::{Point, NQ};
@@ -125,10 +125,10 @@ fn observed_step(
     kind: SectionKind,
     landing: usize,
     u: &Section<f64>,
-) -> Result<(FlatKneedStep<f64>, [f64; 2]), StepFailure> {
+) -> Result<(FlatKneedStep<f64>, [f64; 2]), Failure> {
     let frame = walker.frame(landing);
     let mut scuff = [0.0_f64, 0.0];
-    let mut obs = |mode: &Mode, seg: &ode::Segment<f64, NX>| {
+    let mut obs = |seg: &ode::Segment<f64, NX>, mode: &Mode| {
         if mode.contacts.touches(Leg::Two) {
             return;
         }
@@ -176,8 +176,8 @@ fn step_metrics(
         froude: speed / (g * p.leg_length()).sqrt(),
         heel_off: postures.iter().any(|n| n == "SSP:L1HO:L2S"),
         postures,
-        events: Event::log(&step.events),
-        knee_strike_s: Event::first(&step.events, "knee strike"),
+        events: EventRecord::log(&step.events),
+        knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
         motor_work_j: step.motor_work,
         energy: EnergyBudget::of(p, &walker.kneed, step.motor_work[1], mass * g * step.length),
         impact_loss_j: step.impact_losses,
@@ -193,7 +193,7 @@ pub fn metrics(
     walker: &FlatKneedWalker<f64>,
     kind: SectionKind,
     u: &Section<f64>,
-) -> Result<(FlatKneedMetrics, Vec<FlatKneedStep<f64>>), StepFailure> {
+) -> Result<(FlatKneedMetrics, Vec<FlatKneedStep<f64>>), Failure> {
     // The map lets physical leg 1 land first (leg 0 in stance before the first heel strike).
     let (first, scuff) = observed_step(p, walker, kind, 1, u)?;
     let mut metrics = vec![step_metrics(p, walker, 1, &first, scuff)];

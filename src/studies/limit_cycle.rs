@@ -1,9 +1,9 @@
 //! Newton–Poincaré limit cycles with Floquet multipliers, metrics and posture sequence.
 
 use crate::gait::{GaitMetrics, Normalization, StepMeasures};
-use crate::hybrid::simulate::{EventRecord, SimSettings, Walker};
+use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap, Step};
-use crate::hybrid::{value_and_jacobian, ReturnMap};
+use crate::hybrid::{value_and_jacobian, EventRecord, ReturnMap};
 use crate::models::flat_foot::Geometry;
 use crate::models::simplest::SimplestWalker;
 use crate::problem::{FlatFootProblem, SimplestProblem, SolverSpec};

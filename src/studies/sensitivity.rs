@@ -15,8 +15,9 @@
 //! `dρ/dp = Re(λ̄ dλ) / |λ|`. It is exact except where two multipliers of different modulus
 //! cross (ρ has a kink there) or the dominant one is defective.
 
-use crate::hybrid::simulate::{Failure, SimSettings, Walker};
+use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::hybrid::step_map;
+use crate::hybrid::Failure;
 use crate::models::flat_foot::{Actuation, Geometry};
 use crate::problem::FlatFootProblem;
 use crate::studies::limit_cycle::sim_settings;

@@ -16,9 +16,9 @@
 //! point and the failure is reported as such.
 
 use crate::gait::GaitMetrics;
-use crate::hybrid::simulate::{Failure, SimSettings, Walker};
+use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap};
-use crate::hybrid::ReturnMap;
+use crate::hybrid::{Failure, ReturnMap};
 use crate::problem::FlatFootProblem;
 use crate::studies::boundary_curve::CurveKind;
 use crate::studies::family::{settle, Family, Settlement, Verdict};
@@ -625,7 +625,7 @@ struct TwoStep<'a> {
 }
 
 impl ReturnMap<3> for TwoStep<'_> {
-    type Failure = crate::hybrid::simulate::Failure;
+    type Failure = Failure;
     fn apply<S: Real>(&self, u: [S; 3]) -> Result<[S; 3], Self::Failure> {
         let one = FlatFootMap {
             walker: self.walker,
