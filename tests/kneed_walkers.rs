@@ -6,7 +6,7 @@
 mod common;
 use common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
 use stride::hybrid::kneed::{KneedMap, KneedWalker, Section};
-use stride::hybrid::Failure;
+use stride::hybrid::{EventKind, Failure};
 
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
@@ -199,8 +199,8 @@ fn motor_work_is_the_change_of_mechanical_energy() {
         (de - expected).abs() < 1e-9 * step.motor_work[2].max(1.0),
         "ΔE {de} vs W − loss {expected}"
     );
-    assert!(step.events.iter().any(|e| e.kind == "knee strike"));
-    assert!(step.events.iter().any(|e| e.kind == "motor start"));
+    assert!(step.events.iter().any(|e| e.event == EventKind::KneeStrike));
+    assert!(step.events.iter().any(|e| e.event == EventKind::MotorStart));
 }
 
 /// The prototype's shipped cycle: converged, stable, the controller's events in the order the
