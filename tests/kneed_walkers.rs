@@ -4,7 +4,8 @@
 //! change of mechanical energy.
 
 use crate::common::{assert_jacobian_matches_central_differences, kneed_problem as load, tight};
-use stride::hybrid::kneed::{KneedMap, KneedWalker, Section, StepFailure};
+use stride::hybrid::kneed::{KneedMap, KneedWalker, Section};
+use stride::hybrid::{EventKind, Failure};
 
 use stride::mechanics::{angle_states, point_states};
 use stride::models::hip_servo::{HipActuation, KneeControl};
@@ -197,8 +198,8 @@ fn motor_work_is_the_change_of_mechanical_energy() {
         (de - expected).abs() < 1e-9 * step.motor_work[2].max(1.0),
         "ΔE {de} vs W − loss {expected}"
     );
-    assert!(step.events.iter().any(|e| e.kind == "knee strike"));
-    assert!(step.events.iter().any(|e| e.kind == "motor start"));
+    assert!(step.events.iter().any(|e| e.event == EventKind::KneeStrike));
+    assert!(step.events.iter().any(|e| e.event == EventKind::MotorStart));
 }
 
 /// The prototype's shipped cycle: converged, stable, the controller's events in the order the
@@ -261,7 +262,7 @@ fn a_graze_inside_one_integrator_step_is_a_scuff() {
         ..ode::Settings::default()
     };
     match w.step(0, &u, &ode, 3.0, None) {
-        Err(StepFailure::Scuff { t, .. }) => assert!((0.3..0.34).contains(&t), "t = {t}"),
+        Err(Failure::Scuff { t, .. }) => assert!((0.3..0.34).contains(&t), "t = {t}"),
         other => panic!("expected a scuff, got {:?}", other.map(|s| s.events)),
     }
 }
