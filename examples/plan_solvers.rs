@@ -218,7 +218,7 @@ fn solve_sqp(prepared: &Prepared, x0: &[f64], problem: &PlanProblem, a: &Args) -
     Solved {
         iterations: sol.iterations,
         fields: fields(serde_json::json!({
-            "status": format!("{:?}", sol.status),
+            "status": sol.status.to_string(),
             "converged": converged,
             "objective": sol.objective,
             "stationarity": sol.stationarity,

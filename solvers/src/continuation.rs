@@ -27,8 +27,11 @@
 //! never called a fold, since its multipliers were not checked on the branch. The map knows nothing of legs: it is a closure returning `f`, `∂f/∂u` and
 //! `∂f/∂λ` (e.g. a Poincaré map differentiated by dual numbers).
 
+use crate::error::{positive, SettingsError, POSITIVE};
 use crate::newton::floquet_multipliers;
+use crate::observe::{Iteration, Observer, Quiet};
 use nalgebra::{DMatrix, DVector};
+use std::fmt::Display;
 
 /// `f(u, λ)` with its derivatives.
 #[derive(Clone, Debug)]
@@ -41,14 +44,18 @@ pub struct Evaluation {
     pub jac_lambda: DVector<f64>,
 }
 
-/// A parametrised map; an `Err` rejects the point (the step is then shortened).
+/// A parametrised map; an `Err` rejects the point (the step is then shortened; its text is
+/// the reason a branch reports).
 pub trait ParametrisedMap {
+    /// Why the map cannot be evaluated at a point.
+    type Error: Display;
     /// Evaluates the map and its derivatives at `(u, λ)`.
-    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, String>;
+    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, Self::Error>;
 }
 
-impl<F: Fn(&DVector<f64>, f64) -> Result<Evaluation, String>> ParametrisedMap for F {
-    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, String> {
+impl<E: Display, F: Fn(&DVector<f64>, f64) -> Result<Evaluation, E>> ParametrisedMap for F {
+    type Error = E;
+    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, E> {
         self(u, lambda)
     }
 }
@@ -58,7 +65,8 @@ impl<F: Fn(&DVector<f64>, f64) -> Result<Evaluation, String>> ParametrisedMap fo
 pub struct Composed<'a, M: ParametrisedMap + ?Sized>(pub &'a M);
 
 impl<M: ParametrisedMap + ?Sized> ParametrisedMap for Composed<'_, M> {
-    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, String> {
+    type Error = M::Error;
+    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, M::Error> {
         let first = self.0.evaluate(u, lambda)?;
         let second = self.0.evaluate(&first.value, lambda)?;
         Ok(Evaluation {
@@ -112,6 +120,67 @@ impl Default for Settings {
             fold_multiplier_tolerance: 1e-3,
         }
     }
+}
+
+impl Settings {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
+        check(
+            "initial_step",
+            self.initial_step,
+            positive(self.initial_step),
+            POSITIVE,
+        )?;
+        check("min_step", self.min_step, positive(self.min_step), POSITIVE)?;
+        let m = self.max_step;
+        check(
+            "max_step",
+            m,
+            m >= self.min_step && m.is_finite(),
+            "finite and ≥ min_step",
+        )?;
+        check(
+            "tolerance",
+            self.tolerance,
+            positive(self.tolerance),
+            POSITIVE,
+        )?;
+        let k = self.max_corrector;
+        check("max_corrector", k as f64, k > 0, "at least 1")?;
+        let l = self.lambda_max;
+        check("lambda_max", l, l >= self.lambda_min, "≥ lambda_min")?;
+        let f = self.fold_multiplier_tolerance;
+        check("fold_multiplier_tolerance", f, positive(f), POSITIVE)
+    }
+}
+
+/// Why a corrector (a Newton solve back onto the branch) failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CorrectorError {
+    /// The map failed (its message).
+    #[error("{0}")]
+    Map(String),
+    /// The bordered Jacobian was singular.
+    #[error("singular corrector matrix")]
+    Singular,
+    /// An update was not finite.
+    #[error("the corrector diverged")]
+    Diverged,
+    /// `max_corrector` iterations did not converge.
+    #[error("the corrector did not converge in {0} iterations")]
+    NotConverged(usize),
+    /// The branch has no tangent at the corrected start point.
+    #[error("no tangent at the start")]
+    NoTangent,
+    /// The singular-value decomposition at a flip point failed.
+    #[error("no SVD")]
+    NoSvd,
+}
+
+/// The map's error as a [`CorrectorError`].
+fn map_error(e: impl Display) -> CorrectorError {
+    CorrectorError::Map(e.to_string())
 }
 
 /// A point on the branch.
@@ -192,7 +261,7 @@ fn real_multiplier_distance_from_one(multipliers: &[(f64, f64)]) -> f64 {
 
 /// Why the continuation stopped.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Stop {
+pub enum Status {
     /// `max_points` reached.
     MaxPoints,
     /// λ left its range.
@@ -206,6 +275,11 @@ pub enum Stop {
     Start(String),
 }
 
+status_vocabulary!(
+    Status,
+    Status::MaxPoints | Status::LambdaRange | Status::Fold
+);
+
 /// A continued branch.
 #[derive(Clone, Debug)]
 pub struct Branch {
@@ -213,8 +287,10 @@ pub struct Branch {
     pub points: Vec<BranchPoint>,
     /// Bifurcations detected, in order.
     pub bifurcations: Vec<Bifurcation>,
-    /// Why it ended.
-    pub stop: Stop,
+    /// Why it ended ([`Status::is_converged`]: as the settings asked, not for a failure).
+    pub status: Status,
+    /// Predictor–corrector steps tried (accepted or rejected) after the first point.
+    pub iterations: usize,
 }
 
 /// `[∂f/∂u − I, ∂f/∂λ]` of an evaluation (`n × (n+1)`).
@@ -249,12 +325,12 @@ fn correct<M: ParametrisedMap + ?Sized>(
     direction: &DVector<f64>,
     offset: f64,
     settings: &Settings,
-) -> Result<(DVector<f64>, Evaluation, usize), String> {
+) -> Result<(DVector<f64>, Evaluation, usize), CorrectorError> {
     let n = guess.len() - 1;
     let mut y = guess;
     for iteration in 1..=settings.max_corrector {
         let u = y.rows(0, n).into_owned();
-        let e = map.evaluate(&u, y[n])?;
+        let e = map.evaluate(&u, y[n]).map_err(map_error)?;
         let mut r = DVector::zeros(n + 1);
         r.rows_mut(0, n).copy_from(&(&e.value - &u));
         r[n] = direction.dot(&(&y - anchor)) - offset;
@@ -262,23 +338,20 @@ fn correct<M: ParametrisedMap + ?Sized>(
         a.view_mut((0, 0), (n, n + 1))
             .copy_from(&residual_jacobian(&e));
         a.set_row(n, &direction.transpose());
-        let step = a.lu().solve(&(-&r)).ok_or("singular corrector matrix")?;
+        let step = a.lu().solve(&(-&r)).ok_or(CorrectorError::Singular)?;
         y += &step;
         if !y.iter().all(|v| v.is_finite()) {
-            return Err("the corrector diverged".into());
+            return Err(CorrectorError::Diverged);
         }
         if step.amax() <= settings.tolerance && r.amax() <= settings.tolerance.sqrt() {
             let u = y.rows(0, n).into_owned();
-            let e = map.evaluate(&u, y[n])?;
+            let e = map.evaluate(&u, y[n]).map_err(map_error)?;
             if (&e.value - &u).amax() <= settings.tolerance.max(1e-12) * 10.0 {
                 return Ok((y, e, iteration));
             }
         }
     }
-    Err(format!(
-        "the corrector did not converge in {} iterations",
-        settings.max_corrector
-    ))
+    Err(CorrectorError::NotConverged(settings.max_corrector))
 }
 
 /// The test function of `kind` at a corrected point.
@@ -367,13 +440,27 @@ fn tests(e: &Evaluation, t: &DVector<f64>, multipliers: &[(f64, f64)]) -> (f64, 
 }
 
 /// Continues the branch through `(u0, λ0)` (corrected first) starting in the direction of
-/// increasing λ if `forward`, else decreasing.
+/// increasing λ if `forward`, else decreasing. The settings are not checked here: see
+/// [`Settings::validate`].
 pub fn continue_branch<M: ParametrisedMap + ?Sized>(
     map: &M,
     u0: &DVector<f64>,
     lambda0: f64,
     forward: bool,
     settings: &Settings,
+) -> Branch {
+    continue_branch_observed(map, u0, lambda0, forward, settings, &mut Quiet)
+}
+
+/// [`continue_branch`], telling `observer` of every accepted point (iteration 0 the corrected
+/// start; `x` is `(u, λ)`, `residual` the corrected `‖f(u, λ) − u‖∞`).
+pub fn continue_branch_observed<M: ParametrisedMap + ?Sized>(
+    map: &M,
+    u0: &DVector<f64>,
+    lambda0: f64,
+    forward: bool,
+    settings: &Settings,
+    observer: &mut dyn Observer,
 ) -> Branch {
     let n = u0.len();
     let mut y0 = DVector::zeros(n + 1);
@@ -384,7 +471,7 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
     let start = correct(map, y0.clone(), &y0, &lam_dir, 0.0, settings).and_then(|(y, e, _)| {
         tangent(&e, &lam_dir)
             .map(|t| (y, e, t))
-            .ok_or_else(|| "no tangent at the start".to_string())
+            .ok_or(CorrectorError::NoTangent)
     });
     let (mut y, mut e, mut t) = match start {
         Ok(s) => s,
@@ -392,10 +479,20 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
             return Branch {
                 points: Vec::new(),
                 bifurcations: Vec::new(),
-                stop: Stop::Start(m),
+                status: Status::Start(m.to_string()),
+                iterations: 0,
             }
         }
     };
+    let mut observe = |y: &DVector<f64>, e: &Evaluation, iteration: usize| {
+        observer.observe(&Iteration {
+            iteration,
+            x: y.as_slice(),
+            objective: f64::NAN,
+            residual: (&e.value - y.rows(0, n)).amax(),
+        })
+    };
+    observe(&y, &e, 0);
     let point = |y: &DVector<f64>, e: &Evaluation, t: &DVector<f64>, s: f64| BranchPoint {
         u: y.rows(0, n).into_owned(),
         lambda: y[n],
@@ -407,17 +504,19 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
     let mut bifurcations = Vec::new();
     let mut h = settings.initial_step;
     let mut arclength = 0.0;
-    let stop = loop {
+    let mut iterations = 0;
+    let status = loop {
         if points.len() > settings.max_points {
-            break Stop::MaxPoints;
+            break Status::MaxPoints;
         }
+        iterations += 1;
         let predicted = &y + &t * h;
         match correct(map, predicted, &y, &t, h, settings) {
             Ok((y1, e1, iterations)) => {
                 let Some(t1) = tangent(&e1, &t) else {
                     h *= 0.5;
                     if h < settings.min_step {
-                        break Stop::StepTooSmall("no tangent".into());
+                        break Status::StepTooSmall("no tangent".into());
                     }
                     continue;
                 };
@@ -489,11 +588,12 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
                 let out = !(settings.lambda_min..=settings.lambda_max).contains(&p.lambda);
                 points.push(p);
                 (y, e, t) = (y1, e1, t1);
+                observe(&y, &e, points.len() - 1);
                 if out {
-                    break Stop::LambdaRange;
+                    break Status::LambdaRange;
                 }
                 if fold && settings.stop_at_fold {
-                    break Stop::Fold;
+                    break Status::Fold;
                 }
                 if iterations <= 3 {
                     h = (h * 1.3).min(settings.max_step);
@@ -502,7 +602,7 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
             Err(message) => {
                 h *= 0.5;
                 if h < settings.min_step {
-                    break Stop::StepTooSmall(message);
+                    break Status::StepTooSmall(message.to_string());
                 }
             }
         }
@@ -510,7 +610,8 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
     Branch {
         points,
         bifurcations,
-        stop,
+        status,
+        iterations,
     }
 }
 
@@ -523,13 +624,13 @@ pub fn period_two_start<M: ParametrisedMap + ?Sized>(
     flip: &Bifurcation,
     offset: f64,
     settings: &Settings,
-) -> Result<(DVector<f64>, f64), String> {
+) -> Result<(DVector<f64>, f64), CorrectorError> {
     let n = flip.u.len();
-    let e = map.evaluate(&flip.u, flip.lambda)?;
+    let e = map.evaluate(&flip.u, flip.lambda).map_err(map_error)?;
     let a = &e.jac_u + DMatrix::identity(n, n);
     // Null vector of ∂f/∂u + I: the right singular vector of the smallest singular value.
     let svd = a.svd(false, true);
-    let v_t = svd.v_t.ok_or("no SVD")?;
+    let v_t = svd.v_t.ok_or(CorrectorError::NoSvd)?;
     let (k, _) = svd
         .singular_values
         .iter()
@@ -554,7 +655,7 @@ pub fn period_two_start<M: ParametrisedMap + ?Sized>(
 mod tests {
     use super::*;
 
-    fn scalar(f: f64, fu: f64, fl: f64) -> Result<Evaluation, String> {
+    fn scalar(f: f64, fu: f64, fl: f64) -> Result<Evaluation, &'static str> {
         Ok(Evaluation {
             value: DVector::from_element(1, f),
             jac_u: DMatrix::from_element(1, 1, fu),
@@ -596,7 +697,7 @@ mod tests {
             ..settings
         };
         let b = continue_branch(&map, &DVector::from_element(1, 0.5), 0.25, false, &stopped);
-        assert_eq!(b.stop, Stop::Fold);
+        assert_eq!(b.status, Status::Fold);
         assert_eq!(b.bifurcations.len(), 1);
         assert_eq!(b.bifurcations[0].after, b.points.len() - 1);
     }
@@ -623,7 +724,7 @@ mod tests {
             true,
             &settings,
         );
-        assert_eq!(b.stop, Stop::Fold);
+        assert_eq!(b.status, Status::Fold);
         assert_eq!(b.bifurcations.len(), 1, "{:?}", b.bifurcations);
         let tp = &b.bifurcations[0];
         assert_eq!(tp.kind, BifurcationKind::TurningPoint);
@@ -644,7 +745,7 @@ mod tests {
             ..Settings::default()
         };
         let b = continue_branch(&map, &DVector::from_element(1, 0.6), 2.5, true, &settings);
-        assert_eq!(b.stop, Stop::LambdaRange);
+        assert_eq!(b.status, Status::LambdaRange);
         let flips: Vec<_> = b
             .bifurcations
             .iter()
@@ -694,7 +795,7 @@ mod tests {
         let b = 0.3;
         let map = move |u: &DVector<f64>, a: f64| {
             let (x, y) = (u[0], u[1]);
-            Ok(Evaluation {
+            Ok::<_, &str>(Evaluation {
                 value: DVector::from_vec(vec![1.0 - a * x * x + y, b * x]),
                 jac_u: DMatrix::from_row_slice(2, 2, &[-2.0 * a * x, 1.0, b, 0.0]),
                 jac_lambda: DVector::from_vec(vec![-x * x, 0.0]),
@@ -734,7 +835,7 @@ mod tests {
     fn delayed_logistic_neimark_sacker_at_two() {
         let map = |u: &DVector<f64>, r: f64| {
             let (x, y) = (u[0], u[1]);
-            Ok(Evaluation {
+            Ok::<_, &str>(Evaluation {
                 value: DVector::from_vec(vec![r * x * (1.0 - y), x]),
                 jac_u: DMatrix::from_row_slice(2, 2, &[r * (1.0 - y), -r * x, 1.0, 0.0]),
                 jac_lambda: DVector::from_vec(vec![x * (1.0 - y), 0.0]),
@@ -764,7 +865,7 @@ mod tests {
     #[test]
     fn a_start_off_any_branch_is_reported() {
         let map =
-            |_: &DVector<f64>, _: f64| -> Result<Evaluation, String> { Err("no map here".into()) };
+            |_: &DVector<f64>, _: f64| -> Result<Evaluation, &'static str> { Err("no map here") };
         let b = continue_branch(
             &map,
             &DVector::from_element(1, 0.0),
@@ -772,7 +873,70 @@ mod tests {
             true,
             &Settings::default(),
         );
-        assert!(matches!(b.stop, Stop::Start(ref m) if m.contains("no map here")));
+        assert!(matches!(b.status, Status::Start(ref m) if m.contains("no map here")));
         assert!(b.points.is_empty());
+    }
+
+    /// The observer sees every accepted point, on the branch; `iterations` counts the steps.
+    #[test]
+    fn observer_sees_every_point_and_steps_are_counted() {
+        let map = |u: &DVector<f64>, l: f64| scalar(u[0] + l - u[0] * u[0], 1.0 - 2.0 * u[0], 1.0);
+        let settings = Settings {
+            max_points: 10,
+            ..Settings::default()
+        };
+        let mut seen = Vec::new();
+        let b = continue_branch_observed(
+            &map,
+            &DVector::from_element(1, 0.5),
+            0.25,
+            false,
+            &settings,
+            &mut |it: &Iteration<'_>| seen.push((it.iteration, it.x.to_vec(), it.residual)),
+        );
+        assert_eq!(b.status, Status::MaxPoints);
+        assert!(b.status.is_converged());
+        assert_eq!(seen.len(), b.points.len());
+        for (k, (s, p)) in seen.iter().zip(&b.points).enumerate() {
+            assert_eq!(s.0, k);
+            assert_eq!(s.1, vec![p.u[0], p.lambda]);
+            assert!(s.2 < 1e-9, "{}", s.2);
+        }
+        assert!(b.iterations >= b.points.len() - 1, "{}", b.iterations);
+    }
+
+    #[test]
+    fn settings_status_vocabulary() {
+        let d = Settings::default();
+        assert_eq!(d.validate(), Ok(()));
+        let field = |s: Settings| s.validate().unwrap_err().field;
+        assert_eq!(field(Settings { min_step: 0.0, ..d }), "min_step");
+        assert_eq!(
+            field(Settings {
+                max_step: 1e-7,
+                ..d
+            }),
+            "max_step"
+        );
+        assert_eq!(
+            field(Settings {
+                max_corrector: 0,
+                ..d
+            }),
+            "max_corrector"
+        );
+        let crossed = Settings {
+            lambda_min: 1.0,
+            lambda_max: 0.0,
+            ..d
+        };
+        assert_eq!(field(crossed), "lambda_max");
+        let message = CorrectorError::NotConverged(8).to_string();
+        assert_eq!(message, "the corrector did not converge in 8 iterations");
+        assert_eq!(
+            Status::StepTooSmall(message).to_string(),
+            "StepTooSmall(\"the corrector did not converge in 8 iterations\")"
+        );
+        assert!(!Status::Start(String::new()).is_converged());
     }
 }

@@ -5,6 +5,7 @@
 //! parameters) whose residuals are expensive, e.g. identifying unknown model parameters from
 //! published reference values.
 
+use crate::error::{positive, SettingsError, POSITIVE};
 use nalgebra::{DMatrix, DVector};
 
 /// Settings of [`levenberg_marquardt`].
@@ -35,6 +36,33 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let fields = [
+            ("fd_step", self.fd_step),
+            ("step_tol", self.step_tol),
+            ("gradient_tol", self.gradient_tol),
+            ("initial_damping", self.initial_damping),
+        ];
+        for (field, v) in fields {
+            SettingsError::check(field, v, positive(v), POSITIVE)?;
+        }
+        Ok(())
+    }
+}
+
+/// Why the residuals could not be used at a point.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ResidualError {
+    /// The residual function failed (its message).
+    #[error("{0}")]
+    Model(String),
+    /// A residual is not finite.
+    #[error("non-finite residuals")]
+    NonFinite,
+}
+
 /// Termination status.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -49,6 +77,8 @@ pub enum Status {
     /// The residual function failed at the starting point.
     Failed(String),
 }
+
+status_vocabulary!(Status, Status::Converged);
 
 /// Result of [`levenberg_marquardt`].
 #[derive(Clone, Debug)]
@@ -76,12 +106,12 @@ pub fn levenberg_marquardt<E: std::fmt::Display>(
     settings: &Settings,
 ) -> Fit {
     let mut evaluations = 0;
-    let mut eval = |x: &[f64]| -> Result<Vec<f64>, String> {
+    let mut eval = |x: &[f64]| -> Result<Vec<f64>, ResidualError> {
         evaluations += 1;
         match f(x) {
             Ok(r) if r.iter().all(|v| v.is_finite()) => Ok(r),
-            Ok(_) => Err("non-finite residuals".into()),
-            Err(e) => Err(e.to_string()),
+            Ok(_) => Err(ResidualError::NonFinite),
+            Err(e) => Err(ResidualError::Model(e.to_string())),
         }
     };
     let mut x = x0.to_vec();
@@ -211,7 +241,7 @@ mod tests {
         let t: Vec<f64> = (0..8).map(|i| i as f64 * 0.3).collect();
         let y: Vec<f64> = t.iter().map(|t| 2.0 * (-0.7 * t).exp()).collect();
         let fit = levenberg_marquardt(
-            |x: &[f64]| -> Result<Vec<f64>, String> {
+            |x: &[f64]| -> Result<Vec<f64>, &'static str> {
                 Ok(t.iter()
                     .zip(&y)
                     .map(|(t, y)| x[0] * (x[1] * t).exp() - y)
@@ -270,7 +300,7 @@ mod tests {
     #[test]
     fn a_noise_floor_is_not_reported_as_converged() {
         let fit = levenberg_marquardt(
-            |x: &[f64]| Ok::<_, String>(vec![x[0] + 1e-3 * (1e9 * x[0]).sin().signum()]),
+            |x: &[f64]| Ok::<_, &'static str>(vec![x[0] + 1e-3 * (1e9 * x[0]).sin().signum()]),
             &[0.5],
             &Settings {
                 gradient_tol: 1e-14,
@@ -284,5 +314,26 @@ mod tests {
             "it still ends at the noise floor: {}",
             fit.cost
         );
+    }
+
+    #[test]
+    fn settings_status_vocabulary() {
+        let d = Settings::default();
+        assert_eq!(d.validate(), Ok(()));
+        let e = Settings {
+            fd_step: 0.0,
+            ..d.clone()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.field, "fd_step");
+        let e = Settings {
+            initial_damping: f64::INFINITY,
+            ..d
+        };
+        assert_eq!(e.validate().unwrap_err().field, "initial_damping");
+        assert_eq!(Status::NoDecrease.to_string(), "NoDecrease");
+        assert_eq!(Status::Failed("x".into()).to_string(), "Failed(\"x\")");
+        assert!(Status::Converged.is_converged() && !Status::NoDecrease.is_converged());
     }
 }

@@ -21,6 +21,13 @@
 //! * [`continuation`]: pseudo-arclength continuation of map fixed points with fold, flip (and
 //!   period-two branch switching) and Neimark–Sacker detection.
 //! * [`collocation`]: trapezoidal and Hermite–Simpson transcription of `ẋ = f(x, u, p)`.
+//! * [`compass`]: derivative-free compass (pattern) search in a box.
+//!
+//! One vocabulary across the solvers (after Clarabel.rs, argmin and diffsol): each returns a
+//! result with its `status` (every `Status` implements `Display` and `is_converged()`), the
+//! solution, the iteration count and a log; each `Settings` has a public `validate()` that
+//! names the offending field in a [`SettingsError`]; errors are typed, gathered in [`Error`];
+//! and the iterative solvers report each iteration to an [`observe::Observer`].
 //!
 //! Conventions: time is in seconds (or whatever unit the model's right-hand side uses
 //! consistently); tolerances are absolute in that unit unless stated otherwise; all decisions
@@ -28,12 +35,17 @@
 
 #![warn(missing_docs)]
 
+#[macro_use]
+mod status;
+
 pub mod collocation;
+pub mod compass;
 pub mod continuation;
 mod dop853;
 #[macro_use]
 mod dual_plumbing;
 mod dopri5;
+pub mod error;
 pub mod flat_dual;
 pub mod flat_dual2;
 pub mod hock_schittkowski;
@@ -41,6 +53,7 @@ pub mod ipm;
 pub mod least_squares;
 pub mod newton;
 pub mod nlp;
+pub mod observe;
 pub mod ode;
 pub mod performance_profile;
 #[cfg(feature = "ripopt")]
@@ -50,6 +63,7 @@ pub mod scalar;
 pub mod sqp;
 mod tableau;
 
+pub use error::{Error, SettingsError};
 pub use flat_dual::FlatDual;
 pub use flat_dual2::FlatDual2;
 pub use scalar::{re, Real};

@@ -4,6 +4,8 @@
 //! Everything is in plain `f64`; the map supplies its own Jacobian (typically computed with
 //! dual numbers through [`crate::ode::integrate`]). Norms are max-norms in the units of `u`.
 
+use crate::error::{positive, SettingsError, POSITIVE};
+use crate::observe::{Iteration as Observed, Observer, Quiet};
 use nalgebra::{DMatrix, DVector, Schur};
 
 /// Settings of [`solve_fixed_point`].
@@ -23,17 +25,39 @@ pub struct Settings {
     /// Newton). The Jacobian returned with a converged point is always evaluated there.
     /// Default 0.3.
     pub chord_contraction: f64,
+    /// The reduced tolerance of [`Status::Acceptable`]: an iteration that reaches
+    /// `max_iterations` with `‖f(u) − u‖∞` below this (units of u) ends acceptable, for maps
+    /// whose noise keeps the update from falling below `step_tol` although the residual is
+    /// small. Default 0 (off: the iteration limit is always [`Status::MaxIterations`]).
+    pub acceptable_residual: f64,
 }
 
 impl Default for Settings {
-    /// step_tol 1e-10, 30 iterations, 8 halvings, chord contraction 0.3.
+    /// step_tol 1e-10, 30 iterations, 8 halvings, chord contraction 0.3, no acceptable level.
     fn default() -> Self {
         Self {
             step_tol: 1e-10,
             max_iterations: 30,
             max_halvings: 8,
             chord_contraction: 0.3,
+            acceptable_residual: 0.0,
         }
+    }
+}
+
+impl Settings {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        SettingsError::check("step_tol", self.step_tol, positive(self.step_tol), POSITIVE)?;
+        let c = self.chord_contraction;
+        SettingsError::check("chord_contraction", c, (0.0..1.0).contains(&c), "in [0, 1)")?;
+        let a = self.acceptable_residual;
+        SettingsError::check(
+            "acceptable_residual",
+            a,
+            (0.0..f64::INFINITY).contains(&a),
+            "non-negative and finite",
+        )
     }
 }
 
@@ -42,6 +66,9 @@ impl Default for Settings {
 pub enum Status {
     /// The last applied update was a full (undamped) Newton step with max-norm below `step_tol`.
     Converged,
+    /// `max_iterations` updates did not converge, but the residual `‖f(u) − u‖∞` at the last
+    /// iterate is below [`Settings::acceptable_residual`] (the reduced tolerance).
+    Acceptable,
     /// `max_iterations` updates did not converge.
     MaxIterations,
     /// `I − H` was singular, or the Newton step was not finite.
@@ -51,6 +78,34 @@ pub enum Status {
     ModelFailure(String),
     /// The residual kept growing after all step halvings.
     LineSearchFailed,
+}
+
+status_vocabulary!(Status, Status::Converged | Status::Acceptable);
+
+/// Why the map's value could not be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MapError {
+    /// The map itself failed (its message).
+    #[error("{0}")]
+    Model(String),
+    /// A Jacobian was asked for and none came.
+    #[error("map returned no Jacobian when one was requested")]
+    NoJacobian,
+    /// Value or Jacobian of the wrong size.
+    #[error("map returned value of length {value} and Jacobian {rows}x{cols} for input of length {input}")]
+    Dimensions {
+        /// Length of `f(u)`.
+        value: usize,
+        /// Rows of `H`.
+        rows: usize,
+        /// Columns of `H`.
+        cols: usize,
+        /// Length of `u`.
+        input: usize,
+    },
+    /// `f(u)` has a non-finite entry.
+    #[error("map returned a non-finite value")]
+    NonFinite,
 }
 
 /// Record of one applied Newton update.
@@ -101,25 +156,25 @@ fn evaluate<E: std::fmt::Display>(
     f: &mut impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E>,
     u: &DVector<f64>,
     jacobian: Option<&DMatrix<f64>>,
-) -> Result<Eval, String> {
-    let (fu, h) = f(u, jacobian.is_none()).map_err(|e| e.to_string())?;
+) -> Result<Eval, MapError> {
+    let (fu, h) = f(u, jacobian.is_none()).map_err(|e| MapError::Model(e.to_string()))?;
     let n = u.len();
     let fresh = h.is_some();
     let h = match (h, jacobian) {
         (Some(h), _) => h,
         (None, Some(old)) => old.clone(),
-        (None, None) => return Err("map returned no Jacobian when one was requested".into()),
+        (None, None) => return Err(MapError::NoJacobian),
     };
     if fu.len() != n || h.nrows() != n || h.ncols() != n {
-        return Err(format!(
-            "map returned value of length {} and Jacobian {}x{} for input of length {n}",
-            fu.len(),
-            h.nrows(),
-            h.ncols()
-        ));
+        return Err(MapError::Dimensions {
+            value: fu.len(),
+            rows: h.nrows(),
+            cols: h.ncols(),
+            input: n,
+        });
     }
     if fu.iter().any(|x| !x.is_finite()) {
-        return Err("map returned a non-finite value".to_string());
+        return Err(MapError::NonFinite);
     }
     let r = fu - u;
     let rn = max_norm(&r);
@@ -137,19 +192,30 @@ fn evaluate<E: std::fmt::Display>(
 /// map, and the Jacobian is then evaluated once at the point accepted. Converged when an undamped update
 /// has max-norm below `step_tol` (a tiny *damped* step is not taken as convergence); `residual`
 /// and `jacobian` are then at the returned point. On any failure the last good iterate is
-/// returned. Never panics.
+/// returned. Never panics. The settings are not checked here: see [`Settings::validate`].
 pub fn solve_fixed_point<E: std::fmt::Display>(
+    f: impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E>,
+    u0: DVector<f64>,
+    settings: &Settings,
+) -> FixedPoint {
+    solve_fixed_point_observed(f, u0, settings, &mut Quiet)
+}
+
+/// [`solve_fixed_point`], telling `observer` of every applied update (iteration 0 the first;
+/// `x` the new iterate, `residual` its `‖f(u) − u‖∞`).
+pub fn solve_fixed_point_observed<E: std::fmt::Display>(
     mut f: impl FnMut(&DVector<f64>, bool) -> Result<MapValue, E>,
     u0: DVector<f64>,
     settings: &Settings,
+    observer: &mut dyn Observer,
 ) -> FixedPoint {
     let mut history = Vec::new();
     let mut u = u0;
     let mut cur = match evaluate(&mut f, &u, None) {
         Ok(e) => e,
-        Err(msg) => {
+        Err(e) => {
             return FixedPoint {
-                status: Status::ModelFailure(msg),
+                status: Status::ModelFailure(e.to_string()),
                 u,
                 residual: f64::INFINITY,
                 iterations: 0,
@@ -192,7 +258,10 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
                     let e = if halving > 0 && !e.fresh {
                         match evaluate(&mut f, &trial, None) {
                             Ok(fresh) => fresh,
-                            Err(msg) => return finish(Status::ModelFailure(msg), u, cur, history),
+                            Err(e) => {
+                                let status = Status::ModelFailure(e.to_string());
+                                return finish(status, u, cur, history);
+                            }
                         }
                     } else {
                         e
@@ -209,7 +278,7 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
         }
         let Some((trial, next)) = accepted else {
             let status = match last_model_error {
-                Some(msg) => Status::ModelFailure(msg),
+                Some(e) => Status::ModelFailure(e.to_string()),
                 None => Status::LineSearchFailed,
             };
             return finish(status, u, cur, history);
@@ -237,17 +306,28 @@ pub fn solve_fixed_point<E: std::fmt::Display>(
         }
         u = trial;
         cur = next;
+        observer.observe(&Observed {
+            iteration: history.len() - 1,
+            x: u.as_slice(),
+            objective: f64::NAN,
+            residual: cur.rn,
+        });
         if damping == 1.0 && step_norm < settings.step_tol {
             if !cur.fresh {
                 match evaluate(&mut f, &u, None) {
                     Ok(e) => cur = e,
-                    Err(msg) => return finish(Status::ModelFailure(msg), u, cur, history),
+                    Err(e) => return finish(Status::ModelFailure(e.to_string()), u, cur, history),
                 }
             }
             return finish(Status::Converged, u, cur, history);
         }
     }
-    finish(Status::MaxIterations, u, cur, history)
+    let status = if cur.rn < settings.acceptable_residual {
+        Status::Acceptable
+    } else {
+        Status::MaxIterations
+    };
+    finish(status, u, cur, history)
 }
 
 /// Eigenvalues `(re, im)` of the (monodromy / Poincaré-map) Jacobian `h`, sorted by decreasing
@@ -472,6 +552,83 @@ mod tests {
         let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &s);
         assert_eq!(r.status, Status::MaxIterations);
         assert_eq!(r.iterations, 1);
+    }
+
+    /// At the iteration limit, a residual below the reduced tolerance is `Acceptable` (and
+    /// counts as converged); above it, or with the level off, `MaxIterations`.
+    #[test]
+    fn iteration_limit_with_a_small_residual_is_acceptable() {
+        let limited = |acceptable_residual| Settings {
+            max_iterations: 2,
+            acceptable_residual,
+            ..pure_newton()
+        };
+        let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &limited(0.0));
+        assert_eq!(r.status, Status::MaxIterations);
+        assert!(!r.status.is_converged());
+        let residual = r.residual;
+        assert!(residual > 0.0);
+        let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &limited(2.0 * residual));
+        assert_eq!(r.status, Status::Acceptable);
+        assert!(r.status.is_converged() && Status::Converged.is_converged());
+        assert_eq!(r.residual, residual);
+        let r = solve_fixed_point(full(map), dvector![1.4, 1.7], &limited(residual));
+        assert_eq!(r.status, Status::MaxIterations);
+    }
+
+    #[test]
+    fn statuses_print_as_their_debug_text() {
+        assert_eq!(Status::Converged.to_string(), "Converged");
+        assert_eq!(Status::Acceptable.to_string(), "Acceptable");
+        assert_eq!(
+            Status::ModelFailure("no \"ground\"".into()).to_string(),
+            "ModelFailure(\"no \\\"ground\\\"\")"
+        );
+        assert!(!Status::ModelFailure(String::new()).is_converged());
+    }
+
+    #[test]
+    fn settings_are_validated_by_field() {
+        assert_eq!(Settings::default().validate(), Ok(()));
+        let bad = |s: Settings| s.validate().unwrap_err().field;
+        let d = Settings::default();
+        assert_eq!(bad(Settings { step_tol: 0.0, ..d }), "step_tol");
+        assert_eq!(
+            bad(Settings {
+                step_tol: f64::NAN,
+                ..d
+            }),
+            "step_tol"
+        );
+        let c = Settings {
+            chord_contraction: 1.0,
+            ..d
+        };
+        assert_eq!(bad(c), "chord_contraction");
+        let a = Settings {
+            acceptable_residual: -1e-8,
+            ..d
+        };
+        assert_eq!(bad(a), "acceptable_residual");
+    }
+
+    /// The observer sees every applied update, with the iterate and residual of the history.
+    #[test]
+    fn observer_sees_every_update() {
+        let mut seen = Vec::new();
+        let r = solve_fixed_point_observed(
+            full(map),
+            dvector![1.4, 1.7],
+            &pure_newton(),
+            &mut |it: &Observed<'_>| seen.push((it.iteration, it.x.to_vec(), it.residual)),
+        );
+        assert_eq!(seen.len(), r.iterations);
+        assert!(seen.iter().enumerate().all(|(k, s)| s.0 == k));
+        // The residual before update k + 1 is the one observed after update k.
+        for (s, h) in seen.iter().zip(r.history.iter().skip(1)) {
+            assert_eq!(s.2, h.residual_norm);
+        }
+        assert_eq!(seen.last().unwrap().1, r.u.as_slice());
     }
 
     #[test]

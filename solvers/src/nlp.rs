@@ -168,29 +168,159 @@ pub fn normalise_bound(v: f64) -> f64 {
     }
 }
 
+/// Inconsistent problem data of an [`Nlp`] or its start point.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ProblemError {
+    /// The start point has the wrong length.
+    #[error("x0 has length {len} but n = {n}")]
+    StartLength {
+        /// Length of `x0`.
+        len: usize,
+        /// Number of variables.
+        n: usize,
+    },
+    /// A start-point entry is not finite.
+    #[error("x0[{0}] is not finite")]
+    StartNotFinite(usize),
+    /// The variable bounds have the wrong lengths.
+    #[error("variable bounds have lengths {lower} and {upper}, expected {n}")]
+    VariableBoundLengths {
+        /// Length of `x_l`.
+        lower: usize,
+        /// Length of `x_u`.
+        upper: usize,
+        /// Number of variables.
+        n: usize,
+    },
+    /// The row bounds have different lengths.
+    #[error("constraint bounds have lengths {lower} and {upper}")]
+    RowBoundLengths {
+        /// Length of `lo`.
+        lower: usize,
+        /// Length of `hi`.
+        upper: usize,
+    },
+    /// NaN, crossed or empty bounds on a variable.
+    #[error("invalid bounds [{lo}, {hi}] on variable {index}")]
+    VariableBounds {
+        /// Variable.
+        index: usize,
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// NaN, crossed or empty bounds on a constraint row.
+    #[error("invalid bounds [{lo}, {hi}] on constraint row {index}")]
+    RowBounds {
+        /// Row.
+        index: usize,
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// A Jacobian entry outside the `m × n` matrix.
+    #[error("Jacobian entry ({row}, {col}) outside {m} x {n}")]
+    JacobianEntry {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// Rows.
+        m: usize,
+        /// Variables.
+        n: usize,
+    },
+    /// A Hessian entry outside the `n × n` matrix.
+    #[error("Hessian entry ({row}, {col}) outside {n} x {n}")]
+    HessianEntry {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// Variables.
+        n: usize,
+    },
+    /// A Hessian block names a variable that does not exist.
+    #[error("Hessian block {block} names variable {variable} of {n}")]
+    HessianBlockVariable {
+        /// Block.
+        block: usize,
+        /// The variable it names.
+        variable: usize,
+        /// Variables.
+        n: usize,
+    },
+    /// A Hessian block names a variable twice.
+    #[error("Hessian block {0} repeats a variable")]
+    HessianBlockRepeats(usize),
+    /// Too many variables for a dense BFGS matrix.
+    #[error("BFGS mode needs a dense {n} x {n} matrix; more than max_bfgs_variables = {max}")]
+    BfgsTooLarge {
+        /// Variables.
+        n: usize,
+        /// The settings' limit.
+        max: usize,
+    },
+    /// The solver needs second derivatives the problem does not provide.
+    #[error("the interior-point method needs an exact Hessian")]
+    NoExactHessian,
+}
+
+/// Checks that `x0` has `n` finite entries.
+pub fn check_start(x0: &[f64], n: usize) -> Result<(), ProblemError> {
+    if x0.len() != n {
+        return Err(ProblemError::StartLength { len: x0.len(), n });
+    }
+    match x0.iter().position(|v| !v.is_finite()) {
+        Some(j) => Err(ProblemError::StartNotFinite(j)),
+        None => Ok(()),
+    }
+}
+
+/// Whether `[lo, hi]` is a usable interval of normalised bounds: no NaN, not crossed, not
+/// empty at infinity.
+pub fn bounds_valid(lo: f64, hi: f64) -> bool {
+    !(lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY)
+}
+
+/// Checks that every entry of the sparsity pattern lies inside the `rows × n` matrix; `make`
+/// builds the error of an entry outside.
+pub fn check_pattern(
+    pattern: &[(usize, usize)],
+    rows: usize,
+    n: usize,
+    make: impl Fn(usize, usize) -> ProblemError,
+) -> Result<(), ProblemError> {
+    match pattern.iter().find(|&&(r, c)| r >= rows || c >= n) {
+        Some(&(r, c)) => Err(make(r, c)),
+        None => Ok(()),
+    }
+}
+
 /// The variable and row bounds of `nlp`, normalised by [`normalise_bound`] and checked for
 /// length: `(x_l, x_u, lo, hi)`. The values themselves (NaN, crossed bounds) are left to the
-/// caller, whose message names the variable or row.
+/// caller, whose error names the variable or row (see [`bounds_valid`]).
 #[allow(clippy::type_complexity)]
 pub fn read_bounds<P: Nlp + ?Sized>(
     nlp: &P,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), String> {
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), ProblemError> {
     let n = nlp.n();
     let (xl, xu) = nlp.bounds();
     let (cl, cu) = nlp.constraint_bounds();
     if xl.len() != n || xu.len() != n {
-        return Err(format!(
-            "variable bounds have lengths {} and {}, expected {n}",
-            xl.len(),
-            xu.len()
-        ));
+        return Err(ProblemError::VariableBoundLengths {
+            lower: xl.len(),
+            upper: xu.len(),
+            n,
+        });
     }
     if cu.len() != cl.len() {
-        return Err(format!(
-            "constraint bounds have lengths {} and {}",
-            cl.len(),
-            cu.len()
-        ));
+        return Err(ProblemError::RowBoundLengths {
+            lower: cl.len(),
+            upper: cu.len(),
+        });
     }
     let norm = |v: Vec<f64>| v.into_iter().map(normalise_bound).collect::<Vec<f64>>();
     Ok((norm(xl), norm(xu), norm(cl), norm(cu)))

@@ -17,6 +17,7 @@
 //!
 //! Time is in seconds (any consistent unit works); `t_end` is absolute, not a duration.
 
+use crate::error::{positive, SettingsError, POSITIVE};
 use crate::scalar::{re, Real};
 use crate::tableau::{ErrorEstimate, Row, Tableau};
 use crate::{dop853, dopri5};
@@ -92,6 +93,26 @@ impl Default for Settings {
         }
     }
 }
+impl Settings {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
+        let tol = |v: f64| v >= 0.0 && v.is_finite();
+        let non_negative = "finite and non-negative";
+        check("rtol", self.rtol, tol(self.rtol), non_negative)?;
+        check("atol", self.atol, tol(self.atol), non_negative)?;
+        let both = self.rtol != 0.0 || self.atol != 0.0;
+        check("atol", self.atol, both, "non-zero when rtol is zero")?;
+        check("h_max", self.h_max, self.h_max > 0.0, "positive")?;
+        check("h_min", self.h_min, tol(self.h_min), non_negative)?;
+        if let Some(h) = self.h_init {
+            check("h_init", h, positive(h), POSITIVE)?;
+        }
+        let e = self.event_time_tol;
+        check("event_time_tol", e, e > 0.0, "positive")
+    }
+}
+
 /// Direction in which an event function must cross zero to fire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Direction {
@@ -235,6 +256,8 @@ pub enum Stop {
     },
 }
 
+debug_display!(Stop);
+
 /// Work counters of one [`integrate`] call.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Stats {
@@ -309,36 +332,21 @@ pub enum OdeError<E> {
         /// What is wrong.
         reason: &'static str,
     },
+    /// Invalid settings.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
 }
 
 fn all_finite<S: Real>(v: &[S]) -> bool {
     v.iter().all(|x| re(*x).is_finite())
 }
 
-fn validate(settings: &Settings, t0: f64, t_end: f64) -> Result<(), &'static str> {
-    let s = settings;
-    if !(s.rtol >= 0.0 && s.atol >= 0.0 && s.rtol.is_finite() && s.atol.is_finite()) {
-        return Err("rtol and atol must be finite and non-negative");
-    }
-    if s.rtol == 0.0 && s.atol == 0.0 {
-        return Err("rtol and atol must not both be zero");
-    }
-    if s.h_max.is_nan() || s.h_max <= 0.0 {
-        return Err("h_max must be positive");
-    }
-    if !(s.h_min >= 0.0 && s.h_min.is_finite()) {
-        return Err("h_min must be finite and non-negative");
-    }
-    if let Some(h) = s.h_init {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err("h_init must be finite and positive");
-        }
-    }
-    if s.event_time_tol.is_nan() || s.event_time_tol <= 0.0 {
-        return Err("event_time_tol must be positive");
-    }
+fn validate<E>(settings: &Settings, t0: f64, t_end: f64) -> Result<(), OdeError<E>> {
+    settings.validate()?;
     if t_end.is_nan() || t_end < t0 {
-        return Err("t_end must not be NaN or before t0");
+        return Err(OdeError::InvalidInput {
+            reason: "t_end must not be NaN or before t0",
+        });
     }
     Ok(())
 }
@@ -691,7 +699,7 @@ fn run<S: Real, const N: usize, const K: usize, Sys: OdeSystem<S, N>>(
     if !re(t0).is_finite() || !all_finite(&y0) {
         return Err(OdeError::NonFinite { t: re(t0) });
     }
-    validate(settings, re(t0), t_end).map_err(|reason| OdeError::InvalidInput { reason })?;
+    validate::<Sys::Error>(settings, re(t0), t_end)?;
 
     let mut t = t0;
     let mut y = y0;
@@ -1691,8 +1699,22 @@ mod tests {
                 ..s
             };
             let r = integrate(&mut Blowup, 0.0, [0.0], 0.5, &bad, None);
-            assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
-            assert!(r.unwrap_err().to_string().contains("both be zero"));
+            assert!(matches!(r, Err(OdeError::Settings(ref e)) if e.field == "atol"));
+            assert!(r
+                .unwrap_err()
+                .to_string()
+                .contains("non-zero when rtol is zero"));
+            let bad = Settings {
+                h_max: f64::NAN,
+                ..s
+            };
+            assert_eq!(bad.validate().unwrap_err().field, "h_max");
+            let bad = Settings {
+                event_time_tol: 0.0,
+                ..s
+            };
+            assert_eq!(bad.validate().unwrap_err().field, "event_time_tol");
+            assert_eq!(Stop::Event { index: 2 }.to_string(), "Event { index: 2 }");
         }
     }
 

@@ -11,6 +11,7 @@
 //! until the merit `½‖c(x) − b‖²` decreases by the Armijo fraction `1e-4`. Norms are max-norms
 //! in the units of the rows.
 
+use crate::error::{positive, SettingsError, POSITIVE};
 use crate::nlp::Nlp;
 use faer::linalg::solvers::Solve;
 use faer::reborrow::Reborrow;
@@ -40,6 +41,20 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// Checks every field; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        SettingsError::check(
+            "tolerance",
+            self.tolerance,
+            positive(self.tolerance),
+            POSITIVE,
+        )?;
+        let m = self.min_step;
+        SettingsError::check("min_step", m, m > 0.0 && m <= 1.0, "in (0, 1]")
+    }
+}
+
 /// Termination status of [`solve`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -55,6 +70,8 @@ pub enum Status {
     /// The system is not square, has an inequality row, or is not finite at the start point.
     Invalid(String),
 }
+
+status_vocabulary!(Status, Status::Converged);
 
 /// One Newton step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,7 +104,7 @@ pub struct Solution {
 impl Solution {
     /// Whether the status is [`Status::Converged`].
     pub fn converged(&self) -> bool {
-        self.status == Status::Converged
+        self.status.is_converged()
     }
 }
 
@@ -329,5 +346,26 @@ mod tests {
         assert!(matches!(sol.status, Status::Invalid(ref m) if m.contains("not square")));
         let sol = solve(&system, &[f64::NAN; 5], &Settings::default());
         assert!(matches!(sol.status, Status::Invalid(ref m) if m.contains("not finite")));
+    }
+
+    #[test]
+    fn settings_status_vocabulary() {
+        assert_eq!(Settings::default().validate(), Ok(()));
+        let d = Settings::default();
+        let e = Settings {
+            tolerance: -1.0,
+            ..d
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.field, "tolerance");
+        let e = Settings { min_step: 2.0, ..d }.validate().unwrap_err();
+        assert_eq!(e.field, "min_step");
+        assert_eq!(
+            Status::Singular("rank 2".into()).to_string(),
+            "Singular(\"rank 2\")"
+        );
+        assert_eq!(Status::LineSearchFailed.to_string(), "LineSearchFailed");
+        assert!(Status::Converged.is_converged() && !Status::MaxIterations.is_converged());
     }
 }

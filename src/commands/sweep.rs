@@ -443,7 +443,7 @@ fn boundary_curve(
             }
             write_file(&out.join(format!("{stem}.md")), &table)?;
             eprintln!(
-                "{name}: {} points in {:.1} s, stopped {:?} (down) and {:?} (up)",
+                "{name}: {} points in {:.1} s, stopped {} (down) and {} (up)",
                 curve.points.len(),
                 started.elapsed().as_secs_f64(),
                 curve.stops[0],

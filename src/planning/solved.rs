@@ -79,10 +79,10 @@ impl Solved {
         }
     }
 
-    /// The status in words (the SQP's variant name, the IPM's `Display`).
+    /// The status in words (its `Display`: the SQP's variant name, the IPM's words).
     pub fn status(&self) -> String {
         match self {
-            Solved::Sqp(s) => format!("{:?}", s.status),
+            Solved::Sqp(s) => s.status.to_string(),
             Solved::Ipm(s) => s.status.to_string(),
         }
     }

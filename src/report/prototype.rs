@@ -93,7 +93,7 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, Report
     let walker = problem.walker();
     let (fp, u) = fixed_point(&problem, &walker, problem.guess_state());
     if fp.status != Status::Converged {
-        return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
+        return Err(ReportError::NoCycle(name, fp.status.to_string()));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
     let metrics =

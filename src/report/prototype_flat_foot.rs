@@ -46,7 +46,7 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<SolvedFlat, Re
         .ok_or_else(|| ReportError::NoCycle(name, "not a walker on flat feet".into()))?;
     let (fp, u) = fixed_point(&problem, &walker, kind, problem.flat_guess());
     if fp.status != Status::Converged {
-        return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
+        return Err(ReportError::NoCycle(name, fp.status.to_string()));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
     let (metrics, _) = metrics(&problem, &walker, kind, &u)

@@ -179,7 +179,7 @@ fn thread_cpu_s() -> Option<f64> {
 fn with_sqp(nlp: &dyn Nlp, x0: &[f64], settings: &sqp::Settings) -> Solve {
     let sol = sqp::solve(nlp, x0, settings);
     Solve {
-        status: format!("{:?}", sol.status),
+        status: sol.status.to_string(),
         converged: sol.status == sqp::Status::Converged,
         iterations: sol.iterations,
         objective: sol.objective,

@@ -196,7 +196,7 @@ pub fn calibrate(p: &FlatFootProblem, command: &str) -> Result<Calibration, Cali
         .collect();
     let record = CalibrationRecord {
         method: format!(
-            "Levenberg-Marquardt on relative residuals of {} over (ln K_h, ln B_a), central-difference Jacobian (step 1e-4), each residual a Newton-Poincare solve (|du| < {:e}); start K_h = {}, B_a = {}; status {:?}",
+            "Levenberg-Marquardt on relative residuals of {} over (ln K_h, ln B_a), central-difference Jacobian (step 1e-4), each residual a Newton-Poincare solve (|du| < {:e}); start K_h = {}, B_a = {}; status {}",
             REFERENCE_TARGETS.iter().filter(|t| t.fitted).map(|t| t.name).collect::<Vec<_>>().join(", "),
             p.solver.newton_tol,
             start[0],

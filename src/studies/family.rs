@@ -18,7 +18,7 @@ use num_dual::DualSVec64;
 use serde::{Deserialize, Serialize};
 use stride_solvers::continuation::{
     continue_branch, Bifurcation, BifurcationKind, Branch, Evaluation, Location, ParametrisedMap,
-    Settings, Stop,
+    Settings, Status,
 };
 
 /// Three state directions and the parameter.
@@ -65,6 +65,7 @@ impl<'a> Family<'a> {
 }
 
 impl ParametrisedMap for Family<'_> {
+    type Error = String;
     fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, String> {
         // The validation of a problem variant refuses non-physical values (e.g. K_ft ≤ 0).
         let p = self.problem_at(lambda)?;
@@ -123,7 +124,7 @@ pub struct Trace {
     /// Indices `i` where the posture sequence of point `i` differs from point `i − 1`.
     pub posture_changes: Vec<usize>,
     /// Why the continuation stopped.
-    pub stop: Stop,
+    pub stop: Status,
 }
 
 /// Continues the family of `problem` in `parameter` through the cycle `u0` at `lambda0`, towards
@@ -138,7 +139,8 @@ pub fn trace(
     let Branch {
         points,
         bifurcations,
-        stop,
+        status: stop,
+        ..
     } = continue_branch(
         family,
         &DVector::from_row_slice(&u0),
@@ -336,9 +338,11 @@ fn verdict(tr: &Trace, from: f64, target: f64) -> Verdict {
     }
     let at = tr.points.last().map_or(from, |p| p.lambda);
     let mut reason = match &tr.stop {
-        Stop::StepTooSmall(m) | Stop::Start(m) => m.clone(),
-        Stop::MaxPoints => "the trace reached its point limit".into(),
-        Stop::LambdaRange | Stop::Fold => "the family returns without reaching the point".into(),
+        Status::StepTooSmall(m) | Status::Start(m) => m.clone(),
+        Status::MaxPoints => "the trace reached its point limit".into(),
+        Status::LambdaRange | Status::Fold => {
+            "the family returns without reaching the point".into()
+        }
     };
     // The step map is only piecewise smooth: say where its posture sequence changed.
     for &i in &tr.posture_changes {
@@ -389,7 +393,7 @@ mod tests {
     fn trace_of(
         lambdas: &[f64],
         bifurcations: Vec<(BifurcationKind, usize, f64)>,
-        stop: Stop,
+        stop: Status,
     ) -> Trace {
         Trace {
             points: lambdas
@@ -419,7 +423,7 @@ mod tests {
 
     #[test]
     fn a_family_passing_the_point_finds_it_with_an_interpolated_start() {
-        let tr = trace_of(&[0.13, 0.125, 0.115], Vec::new(), Stop::LambdaRange);
+        let tr = trace_of(&[0.13, 0.125, 0.115], Vec::new(), Status::LambdaRange);
         let (s, u) = verdict(&tr, 0.13, 0.12);
         assert_eq!(s, Settlement::Found { from: 0.13 });
         let u = u.expect("a start");
@@ -429,7 +433,7 @@ mod tests {
     #[test]
     fn a_fold_before_the_point_settles_it_as_absent_and_one_after_does_not() {
         let fold = |after, at| vec![(BifurcationKind::Fold, after, at)];
-        let tr = trace_of(&[0.13, 0.125, 0.121, 0.123], fold(3, 0.1205), Stop::Fold);
+        let tr = trace_of(&[0.13, 0.125, 0.121, 0.123], fold(3, 0.1205), Status::Fold);
         assert_eq!(
             verdict(&tr, 0.13, 0.12).0,
             Settlement::Fold {
@@ -444,14 +448,14 @@ mod tests {
         );
         // A Neimark–Sacker crossing only changes stability: the point is still found.
         let ns = vec![(BifurcationKind::NeimarkSacker, 1, 0.127)];
-        let tr = trace_of(&[0.13, 0.125, 0.115], ns, Stop::LambdaRange);
+        let tr = trace_of(&[0.13, 0.125, 0.115], ns, Status::LambdaRange);
         assert_eq!(verdict(&tr, 0.13, 0.12).0, Settlement::Found { from: 0.13 });
     }
 
     #[test]
     fn a_turning_point_without_a_unit_multiplier_is_not_a_fold_and_interpolation_is_said() {
         let turn = vec![(BifurcationKind::TurningPoint, 3, 0.1205)];
-        let mut tr = trace_of(&[0.13, 0.125, 0.121, 0.123], turn, Stop::Fold);
+        let mut tr = trace_of(&[0.13, 0.125, 0.121, 0.123], turn, Status::Fold);
         tr.bifurcations[0].location = Location::Interpolated;
         let s = verdict(&tr, 0.13, 0.12).0;
         assert_eq!(
@@ -474,7 +478,7 @@ mod tests {
         let tr = trace_of(
             &[0.29, 0.295, 0.2992],
             Vec::new(),
-            Stop::StepTooSmall("running at t = 0.68 s".into()),
+            Status::StepTooSmall("running at t = 0.68 s".into()),
         );
         let (s, u) = verdict(&tr, 0.29, 0.3);
         assert!(u.is_none());

@@ -82,7 +82,7 @@ fn gait(p: &KneedProblem, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), 
     let w = p.walker();
     let (fp, u) = fixed_point(p, &w, guess);
     if fp.status != Status::Converged {
-        return Err(format!("no cycle: {:?}", fp.status));
+        return Err(format!("no cycle: {}", fp.status));
     }
     let m = metrics(p, &w, &u).map_err(|e| e.to_string())?;
     let (_, rho) = floquet(&fp);

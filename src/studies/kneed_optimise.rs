@@ -13,13 +13,13 @@
 //!   relative to knee strike and to the end of the servo's motion changes inside the box, and
 //!   the solenoid's energy is linear in its on-time up to the point where the knee no longer
 //!   unlatches and the swing foot scuffs. The cost is piecewise smooth with kinks and a cliff,
-//!   so each start runs a compass search (a generalised pattern search: poll ± the step along
-//!   each variable, clamped to the box, move to the first point that lowers the merit, halve
-//!   the step when none does) on the penalised merit `objective + 100·|objective|·v²` in the
-//!   box scaled to `[0, 1]ⁿ`, `v` the largest relative violation of `ρ ≤ ρ_max` and
-//!   `speed ≥ v_min`. Pattern search needs no gradient, treats a design without a cycle as
-//!   merely worse, and stops at bound-constrained optima (most of this problem's variables end
-//!   on a bound) where a simplex method collapses against the box.
+//!   so each start runs a compass search ([`stride_solvers::compass`], a generalised pattern
+//!   search: poll ± the step along each variable, clamped to the box, move to the first point
+//!   that lowers the merit, halve the step when none does) on the penalised merit
+//!   `objective + 100·|objective|·v²` in the box scaled to `[0, 1]ⁿ`, `v` the largest relative
+//!   violation of `ρ ≤ ρ_max` and `speed ≥ v_min`. Pattern search needs no gradient, treats a
+//!   design without a cycle as merely worse, and stops at bound-constrained optima (most of
+//!   this problem's variables end on a bound) where a simplex method collapses against the box.
 //! * **Multi-start**: a grid of `grid_points` per variable (cell centres) is solved in parallel,
 //!   each point reached from the file's own design; the file's design and the best feasible
 //!   grid points start independent searches, also in parallel.
@@ -39,6 +39,7 @@ use crate::problem::KneedProblem;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use stride_solvers::compass;
 use stride_solvers::newton::Status;
 
 /// The design variables a kneed walker offers, with their units.
@@ -404,7 +405,7 @@ impl Space<'_> {
         let w = p.walker();
         let (fp, u) = fixed_point(&p, &w, guess);
         if fp.status != Status::Converged {
-            return Err(format!("no cycle ({:?})", fp.status));
+            return Err(format!("no cycle ({})", fp.status));
         }
         let m = metrics(&p, &w, &u).map_err(|e| e.to_string())?;
         let (_, rho) = floquet(&fp);
@@ -471,62 +472,66 @@ impl Space<'_> {
     }
 }
 
-/// One compass search from the solved design `start`.
+/// One compass search ([`compass::minimise_from`]) from the solved design `start`, each trial
+/// design reached from the nearest design solved so far.
 fn search(space: &Space<'_>, start: &Evaluation, from: &str) -> SearchRecord {
+    let (lower, upper): (Vec<f64>, Vec<f64>) = space
+        .spec
+        .variables
+        .iter()
+        .map(|v| (v.lower, v.upper))
+        .unzip();
+    let settings = compass::Settings {
+        initial_step: FIRST_STEP,
+        min_step: LAST_STEP,
+        max_iterations: space.spec.max_iterations,
+        relative_decrease: 1e-12,
+    };
     let mut solved = vec![start.clone()];
-    let mut best = start.clone();
-    let mut history = Vec::new();
-    let mut step = FIRST_STEP;
-    let mut iterations = 0;
-    // Directions ±e_i, polled from the last successful one on.
-    let n = start.values.len();
-    let directions: Vec<(usize, f64)> = (0..n).flat_map(|i| [(i, 1.0), (i, -1.0)]).collect();
-    let mut first = 0;
-    while step >= LAST_STEP && iterations < space.spec.max_iterations {
-        iterations += 1;
-        let y = space.scale(&best.values);
-        let mut moved = false;
-        for k in 0..directions.len() {
-            let d = (first + k) % directions.len();
-            let (i, sign) = directions[d];
-            let mut yk = y.clone();
-            yk[i] = (y[i] + sign * step).clamp(0.0, 1.0);
-            if yk[i] == y[i] {
-                continue;
+    // Per objective call, the index of its design in `solved` (`None`: no cycle there).
+    let mut calls: Vec<Option<usize>> = Vec::new();
+    let merit = |x: &mut [f64], y: &[f64]| {
+        let near = solved
+            .iter()
+            .min_by(|a, b| {
+                let dist = |e: &Evaluation| distance(&space.scale(&e.values), y);
+                dist(a).total_cmp(&dist(b))
+            })
+            .unwrap_or(start);
+        match space.reach(near, x) {
+            Ok(e) => {
+                // The search continues from the design as solved (reached by continuation,
+                // its values may differ from the trial's by rounding).
+                x.copy_from_slice(&e.values);
+                let merit = e.merit;
+                calls.push(Some(solved.len()));
+                solved.push(e);
+                merit
             }
-            let x = space.unscale(&yk);
-            let near = solved
-                .iter()
-                .min_by(|a, b| {
-                    let dist = |e: &Evaluation| distance(&space.scale(&e.values), &yk);
-                    dist(a).total_cmp(&dist(b))
-                })
-                .unwrap_or(start);
-            let trial = space.reach(near, &x);
-            if let Ok(e) = trial {
-                solved.push(e.clone());
-                if e.merit < best.merit - 1e-12 * best.merit.abs() {
-                    best = e;
-                    first = d;
-                    moved = true;
-                }
-            }
-            history.push(best.merit);
-            if moved {
-                break;
+            Err(_) => {
+                calls.push(None);
+                f64::INFINITY
             }
         }
-        if !moved {
-            step *= 0.5;
-        }
-    }
+    };
+    let sol = compass::minimise_from(
+        merit,
+        (&start.values, start.merit),
+        (&lower, &upper),
+        &settings,
+    )
+    .expect("bounds checked by validate, the start solved");
+    let end = match sol.evaluation {
+        Some(k) => solved[calls[k].expect("an improving design was solved")].clone(),
+        None => start.clone(),
+    };
     SearchRecord {
         from: from.into(),
         start: start.clone(),
-        end: best,
-        iterations,
-        last_step: step,
-        merit_history: history,
+        end,
+        iterations: sol.iterations,
+        last_step: sol.step,
+        merit_history: sol.history,
     }
 }
 

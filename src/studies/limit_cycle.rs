@@ -245,7 +245,8 @@ pub enum LimitCycleStatus {
     /// Newton converged and the converged step simulates.
     Converged,
     /// Newton stopped at its iteration limit with the residual `‖f(u) − u‖∞` below the noise
-    /// floor that the optimiser's warm solves accept.
+    /// floor that the optimiser's warm solves accept (Newton's [`Status::Acceptable`]), and
+    /// the step simulates.
     ConvergedAtIterationLimit {
         /// Residual at the last iterate.
         residual: f64,
@@ -283,7 +284,9 @@ impl std::fmt::Display for LimitCycleStatus {
             }
             LimitCycleStatus::NotConverged(s) => match s {
                 Status::Converged => write!(f, "converged"),
-                Status::MaxIterations => write!(f, "max_iterations: Newton did not converge"),
+                Status::MaxIterations | Status::Acceptable => {
+                    write!(f, "max_iterations: Newton did not converge")
+                }
                 Status::SingularJacobian => write!(f, "singular_jacobian: I − H is singular"),
                 Status::ModelFailure(m) => write!(f, "model_failure: {m}"),
                 Status::LineSearchFailed => {

@@ -533,7 +533,7 @@ fn newton_at(p: &FlatFootProblem, guess: [f64; 3]) -> Result<Solved, String> {
             })
         }
         Status::ModelFailure(m) => Err(m),
-        other => Err(format!("{other:?}")),
+        other => Err(other.to_string()),
     }
 }
 

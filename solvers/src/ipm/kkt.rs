@@ -40,6 +40,7 @@ use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
 
 use super::problem::{norm_inf, Problem, Target};
 use super::settings::Settings;
+use crate::error::FactorisationError;
 
 /// Static regularisation `ε` added to the primal diagonal and subtracted on the rows at every
 /// factorisation (see the module documentation).
@@ -94,7 +95,7 @@ enum Inertia {
 
 impl Kkt {
     /// Pattern assembly and symbolic analysis (ordering) for `prob`.
-    pub fn new(prob: &Problem) -> Result<Self, String> {
+    pub fn new(prob: &Problem) -> Result<Self, FactorisationError> {
         let (ny, mk) = (prob.ny, prob.mk());
         let dim = ny + mk;
         let mut entries: Vec<(usize, usize)> = Vec::new();
@@ -149,7 +150,7 @@ impl Kkt {
                 ..QDLDLSettings::default()
             }),
         )
-        .map_err(|e| format!("KKT symbolic analysis: {e}"))?;
+        .map_err(|e| FactorisationError::Kkt(e.to_string()))?;
         Ok(Self {
             ny,
             mk,

@@ -59,13 +59,14 @@ mod termination;
 mod tests;
 
 pub use settings::{
-    log_header, log_line, IterationLog, MuStrategy, Settings, SettingsError, Solution, Status,
-    StepKind,
+    log_header, log_line, IterationLog, MuStrategy, Settings, Solution, Status, StepKind,
 };
 
 use std::time::Instant;
 
+use crate::error::Error;
 use crate::nlp::Nlp;
+use crate::observe::{Iteration, Observer, Quiet};
 use barrier::Adaptive;
 use direction::Direction;
 use filter::{Acceptance, Filter, Reference};
@@ -86,6 +87,18 @@ struct Iterate {
 /// Solves `nlp` from `x0`; never panics on a solver failure (the status says what happened and
 /// the last iterate is returned with the log).
 pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solution {
+    solve_observed(nlp, x0, settings, &mut Quiet)
+}
+
+/// [`solve`], telling `observer` of every iterate (iteration 0 the start point, as in the log;
+/// `x` the NLP variables, `residual` the logged constraint violation). The restoration
+/// phase's inner iterates are not observed.
+pub fn solve_observed<P: Nlp + ?Sized>(
+    nlp: &P,
+    x0: &[f64],
+    settings: &Settings,
+    observer: &mut dyn Observer,
+) -> Solution {
     let wall = Instant::now();
     // `&P` is a sized `Nlp` (the blanket impl in `crate::nlp`), so it becomes a `&dyn Nlp`
     // even for an unsized `P`: the solver core works on trait objects (the restoration phase
@@ -93,16 +106,17 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
     let wrapped = nlp;
     let prob = settings
         .validate()
-        .map_err(|e| e.to_string())
-        .and_then(|()| Problem::new(&wrapped, x0));
+        .map_err(Error::from)
+        .and_then(|()| Problem::new(&wrapped, x0).map_err(Error::from));
     let mut sol = match prob {
-        Err(why) => invalid_input(x0, nlp, why),
+        Err(why) => invalid_input(x0, nlp, why.to_string()),
         Ok(prob) => {
             let opts = Options {
                 mu_init: settings.mu_init,
                 start: Start::Cold,
                 stop: None,
                 restoration: settings.restoration,
+                observer,
             };
             run(&prob, x0, settings, opts).solution
         }
@@ -158,6 +172,8 @@ struct Options<'h> {
     stop: Option<StopHook<'h>>,
     /// Whether a failed line search may enter the restoration phase.
     restoration: bool,
+    /// Told of every iterate.
+    observer: &'h mut dyn Observer,
 }
 
 /// Result of [`run`]: the solution in the original problem's terms, the final iterate, and
@@ -313,7 +329,7 @@ fn run(prob: &Problem, x0: &[f64], s: &Settings, mut opts: Options) -> Run {
         Ok(k) => k,
         Err(why) => {
             return finish(
-                Status::InvalidInput(why),
+                Status::InvalidInput(why.to_string()),
                 it,
                 Some(&cur),
                 log,
@@ -363,6 +379,12 @@ fn run(prob: &Problem, x0: &[f64], s: &Settings, mut opts: Options) -> Run {
             eval_time_s: 0.0,
             factor_time_s: 0.0,
         };
+        opts.observer.observe(&Iteration {
+            iteration: k,
+            x: &it.y[..prob.n],
+            objective: entry.objective,
+            residual: entry.constraint_violation,
+        });
         let (eval0, factor0) = (eval_time, factor_time);
         // Stop tests.
         let stop = if m0.converged(s) {

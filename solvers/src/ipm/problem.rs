@@ -11,7 +11,7 @@
 //! `∇f − J̃ᵀλ − z_L + z_U = 0`; for a slack it reads `λ_i = z_L − z_U`, so `λ_i ≥ 0` on an
 //! active lower side as the library's convention wants.
 
-use crate::nlp::{read_bounds, Nlp};
+use crate::nlp::{bounds_valid, check_pattern, check_start, read_bounds, Nlp, ProblemError};
 
 /// Validated problem data in the slack form.
 pub(super) struct Problem<'a> {
@@ -68,29 +68,22 @@ impl Values {
 
 impl<'a> Problem<'a> {
     /// Checks and classifies the problem data.
-    pub fn new(nlp: &'a dyn Nlp, x0: &[f64]) -> Result<Self, String> {
+    pub fn new(nlp: &'a dyn Nlp, x0: &[f64]) -> Result<Self, ProblemError> {
         let n = nlp.n();
-        if x0.len() != n {
-            return Err(format!("x0 has length {} but n = {n}", x0.len()));
-        }
-        if let Some(j) = x0.iter().position(|v| !v.is_finite()) {
-            return Err(format!("x0[{j}] is not finite"));
-        }
+        check_start(x0, n)?;
         if !nlp.has_exact_hessian() {
-            return Err("the interior-point method needs an exact Hessian".to_string());
+            return Err(ProblemError::NoExactHessian);
         }
         let (xl, xu, cl, cu) = read_bounds(nlp)?;
         let m = cl.len();
-        let bad = |lo: f64, hi: f64| {
-            lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY
-        };
         let (mut lower, mut upper) = (xl, xu);
         for j in 0..n {
-            if bad(lower[j], upper[j]) {
-                return Err(format!(
-                    "invalid bounds [{}, {}] on variable {j}",
-                    lower[j], upper[j]
-                ));
+            if !bounds_valid(lower[j], upper[j]) {
+                return Err(ProblemError::VariableBounds {
+                    index: j,
+                    lo: lower[j],
+                    hi: upper[j],
+                });
             }
         }
         let mut rows = Vec::new();
@@ -98,8 +91,8 @@ impl<'a> Problem<'a> {
         let mut kept = vec![None; m];
         for i in 0..m {
             let (lo, hi) = (cl[i], cu[i]);
-            if bad(lo, hi) {
-                return Err(format!("invalid bounds [{lo}, {hi}] on constraint row {i}"));
+            if !bounds_valid(lo, hi) {
+                return Err(ProblemError::RowBounds { index: i, lo, hi });
             }
             if !lo.is_finite() && !hi.is_finite() {
                 continue;
@@ -115,13 +108,18 @@ impl<'a> Problem<'a> {
             }
         }
         let jac = nlp.jacobian_structure();
-        if let Some(&(r, c)) = jac.iter().find(|&&(r, c)| r >= m || c >= n) {
-            return Err(format!("Jacobian entry ({r}, {c}) outside {m} x {n}"));
-        }
+        check_pattern(&jac, m, n, |row, col| ProblemError::JacobianEntry {
+            row,
+            col,
+            m,
+            n,
+        })?;
         let hess = nlp.hessian_structure();
-        if let Some(&(r, c)) = hess.iter().find(|&&(r, c)| r >= n || c >= n) {
-            return Err(format!("Hessian entry ({r}, {c}) outside {n} x {n}"));
-        }
+        check_pattern(&hess, n, n, |row, col| ProblemError::HessianEntry {
+            row,
+            col,
+            n,
+        })?;
         let fixed = lower.iter().zip(&upper).map(|(l, u)| l == u).collect();
         Ok(Self {
             nlp,

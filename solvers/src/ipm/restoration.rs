@@ -24,6 +24,7 @@ use super::problem::{norm_inf, Problem};
 use super::settings::{Settings, Status};
 use super::{run, Current, Iterate, Options, Start};
 use crate::nlp::Nlp;
+use crate::observe::Quiet;
 
 /// Result of [`restore`].
 pub(super) struct Outcome {
@@ -200,6 +201,7 @@ pub(super) fn restore(
         start: Start::Warm { y, zl, zu },
         stop: Some(&mut hook),
         restoration: false,
+        observer: &mut Quiet,
     };
     let out = run(&inner, &[], s, opts);
     let sol = &out.solution;

@@ -2,6 +2,7 @@
 //!
 //! Constant names follow Wächter & Biegler (2006); the defaults are the paper's (and IPOPT's).
 
+use crate::error::SettingsError;
 use std::fmt;
 
 /// How the barrier parameter `μ` is driven to zero (see `ipm/barrier.rs`).
@@ -13,18 +14,6 @@ pub enum MuStrategy {
     /// Mehrotra probing in a "free mode" (a new `μ` every iteration from an affine-scaling
     /// predictor), globalised by a KKT-error test that falls back to the monotone rule.
     Adaptive,
-}
-
-/// Invalid [`Settings`]: the offending field, its value and what it must satisfy.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("invalid setting `{field}` = {value}: must be {requirement}")]
-pub struct SettingsError {
-    /// Name of the field.
-    pub field: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The condition it violates.
-    pub requirement: &'static str,
 }
 
 /// Settings of [`super::solve`].
@@ -208,17 +197,7 @@ impl Settings {
 
     /// Checks every field; the error names the first offending one.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        let check = |field, value: f64, ok: bool, requirement| {
-            if ok {
-                Ok(())
-            } else {
-                Err(SettingsError {
-                    field,
-                    value,
-                    requirement,
-                })
-            }
-        };
+        let check = SettingsError::check;
         let pos = |v: f64| v > 0.0 && v.is_finite();
         let unit_open = |v: f64| v > 0.0 && v < 1.0;
         let ge1 = |v: f64| (1.0..f64::INFINITY).contains(&v);
@@ -424,6 +403,14 @@ pub enum Status {
     InvalidInput(String),
     /// The inertia correction exceeded `δ_w^max` or the linear solve failed.
     SearchDirectionFailed,
+}
+
+impl Status {
+    /// Whether the solve ended at a solution: [`Status::Converged`], or [`Status::Acceptable`]
+    /// (the reduced `acceptable_*` tolerances).
+    pub fn is_converged(&self) -> bool {
+        matches!(self, Status::Converged | Status::Acceptable)
+    }
 }
 
 impl fmt::Display for Status {

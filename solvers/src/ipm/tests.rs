@@ -319,3 +319,22 @@ fn the_log_printer_has_ipopt_columns() {
     assert!(line.trim_start().starts_with('0'), "{line}");
     assert_eq!(sol.iterations + 1, sol.log.len());
 }
+
+/// The observer sees every logged iterate (start included), with the log's numbers.
+#[test]
+fn observer_sees_every_logged_iterate() {
+    let e = subset().into_iter().find(|e| e.name == "HS71").unwrap();
+    let mut seen: Vec<(usize, f64, f64)> = Vec::new();
+    let sol = solve_observed(
+        e.nlp.as_ref(),
+        &e.start,
+        &Settings::default(),
+        &mut |it: &Iteration<'_>| seen.push((it.iteration, it.objective, it.residual)),
+    );
+    assert!(sol.status.is_converged(), "{}", sol.status);
+    assert!(Status::Acceptable.is_converged() && !Status::Infeasible.is_converged());
+    assert_eq!(seen.len(), sol.log.len());
+    for (s, l) in seen.iter().zip(&sol.log) {
+        assert_eq!(*s, (l.iteration, l.objective, l.constraint_violation));
+    }
+}

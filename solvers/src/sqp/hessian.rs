@@ -23,6 +23,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::problem::{all_finite, assemble, csc_index, Problem, RowType};
 use super::settings::{Convexification, Settings, Status};
+use crate::error::FactorisationError;
 use crate::nlp::Nlp;
 
 /// The `J_iᵀJ_i` contribution of one equality row to `P_d`.
@@ -78,7 +79,7 @@ pub(super) struct Convexified {
 }
 
 impl HessianModel {
-    pub fn new(prob: &Problem) -> Result<Self, String> {
+    pub fn new(prob: &Problem) -> Result<Self, FactorisationError> {
         let n = prob.n;
         let mut entries: Vec<(usize, usize)> = Vec::new();
         if prob.exact {
@@ -188,7 +189,7 @@ impl HessianModel {
             };
             model.ldl = Some(
                 QDLDLFactorisation::new(&mat, Some(opts))
-                    .map_err(|e| format!("LDL setup failed: {e}"))?,
+                    .map_err(|e| FactorisationError::Ldl(e.to_string()))?,
             );
         }
         if !prob.exact {

@@ -46,6 +46,7 @@ mod termination;
 #[cfg(test)]
 mod tests;
 
+pub use qp::{QpError, QP_ACCEPTABLE_RESIDUAL};
 pub use settings::{
     Convexification, IterationLog, MeritFunction, Settings, Solution, Status, StepKind,
 };
@@ -53,6 +54,7 @@ pub use settings::{
 use std::time::Instant;
 
 use crate::nlp::Nlp;
+use crate::observe::{Iteration, Observer, Quiet};
 use eqp::{newton_step, projection_correction, NewtonInput};
 use globalisation::{line_search, Correction, Merit, Point, StepModel, Trials};
 use hessian::HessianModel;
@@ -91,12 +93,27 @@ struct Sqp<'a, P: Nlp + ?Sized> {
     factor_time_s: f64,
     /// Clarabel tolerance of this iteration's QPs (see [`Settings::qp_tolerance_loose`]).
     qp_tolerance: f64,
+    /// Told of every new iterate.
+    observer: &'a mut dyn Observer,
 }
 
 /// Solves `nlp` by stabilised SQP from `x0` (projected onto the bounds). Never panics on bad
-/// input: inconsistent data gives [`Status::InvalidInput`], and non-finite function values at
-/// `x0` give [`Status::NonFinite`].
+/// input: inconsistent data or settings ([`Settings::validate`]) give
+/// [`Status::InvalidInput`], and non-finite function values at `x0` give
+/// [`Status::NonFinite`].
 pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solution {
+    solve_observed(nlp, x0, settings, &mut Quiet)
+}
+
+/// [`solve`], telling `observer` of every new iterate once its derivatives are evaluated:
+/// iteration 0 the (projected) start, then each accepted step's end, numbered as the log
+/// numbers the iteration that starts there.
+pub fn solve_observed<P: Nlp + ?Sized>(
+    nlp: &P,
+    x0: &[f64],
+    settings: &Settings,
+    observer: &mut dyn Observer,
+) -> Solution {
     let start = Instant::now();
     let fail_early = |status: Status| Solution {
         status,
@@ -111,6 +128,7 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
         complementarity: f64::NAN,
         iterations: 0,
         log: Vec::new(),
+        qp_acceptable: 0,
         qp_time_s: 0.0,
         eval_time_s: 0.0,
         factor_time_s: 0.0,
@@ -118,11 +136,11 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
     };
     let prob = match validate(nlp, x0, settings) {
         Ok(p) => p,
-        Err(msg) => return fail_early(Status::InvalidInput(msg)),
+        Err(e) => return fail_early(Status::InvalidInput(e.to_string())),
     };
     let hm = match HessianModel::new(&prob) {
         Ok(h) => h,
-        Err(msg) => return fail_early(Status::QpFailed(msg)),
+        Err(e) => return fail_early(Status::QpFailed(e.to_string())),
     };
     let qp = QpWorkspace::new(&prob, &hm.p_colptr, &hm.p_rowval);
     let mut sqp = Sqp {
@@ -136,6 +154,7 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
         eval_time_s: 0.0,
         factor_time_s: 0.0,
         qp_tolerance: settings.qp_tolerance_loose,
+        observer,
     };
     let x: Vec<f64> = (0..prob.n)
         .map(|j| x0[j].clamp(prob.xl[j], prob.xu[j]))
@@ -165,10 +184,21 @@ pub fn solve<P: Nlp + ?Sized>(nlp: &P, x0: &[f64], settings: &Settings) -> Solut
     if !(it.f.is_finite() && all_finite(&it.c)) {
         return sqp.finish(Status::NonFinite, &it, start);
     }
+    sqp.observe(0, &it);
     sqp.run(&mut it, start)
 }
 
 impl<P: Nlp + ?Sized> Sqp<'_, P> {
+    /// Tells the observer of iterate `iteration`.
+    fn observe(&mut self, iteration: usize, it: &Iterate) {
+        self.observer.observe(&Iteration {
+            iteration,
+            x: &it.x,
+            objective: it.f,
+            residual: self.prob.violation(&it.c).1,
+        });
+    }
+
     fn eval_fc(&mut self, x: &[f64]) -> (f64, Vec<f64>) {
         let t = Instant::now();
         let f = self.nlp.objective(x);
@@ -231,6 +261,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
             stationarity_ipopt: kkt.stationarity_ipopt,
             complementarity: kkt.complementarity,
             iterations: self.log.len(),
+            qp_acceptable: self.log.iter().map(|l| l.qp_acceptable).sum(),
             log: self.log,
             qp_time_s: self.qp_time_s,
             eval_time_s: self.eval_time_s,
@@ -277,6 +308,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 qp_time_s: 0.0,
                 qp_solves: 0,
                 qp_rebuilds: 0,
+                qp_acceptable: 0,
                 eval_time_s: 0.0,
                 factor_time_s: 0.0,
                 penalty: merit.penalty,
@@ -346,6 +378,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                             self.log.push(e);
                         }
                         *it = next;
+                        self.observe(iteration + k + 1, it);
                     }
                     mu = self.stabilization(&self.kkt(it));
                     skip = n_steps - 1;
@@ -385,12 +418,12 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 let q_d = self.q_d(it, &it.c, rho);
                 let sol = match self.solve_qp(it, &conv.p_vals, &q_d, &it.c, rho, &mut stats) {
                     Ok(s) => s,
-                    Err(msg) => {
+                    Err(e) => {
                         // A badly conditioned QP: more stabilisation and regularisation.
                         qp_failures += 1;
                         if qp_failures > 3 {
                             self.push_log(entry, &stats, eval0, factor0);
-                            return self.finish(Status::QpFailed(msg), it, start);
+                            return self.finish(Status::QpFailed(e.to_string()), it, start);
                         }
                         mu_try = (mu_try * 100.0).min(settings.stabilization_max);
                         prox = (100.0 * conv.delta).max(1e4 * settings.regularization_min);
@@ -508,6 +541,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
                 lambda: sol.lambda,
                 z: sol.z,
             };
+            self.observe(iteration + 1, it);
             have_active_set = true;
             mu = self.stabilization(&self.kkt(it));
             // Stall guard: if the iterate has not moved for STALL_ITERATIONS iterations (the
@@ -558,7 +592,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         c: &[f64],
         rho: f64,
         stats: &mut QpStats,
-    ) -> Result<QpSolution, String> {
+    ) -> Result<QpSolution, QpError> {
         let data = QpData {
             p_d,
             q_d,
@@ -630,6 +664,7 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
         entry.qp_time_s = stats.time_s;
         entry.qp_solves = stats.solves;
         entry.qp_rebuilds = stats.rebuilds;
+        entry.qp_acceptable = stats.acceptable;
         entry.eval_time_s = self.eval_time_s - eval0;
         entry.factor_time_s = self.factor_time_s - factor0;
         self.log.push(entry);

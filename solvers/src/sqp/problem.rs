@@ -1,10 +1,9 @@
 //! The validated problem data: bounds normalised, row kinds classified, derivative patterns
 //! checked once, and the small sparse operations every part of the solver needs.
 
-use super::qp::clarabel_settings;
 use super::settings::Settings;
-use crate::nlp::{read_bounds, Nlp};
-use clarabel::solver::traits::Settings as _;
+use crate::error::Error;
+use crate::nlp::{bounds_valid, check_pattern, check_start, read_bounds, Nlp, ProblemError};
 
 /// Kind of a constraint row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -181,58 +180,23 @@ pub(super) fn validate<P: Nlp + ?Sized>(
     nlp: &P,
     x0: &[f64],
     settings: &Settings,
-) -> Result<Problem, String> {
+) -> Result<Problem, Error> {
     let n = nlp.n();
-    if x0.len() != n {
-        return Err(format!("x0 has length {} but n = {n}", x0.len()));
-    }
-    if let Some(j) = x0.iter().position(|v| !v.is_finite()) {
-        return Err(format!("x0[{j}] is not finite"));
-    }
-    if !(settings.qp_tolerance > 0.0 && settings.qp_tolerance_loose >= settings.qp_tolerance) {
-        return Err(format!(
-            "QP tolerances: need 0 < qp_tolerance ({}) <= qp_tolerance_loose ({})",
-            settings.qp_tolerance, settings.qp_tolerance_loose
-        ));
-    }
-    if let Err(e) = clarabel_settings(settings, settings.qp_tolerance_loose).validate() {
-        return Err(format!("QP settings: {e}"));
-    }
-    if !(settings.backtrack > 0.0 && settings.backtrack < 1.0) {
-        return Err(format!(
-            "backtrack factor {} not in (0, 1)",
-            settings.backtrack
-        ));
-    }
-    if settings.min_step.is_nan() || settings.min_step <= 0.0 {
-        return Err("min_step must be positive".to_string());
-    }
-    let (mu_lo, mu_hi) = (settings.stabilization_min, settings.stabilization_max);
-    if !(mu_lo.is_finite() && mu_hi.is_finite() && mu_lo > 0.0 && mu_lo <= mu_hi) {
-        return Err(format!(
-            "stabilization range [{mu_lo}, {mu_hi}] must satisfy 0 < min <= max < inf"
-        ));
-    }
+    check_start(x0, n)?;
+    settings.validate()?;
     let (xl, xu, cl, cu) = read_bounds(nlp)?;
     let m = cl.len();
     for j in 0..n {
-        if xl[j].is_nan()
-            || xu[j].is_nan()
-            || xl[j] > xu[j]
-            || xl[j] == f64::INFINITY
-            || xu[j] == f64::NEG_INFINITY
-        {
-            return Err(format!(
-                "invalid bounds [{}, {}] on variable {j}",
-                xl[j], xu[j]
-            ));
+        if !bounds_valid(xl[j], xu[j]) {
+            let (lo, hi) = (xl[j], xu[j]);
+            return Err(ProblemError::VariableBounds { index: j, lo, hi }.into());
         }
     }
     let mut row_type = Vec::with_capacity(m);
     for i in 0..m {
         let (lo, hi) = (cl[i], cu[i]);
-        if lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
-            return Err(format!("invalid bounds [{lo}, {hi}] on constraint row {i}"));
+        if !bounds_valid(lo, hi) {
+            return Err(ProblemError::RowBounds { index: i, lo, hi }.into());
         }
         row_type.push(match (lo.is_finite(), hi.is_finite()) {
             (true, true) if lo == hi => RowType::Eq,
@@ -243,9 +207,12 @@ pub(super) fn validate<P: Nlp + ?Sized>(
         });
     }
     let jac = nlp.jacobian_structure();
-    if let Some(&(r, c)) = jac.iter().find(|&&(r, c)| r >= m || c >= n) {
-        return Err(format!("Jacobian entry ({r}, {c}) outside {m} x {n}"));
-    }
+    check_pattern(&jac, m, n, |row, col| ProblemError::JacobianEntry {
+        row,
+        col,
+        m,
+        n,
+    })?;
     let mut row_entries = vec![Vec::new(); m];
     for (k, &(r, _)) in jac.iter().enumerate() {
         row_entries[r].push(k);
@@ -256,29 +223,34 @@ pub(super) fn validate<P: Nlp + ?Sized>(
     } else {
         Vec::new()
     };
-    if let Some(&(r, c)) = hess.iter().find(|&&(r, c)| r >= n || c >= n) {
-        return Err(format!("Hessian entry ({r}, {c}) outside {n} x {n}"));
-    }
+    check_pattern(&hess, n, n, |row, col| ProblemError::HessianEntry {
+        row,
+        col,
+        n,
+    })?;
     let blocks = if exact {
         nlp.hessian_blocks()
     } else {
         Vec::new()
     };
     for (b, block) in blocks.iter().enumerate() {
-        if let Some(&j) = block.iter().find(|&&j| j >= n) {
-            return Err(format!("Hessian block {b} names variable {j} of {n}"));
+        if let Some(&variable) = block.iter().find(|&&j| j >= n) {
+            return Err(ProblemError::HessianBlockVariable {
+                block: b,
+                variable,
+                n,
+            }
+            .into());
         }
         let mut sorted = block.clone();
         sorted.sort_unstable();
         if sorted.windows(2).any(|w| w[0] == w[1]) {
-            return Err(format!("Hessian block {b} repeats a variable"));
+            return Err(ProblemError::HessianBlockRepeats(b).into());
         }
     }
     if !exact && n > settings.max_bfgs_variables {
-        return Err(format!(
-            "BFGS mode needs a dense {n} x {n} matrix; more than max_bfgs_variables = {}",
-            settings.max_bfgs_variables
-        ));
+        let max = settings.max_bfgs_variables;
+        return Err(ProblemError::BfgsTooLarge { n, max }.into());
     }
     Ok(Problem {
         n,

@@ -37,6 +37,34 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use super::problem::{all_finite, assemble, Problem, RowType};
 use super::settings::Settings;
 
+/// The reduced tolerance of an acceptable QP solution: a QP that Clarabel ends short of its
+/// own tolerances (`AlmostSolved`, `MaxIterations`, `MaxTime`, `InsufficientProgress`,
+/// `NumericalError`) is still used when its primal and dual residuals are both at most this
+/// and its solution is finite; each such QP is counted in
+/// [`super::IterationLog::qp_acceptable`].
+pub const QP_ACCEPTABLE_RESIDUAL: f64 = 1e-7;
+
+/// Why a QP subproblem could not be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum QpError {
+    /// Clarabel refused the problem data (its message).
+    #[error("Clarabel setup: {0}")]
+    Setup(String),
+    /// No Clarabel solver to solve with (a failed setup).
+    #[error("Clarabel solver missing")]
+    Missing,
+    /// Clarabel's solution is neither solved nor acceptable.
+    #[error("Clarabel status {status:?} (primal residual {primal:.1e}, dual residual {dual:.1e})")]
+    Unusable {
+        /// Clarabel's status.
+        status: SolverStatus,
+        /// Its primal residual.
+        primal: f64,
+        /// Its dual residual.
+        dual: f64,
+    },
+}
+
 /// One row of the QP's `A X + s = b`.
 #[derive(Clone, Copy, Debug)]
 enum QpRow {
@@ -79,6 +107,8 @@ pub(super) struct QpStats {
     pub time_s: f64,
     pub solves: usize,
     pub rebuilds: usize,
+    /// Solutions used at the reduced tolerance [`QP_ACCEPTABLE_RESIDUAL`].
+    pub acceptable: usize,
 }
 
 /// The QP data of one solve (everything but the pattern).
@@ -248,7 +278,8 @@ impl QpWorkspace {
     }
 
     /// Solves the QP; `fresh` forces a rebuild of the Clarabel solver. Errors carry the
-    /// reason (Clarabel status and residuals).
+    /// reason (Clarabel status and residuals); a solution accepted at the reduced tolerance
+    /// [`QP_ACCEPTABLE_RESIDUAL`] is counted in `stats.acceptable`.
     pub fn solve(
         &mut self,
         prob: &Problem,
@@ -256,7 +287,7 @@ impl QpWorkspace {
         settings: &Settings,
         fresh: bool,
         stats: &mut QpStats,
-    ) -> Result<QpSolution, String> {
+    ) -> Result<QpSolution, QpError> {
         let start = Instant::now();
         let mut p_vals = data.p_d.to_vec();
         debug_assert_eq!(p_vals.len(), self.p_d_nnz);
@@ -308,12 +339,12 @@ impl QpWorkspace {
                 Err(e) => {
                     stats.time_s += start.elapsed().as_secs_f64();
                     stats.solves += 1;
-                    return Err(format!("Clarabel setup: {e}"));
+                    return Err(QpError::Setup(e.to_string()));
                 }
             }
         }
         let Some(solver) = self.solver.as_mut() else {
-            return Err("Clarabel solver missing".to_string());
+            return Err(QpError::Missing);
         };
         solver.solve();
         stats.time_s += start.elapsed().as_secs_f64();
@@ -321,21 +352,26 @@ impl QpWorkspace {
         let sol = &solver.solution;
         stats.iterations += sol.iterations;
         let finite = all_finite(&sol.x) && all_finite(&sol.z);
-        let accurate = sol.r_prim <= 1e-7 && sol.r_dual <= 1e-7;
+        let accurate = sol.r_prim <= QP_ACCEPTABLE_RESIDUAL && sol.r_dual <= QP_ACCEPTABLE_RESIDUAL;
         let usable = match sol.status {
             SolverStatus::Solved => finite,
             SolverStatus::AlmostSolved
             | SolverStatus::MaxIterations
             | SolverStatus::MaxTime
             | SolverStatus::InsufficientProgress
-            | SolverStatus::NumericalError => finite && accurate,
+            | SolverStatus::NumericalError => {
+                let acceptable = finite && accurate;
+                stats.acceptable += usize::from(acceptable);
+                acceptable
+            }
             _ => false,
         };
         if !usable {
-            return Err(format!(
-                "Clarabel status {:?} (primal residual {:.1e}, dual residual {:.1e})",
-                sol.status, sol.r_prim, sol.r_dual
-            ));
+            return Err(QpError::Unusable {
+                status: sol.status,
+                primal: sol.r_prim,
+                dual: sol.r_dual,
+            });
         }
         let mut lambda = vec![0.0; prob.m];
         let mut z = vec![0.0; prob.n];

@@ -1,5 +1,8 @@
 //! Settings, status, per-iteration log and result of [`super::solve`].
 
+use crate::error::{positive, SettingsError, POSITIVE};
+use clarabel::solver::traits::Settings as _;
+
 /// Settings of [`super::solve`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
@@ -106,6 +109,45 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// Checks the fields the solver depends on (tolerances of the QPs, line search and
+    /// stabilisation); the error names the first offending one.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
+        check(
+            "qp_tolerance",
+            self.qp_tolerance,
+            self.qp_tolerance > 0.0,
+            "positive",
+        )?;
+        let loose = self.qp_tolerance_loose;
+        check(
+            "qp_tolerance_loose",
+            loose,
+            loose >= self.qp_tolerance,
+            "at least qp_tolerance",
+        )?;
+        let clarabel = super::qp::clarabel_settings(self, loose);
+        check(
+            "qp_direct_solve_method",
+            f64::NAN,
+            clarabel.validate().is_ok(),
+            "a Clarabel direct solve method (\"auto\", \"qdldl\" or \"faer\")",
+        )?;
+        let b = self.backtrack;
+        check("backtrack", b, b > 0.0 && b < 1.0, "in (0, 1)")?;
+        check("min_step", self.min_step, self.min_step > 0.0, "positive")?;
+        let (lo, hi) = (self.stabilization_min, self.stabilization_max);
+        check("stabilization_min", lo, positive(lo), POSITIVE)?;
+        check(
+            "stabilization_max",
+            hi,
+            hi.is_finite() && lo <= hi,
+            "finite and at least stabilization_min",
+        )
+    }
+}
+
 /// How the QP's Hessian block `H` is made positive semidefinite (see `sqp/hessian.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Convexification {
@@ -151,6 +193,8 @@ pub enum Status {
     /// Inconsistent problem data or settings (lengths, crossed bounds, indices out of range).
     InvalidInput(String),
 }
+
+status_vocabulary!(Status, Status::Converged);
 
 /// Which kind of step an iteration took.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,6 +242,9 @@ pub struct IterationLog {
     pub qp_solves: usize,
     /// Number of those that (re)built a Clarabel solver instead of updating one in place.
     pub qp_rebuilds: usize,
+    /// Number of QP solutions used at the reduced tolerance
+    /// [`super::QP_ACCEPTABLE_RESIDUAL`] (Clarabel stopped short of its own tolerances).
+    pub qp_acceptable: usize,
     /// Wall time of function and derivative evaluations in this iteration, in seconds.
     pub eval_time_s: f64,
     /// Wall time of the Hessian convexification and the Newton–KKT factorisations, in
@@ -239,6 +286,9 @@ pub struct Solution {
     pub iterations: usize,
     /// One entry per iteration.
     pub log: Vec<IterationLog>,
+    /// QP solutions used at the reduced tolerance, over all iterations (the sum of
+    /// [`IterationLog::qp_acceptable`]).
+    pub qp_acceptable: usize,
     /// Total wall time spent in Clarabel (setup, updates and solves), in seconds.
     pub qp_time_s: f64,
     /// Total wall time of function and derivative evaluations, in seconds.

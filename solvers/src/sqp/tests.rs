@@ -1079,3 +1079,74 @@ fn projection_correction_is_the_least_norm_step_onto_the_linearised_active_set()
         "not least-norm: sᵀn = {along:e}"
     );
 }
+
+/// The observer sees the start and every accepted step's end, as numbered by the log.
+#[test]
+fn observer_sees_every_iterate() {
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let mut seen: Vec<(usize, Vec<f64>, f64)> = Vec::new();
+    let sol = solve_observed(&Hs71, &x0, &Settings::default(), &mut |it: &Iteration<
+        '_,
+    >| {
+        seen.push((it.iteration, it.x.to_vec(), it.objective))
+    });
+    assert_hs71(&sol);
+    // Converged at the last logged iteration, whose iterate is the last one observed.
+    assert_eq!(seen.len(), sol.iterations);
+    for (k, (s, log)) in seen.iter().zip(&sol.log).enumerate() {
+        assert_eq!(s.0, k);
+        assert_eq!(s.2, log.objective);
+    }
+    assert_eq!(seen.last().unwrap().1, sol.x);
+    assert_eq!(seen[0].1, x0);
+}
+
+/// Clarabel cannot meet a QP tolerance of 1e-16; its solutions are then used at the reduced
+/// tolerance, and counted.
+#[test]
+fn qps_short_of_their_tolerance_are_counted() {
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let sol = solve(&Hs71, &x0, &Settings::default());
+    assert_eq!(sol.qp_acceptable, 0);
+    let strict = Settings {
+        qp_tolerance: 1e-16,
+        qp_tolerance_loose: 1e-16,
+        ..Settings::default()
+    };
+    let sol = solve(&Hs71, &x0, &strict);
+    assert_hs71(&sol);
+    assert!(sol.qp_acceptable > 0, "{:?}", sol.status);
+    let per_iteration: usize = sol.log.iter().map(|l| l.qp_acceptable).sum();
+    assert_eq!(per_iteration, sol.qp_acceptable);
+}
+
+#[test]
+fn settings_are_validated_by_field() {
+    assert_eq!(Settings::default().validate(), Ok(()));
+    let field = |s: Settings| s.validate().unwrap_err().field;
+    let d = Settings::default;
+    let s = Settings {
+        backtrack: 1.0,
+        ..d()
+    };
+    assert_eq!(field(s), "backtrack");
+    let s = Settings {
+        qp_direct_solve_method: "magic".into(),
+        ..d()
+    };
+    assert_eq!(field(s), "qp_direct_solve_method");
+    let s = Settings {
+        stabilization_min: 1.0,
+        stabilization_max: 0.1,
+        ..d()
+    };
+    assert_eq!(field(s), "stabilization_max");
+    let s = Settings {
+        min_step: f64::NAN,
+        ..d()
+    };
+    assert_eq!(field(s), "min_step");
+    assert_eq!(Status::QpFailed("x".into()).to_string(), "QpFailed(\"x\")");
+    assert_eq!(Status::MaxIterations.to_string(), "MaxIterations");
+    assert!(Status::Converged.is_converged() && !Status::Infeasible.is_converged());
+}

@@ -217,7 +217,7 @@ pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
     let nodes = bvp.nodes(&solution.x);
     let (true, Some(nodes)) = (solution.converged(), nodes) else {
         return Err(FrameworkError::Bvp {
-            status: format!("{:?}", solution.status),
+            status: solution.status.to_string(),
             iterations: solution.iterations,
             residual: solution.residual,
             row: bvp.row_name(solution.worst_row),

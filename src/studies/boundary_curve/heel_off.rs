@@ -124,7 +124,7 @@ impl HeelOffCondition<'_> {
             );
             if found.status != Status::Converged {
                 return Err(format!(
-                    "Newton's method for the onset between {:.5} and {x:.5}: {:?} after {} iterations (residual {:.2e})",
+                    "Newton's method for the onset between {:.5} and {x:.5}: {} after {} iterations (residual {:.2e})",
                     last.0, found.status, found.iterations, found.residual
                 ));
             }

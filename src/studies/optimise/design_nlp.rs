@@ -16,6 +16,7 @@ use super::evaluate::{Evaluator, GradientError, Gradients, Warm};
 use super::{Design, IterationRecord, Objective};
 use std::cell::RefCell;
 use stride_solvers::nlp::Nlp;
+use stride_solvers::observe::Iteration;
 use stride_solvers::sqp::{self, Status};
 
 /// Max-norm of the scaled objective gradient at the start (fraction of the box of a first step).
@@ -41,9 +42,6 @@ struct DesignNlp<'e, 'a> {
     warm: RefCell<Warm>,
     /// Designs at which the gradient was taken (the SQP iterates, in order).
     iterates: RefCell<Vec<Design>>,
-    progress: &'e (dyn Fn(&str) + Sync),
-    start_no: usize,
-    first_iteration: usize,
     /// Why the last gradient that failed could not be computed (the cause of a NaN gradient).
     gradient_failure: RefCell<Option<String>>,
 }
@@ -74,13 +72,6 @@ impl DesignNlp<'_, '_> {
                 u: d.fixed_point,
                 du_dx: g.du_dx.clone(),
             };
-            let it = self.first_iteration + self.iterates.borrow().len();
-            (self.progress)(&format!(
-                "start {}: iteration {it}: objective {:.6}, spectral radius {:.4}",
-                self.start_no + 1,
-                d.objective,
-                d.spectral_radius
-            ));
             self.iterates.borrow_mut().push(d);
         }
         self.gradients.borrow_mut().push((y.to_vec(), g.clone()));
@@ -196,15 +187,8 @@ pub(super) struct SqpRun {
     pub history: Vec<IterationRecord>,
 }
 
-/// The design NLP started at the solved design `start` and its scaled start point (start
-/// number `start_no` and the number of its earlier iterations `first_iteration`, for the
-/// history and the progress lines).
-fn design_nlp<'e, 'a>(
-    ev: &'e Evaluator<'a>,
-    start: &Design,
-    (start_no, first_iteration): (usize, usize),
-    progress: &'e (dyn Fn(&str) + Sync),
-) -> (DesignNlp<'e, 'a>, Vec<f64>) {
+/// The design NLP started at the solved design `start` and its scaled start point.
+fn design_nlp<'e, 'a>(ev: &'e Evaluator<'a>, start: &Design) -> (DesignNlp<'e, 'a>, Vec<f64>) {
     let y0: Vec<f64> = ev
         .scale(&start.values)
         .iter()
@@ -236,9 +220,6 @@ fn design_nlp<'e, 'a>(
         gradients: RefCell::new(Vec::new()),
         warm: RefCell::new(Warm::at(start)),
         iterates: RefCell::new(Vec::new()),
-        progress,
-        start_no,
-        first_iteration,
         gradient_failure: RefCell::new(None),
     };
     if let Err(e) = &g0 {
@@ -283,14 +264,13 @@ pub(super) fn with_design_nlp<R>(
     start: &Design,
     solve: impl FnOnce(&dyn Nlp, &[f64]) -> R,
 ) -> R {
-    let quiet = |_: &str| {};
-    let (nlp, y0) = design_nlp(ev, start, (0, 0), &quiet);
+    let (nlp, y0) = design_nlp(ev, start);
     solve(&nlp, &y0)
 }
 
 /// Runs the SQP from the solved design `start` for at most `max_iterations` iterations (start
 /// number `start_no` and the number of its earlier iterations `first_iteration`, for the
-/// history).
+/// history and the progress lines: one per new iterate, from the SQP's observer).
 pub(super) fn sqp_from(
     ev: &Evaluator<'_>,
     start: &Design,
@@ -298,9 +278,24 @@ pub(super) fn sqp_from(
     (start_no, first_iteration): (usize, usize),
     progress: &(dyn Fn(&str) + Sync),
 ) -> SqpRun {
-    let (nlp, y0) = design_nlp(ev, start, (start_no, first_iteration), progress);
+    let (nlp, y0) = design_nlp(ev, start);
     let settings = sqp_settings(max_iterations);
-    let sol = sqp::solve(&nlp, &y0, &settings);
+    // The iterates recorded before the solve (the start) are not reported.
+    let mut reported = nlp.iterates.borrow().len();
+    let mut report = |_: &Iteration<'_>| {
+        let iterates = nlp.iterates.borrow();
+        for (i, d) in iterates.iter().enumerate().skip(reported) {
+            progress(&format!(
+                "start {}: iteration {}: objective {:.6}, spectral radius {:.4}",
+                start_no + 1,
+                first_iteration + i,
+                d.objective,
+                d.spectral_radius
+            ));
+        }
+        reported = iterates.len();
+    };
+    let sol = sqp::solve_observed(&nlp, &y0, &settings, &mut report);
     let end = nlp.design(&sol.x).unwrap_or_else(|| start.clone());
     let iterates = nlp.iterates.into_inner();
     let history = iterates

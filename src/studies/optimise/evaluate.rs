@@ -25,8 +25,8 @@ const WARM_HALVINGS: usize = 2;
 /// Scaled distance beyond which a failed warm start is retried by continuation.
 const FAR: f64 = 0.05;
 
-/// Residual below which a Newton run that hit its iteration limit still counts as a limit
-/// cycle: near posture-sequence boundaries (events grazing) the step map is only piecewise
+/// Newton's acceptable residual (`newton::Settings::acceptable_residual`) of the warm solves:
+/// a run that hit its iteration limit below it still counts as a limit cycle: near posture-sequence boundaries (events grazing) the step map is only piecewise
 /// smooth and its integration noise (rtol 1e-10 over ~10 events) keeps |Δu| from dropping
 /// below 1e-10, although the fixed point is found to ~1e-9.
 const NOISY_RESIDUAL: f64 = 1e-8;
@@ -221,6 +221,7 @@ impl<'a> Evaluator<'a> {
         let settings = newton::Settings {
             max_iterations: WARM_ITERATIONS,
             max_halvings: WARM_HALVINGS,
+            acceptable_residual: NOISY_RESIDUAL,
             ..limit_cycle::newton_settings(&p.solver)
         };
         self.evaluations.fetch_add(1, Ordering::Relaxed);
@@ -391,14 +392,10 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+/// Newton's acceptable level (the iteration limit with the residual below
+/// [`NOISY_RESIDUAL`]) is a cycle when its step simulates.
 fn accept_noisy(r: &mut LimitCycleReport) {
-    if !r.converged
-        && r.residual < NOISY_RESIDUAL
-        && matches!(
-            r.status,
-            LimitCycleStatus::NotConverged(Status::MaxIterations)
-        )
-        && r.metrics.is_some()
+    if matches!(r.status, LimitCycleStatus::NotConverged(Status::Acceptable)) && r.metrics.is_some()
     {
         r.converged = true;
         r.status = LimitCycleStatus::ConvergedAtIterationLimit {
