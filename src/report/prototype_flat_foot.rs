@@ -48,7 +48,7 @@ pub fn solve(name: &'static str, problem: KneedProblem) -> Result<SolvedFlat, Re
         .ok_or_else(|| ReportError::NoCycle(name, "not a walker on flat feet".into()))?;
     let (fp, u) = fixed_point(&problem.spec, &walker, kind, problem.spec.flat_guess());
     if fp.status != Status::Converged {
-        return Err(ReportError::NoCycle(name, format!("{:?}", fp.status)));
+        return Err(ReportError::NoCycle(name, fp.status.to_string()));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
     let (metrics, _) = metrics(&problem.spec, &walker, kind, &u)
