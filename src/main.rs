@@ -259,7 +259,7 @@ fn main() {
             }
         })
         .collect();
-    stride::report::figures::set_command(format!("stride {}", args.join(" ")));
+    let made = stride::report::figures::Provenance::command(format!("stride {}", args.join(" ")));
     let result = match &cli.command {
         Command::LimitCycle {
             problem,
@@ -270,9 +270,9 @@ fn main() {
             problem,
             steps,
             out,
-        } => commands::simulate::run(problem, *steps, out),
-        Command::PrototypeReport { out } => commands::prototype_report::run(out),
-        Command::GcipmReport { out } => commands::gcipm_report::run(out),
+        } => commands::simulate::run(problem, *steps, out, &made),
+        Command::PrototypeReport { out } => commands::prototype_report::run(out, &made),
+        Command::GcipmReport { out } => commands::gcipm_report::run(out, &made),
         Command::Gallery { results } => commands::gallery::run(results),
         Command::Sweep {
             problem,
@@ -290,8 +290,9 @@ fn main() {
             resume: *resume,
             force: *force,
             shard: *shard,
+            made: &made,
         }),
-        Command::Merge { dirs, out, format } => commands::merge::run(dirs, out, *format),
+        Command::Merge { dirs, out, format } => commands::merge::run(dirs, out, *format, &made),
         Command::Optimise {
             problem,
             objective,
@@ -306,6 +307,7 @@ fn main() {
             format: *format,
             report: report.as_deref(),
             variables: variables.as_deref(),
+            made: &made,
         }),
         Command::Calibrate {
             problem,
@@ -349,6 +351,7 @@ fn main() {
                 cross_check: *cross_check,
                 peers,
                 command: &command,
+                made: &made,
             })
         }
         Command::BenchSolve {
@@ -395,6 +398,7 @@ fn main() {
             method: *method,
             format: *format,
             out,
+            made: &made,
         }),
     };
     match result {

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
+use stride::report::figures::Provenance;
 use stride::report::solver_suite::{markdown, write_profiles, SuiteData};
 use stride::solver_suite::record::{self, CrossStart, Record, RunLog};
 use stride::solver_suite::verdict::{self, Judged, Verdict};
@@ -48,6 +49,8 @@ pub struct BenchOptions<'a> {
     pub peers: &'a Path,
     /// The command line, for the report.
     pub command: &'a str,
+    /// The command line named in every figure's `<desc>`.
+    pub made: &'a Provenance,
 }
 
 /// Runs the suite and writes the report; returns the summary line.
@@ -158,7 +161,8 @@ fn report(
         judged: &judged,
         runs: &runs,
     };
-    let figures = write_profiles(o.out, &data).map_err(|e| CommandError::Failed(e.to_string()))?;
+    let figures =
+        write_profiles(o.out, o.made, &data).map_err(|e| CommandError::Failed(e.to_string()))?;
     let md = markdown(&data, o.command, &figures);
     let path = o.out.join("suite.md");
     write(&path, &md)?;

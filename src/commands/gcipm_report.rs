@@ -16,6 +16,7 @@ use stride::planning::gcipm::{self, boundary, FrameworkGait, FrameworkSpec};
 use stride::planning::metrics::{self, PlanMetrics};
 use stride::planning::prepare;
 use stride::problem::{PlanProblem, FIVE_LINK_CH2_ORIGIN};
+use stride::report::figures::Provenance;
 use stride::report::gcipm as report;
 use stride::studies::thesis_ch2;
 
@@ -128,7 +129,7 @@ struct FootGrowth {
 }
 
 /// Runs everything and writes the report; lists the files written.
-pub fn run(out: &Path) -> Result<String, CommandError> {
+pub fn run(out: &Path, made: &Provenance) -> Result<String, CommandError> {
     let start = Instant::now();
     let failed = |e: gcipm::FrameworkError| CommandError::Failed(e.to_string());
     let reference = PlanProblem::load(None)?;
@@ -141,6 +142,7 @@ pub fn run(out: &Path) -> Result<String, CommandError> {
     let dir = out.join("gcipm");
     write_outputs(
         &dir.join("ref_T1.5"),
+        made,
         &ref_gait,
         &ref_metrics,
         &reference,
@@ -149,6 +151,7 @@ pub fn run(out: &Path) -> Result<String, CommandError> {
     )?;
     write_outputs(
         &dir.join("fast_T1.0"),
+        made,
         &fast_gait,
         &fast_metrics,
         &fast,

@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use stride::problem::FlatFootProblem;
+use stride::report::figures::Provenance;
 use stride::studies::journal::{fingerprint, Journal, JournalHeader, ShardRecord, CODE_VERSION};
 use stride::studies::sweep::{Grid, PointResult};
 
@@ -92,7 +93,12 @@ fn read_shard(dir: &Path) -> Result<ShardOutput<'_>, CommandError> {
 }
 
 /// Runs the merge.
-pub fn run(dirs: &[PathBuf], out: &Path, format: Format) -> Result<String, CommandError> {
+pub fn run(
+    dirs: &[PathBuf],
+    out: &Path,
+    format: Format,
+    made: &Provenance,
+) -> Result<String, CommandError> {
     let start = Instant::now();
     let shards = dirs
         .iter()
@@ -205,6 +211,7 @@ pub fn run(dirs: &[PathBuf], out: &Path, format: Format) -> Result<String, Comma
     })?;
     write_outputs(
         out,
+        made,
         p,
         &grid,
         &results,

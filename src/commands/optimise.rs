@@ -11,6 +11,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use stride::problem::parameters::{self, axis_label};
 use stride::problem::{FlatFootProblem, Problem};
+use stride::report::figures::Provenance;
 use stride::report::figures::{self, Series, SeriesStyle};
 use stride::studies::limit_cycle::{self, sim_settings, walker, Metrics};
 use stride::studies::optimise::{
@@ -33,6 +34,8 @@ pub struct OptimiseOptions<'a> {
     pub report: Option<&'a Path>,
     /// Only these of the problem's design variables (None: all).
     pub variables: Option<&'a [String]>,
+    /// The command line named in every figure's `<desc>`.
+    pub made: &'a Provenance,
 }
 
 /// Keeps only the design variables named in `keep` (in the spec's order); a name the spec does
@@ -58,6 +61,7 @@ pub fn restrict(
 
 /// Runs the optimisation and writes its outputs.
 pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
+    let made = o.made;
     let start = Instant::now();
     let p = match Problem::load(o.problem)? {
         Problem::FlatFoot(p) => p,
@@ -70,7 +74,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
             restrict(&mut spec.variables, o.variables)?;
             k.optimise = Some(spec);
             let result = super::optimise_kneed::run(
-                &k, &origin, o.objective, o.out, o.format, o.report, &progress,
+                &k, &origin, o, &progress,
             );
             if let Some(b) = &spinner {
                 b.finish_and_clear();
@@ -138,7 +142,7 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     });
     let text = serde_json::to_string_pretty(&json).expect("serializes") + "\n";
     write_file(&o.out.join("optimum.json"), &text)?;
-    figures_of(o.out, &opt, &spec, &best_problem)?;
+    figures_of(o.out, made, &opt, &spec, &best_problem)?;
     if let Some(path) = o.report {
         let grid = best_grid_point(&p)?;
         write_file(
@@ -235,6 +239,7 @@ fn summary(opt: &Optimum, objective: Objective, wall: f64, out: &Path) -> String
 
 fn figures_of(
     out: &Path,
+    made: &Provenance,
     opt: &Optimum,
     spec: &OptimiseSpec,
     best: &FlatFootProblem,
@@ -256,13 +261,14 @@ fn figures_of(
         .collect();
     figures::line_plot(
         &out.join("objective.svg"),
+        made,
         "Objective versus SQP iteration",
         "SQP iteration [–]",
         &objective_label(opt.objective),
         &series,
     )
     .map_err(err)?;
-    slice_figure(&out.join("slices.svg"), opt, spec).map_err(err)?;
+    slice_figure(&out.join("slices.svg"), made, opt, spec).map_err(err)?;
     let w = walker(&best.spec);
     let (samples, _) = sampled_walk(
         &w,
@@ -273,12 +279,14 @@ fn figures_of(
     if !samples.is_empty() {
         figures::phase_portrait(
             &out.join("phase_portrait.svg"),
+            made,
             &samples,
             "Optimum: phase portrait θ1–θ̇1",
         )
         .map_err(err)?;
         figures::stick_figures(
             &out.join("stick_figure.svg"),
+            made,
             &samples,
             &w.geometry,
             12,
@@ -302,6 +310,7 @@ fn objective_label(objective: Objective) -> String {
 /// where the cycle was lost before a bound, the legend says so and a cross marks the place.
 fn slice_figure(
     path: &Path,
+    made: &Provenance,
     opt: &Optimum,
     spec: &OptimiseSpec,
 ) -> Result<(), figures::FigureError> {
@@ -371,6 +380,7 @@ fn slice_figure(
     }
     figures::line_plot(
         path,
+        made,
         "Slices through the optimiser's result (other variables held there)",
         "position within the bounds (0 = lower, 1 = upper) [–]",
         &objective_label(opt.objective),

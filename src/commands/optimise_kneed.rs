@@ -1,11 +1,13 @@
 //! `stride optimise` on a kneed walker with a series-elastic hip (the Ch. 4 prototype): the
 //! hip spring and the controller's delays co-optimised, the file's design beside the optimum.
 
+use super::optimise::OptimiseOptions;
 use super::{command_line, write_file, CommandError, Format};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 use stride::problem::KneedProblem;
+use stride::report::figures::Provenance;
 use stride::report::figures::{self, Series, SeriesStyle};
 use stride::report::prototype;
 use stride::studies::kneed_optimise::{
@@ -14,16 +16,15 @@ use stride::studies::kneed_optimise::{
 };
 use stride::studies::optimise::Objective;
 
-/// Runs the optimisation of a kneed walker and writes its outputs into `out`.
+/// Runs the optimisation of a kneed walker with the options of `stride optimise` (objective,
+/// output folder, format, report) and writes its outputs into `o.out`.
 pub fn run(
     p: &KneedProblem,
     origin: &str,
-    objective: Option<Objective>,
-    out: &Path,
-    format: Format,
-    report: Option<&Path>,
+    o: &OptimiseOptions<'_>,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<String, CommandError> {
+    let (objective, out, made, format, report) = (o.objective, o.out, o.made, o.format, o.report);
     let start = Instant::now();
     let spec = p.optimise.clone().unwrap_or_default();
     let objective = objective.unwrap_or(spec.objective);
@@ -53,8 +54,8 @@ pub fn run(
             command_line()
         ),
     )?;
-    figures_of(out, &opt, &spec, objective)?;
-    optimum_figures(out, &best)?;
+    figures_of(out, made, &opt, &spec, objective)?;
+    optimum_figures(out, made, &best)?;
     let md = markdown(origin, &spec, objective, &opt, wall);
     if let Some(path) = report {
         write_file(path, &md)?;
@@ -203,6 +204,7 @@ fn values(v: &[f64]) -> String {
 
 fn figures_of(
     out: &Path,
+    made: &Provenance,
     opt: &KneedOptimum,
     spec: &KneedOptimiseSpec,
     objective: Objective,
@@ -255,6 +257,7 @@ fn figures_of(
     series.push(Series::new("optimum", at, SeriesStyle::Crosses));
     figures::line_plot(
         &out.join("slices.svg"),
+        made,
         "Slices through the optimum (other variables held there)",
         "position within the bounds (0 = lower, 1 = upper) [–]",
         objective_name(objective, spec),
@@ -280,6 +283,7 @@ fn figures_of(
         .collect();
     figures::line_plot(
         &out.join("searches.svg"),
+        made,
         "Best merit versus limit-cycle evaluations, per compass search",
         "limit-cycle evaluations [–]",
         "best merit so far [–]",
@@ -289,14 +293,14 @@ fn figures_of(
 }
 
 /// The optimum's gait as the prototype report draws the twin's (Figs. 4.7, 4.10–4.12).
-fn optimum_figures(out: &Path, best: &KneedProblem) -> Result<(), CommandError> {
+fn optimum_figures(out: &Path, made: &Provenance, best: &KneedProblem) -> Result<(), CommandError> {
     let err = |e: prototype::ReportError| CommandError::Output {
         path: out.display().to_string(),
         message: e.to_string(),
     };
     let solved = prototype::solve("optimum", best.clone()).map_err(err)?;
-    prototype::cycle_figures(out, &solved).map_err(err)?;
-    prototype::postures_figure(&out.join("postures.svg"), &solved).map_err(err)
+    prototype::cycle_figures(out, made, &solved).map_err(err)?;
+    prototype::postures_figure(&out.join("postures.svg"), made, &solved).map_err(err)
 }
 
 fn row(s: &mut String, name: &str, a: f64, b: f64, digits: usize) {

@@ -24,6 +24,7 @@ use stride::planning::{
     SolveSummary,
 };
 use stride::problem::{plan_file_field, PlanProblem, FIVE_LINK_CH2_ORIGIN};
+use stride::report::figures::Provenance;
 use stride::report::plan_figures;
 use stride_solvers::sqp::Settings;
 
@@ -65,6 +66,8 @@ pub struct PlanOptions<'a> {
     pub format: Format,
     /// Output folder.
     pub out: &'a Path,
+    /// The command line named in every figure's `<desc>`.
+    pub made: &'a Provenance,
 }
 
 /// The problem's specification and SQP settings with the command-line overrides applied and
@@ -105,6 +108,7 @@ fn effective(
 
 /// Plans the step and writes its outputs.
 pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
+    let made = o.made;
     if o.method == Method::Gcipm {
         return super::plan_gcipm::run(o);
     }
@@ -175,7 +179,7 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
 
     if let Ok(p) = &points {
         write_file(&o.out.join("nodes.csv"), &nodes_csv(p))?;
-        plan_figures::write_all(o.out, &spec, p).map_err(|e| CommandError::Output {
+        plan_figures::write_all(o.out, made, &spec, p).map_err(|e| CommandError::Output {
             path: o.out.display().to_string(),
             message: e.to_string(),
         })?;

@@ -9,6 +9,7 @@ use stride::hybrid::step_map::{walk, Walk};
 use stride::hybrid::EventRecord;
 use stride::models::flat_foot::{Leg, NQ};
 use stride::problem::Problem;
+use stride::report::figures::Provenance;
 use stride::report::figures::{self, Sample};
 use stride::studies::limit_cycle::{sim_settings, walker};
 use stride_solvers::ode::Segment;
@@ -56,7 +57,12 @@ pub fn sampled_walk(
 }
 
 /// Simulates `steps` steps from the problem's guess (the section state of Eq. 3.21).
-pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandError> {
+pub fn run(
+    problem: &Path,
+    steps: usize,
+    out: &Path,
+    made: &Provenance,
+) -> Result<String, CommandError> {
     let Problem::FlatFoot(p) = Problem::load(Some(problem))? else {
         return Err(CommandError::Input(format!(
             "{}: simulate supports flat_foot problems",
@@ -138,6 +144,7 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
         fig(
             figures::phase_portrait(
                 &out.join("phase_portrait.svg"),
+                made,
                 &samples,
                 "Phase portrait θ1–θ̇1 (cf. Fig. 3.3)",
             ),
@@ -146,6 +153,7 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
         fig(
             figures::stick_figures(
                 &out.join("stick_figure.svg"),
+                made,
                 &samples,
                 &w.geometry,
                 16,
@@ -157,6 +165,7 @@ pub fn run(problem: &Path, steps: usize, out: &Path) -> Result<String, CommandEr
         fig(
             figures::vertical_force(
                 &out.join("vertical_force.svg"),
+                made,
                 &samples,
                 weight,
                 "Vertical ground force at the toes (cf. Fig. 3.7)",

@@ -25,6 +25,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 use stride::problem::{parameters, FlatFootProblem, Problem};
+use stride::report::figures::Provenance;
 use stride::report::figures::{self, Series, SeriesStyle};
 use stride::report::study;
 use stride::studies::boundary_curve::CurveKind;
@@ -48,6 +49,8 @@ pub struct SweepOptions<'a> {
     pub force: bool,
     /// Compute only this shard's branches and write only its journal.
     pub shard: Option<Shard>,
+    /// The command line named in every figure's `<desc>`.
+    pub made: &'a Provenance,
 }
 
 const CSV_HEADER: &str = "branch,index,parameters,converged,status,period,theta1,theta2,dtheta1,spectral_radius,stable,heel_off,postures,step_length,step_period,froude,w_act,cot,plain_step_length_m,plain_step_period_s,plain_froude,plain_cot,newton_iterations";
@@ -117,6 +120,7 @@ pub fn load(problem: &Path) -> Result<(FlatFootProblem, Grid), CommandError> {
 
 /// Runs the sweep, or with `shard` its share of the branches.
 pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
+    let made = o.made;
     let (p, grid) = load(o.problem)?;
     let start = Instant::now();
     std::fs::create_dir_all(o.out).map_err(io_err(o.out))?;
@@ -230,6 +234,7 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         None => {
             write_outputs(
                 o.out,
+                made,
                 &p,
                 &grid,
                 &results,
@@ -279,6 +284,7 @@ pub fn summary(
 /// timing, so the unsharded sweep and `stride merge` write the same bytes through it.
 pub fn write_outputs(
     out: &Path,
+    made: &Provenance,
     p: &FlatFootProblem,
     grid: &Grid,
     results: &[PointResult],
@@ -303,8 +309,8 @@ pub fn write_outputs(
         &out.join("points.json"),
         &(serde_json::to_string_pretty(&json).expect("serializes") + "\n"),
     )?;
-    draw_figures(out, grid, results, command)?;
-    draw_plane(out, p, grid, results, command)?;
+    draw_figures(out, made, grid, results, command)?;
+    draw_plane(out, made, p, grid, results, command)?;
     write_file(
         &out.join("census.md"),
         &stride::studies::census::census(&p.spec, results, command),
@@ -323,6 +329,7 @@ pub fn write_outputs(
 /// ([`stride::studies::boundaries`]). Nothing for other grids or when there is no boundary.
 fn draw_plane(
     out: &Path,
+    made: &Provenance,
     base: &FlatFootProblem,
     grid: &Grid,
     results: &[PointResult],
@@ -377,6 +384,7 @@ fn draw_plane(
     let path = out.join("plane.svg");
     figures::line_plot(
         &path,
+        made,
         &format!(
             "Boundaries in the ({}, {}) plane",
             parameters::lookup(x_name).map_or(x_name.as_str(), |m| m.symbol),
@@ -567,6 +575,7 @@ impl Progress {
 /// as three marker series shared by all branches.
 fn draw_figures(
     out: &Path,
+    made: &Provenance,
     grid: &Grid,
     results: &[PointResult],
     command: &str,
@@ -576,7 +585,7 @@ fn draw_figures(
         let series = study::study_series(results, quantity);
         let (title, x_label, y_label) = study::labels(quantity, &x_name, grid.compare.is_some());
         let path = out.join(format!("{}.svg", quantity.0));
-        figures::line_plot(&path, &title, &x_label, &y_label, &series).map_err(|e| {
+        figures::line_plot(&path, made, &title, &x_label, &y_label, &series).map_err(|e| {
             CommandError::Output {
                 path: path.display().to_string(),
                 message: e.to_string(),

@@ -2,7 +2,7 @@
 //! where there is one, else the SVG), beside the thesis figure it reproduces and the one
 //! command that regenerates it, both read from the figure itself: the thesis figure from its
 //! title (`"… (cf. Fig. 2.6)"`, `"… (Fig. 3.5c)"`), the command from its `<desc>` (written by
-//! [`super::figures::set_command`]).
+//! the [`super::figures::Provenance`] its maker passed in).
 
 use std::path::{Path, PathBuf};
 

@@ -8,7 +8,7 @@
 //! Figs. 2.9 (CMP and ZMP on the biped) and 2.10 (normalized ground force and the friction
 //! needed) are the planner's `zmp_cmp.svg` and `grf.svg` ([`super::plan_figures`]).
 
-use super::figures::{line_plot, FigureError, Series, SeriesStyle};
+use super::figures::{line_plot, FigureError, Provenance, Series, SeriesStyle};
 use crate::planning::gcipm::FrameworkGait;
 use crate::planning::metrics::PlanMetrics;
 use crate::studies::thesis_ch2::{self, Row};
@@ -19,13 +19,18 @@ use std::path::Path;
 pub const FILES: [&str; 2] = ["gcipm_zmp.svg", "gcipm_momentum.svg"];
 
 /// Writes [`FILES`] into `dir`.
-pub fn write_figures(dir: &Path, gait: &FrameworkGait) -> Result<(), FigureError> {
+pub fn write_figures(
+    dir: &Path,
+    made: &Provenance,
+    gait: &FrameworkGait,
+) -> Result<(), FigureError> {
     let model = &gait.spec.gait.model;
     let pts = &gait.points;
     let (t0, t1) = (0.0, gait.spec.gait.period);
     let level = |v: f64| vec![(t0, v), (t1, v)];
     line_plot(
         &dir.join(FILES[0]),
+        made,
         "ZMP on the GCIPM and on the biped (cf. Fig. 2.8a)",
         "time t [s]",
         "x from the stance ankle [m]",
@@ -48,6 +53,7 @@ pub fn write_figures(dir: &Path, gait: &FrameworkGait) -> Result<(), FigureError
     )?;
     line_plot(
         &dir.join(FILES[1]),
+        made,
         "Rate of centroidal angular momentum (cf. Fig. 2.8b)",
         "time t [s]",
         "Ḣ_Gy [N·m]",

@@ -18,8 +18,8 @@
 
 use super::figures::{
     chart_builder, draw_mesh, equal_aspect_layout, finish_legend, finite_extent, legend_box_px,
-    line_plot, padded, render, titled, FigureError, Glyph, LegendEntry, Series, SeriesStyle,
-    GROUND, LEG1, LEG2, WIDTH,
+    line_plot, padded, render, titled, FigureError, Glyph, LegendEntry, Provenance, Series,
+    SeriesStyle, GROUND, LEG1, LEG2, WIDTH,
 };
 use crate::models::five_link::{FiveLink, ANGLE_NAMES, LINK_NAMES, NL, TORQUE_NAMES};
 use crate::planning::metrics::Point;
@@ -84,10 +84,16 @@ fn per_link(
 ///
 /// # Errors
 /// [`FigureError::NoData`] if `points` holds no finite data; drawing and I/O errors.
-pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), FigureError> {
+pub fn write_all(
+    dir: &Path,
+    made: &Provenance,
+    spec: &GaitSpec,
+    points: &[Point],
+) -> Result<(), FigureError> {
     let model = &spec.model;
     line_plot(
         &dir.join(FILES[0]),
+        made,
         "Hip and swing-ankle paths (cf. Fig. 2.4)",
         "x from the stance ankle [m]",
         "z [m]",
@@ -106,6 +112,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
     )?;
     line_plot(
         &dir.join(FILES[1]),
+        made,
         "Link angles from the upward vertical (cf. Fig. 2.5)",
         TIME,
         "θ [rad]",
@@ -114,6 +121,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
     for (file, leg, links) in [(FILES[2], "stance", [0, 1]), (FILES[3], "swing", [3, 4])] {
         line_plot(
             &dir.join(file),
+            made,
             &format!("Phase portraits of the {leg} leg (cf. Fig. 2.6)"),
             "θ [rad]",
             "dθ/dt [rad/s]",
@@ -131,6 +139,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
         .collect();
     line_plot(
         &dir.join(FILES[4]),
+        made,
         "Joint torques",
         TIME,
         "τ [N·m]",
@@ -144,6 +153,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
         .collect();
     line_plot(
         &dir.join(FILES[5]),
+        made,
         "ZMP and CMP in the stance foot (cf. Figs. 2.8–2.9)",
         TIME,
         "x from the stance ankle [m]",
@@ -173,6 +183,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
     let weight = model.weight();
     line_plot(
         &dir.join(FILES[6]),
+        made,
         "Ground reaction (cf. Fig. 2.10)",
         TIME,
         "ratio [–]",
@@ -208,6 +219,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
         .collect();
     stick_figure(
         &dir.join(FILES[7]),
+        made,
         model,
         &chosen,
         "Stick figures over one step (stance-ankle frame)",
@@ -222,6 +234,7 @@ pub fn write_all(dir: &Path, spec: &GaitSpec, points: &[Point]) -> Result<(), Fi
 /// [`FigureError::NoData`] if no frame has finite angles; drawing and I/O errors.
 pub fn stick_figure(
     path: &Path,
+    made: &Provenance,
     model: &FiveLink,
     frames: &[[f64; NL]],
     title: &str,
@@ -263,7 +276,7 @@ pub fn stick_figure(
     let headroom = legend_box_px(&labels).1 + 10.0;
     let layout = equal_aspect_layout(padded(x0, x1, "x")?, padded(z0, z1, "z")?, headroom, title)?;
     let (xr, zr) = (layout.x.clone(), layout.y.clone());
-    render(path, (WIDTH, layout.canvas_height), |root| {
+    render(path, made, (WIDTH, layout.canvas_height), |root| {
         let body = titled(root, title)?;
         let mut chart = chart_builder(&body).build_cartesian_2d(xr.clone(), zr)?;
         draw_mesh(&mut chart, "x [m]", "z [m]")?;
@@ -323,7 +336,7 @@ mod tests {
                 std::process::id(),
                 scheme.name()
             ));
-            write_all(&dir, &spec, &pts).unwrap();
+            write_all(&dir, &Provenance::library(), &spec, &pts).unwrap();
             for f in FILES {
                 let svg = std::fs::read_to_string(dir.join(f)).unwrap();
                 assert!(
@@ -347,11 +360,17 @@ mod tests {
         let path = std::env::temp_dir().join("stride-plan-sticks-empty.svg");
         let model = FiveLink::default();
         assert!(matches!(
-            stick_figure(&path, &model, &[], "empty"),
+            stick_figure(&path, &Provenance::library(), &model, &[], "empty"),
             Err(FigureError::NoData(_))
         ));
         assert!(matches!(
-            stick_figure(&path, &model, &[[f64::NAN; NL]], "nan"),
+            stick_figure(
+                &path,
+                &Provenance::library(),
+                &model,
+                &[[f64::NAN; NL]],
+                "nan"
+            ),
             Err(FigureError::NoData(_))
         ));
     }

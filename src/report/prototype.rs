@@ -2,7 +2,7 @@
 //! thesis's Ch. 4 arithmetic, and the figures of the prototype's gait (Figs. 4.10–4.12).
 
 use super::figures::{
-    line_plot, stick_poses, FigureError, Series, SeriesStyle, StickLeg, StickPose,
+    line_plot, stick_poses, FigureError, Provenance, Series, SeriesStyle, StickLeg, StickPose,
 };
 use super::prototype_flat_foot as flat_foot;
 use crate::hybrid::kneed::{KneedStep, KneedWalker, NX, PSI, W_POSITIVE};
@@ -232,7 +232,7 @@ fn trajectory(
 
 /// Figures of a powered walker's cycle over two steps: foot-contact signals (Fig. 4.10),
 /// relative thigh angle (Fig. 4.11), motor power and its cumulative positive work (Fig. 4.12).
-pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
+pub fn cycle_figures(dir: &Path, made: &Provenance, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
     let mut u = solved.u;
     let mut t0 = 0.0;
@@ -273,6 +273,7 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     }
     line_plot(
         &dir.join("contact_switches.svg"),
+        made,
         "Foot-contact signals over two steps (cf. Fig. 4.10)",
         "time since heel strike t [s]",
         "foot on the ground (+1 right, −1 left) [–]",
@@ -283,6 +284,7 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     )?;
     line_plot(
         &dir.join("relative_thigh_angle.svg"),
+        made,
         "Relative thigh angle over two steps (cf. Fig. 4.11)",
         "time since heel strike t [s]",
         "right minus left thigh angle [deg]",
@@ -293,6 +295,7 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     )?;
     line_plot(
         &dir.join("motor_power.svg"),
+        made,
         "Hip motor mechanical power over two steps (cf. Fig. 4.12)",
         "time since heel strike t [s]",
         "motor power into the spring P [W]",
@@ -300,6 +303,7 @@ pub fn cycle_figures(dir: &Path, solved: &Solved) -> Result<(), ReportError> {
     )?;
     line_plot(
         &dir.join("motor_work.svg"),
+        made,
         "Positive motor work within each step",
         "time since heel strike t [s]",
         "cumulative positive work [J]",
@@ -355,7 +359,7 @@ fn pose(walker: &KneedWalker<f64>, stance: usize, y: &[f64; NX]) -> StickPose {
 
 /// The postures of one step at its events (Fig. 4.7: heel strike, latch released, motor start,
 /// knee strike, next heel strike), labelled, at their true positions.
-pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> {
+pub fn postures_figure(path: &Path, made: &Provenance, solved: &Solved) -> Result<(), ReportError> {
     let w = &solved.walker;
     let (step, pts) = trajectory(solved, 0, &solved.u)?;
     // Heel strike, the postures at the controller's and the knee's events, the next heel strike;
@@ -383,6 +387,7 @@ pub fn postures_figure(path: &Path, solved: &Solved) -> Result<(), ReportError> 
     });
     stick_poses(
         path,
+        made,
         &poses,
         &labels,
         &[],
@@ -659,7 +664,7 @@ pub fn calibration_markdown(p: &KneedProblem) -> String {
 
 /// Writes `validation.md`, `thesis_arithmetic.md`, `comparison.md` and the prototype's
 /// figures into `dir`; returns the files written.
-pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
+pub fn write_validation(dir: &Path, made: &Provenance) -> Result<Vec<String>, ReportError> {
     let mcgeer = solve(
         "round_foot_walker",
         kneed(ROUND_FOOT_WALKER, "problems/round_foot_walker.toml")?,
@@ -707,8 +712,8 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
             calibration_markdown(&twin.problem)
         ),
     )?);
-    postures_figure(&dir.join("postures.svg"), &twin)?;
-    cycle_figures(dir, &twin)?;
+    postures_figure(&dir.join("postures.svg"), made, &twin)?;
+    cycle_figures(dir, made, &twin)?;
     for f in [
         "postures.svg",
         "contact_switches.svg",
@@ -745,8 +750,8 @@ pub fn write_validation(dir: &Path) -> Result<Vec<String>, ReportError> {
         "flat_foot/limit_cycle.json",
         serde_json::to_string_pretty(&cycle).expect("a report serializes") + "\n",
     )?);
-    flat_foot::postures_figure(&flat_dir.join("postures.svg"), &flat)?;
-    flat_foot::forces_figure(&flat_dir.join("ground_forces.svg"), &flat)?;
+    flat_foot::postures_figure(&flat_dir.join("postures.svg"), made, &flat)?;
+    flat_foot::forces_figure(&flat_dir.join("ground_forces.svg"), made, &flat)?;
     for f in ["postures.svg", "ground_forces.svg"] {
         files.push(flat_dir.join(f).display().to_string());
     }

@@ -2,7 +2,9 @@
 //! (future work item 5) beside the round-foot twin and the measured robot, with its postures
 //! and the ground forces under heel and toe over a stride.
 
-use super::figures::{line_plot, stick_poses, Series, SeriesStyle, StickLeg, StickPose};
+use super::figures::{
+    line_plot, stick_poses, Provenance, Series, SeriesStyle, StickLeg, StickPose,
+};
 use super::prototype::{in_a_row, scan_table, ReportError, ScanPoint, Solved};
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Mode, Section, SectionKind, NX};
 use crate::hybrid::EventKind;
@@ -340,7 +342,11 @@ fn trace(
 }
 
 /// The postures of the first step at its contact and knee events, 0.3 m apart.
-pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError> {
+pub fn postures_figure(
+    path: &Path,
+    made: &Provenance,
+    flat: &SolvedFlat,
+) -> Result<(), ReportError> {
     let (step, pts) = trace(flat, 1, &flat.u, 4)?;
     let kinds = [
         EventKind::LiftOff("toe2"),
@@ -367,6 +373,7 @@ pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError
     });
     stick_poses(
         path,
+        made,
         &poses,
         &labels,
         &[],
@@ -376,7 +383,7 @@ pub fn postures_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError
 }
 
 /// Normal force under each heel and toe over the stride (physical feet).
-pub fn forces_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError> {
+pub fn forces_figure(path: &Path, made: &Provenance, flat: &SolvedFlat) -> Result<(), ReportError> {
     let names = ["right heel", "right toe", "left heel", "left toe"];
     let mut series: [Vec<(f64, f64)>; 4] = Default::default();
     let mut u = flat.u;
@@ -411,6 +418,7 @@ pub fn forces_figure(path: &Path, flat: &SolvedFlat) -> Result<(), ReportError> 
         .collect();
     line_plot(
         path,
+        made,
         "Flat-foot prototype: normal ground force under heel and toe over a stride",
         "time since the left heel strike t [s]",
         "normal force [N]",

@@ -2,7 +2,7 @@
 //! the summary per solver, the targets computed from the records, and the
 //! Dolan–Moré performance profiles (CPU time and iterations) as SVG + PNG.
 
-use super::figures::{line_plot, FigureError, Series, SeriesStyle};
+use super::figures::{line_plot, FigureError, Provenance, Series, SeriesStyle};
 use crate::solver_suite::record::RunLog;
 use crate::solver_suite::verdict::{self, Cost, Judged};
 use crate::solver_suite::{SuiteProblem, SuiteSolver};
@@ -391,7 +391,11 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
 /// Writes the time and iteration profiles into `dir` (`profile_time.svg`,
 /// `profile_iterations.svg`, each with a PNG beside it); returns the SVG paths (none when no
 /// problem is covered by every solver).
-pub fn write_profiles(dir: &Path, d: &SuiteData<'_>) -> Result<Vec<PathBuf>, FigureError> {
+pub fn write_profiles(
+    dir: &Path,
+    made: &Provenance,
+    d: &SuiteData<'_>,
+) -> Result<Vec<PathBuf>, FigureError> {
     let covered = verdict::profiled(d.problems, d.solvers);
     let mut written = Vec::new();
     for (cost, file, what) in [
@@ -414,6 +418,7 @@ pub fn write_profiles(dir: &Path, d: &SuiteData<'_>) -> Result<Vec<PathBuf>, Fig
         let path = dir.join(file);
         line_plot(
             &path,
+            made,
             &format!("Performance profile by {what} ({} problems)", covered.len()),
             &format!("log₂ τ, τ = {what} / best solver's {what} [–]"),
             "fraction of problems solved ρ(τ) [–]",

@@ -311,7 +311,15 @@ mod tests {
         assert!(y.ends_with("[–]"), "{y}");
         assert!(title.starts_with("Froude number"), "{title}");
         assert!(title.ends_with("(Fig. 3.5c)"), "{title}");
-        line_plot(&path, &title, &x, &y, &study_series(&study(), froude)).expect("figure");
+        line_plot(
+            &path,
+            &crate::report::figures::Provenance::library(),
+            &title,
+            &x,
+            &y,
+            &study_series(&study(), froude),
+        )
+        .expect("figure");
         let svg = std::fs::read_to_string(&path).expect("svg");
         // Hollow squares: 12 px rectangles with a stroke and no fill (the legend adds one).
         let hollow = svg

@@ -45,6 +45,7 @@ pub(super) fn dsp_intervals(samples: &[Sample]) -> Vec<(f64, f64)> {
 /// [`FigureError::Drawing`] / [`FigureError::Io`] if rendering or writing fails.
 pub fn vertical_force(
     path: &Path,
+    made: &Provenance,
     samples: &[Sample],
     weight: f64,
     title: &str,
@@ -105,7 +106,7 @@ pub fn vertical_force(
     }
     let obstacles: Vec<Vec<(f64, f64)>> = lines.iter().map(|l| curve(l.0).collect()).collect();
 
-    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
+    render_with_legend(path, made, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;

@@ -17,6 +17,7 @@ pub(super) enum LegendPlacement {
 /// canvas taller by the legend's rows (so the plot keeps its size). Writes the SVG to `path`.
 pub(super) fn render_with_legend<F>(
     path: &Path,
+    made: &Provenance,
     size: (u32, u32),
     entries: &[LegendEntry<'_>],
     draw: F,
@@ -30,7 +31,7 @@ where
         let taller = (size.0, size.1 + legend_rows_height(&labels, size.0));
         svg = render_svg(taller, |root| draw(root, LegendPlacement::Below))?.0;
     }
-    write_figure(path, &svg)
+    write_figure(path, made, &svg)
 }
 
 /// Estimated width \[px\] of `text` at plotters font size `size` (the SVG's px size is

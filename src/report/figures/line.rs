@@ -164,6 +164,7 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Marker<C> {
 /// [`FigureError::Drawing`] / [`FigureError::Io`] if rendering or writing fails.
 pub fn line_plot(
     path: &Path,
+    made: &Provenance,
     title: &str,
     x_label: &str,
     y_label: &str,
@@ -203,7 +204,7 @@ pub fn line_plot(
             _ => obstacles.extend(s.points.iter().map(|&p| vec![p])),
         }
     }
-    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
+    render_with_legend(path, made, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;

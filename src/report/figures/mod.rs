@@ -27,7 +27,8 @@
 //! * Axis labels name symbol and unit (`"K_ft [N·m/rad]"`, `[–]` if dimensionless; the
 //!   parameter table [`crate::problem::parameters`]); a label without a unit is refused. The
 //!   number of x tick labels follows the axis length, and a long title is set smaller to fit.
-//! * Every SVG names, in its `<desc>`, the command that made it ([`set_command`]).
+//! * Every SVG names, in its `<desc>`, the command that made it (a [`Provenance`], passed in by
+//!   the caller).
 
 use crate::mechanics::Kinematics;
 use crate::models::flat_foot::{Geometry, FIRST_CONTACT_POINT, NQ, THETA};
@@ -60,7 +61,7 @@ pub use line::*;
 pub use phase::*;
 pub use raster::*;
 pub use stick::*;
-pub use style::set_command;
+pub use style::Provenance;
 pub(in crate::report) use style::*;
 
 /// One sample of a simulated trajectory (physical leg numbering, not relabelled).

@@ -21,7 +21,12 @@ use super::*;
 /// # Errors
 /// [`FigureError::NoData`] if no sample has a finite (θ1, θ̇1);
 /// [`FigureError::Drawing`] / [`FigureError::Io`] if rendering or writing fails.
-pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<(), FigureError> {
+pub fn phase_portrait(
+    path: &Path,
+    made: &Provenance,
+    samples: &[Sample],
+    title: &str,
+) -> Result<(), FigureError> {
     let point = |s: &Sample| (s.q[THETA], s.qdot[THETA]);
     let finite = || {
         samples
@@ -82,7 +87,7 @@ pub fn phase_portrait(path: &Path, samples: &[Sample], title: &str) -> Result<()
         glyph: Glyph::Series(m.style, palette(6)),
     }));
 
-    render_with_legend(path, (WIDTH, HEIGHT), &entries, |root, placement| {
+    render_with_legend(path, made, (WIDTH, HEIGHT), &entries, |root, placement| {
         let body = titled(root, title)?;
         let (main, side) = split_for_legend(&body, placement, &entries);
         let mut chart = chart_builder(&main).build_cartesian_2d(xr.clone(), yr.clone())?;

@@ -135,6 +135,7 @@ pub(in crate::report) fn equal_aspect_layout(
 /// writing fails.
 pub fn stick_figures(
     path: &Path,
+    made: &Provenance,
     samples: &[Sample],
     geometry: &Geometry,
     frames: usize,
@@ -172,7 +173,7 @@ pub fn stick_figures(
         )));
     }
     let marks = event_marks(samples, geometry, |p| (p[0], 0.0));
-    stick_poses(path, &chosen, &[], &marks, title)
+    stick_poses(path, made, &chosen, &[], &marks, title)
 }
 
 /// A contact event of a simulated walk, from the normal forces of consecutive samples.
@@ -353,6 +354,7 @@ pub struct StickPose {
 /// [`FigureError::Io`] if rendering or writing fails.
 pub fn stick_poses(
     path: &Path,
+    made: &Provenance,
     poses: &[StickPose],
     labels: &[([f64; 2], String)],
     marks: &[Series],
@@ -419,7 +421,7 @@ pub fn stick_poses(
     let (xr, yr, height) = (layout.x, layout.y, layout.canvas_height);
     let (gx0, gx1) = (xr.start, xr.end);
 
-    render(path, (WIDTH, height), |root| {
+    render(path, made, (WIDTH, height), |root| {
         let body = titled(root, title)?;
         let mut chart = chart_builder(&body).build_cartesian_2d(xr, yr)?;
         draw_mesh(&mut chart, "x [m]", "y [m]")?;

@@ -122,9 +122,10 @@ where
     Ok((svg, result))
 }
 
-/// Renders with `draw`, then writes the SVG to `path`.
+/// Renders with `draw`, then writes the SVG to `path` (named as made by `made`).
 pub(in crate::report) fn render<F>(
     path: &Path,
+    made: &Provenance,
     size: (u32, u32),
     draw: F,
 ) -> Result<(), FigureError>
@@ -132,24 +133,41 @@ where
     F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), FigureError>,
 {
     let (svg, ()) = render_svg(size, draw)?;
-    write_figure(path, &svg)
+    write_figure(path, made, &svg)
 }
 
-/// The command line that is making the figures, recorded in each one's metadata.
-static COMMAND: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+/// What made a figure: the command line (e.g. `stride sweep problems/stiffness_ratio.toml`)
+/// that every SVG names in its `<desc>`, so that the results gallery can say how to regenerate
+/// it. Figures made through the library, not a command, say so ([`Provenance::library`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Provenance {
+    command: String,
+}
 
-/// Records the command line (e.g. `stride sweep problems/stiffness_ratio.toml`) that every
-/// figure written afterwards names in its `<desc>`; the first call wins. Without it figures say
-/// they were made through the library.
-pub fn set_command(command: impl Into<String>) {
-    let _ = COMMAND.set(command.into());
+impl Provenance {
+    /// Figures made by the command line `command`.
+    pub fn command(command: impl Into<String>) -> Self {
+        Provenance {
+            command: command.into(),
+        }
+    }
+
+    /// Figures made by a program that uses the library.
+    pub fn library() -> Self {
+        Provenance::command("(the stride library)")
+    }
+
+    /// The command line, as the `<desc>` names it.
+    pub fn as_str(&self) -> &str {
+        &self.command
+    }
 }
 
 /// `svg` with a `<desc>` naming the program and the command that made it, right after the
 /// root element's start tag.
-pub(in crate::report) fn with_provenance(svg: &str) -> String {
-    let command = COMMAND.get().map_or("(the stride library)", String::as_str);
-    let escaped = command
+pub(in crate::report) fn with_provenance(svg: &str, made: &Provenance) -> String {
+    let escaped = made
+        .as_str()
         .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;");
@@ -171,8 +189,12 @@ pub(in crate::report) const PNG_SCALE: f32 = 1.5;
 
 /// Writes a finished figure: the SVG (with its provenance) to `path` and, for an `.svg` path,
 /// its rasterisation at [`PNG_SCALE`] beside it (same name, `.png`).
-pub(in crate::report) fn write_figure(path: &Path, svg: &str) -> Result<(), FigureError> {
-    let svg = with_provenance(svg);
+pub(in crate::report) fn write_figure(
+    path: &Path,
+    made: &Provenance,
+    svg: &str,
+) -> Result<(), FigureError> {
+    let svg = with_provenance(svg, made);
     write_file(path, &svg)?;
     if path.extension().is_some_and(|e| e == "svg") {
         write_png(&svg, &path.with_extension("png"), PNG_SCALE)?;

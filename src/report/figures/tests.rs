@@ -134,7 +134,15 @@ fn line_plot_writes_svg_with_legend() {
         ),
         Series::new("failed", vec![(4.0, 0.0)], SeriesStyle::Crosses),
     ];
-    line_plot(&path, "test", "x [m]", "y [m]", &series).expect("line plot");
+    line_plot(
+        &path,
+        &Provenance::library(),
+        "test",
+        "x [m]",
+        "y [m]",
+        &series,
+    )
+    .expect("line plot");
     let svg = read_svg(&path);
     // Two data polylines and two legend polylines.
     assert_eq!(coloured_polylines(&svg), 4);
@@ -162,12 +170,20 @@ fn line_plot_breaks_lines_at_nan_and_handles_degenerate_ranges() {
         ],
         SeriesStyle::Line,
     )];
-    line_plot(&path, "", "x [m]", "y [m]", &series).expect("constant y");
+    line_plot(&path, &Provenance::library(), "", "x [m]", "y [m]", &series).expect("constant y");
     let svg = read_svg(&path);
     assert_eq!(coloured_polylines(&svg), 2, "line broken at the NaN");
     // One single point: both ranges degenerate.
     let single = vec![Series::new("p", vec![(0.0, 0.0)], SeriesStyle::Markers)];
-    line_plot(&path, "single", "x [m]", "y [m]", &single).expect("single point");
+    line_plot(
+        &path,
+        &Provenance::library(),
+        "single",
+        "x [m]",
+        "y [m]",
+        &single,
+    )
+    .expect("single point");
     read_svg(&path);
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -177,7 +193,7 @@ fn line_plot_rejects_empty_input() {
     let dir = temp_dir("line-empty");
     let path = dir.join("empty.svg");
     assert!(matches!(
-        line_plot(&path, "t", "x [m]", "y [m]", &[]),
+        line_plot(&path, &Provenance::library(), "t", "x [m]", "y [m]", &[]),
         Err(FigureError::NoData(_))
     ));
     let nan = vec![Series::new(
@@ -186,7 +202,7 @@ fn line_plot_rejects_empty_input() {
         SeriesStyle::Line,
     )];
     assert!(matches!(
-        line_plot(&path, "t", "x [m]", "y [m]", &nan),
+        line_plot(&path, &Provenance::library(), "t", "x [m]", "y [m]", &nan),
         Err(FigureError::NoData(_))
     ));
     assert!(!path.exists());
@@ -198,7 +214,8 @@ fn phase_portrait_one_legend_entry_per_posture() {
     let dir = temp_dir("phase");
     let path = dir.join("phase.svg");
     let samples = synthetic_walk();
-    phase_portrait(&path, &samples, "phase portrait").expect("phase portrait");
+    phase_portrait(&path, &Provenance::library(), &samples, "phase portrait")
+        .expect("phase portrait");
     let svg = read_svg(&path);
     let mut distinct: Vec<&str> = samples.iter().map(|s| s.posture.as_str()).collect();
     distinct.sort_unstable();
@@ -222,20 +239,20 @@ fn phase_portrait_skips_nan_and_rejects_empty() {
     let dir = temp_dir("phase-nan");
     let path = dir.join("phase.svg");
     assert!(matches!(
-        phase_portrait(&path, &[], "empty"),
+        phase_portrait(&path, &Provenance::library(), &[], "empty"),
         Err(FigureError::NoData(_))
     ));
     let mut samples = synthetic_walk();
     for s in samples.iter_mut().skip(10).step_by(37) {
         s.qdot[THETA] = f64::NAN;
     }
-    phase_portrait(&path, &samples, "with NaN").expect("NaN skipped");
+    phase_portrait(&path, &Provenance::library(), &samples, "with NaN").expect("NaN skipped");
     read_svg(&path);
     for s in &mut samples {
         s.q[THETA] = f64::NAN;
     }
     assert!(matches!(
-        phase_portrait(&path, &samples, "all NaN"),
+        phase_portrait(&path, &Provenance::library(), &samples, "all NaN"),
         Err(FigureError::NoData(_))
     ));
     let _ = std::fs::remove_dir_all(dir);
@@ -248,7 +265,15 @@ fn stick_figures_draws_requested_frames_with_equal_aspect() {
     let samples = synthetic_walk();
     let geometry = Geometry::default();
     let frames = 8;
-    stick_figures(&path, &samples, &geometry, frames, "stick figures").expect("sticks");
+    stick_figures(
+        &path,
+        &Provenance::library(),
+        &samples,
+        &geometry,
+        frames,
+        "stick figures",
+    )
+    .expect("sticks");
     let svg = read_svg(&path);
     // Per frame and leg: leg line + foot outline; plus ground and two legend lines.
     assert_eq!(coloured_polylines(&svg), 2 * 2 * frames + 1 + 2);
@@ -272,7 +297,15 @@ fn stick_figures_equal_scale() {
     // A single frame of a standing walker: tall and narrow, still renders.
     let dir = temp_dir("stick-one");
     let path = dir.join("one.svg");
-    stick_figures(&path, &samples[..1], &geometry, 1, "").expect("one frame");
+    stick_figures(
+        &path,
+        &Provenance::library(),
+        &samples[..1],
+        &geometry,
+        1,
+        "",
+    )
+    .expect("one frame");
     let svg = read_svg(&path);
     assert_eq!(count(&svg, "<circle"), 5);
     let _ = std::fs::remove_dir_all(dir);
@@ -350,7 +383,7 @@ fn a_legend_that_would_hide_data_goes_below_the_plot_without_squashing_it() {
     let dir = temp_dir("legend");
     let path = dir.join("phase.svg");
     let walk = synthetic_walk();
-    phase_portrait(&path, &walk, "legend").expect("phase portrait");
+    phase_portrait(&path, &Provenance::library(), &walk, "legend").expect("phase portrait");
     let svg = read_svg(&path);
     assert!(
         !svg.contains(&format!("height=\"{HEIGHT}\"")),
@@ -368,6 +401,7 @@ fn a_legend_that_would_hide_data_goes_below_the_plot_without_squashing_it() {
         .collect();
     line_plot(
         &bare,
+        &Provenance::library(),
         "legend",
         "θ1 [rad]",
         "dθ1/dt [rad/s]",
@@ -405,19 +439,46 @@ fn axis_labels_without_units_are_refused() {
         vec![(0.0, 1.0), (1.0, 2.0)],
         SeriesStyle::Line,
     )];
-    let result = line_plot(&dir.join("p.svg"), "t", "objective", "y [m]", &series);
+    let result = line_plot(
+        &dir.join("p.svg"),
+        &Provenance::library(),
+        "t",
+        "objective",
+        "y [m]",
+        &series,
+    );
     assert!(
         matches!(&result, Err(FigureError::InvalidArgument(m)) if m.contains("objective")),
         "{result:?}"
     );
-    line_plot(&dir.join("q.svg"), "t", "x [–]", "y [m]", &series).expect("with units");
+    line_plot(
+        &dir.join("q.svg"),
+        &Provenance::library(),
+        "t",
+        "x [–]",
+        "y [m]",
+        &series,
+    )
+    .expect("with units");
     let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn svg_names_the_command_that_made_it() {
-    let svg = with_provenance("<svg width=\"1\">\n</svg>");
-    assert!(svg.contains("<desc>Made by stride "), "{svg}");
+    let svg = with_provenance(
+        "<svg width=\"1\">\n</svg>",
+        &Provenance::command("stride sweep a&b.toml"),
+    );
+    assert!(
+        svg.contains("<desc>Made by stride ")
+            && svg.contains("with: stride sweep a&amp;b.toml</desc>"),
+        "{svg}"
+    );
+    let library = with_provenance("<svg width=\"1\">\n</svg>", &Provenance::library());
+    assert!(
+        library.contains("with: (the stride library)</desc>"),
+        "{library}"
+    );
     assert!(svg.find("<desc>") > svg.find("<svg"), "{svg}");
 }
 
@@ -436,19 +497,26 @@ fn stick_figures_rejects_bad_input() {
     let path = dir.join("bad.svg");
     let geometry = Geometry::default();
     assert!(matches!(
-        stick_figures(&path, &[], &geometry, 5, "empty"),
+        stick_figures(&path, &Provenance::library(), &[], &geometry, 5, "empty"),
         Err(FigureError::NoData(_))
     ));
     let mut samples = synthetic_walk();
     assert!(matches!(
-        stick_figures(&path, &samples, &geometry, 0, "zero"),
+        stick_figures(
+            &path,
+            &Provenance::library(),
+            &samples,
+            &geometry,
+            0,
+            "zero"
+        ),
         Err(FigureError::InvalidArgument(_))
     ));
     for s in &mut samples {
         s.q[0] = f64::NAN;
     }
     assert!(matches!(
-        stick_figures(&path, &samples, &geometry, 5, "nan"),
+        stick_figures(&path, &Provenance::library(), &samples, &geometry, 5, "nan"),
         Err(FigureError::NoData(_))
     ));
     let _ = std::fs::remove_dir_all(dir);
@@ -461,7 +529,14 @@ fn vertical_force_shades_double_support() {
     let samples = synthetic_walk();
     let geometry = Geometry::default();
     let weight = geometry.total_mass() * geometry.gravity;
-    vertical_force(&path, &samples, weight, "vertical force").expect("force plot");
+    vertical_force(
+        &path,
+        &Provenance::library(),
+        &samples,
+        weight,
+        "vertical force",
+    )
+    .expect("force plot");
     let svg = read_svg(&path);
     for name in ["toe 1", "toe 2", "heel 1", "heel 2", "double support"] {
         assert_eq!(count_text(&svg, name), 1, "legend label {name}");
@@ -477,12 +552,12 @@ fn vertical_force_rejects_bad_input() {
     let path = dir.join("bad.svg");
     let samples = synthetic_walk();
     assert!(matches!(
-        vertical_force(&path, &[], 10.0, "empty"),
+        vertical_force(&path, &Provenance::library(), &[], 10.0, "empty"),
         Err(FigureError::NoData(_))
     ));
     for w in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         assert!(matches!(
-            vertical_force(&path, &samples, w, "bad weight"),
+            vertical_force(&path, &Provenance::library(), &samples, w, "bad weight"),
             Err(FigureError::InvalidArgument(_))
         ));
     }
@@ -518,7 +593,14 @@ fn unwritable_path_is_an_io_error() {
         vec![(0.0, 1.0), (1.0, 2.0)],
         SeriesStyle::Line,
     )];
-    let result = line_plot(&blocker.join("sub.svg"), "t", "x [m]", "y [m]", &series);
+    let result = line_plot(
+        &blocker.join("sub.svg"),
+        &Provenance::library(),
+        "t",
+        "x [m]",
+        "y [m]",
+        &series,
+    );
     assert!(matches!(result, Err(FigureError::Io { .. })), "{result:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -558,6 +640,7 @@ fn render_examples() {
     ];
     line_plot(
         &dir.join("line_plot.svg"),
+        &Provenance::library(),
         "Walking speed versus slope",
         "slope γ [rad]",
         "speed v [m/s]",
@@ -566,12 +649,14 @@ fn render_examples() {
     .expect("line plot");
     phase_portrait(
         &dir.join("phase_portrait.svg"),
+        &Provenance::library(),
         &samples,
         "Phase portrait of leg 1",
     )
     .expect("phase portrait");
     stick_figures(
         &dir.join("stick_figures.svg"),
+        &Provenance::library(),
         &samples,
         &geometry,
         9,
@@ -580,6 +665,7 @@ fn render_examples() {
     .expect("stick figures");
     vertical_force(
         &dir.join("vertical_force.svg"),
+        &Provenance::library(),
         &samples,
         weight,
         "Vertical ground force",
