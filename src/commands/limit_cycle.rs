@@ -22,11 +22,7 @@ pub fn run(
             limit_cycle::flat_foot(&p.spec, guess)
         }
         Problem::Simplest(p) => limit_cycle::simplest(&p.spec),
-        // The report names the whole file (model, title, walker), as every result does.
-        Problem::Kneed(p) => LimitCycleReport {
-            parameters: serde_json::to_value(&p).expect("a problem serializes"),
-            ..stride::studies::kneed::limit_cycle(&p.spec)
-        },
+        Problem::Kneed(p) => p.limit_cycle(),
     };
     let text = match format {
         Format::Json => serde_json::to_string_pretty(&report).expect("report serializes") + "\n",

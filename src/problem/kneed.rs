@@ -7,6 +7,7 @@
 use crate::models::kneed::{Boom, LegBody, Segment};
 use crate::models::kneed_flat_foot::FlatFoot;
 use crate::studies::kneed_optimise::KneedOptimiseSpec;
+use crate::studies::limit_cycle::LimitCycleReport;
 use crate::studies::spec::kneed::{
     AnkleSpec, ElectricalSpec, GroundSpec, HipSpec, KneedGuess, KneesSpec,
 };
@@ -114,6 +115,15 @@ impl From<KneedProblem> for KneedFile {
 }
 
 impl KneedProblem {
+    /// The walker's limit cycle ([`crate::studies::kneed::limit_cycle`]), its `parameters`
+    /// the whole file (model, title, walker), as every result names the file it came from.
+    pub fn limit_cycle(&self) -> LimitCycleReport {
+        LimitCycleReport {
+            parameters: serde_json::to_value(self).expect("a problem serializes"),
+            ..crate::studies::kneed::limit_cycle(&self.spec)
+        }
+    }
+
     /// Physical checks of the walker, then of the `[optimise]` table against it;
     /// `Err((field, message))` names the first offending field.
     pub fn validate(&self) -> Result<(), (String, String)> {

@@ -742,10 +742,7 @@ pub fn write_validation(dir: &Path, made: &Provenance) -> Result<Vec<String>, Re
             flat_foot::comparison_markdown(&flat, &twin, &same)
         ),
     )?);
-    let cycle = crate::studies::limit_cycle::LimitCycleReport {
-        parameters: serde_json::to_value(&flat.problem).expect("a problem serializes"),
-        ..crate::studies::kneed::limit_cycle(&flat.problem.spec)
-    };
+    let cycle = flat.problem.limit_cycle();
     files.push(write(
         "flat_foot/limit_cycle.json",
         serde_json::to_string_pretty(&cycle).expect("a report serializes") + "\n",
