@@ -11,7 +11,8 @@ use std::hint::black_box;
 use stride::hybrid::kneed::{Phase, SwingKnee, NX};
 use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::problem::{KneedProblem, Problem};
-use stride::studies::kneed::{fixed_point, map};
+use stride::studies::cycle::Walker;
+use stride::studies::kneed::KneedCycle;
 use stride::studies::limit_cycle::solve;
 
 fn prototype() -> KneedProblem {
@@ -24,14 +25,14 @@ fn prototype() -> KneedProblem {
 
 fn benches(c: &mut Criterion) {
     let p = prototype();
-    let w = p.spec.walker();
-    let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
+    let w = KneedCycle::new(&p.spec);
+    let (fp, u) = w.fixed_point(&p.spec.guess_state());
     assert_eq!(
         fp.status,
         stride_solvers::newton::Status::Converged,
         "the prototype's cycle must converge"
     );
-    let m = map(&p.spec, &w);
+    let m = w.map();
     let mut g = c.benchmark_group("prototype");
     g.bench_function("return_map_f64", |b| {
         b.iter(|| <_ as ReturnMap<4>>::apply(&m, black_box(u)).expect("map"))
@@ -47,15 +48,15 @@ fn benches(c: &mut Criterion) {
             fp.jacobian.expect("converged")
         })
     });
-    let y = w.section_state(0, &u).expect("section state");
+    let y = w.walker.section_state(0, &u).expect("section state");
     let phase = Phase {
         knee: SwingKnee::Free,
         motor: true,
     };
     g.bench_function("dynamics_f64", |b| {
-        b.iter(|| w.observe(0, phase, black_box(&y)).expect("dynamics"))
+        b.iter(|| w.walker.observe(0, phase, black_box(&y)).expect("dynamics"))
     });
-    let wd = w.lift::<DualSVec64<4>>();
+    let wd = w.walker.lift::<DualSVec64<4>>();
     let yd: [DualSVec64<4>; NX] = std::array::from_fn(|i| {
         let d = DualSVec64::<4>::from_re(y[i]);
         if i < 4 {

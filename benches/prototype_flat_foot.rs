@@ -7,7 +7,8 @@ use nalgebra::DVector;
 use std::hint::black_box;
 use stride::hybrid::{value_and_jacobian, ReturnMap};
 use stride::problem::{KneedProblem, Problem};
-use stride::studies::kneed_flat_foot::{fixed_point, map};
+use stride::studies::cycle::Walker;
+use stride::studies::kneed_flat_foot::FlatKneedCycle;
 use stride::studies::limit_cycle::solve;
 
 fn problem() -> KneedProblem {
@@ -20,14 +21,14 @@ fn problem() -> KneedProblem {
 
 fn benches(c: &mut Criterion) {
     let p = problem();
-    let (w, kind) = p.spec.flat_walker().expect("on flat feet");
-    let (fp, u) = fixed_point(&p.spec, &w, kind, p.spec.flat_guess());
+    let w = FlatKneedCycle::new(&p.spec).expect("on flat feet");
+    let (fp, u) = w.fixed_point(&p.spec.flat_guess());
     assert_eq!(
         fp.status,
         stride_solvers::newton::Status::Converged,
         "the cycle must converge"
     );
-    let m = map(&p.spec, &w, kind);
+    let m = w.map();
     let x = m.project(&u);
     let u6: [f64; 6] = std::array::from_fn(|i| x[i]);
     let mut g = c.benchmark_group("prototype_flat_foot");

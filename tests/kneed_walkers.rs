@@ -12,7 +12,8 @@ use stride::models::hip_servo::{HipActuation, KneeControl};
 use stride::models::kneed::{Boom, KneedBody, LegBody, Point, Segment, NQ};
 use stride::models::simplest::SimplestWalker;
 
-use stride::studies::kneed::{fixed_point, metrics};
+use stride::studies::cycle::Walker;
+use stride::studies::kneed::KneedCycle;
 use stride::studies::limit_cycle::solve_with;
 use stride_solvers::{newton, ode};
 
@@ -22,15 +23,15 @@ use stride_solvers::{newton, ode};
 fn passive_cycles_lose_in_impacts_what_gravity_supplies() {
     for name in ["round_foot_walker", "kneed_walker"] {
         let p = load(name);
-        let w = p.spec.walker();
-        let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
+        let w = KneedCycle::new(&p.spec);
+        let (fp, u) = w.fixed_point(&p.spec.guess_state());
         assert_eq!(
             fp.status,
             newton::Status::Converged,
             "{name}: {:?}",
             fp.status
         );
-        let m = metrics(&p.spec, &w, &u).expect("the cycle simulates");
+        let m = w.metrics(&u).expect("the cycle simulates");
         let s = &m.steps[0];
         let supplied = m.mass_kg * p.spec.ground.gravity * s.length_m * p.spec.ground.slope.sin();
         let lost = s.impact_loss_j[0] + s.impact_loss_j[1];
@@ -46,8 +47,8 @@ fn passive_cycles_lose_in_impacts_what_gravity_supplies() {
 #[test]
 fn heel_strike_conserves_angular_momentum_about_the_new_contact() {
     let p = load("kneed_walker");
+    let (_, u) = KneedCycle::new(&p.spec).fixed_point(&p.spec.guess_state());
     let w = p.spec.walker();
-    let (_, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
     let u = [u[0] + 0.01, u[1] - 0.05, u[2] + 0.1, 0.0];
     let step = w.step(0, &u, &tight(), 5.0, None).expect("a step");
     let momentum = |stance: usize, y: &[f64], contact_leg: usize| -> f64 {
@@ -210,10 +211,10 @@ fn motor_work_is_the_change_of_mechanical_energy() {
 #[test]
 fn prototype_cycle_has_the_thesis_event_order_and_balances_energy() {
     let p = load("prototype");
-    let w = p.spec.walker();
-    let (fp, u) = fixed_point(&p.spec, &w, p.spec.guess_state());
+    let w = KneedCycle::new(&p.spec);
+    let (fp, u) = w.fixed_point(&p.spec.guess_state());
     assert_eq!(fp.status, newton::Status::Converged);
-    let m = metrics(&p.spec, &w, &u).expect("the cycle simulates");
+    let m = w.metrics(&u).expect("the cycle simulates");
     assert_eq!(
         m.steps.len(),
         2,

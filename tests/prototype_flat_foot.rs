@@ -8,8 +8,9 @@ use stride::hybrid::kneed_flat_foot::{FlatKneedMap, FlatKneedWalker, SectionKind
 use stride::mechanics::Kinematics;
 use stride::models::kneed_flat_foot::{Point, NQ};
 use stride::problem::KneedProblem;
+use stride::studies::cycle::Walker;
 use stride::studies::kneed::ode_settings;
-use stride::studies::kneed_flat_foot::{fixed_point, metrics};
+use stride::studies::kneed_flat_foot::FlatKneedCycle;
 use stride::studies::limit_cycle::{self, Metrics};
 use stride_solvers::newton;
 
@@ -71,12 +72,13 @@ fn dual_jacobian_matches_central_differences() {
 /// starts with a heel strike and contains the foot-flat impact of Ch. 3.
 #[test]
 fn shipped_cycle_is_stable_and_its_energy_budget_adds_up() {
-    let (p, w, kind) = shipped();
-    let (fp, u) = fixed_point(&p.spec, &w, kind, p.spec.flat_guess());
+    let p = kneed_problem("prototype_flat_foot");
+    let c = FlatKneedCycle::new(&p.spec).expect("on flat feet");
+    let (fp, u) = c.fixed_point(&p.spec.flat_guess());
     assert_eq!(fp.status, newton::Status::Converged);
     let report = limit_cycle::LimitCycleReport::from_newton("x", &fp, Default::default());
     assert!(report.stable, "spectral radius {}", report.spectral_radius);
-    let (m, steps) = metrics(&p.spec, &w, kind, &u).expect("the cycle simulates");
+    let (m, steps) = c.metrics(&u).expect("the cycle simulates");
     assert_eq!(steps.len(), 2, "the housing makes the legs differ");
     for (s, step) in m.steps.iter().zip(&steps) {
         let weight_distance = m.mass_kg * 9.81 * s.length_m;

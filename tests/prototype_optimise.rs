@@ -4,7 +4,8 @@
 
 use crate::common::stride;
 use stride::problem::{KneedProblem, Problem};
-use stride::studies::kneed::{fixed_point, metrics};
+use stride::studies::cycle::Walker;
+use stride::studies::kneed::KneedCycle;
 use stride::studies::kneed_optimise::{optimise, KneedOptimiseSpec};
 use stride::studies::limit_cycle::floquet;
 use stride::studies::optimise::{Objective, Variable};
@@ -57,12 +58,12 @@ fn one_variable_optimum_matches_a_fine_scan() {
             }
             let mut p = base.clone();
             p.spec.hip.as_mut().unwrap().amplitude = a;
-            let w = p.spec.walker();
-            let (fp, next) = fixed_point(&p.spec, &w, u);
+            let w = KneedCycle::new(&p.spec);
+            let (fp, next) = w.fixed_point(&u);
             if fp.status != Status::Converged {
                 break;
             }
-            let m = metrics(&p.spec, &w, &next).expect("a converged cycle steps");
+            let m = w.metrics(&next).expect("a converged cycle steps");
             let steps: Vec<(f64, f64, f64)> = m
                 .steps
                 .iter()
@@ -78,10 +79,10 @@ fn one_variable_optimum_matches_a_fine_scan() {
     // The optimiser's objective is the total CoT of its cycle, recomputed here.
     let mut p = base.clone();
     p.spec.hip.as_mut().unwrap().amplitude = opt.best.values[0];
-    let w = p.spec.walker();
-    let (fp, u) = fixed_point(&p.spec, &w, opt.best.fixed_point);
+    let w = KneedCycle::new(&p.spec);
+    let (fp, u) = w.fixed_point(&opt.best.fixed_point);
     assert_eq!(fp.status, Status::Converged);
-    let m = metrics(&p.spec, &w, &u).unwrap();
+    let m = w.metrics(&u).unwrap();
     let steps: Vec<(f64, f64, f64)> = m
         .steps
         .iter()

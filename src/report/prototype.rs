@@ -11,7 +11,8 @@ use crate::mechanics::Kinematics;
 use crate::models::kneed::thigh;
 use crate::models::kneed::{Point, NQ};
 use crate::problem::{KneedProblem, Problem};
-use crate::studies::kneed::{fixed_point, metrics, sample_step, KneedMetrics, Samples};
+use crate::studies::cycle::Walker;
+use crate::studies::kneed::{KneedCycle, KneedMetrics, Samples};
 use crate::studies::limit_cycle::{floquet, format_multipliers};
 use crate::studies::thesis_ch4;
 use std::fmt::Write;
@@ -91,14 +92,16 @@ pub struct Solved {
 
 /// Solves a kneed problem's limit cycle.
 pub fn solve(name: &'static str, problem: KneedProblem) -> Result<Solved, ReportError> {
-    let walker = problem.spec.walker();
-    let (fp, u) = fixed_point(&problem.spec, &walker, problem.spec.guess_state());
+    let cycle = KneedCycle::new(&problem.spec);
+    let (fp, u) = cycle.fixed_point(&problem.spec.guess_state());
     if fp.status != Status::Converged {
         return Err(ReportError::NoCycle(name, fp.status.to_string()));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
-    let metrics = metrics(&problem.spec, &walker, &u)
+    let metrics = cycle
+        .metrics(&u)
         .map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
+    let walker = cycle.walker;
     Ok(Solved {
         problem,
         walker,
@@ -226,7 +229,12 @@ fn trajectory(
     stance: usize,
     u: &[f64; 4],
 ) -> Result<(KneedStep<f64>, Samples), ReportError> {
-    sample_step(&solved.problem.spec, &solved.walker, stance, u, 4)
+    let cycle = KneedCycle {
+        spec: &solved.problem.spec,
+        walker: solved.walker.clone(),
+    };
+    cycle
+        .sample_step(stance, u, 4)
         .map_err(|e| ReportError::NoCycle("figure trajectory", e.to_string()))
 }
 
@@ -457,8 +465,8 @@ pub fn scan(
     for &v in values {
         let mut p = base.clone();
         set(&mut p, v);
-        let w = p.spec.walker();
-        let (fp, next) = fixed_point(&p.spec, &w, u);
+        let w = KneedCycle::new(&p.spec);
+        let (fp, next) = w.fixed_point(&u);
         if fp.status != Status::Converged {
             return (
                 out,
@@ -469,7 +477,7 @@ pub fn scan(
             );
         }
         let (_, rho) = floquet(&fp);
-        match metrics(&p.spec, &w, &next) {
+        match w.metrics(&next) {
             Ok(m) => out.push(ScanPoint {
                 value: v,
                 period_s: m.mean(|s| s.period_s),

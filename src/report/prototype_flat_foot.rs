@@ -12,8 +12,9 @@ use crate::mechanics::Kinematics;
 use crate::models::kneed::{leg_points, shank, slope_to_world, thigh, N_H, T_H};
 use crate::models::kneed_flat_foot::{Point, NQ};
 use crate::problem::KneedProblem;
+use crate::studies::cycle::Walker;
 use crate::studies::kneed::ode_settings;
-use crate::studies::kneed_flat_foot::{fixed_point, metrics, FlatKneedMetrics};
+use crate::studies::kneed_flat_foot::{FlatKneedCycle, FlatKneedMetrics};
 use crate::studies::limit_cycle::{floquet, format_multipliers};
 use crate::studies::thesis_ch4;
 use std::fmt::Write;
@@ -44,17 +45,17 @@ pub struct SolvedFlat {
 
 /// Solves the limit cycle of a problem on flat feet.
 pub fn solve(name: &'static str, problem: KneedProblem) -> Result<SolvedFlat, ReportError> {
-    let (walker, kind) = problem
-        .spec
-        .flat_walker()
+    let cycle = FlatKneedCycle::new(&problem.spec)
         .ok_or_else(|| ReportError::NoCycle(name, "not a walker on flat feet".into()))?;
-    let (fp, u) = fixed_point(&problem.spec, &walker, kind, problem.spec.flat_guess());
+    let (fp, u) = cycle.fixed_point(&problem.spec.flat_guess());
     if fp.status != Status::Converged {
         return Err(ReportError::NoCycle(name, fp.status.to_string()));
     }
     let (multipliers, spectral_radius) = floquet(&fp);
-    let (metrics, _) = metrics(&problem.spec, &walker, kind, &u)
+    let (metrics, _) = cycle
+        .metrics(&u)
         .map_err(|e| ReportError::NoCycle(name, e.to_string()))?;
+    let FlatKneedCycle { walker, kind, .. } = cycle;
     Ok(SolvedFlat {
         problem,
         walker,
@@ -251,16 +252,16 @@ fn scan_ratio(flat: &SolvedFlat, values: &[f64]) -> (Vec<ScanPoint>, Option<Stri
         if let Some(a) = p.spec.ankle.as_mut() {
             a.ratio = r;
         }
-        let Some((w, kind)) = p.spec.flat_walker() else {
+        let Some(cycle) = FlatKneedCycle::new(&p.spec) else {
             return (out, Some("without flat feet".into()));
         };
-        let (fp, next) = fixed_point(&p.spec, &w, kind, u);
+        let (fp, next) = cycle.fixed_point(&u);
         if fp.status != Status::Converged {
             let why = crate::studies::limit_cycle::LimitCycleStatus::of_newton(&fp.status);
             return (out, Some(format!("at r = {r:.3}: {why}")));
         }
         let (_, rho) = floquet(&fp);
-        match metrics(&p.spec, &w, kind, &next) {
+        match cycle.metrics(&next) {
             Ok((m, _)) => out.push(ScanPoint {
                 value: r,
                 period_s: m.mean(|x| x.period_s),

@@ -12,15 +12,18 @@
 //!   `V I t_on` per step. Mechanical CoT = mechanical motor work / (m g · step length), total
 //!   CoT = (electrical motor input + solenoid) / (m g · step length), as Sec. 4.4.5 combines them.
 
-use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
+use super::cycle::{self, StepReport, Walker};
+use super::kneed_flat_foot::FlatKneedCycle;
+use super::limit_cycle::{
+    newton_settings, solve_with, FixedPointValues, LimitCycleReport, Metrics,
+};
 use crate::hybrid::kneed::{KneedMap, KneedStep, KneedWalker, Phase, NX, PSI, W_POSITIVE};
 use crate::hybrid::{EventKind, EventRecord, Failure};
 use crate::models::hip_servo::KneeControl;
 use crate::studies::spec::KneedSpec;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::time::Instant;
-use stride_solvers::newton::{FixedPoint, Status};
+use stride_solvers::newton::{self, FixedPoint};
 use stride_solvers::ode;
 
 /// Names of the section states of a walker with a hip servo, in order (without one the first
@@ -108,106 +111,154 @@ impl KneedMetrics {
     }
 }
 
+/// A kneed walker on round feet (Ch. 4) of a spec as a [`Walker`]: section right after heel
+/// strike, `(θ1, θ̇1, θ̇2, ψ)`.
+pub struct KneedCycle<'a> {
+    /// The problem.
+    pub spec: &'a KneedSpec,
+    /// Its walker.
+    pub walker: KneedWalker<f64>,
+}
+
 /// States of one step sampled on its dense output: `(t, phase, state)` in time order.
 pub type Samples = Vec<(f64, Phase, [f64; NX])>;
 
-/// One step from section state `u` (physical leg `stance` in stance) with the problem's
-/// integrator settings, sampled at `per_segment` evenly spaced points of every accepted
-/// integrator step.
-pub fn sample_step(
-    p: &KneedSpec,
-    walker: &KneedWalker<f64>,
-    stance: usize,
-    u: &[f64; 4],
-    per_segment: usize,
-) -> Result<(KneedStep<f64>, Samples), Failure> {
-    let mut points = Vec::new();
-    let mut obs = |seg: &ode::Segment<f64, NX>, phase: &Phase| {
-        for k in 0..per_segment {
-            let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / per_segment as f64;
-            points.push((t, *phase, seg.eval(t)));
+impl<'a> KneedCycle<'a> {
+    /// The walker of `spec`.
+    pub fn new(spec: &'a KneedSpec) -> Self {
+        KneedCycle {
+            walker: spec.walker(),
+            spec,
         }
-    };
-    let step = walker.step(
-        stance,
-        u,
-        &ode_settings(p),
-        p.solver.max_step_time,
-        Some(&mut obs),
-    )?;
-    Ok((step, points))
-}
-
-fn step_metrics(
-    p: &KneedSpec,
-    walker: &KneedWalker<f64>,
-    stance: usize,
-    u: &[f64; 4],
-) -> Result<(StepMetrics, KneedStep<f64>), Failure> {
-    let (step, samples) = sample_step(p, walker, stance, u, 8)?;
-    let mass = walker.body.walker_mass();
-    let g = walker.body.gravity;
-    let leg = p.leg_length();
-    let speed = step.length / step.period;
-    let budget = EnergyBudget::of(p, walker, step.motor_work[1], mass * g * step.length);
-    let mut knee = [f64::INFINITY, f64::NEG_INFINITY];
-    let mut min_normal = f64::INFINITY;
-    let mut friction: f64 = 0.0;
-    let mut peak: f64 = 0.0;
-    let mut work = Vec::with_capacity(samples.len());
-    let mut buckling: Vec<[f64; 2]> = Vec::new();
-    let mut open = false;
-    for (t, phase, y) in &samples {
-        let o = walker
-            .observe(stance, *phase, y)
-            .map_err(Failure::numerics)?;
-        knee[0] = knee[0].min(o.forces[2]);
-        knee[1] = knee[1].max(o.forces[2]);
-        match (o.forces[2] < 0.0, open) {
-            (true, false) => buckling.push([*t, *t]),
-            (true, true) => {
-                if let Some(last) = buckling.last_mut() {
-                    last[1] = *t;
-                }
-            }
-            _ => {}
-        }
-        open = o.forces[2] < 0.0;
-        min_normal = min_normal.min(o.forces[1]);
-        if o.forces[1] > 0.0 {
-            friction = friction.max((o.forces[0] / o.forces[1]).abs());
-        }
-        peak = peak.max(o.motor_power);
-        work.push((*t, y[W_POSITIVE]));
     }
-    let total = step.motor_work[1];
-    let done = (total > 0.0).then(|| {
-        work.iter()
-            .find(|(_, w)| *w >= 0.98 * total)
-            .map_or(1.0, |(t, _)| t / step.period)
-    });
-    let m = StepMetrics {
-        stance_leg: stance,
-        period_s: step.period,
-        length_m: step.length,
-        speed_m_s: speed,
-        froude: speed / (g * leg).sqrt(),
-        events: EventRecord::log(&step.events),
-        knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
-        motor_work_j: step.motor_work,
-        motor_electrical_j: budget.motor_electrical_j,
-        solenoid_j: budget.solenoid_j,
-        cot_mechanical: budget.cot_mechanical,
-        cot_total: budget.cot_total,
-        impact_loss_j: step.impact_losses,
-        stance_knee_torque_nm: knee,
-        stance_knee_buckling_s: buckling,
-        min_normal_force_n: min_normal,
-        friction_needed: friction,
-        peak_motor_power_w: peak,
-        motor_work_done_at: done,
-    };
-    Ok((m, step))
+
+    /// The return map.
+    pub fn map(&self) -> KneedMap<'_> {
+        KneedMap {
+            walker: &self.walker,
+            ode: ode_settings(self.spec),
+            max_time: self.spec.solver.max_step_time,
+        }
+    }
+
+    /// One step from section state `u` (physical leg `stance` in stance) with the problem's
+    /// integrator settings, sampled at `per_segment` evenly spaced points of every accepted
+    /// integrator step.
+    pub fn sample_step(
+        &self,
+        stance: usize,
+        u: &[f64; 4],
+        per_segment: usize,
+    ) -> Result<(KneedStep<f64>, Samples), Failure> {
+        let mut points = Vec::new();
+        let mut obs = |seg: &ode::Segment<f64, NX>, phase: &Phase| {
+            for k in 0..per_segment {
+                let t = seg.t0() + (seg.t1() - seg.t0()) * k as f64 / per_segment as f64;
+                points.push((t, *phase, seg.eval(t)));
+            }
+        };
+        let step = self.walker.step(
+            stance,
+            u,
+            &ode_settings(self.spec),
+            self.spec.solver.max_step_time,
+            Some(&mut obs),
+        )?;
+        Ok((step, points))
+    }
+
+    /// Metrics of the steps of one return from section state `u`.
+    pub fn metrics(&self, u: &[f64; 4]) -> Result<KneedMetrics, Failure> {
+        let (first, step) = self.step_metrics(0, u)?;
+        let mut steps = vec![first];
+        if !self.walker.body.symmetric() {
+            steps.push(self.step_metrics(1, &step.next)?.0);
+        }
+        let (period, length) = match steps.as_slice() {
+            [a] => (2.0 * a.period_s, 2.0 * a.length_m),
+            [a, b, ..] => (a.period_s + b.period_s, a.length_m + b.length_m),
+            [] => (f64::NAN, f64::NAN),
+        };
+        Ok(KneedMetrics {
+            mass_kg: self.walker.body.walker_mass(),
+            leg_length_m: self.spec.leg_length(),
+            steps,
+            stride_period_s: period,
+            stride_length_m: length,
+        })
+    }
+
+    fn step_metrics(
+        &self,
+        stance: usize,
+        u: &[f64; 4],
+    ) -> Result<(StepMetrics, KneedStep<f64>), Failure> {
+        let (p, walker) = (self.spec, &self.walker);
+        let (step, samples) = self.sample_step(stance, u, 8)?;
+        let mass = walker.body.walker_mass();
+        let g = walker.body.gravity;
+        let leg = p.leg_length();
+        let speed = step.length / step.period;
+        let budget = EnergyBudget::of(p, walker, step.motor_work[1], mass * g * step.length);
+        let mut knee = [f64::INFINITY, f64::NEG_INFINITY];
+        let mut min_normal = f64::INFINITY;
+        let mut friction: f64 = 0.0;
+        let mut peak: f64 = 0.0;
+        let mut work = Vec::with_capacity(samples.len());
+        let mut buckling: Vec<[f64; 2]> = Vec::new();
+        let mut open = false;
+        for (t, phase, y) in &samples {
+            let o = walker
+                .observe(stance, *phase, y)
+                .map_err(Failure::numerics)?;
+            knee[0] = knee[0].min(o.forces[2]);
+            knee[1] = knee[1].max(o.forces[2]);
+            match (o.forces[2] < 0.0, open) {
+                (true, false) => buckling.push([*t, *t]),
+                (true, true) => {
+                    if let Some(last) = buckling.last_mut() {
+                        last[1] = *t;
+                    }
+                }
+                _ => {}
+            }
+            open = o.forces[2] < 0.0;
+            min_normal = min_normal.min(o.forces[1]);
+            if o.forces[1] > 0.0 {
+                friction = friction.max((o.forces[0] / o.forces[1]).abs());
+            }
+            peak = peak.max(o.motor_power);
+            work.push((*t, y[W_POSITIVE]));
+        }
+        let total = step.motor_work[1];
+        let done = (total > 0.0).then(|| {
+            work.iter()
+                .find(|(_, w)| *w >= 0.98 * total)
+                .map_or(1.0, |(t, _)| t / step.period)
+        });
+        let m = StepMetrics {
+            stance_leg: stance,
+            period_s: step.period,
+            length_m: step.length,
+            speed_m_s: speed,
+            froude: speed / (g * leg).sqrt(),
+            events: EventRecord::log(&step.events),
+            knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
+            motor_work_j: step.motor_work,
+            motor_electrical_j: budget.motor_electrical_j,
+            solenoid_j: budget.solenoid_j,
+            cot_mechanical: budget.cot_mechanical,
+            cot_total: budget.cot_total,
+            impact_loss_j: step.impact_losses,
+            stance_knee_torque_nm: knee,
+            stance_knee_buckling_s: buckling,
+            min_normal_force_n: min_normal,
+            friction_needed: friction,
+            peak_motor_power_w: peak,
+            motor_work_done_at: done,
+        };
+        Ok((m, step))
+    }
 }
 
 /// Electrical energy and cost of transport of one step (Sec. 4.4.5's measures, see the
@@ -249,15 +300,6 @@ impl EnergyBudget {
     }
 }
 
-/// The return map of a problem.
-pub fn map<'a>(p: &KneedSpec, walker: &'a KneedWalker<f64>) -> KneedMap<'a> {
-    KneedMap {
-        walker,
-        ode: ode_settings(p),
-        max_time: p.solver.max_step_time,
-    }
-}
-
 /// The problem's integrator settings.
 pub fn ode_settings(p: &KneedSpec) -> ode::Settings {
     ode::Settings {
@@ -267,95 +309,74 @@ pub fn ode_settings(p: &KneedSpec) -> ode::Settings {
     }
 }
 
-/// Newton–Poincaré on the problem's return map from `guess` (`ψ` ignored without a servo).
-pub fn fixed_point(
-    p: &KneedSpec,
-    walker: &KneedWalker<f64>,
-    guess: [f64; 4],
-) -> (FixedPoint, [f64; 4]) {
-    let m = map(p, walker);
-    if walker.hip.is_some() {
-        let fp = solve::<_, 4>(&m, guess, &p.solver);
-        let u = [fp.u[0], fp.u[1], fp.u[2], fp.u[3]];
-        (fp, u)
-    } else {
-        let fp = solve::<_, 3>(&m, [guess[0], guess[1], guess[2]], &p.solver);
-        let u = [fp.u[0], fp.u[1], fp.u[2], 0.0];
-        (fp, u)
-    }
-}
-
-/// Metrics of the steps of one return from section state `u`.
-pub fn metrics(
-    p: &KneedSpec,
-    walker: &KneedWalker<f64>,
-    u: &[f64; 4],
-) -> Result<KneedMetrics, Failure> {
-    let (first, step) = step_metrics(p, walker, 0, u)?;
-    let mut steps = vec![first];
-    if !walker.body.symmetric() {
-        steps.push(step_metrics(p, walker, 1, &step.next)?.0);
-    }
-    let (period, length) = match steps.as_slice() {
-        [a] => (2.0 * a.period_s, 2.0 * a.length_m),
-        [a, b, ..] => (a.period_s + b.period_s, a.length_m + b.length_m),
-        [] => (f64::NAN, f64::NAN),
-    };
-    Ok(KneedMetrics {
-        mass_kg: walker.body.walker_mass(),
-        leg_length_m: p.leg_length(),
-        steps,
-        stride_period_s: period,
-        stride_length_m: length,
-    })
-}
-
 /// `stride limit-cycle` on a kneed walker (on round or flat feet).
 pub fn limit_cycle(p: &KneedSpec) -> LimitCycleReport {
-    if let Some((walker, kind)) = p.flat_walker() {
-        return super::kneed_flat_foot::limit_cycle(p, &walker, kind);
+    match FlatKneedCycle::new(p) {
+        Some(flat) => cycle::limit_cycle(&flat, &p.flat_guess()),
+        None => cycle::limit_cycle(&KneedCycle::new(p), &p.guess_state()),
     }
-    let start = Instant::now();
-    let walker = p.walker();
-    let (fp, u) = fixed_point(p, &walker, p.guess_state());
-    let d = if walker.hip.is_some() { 4 } else { 3 };
-    let fixed = FixedPointValues(
-        STATES[..d]
-            .iter()
-            .zip(&u)
-            .map(|(k, v)| (k.to_string(), *v))
-            .collect(),
-    );
-    let mut converged = fp.status == Status::Converged;
-    let mut status = LimitCycleStatus::of_newton(&fp.status);
-    let metrics = match metrics(p, &walker, &u) {
-        Ok(m) => Some(m),
-        Err(e) => {
-            if converged {
-                converged = false;
-                status = LimitCycleStatus::StepFailed(e.to_string());
-            }
-            None
+}
+
+impl Walker for KneedCycle<'_> {
+    /// `(θ1, θ̇1, θ̇2, ψ)`; `ψ` (the servo phase) is ignored without a servo.
+    type Section = [f64; 4];
+    type StepError = Failure;
+
+    fn model(&self) -> &'static str {
+        "kneed"
+    }
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::to_value(self.spec).expect("a problem serializes")
+    }
+    fn newton_settings(&self) -> newton::Settings {
+        newton_settings(&self.spec.solver)
+    }
+    fn fixed_point_with(
+        &self,
+        guess: &[f64; 4],
+        settings: &newton::Settings,
+    ) -> (FixedPoint, [f64; 4]) {
+        let m = self.map();
+        if self.walker.hip.is_some() {
+            let fp = solve_with::<_, 4>(&m, *guess, settings);
+            let u = [fp.u[0], fp.u[1], fp.u[2], fp.u[3]];
+            (fp, u)
+        } else {
+            let fp = solve_with::<_, 3>(&m, [guess[0], guess[1], guess[2]], settings);
+            let u = [fp.u[0], fp.u[1], fp.u[2], 0.0];
+            (fp, u)
         }
-    };
-    let mut state = BTreeMap::new();
-    if let Ok(y) = walker.section_state(0, &u) {
-        state.insert("q".to_string(), y[..6].to_vec());
-        state.insert("qdot".to_string(), y[6..12].to_vec());
-        state.insert("psi".to_string(), vec![y[PSI]]);
-        // McGeer's report: stance angle, stance rate, stance minus swing angle and its rate.
-        state.insert(
-            "stance_minus_swing".to_string(),
-            vec![y[2] - y[4], y[8] - y[10]],
-        );
     }
-    LimitCycleReport {
-        converged,
-        status,
-        state,
-        metrics: metrics.map(Metrics::Kneed),
-        parameters: serde_json::to_value(p).expect("a problem serializes"),
-        wall_time_s: start.elapsed().as_secs_f64(),
-        ..LimitCycleReport::from_newton("kneed", &fp, fixed)
+    fn independent_states(&self, u: &[f64; 4]) -> FixedPointValues {
+        let d = if self.walker.hip.is_some() { 4 } else { 3 };
+        FixedPointValues(
+            STATES[..d]
+                .iter()
+                .zip(u)
+                .map(|(k, v)| (k.to_string(), *v))
+                .collect(),
+        )
+    }
+    fn section_state(&self, u: &[f64; 4]) -> BTreeMap<String, Vec<f64>> {
+        let mut state = BTreeMap::new();
+        if let Ok(y) = self.walker.section_state(0, u) {
+            state.insert("q".to_string(), y[..6].to_vec());
+            state.insert("qdot".to_string(), y[6..12].to_vec());
+            state.insert("psi".to_string(), vec![y[PSI]]);
+            // McGeer's report: stance angle, stance rate, stance minus swing angle and its rate.
+            state.insert(
+                "stance_minus_swing".to_string(),
+                vec![y[2] - y[4], y[8] - y[10]],
+            );
+        }
+        state
+    }
+    fn step_report(&self, u: &[f64; 4]) -> Result<StepReport, Failure> {
+        Ok(StepReport {
+            postures: Vec::new(),
+            heel_off: false,
+            metrics: Metrics::Kneed(self.metrics(u)?),
+            events: Vec::new(),
+        })
     }
 }

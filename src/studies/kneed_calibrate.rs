@@ -9,7 +9,8 @@
 //! their bounds, without a cycle or with an unstable one (the robot walks, so its cycle is
 //! stable) are rejected steps of Levenberg–Marquardt.
 
-use super::kneed::{fixed_point, metrics};
+use super::cycle::Walker;
+use super::kneed::KneedCycle;
 use super::limit_cycle::floquet;
 use crate::studies::spec::KneedSpec;
 use nalgebra::DMatrix;
@@ -79,12 +80,12 @@ pub fn with_parameters(base: &KneedSpec, x: &[f64]) -> Option<KneedSpec> {
 
 /// Mean step period and length of the cycle of `p` found from `guess`; the section state too.
 fn gait(p: &KneedSpec, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), String> {
-    let w = p.walker();
-    let (fp, u) = fixed_point(p, &w, guess);
+    let w = KneedCycle::new(p);
+    let (fp, u) = w.fixed_point(&guess);
     if fp.status != Status::Converged {
         return Err(format!("no cycle: {}", fp.status));
     }
-    let m = metrics(p, &w, &u).map_err(|e| e.to_string())?;
+    let m = w.metrics(&u).map_err(|e| e.to_string())?;
     let (_, rho) = floquet(&fp);
     Ok(([m.mean(|s| s.period_s), m.mean(|s| s.length_m)], u, rho))
 }

@@ -7,8 +7,9 @@
 //! the Froude number is thigh + shank + ankle height (hip to sole), and the **step length** is
 //! the advance of the heel-strike point (the striking heel minus the previous one).
 
+use super::cycle::{StepReport, Walker};
 use super::kneed::{ode_settings, EnergyBudget};
-use super::limit_cycle::{solve, FixedPointValues, LimitCycleReport, LimitCycleStatus, Metrics};
+use super::limit_cycle::{newton_settings, solve_with, FixedPointValues, Metrics};
 use crate::hybrid::kneed_flat_foot::{
     FlatKneedMap, FlatKneedStep, FlatKneedWalker, Mode, Section, SectionKind, NX, PSI,
 };
@@ -19,8 +20,7 @@ use crate::models::kneed_flat_foot::{Point, NQ};
 use crate::studies::spec::KneedSpec;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::time::Instant;
-use stride_solvers::newton::{FixedPoint, Status};
+use stride_solvers::newton::{self, FixedPoint};
 use stride_solvers::ode;
 
 /// Metrics of one step on flat feet.
@@ -85,191 +85,194 @@ impl FlatKneedMetrics {
     }
 }
 
-/// The return map of a problem on flat feet.
-pub fn map<'a>(
-    p: &KneedSpec,
-    walker: &'a FlatKneedWalker<f64>,
-    kind: SectionKind,
-) -> FlatKneedMap<'a> {
-    FlatKneedMap {
-        walker,
-        kind,
-        ode: ode_settings(p),
-        max_time: p.solver.max_step_time,
+/// A kneed walker on flat feet of a spec as a [`Walker`]: the section right after the
+/// trailing foot lifts off, with the stance foot flat or on its toe (`kind`).
+pub struct FlatKneedCycle<'a> {
+    /// The problem.
+    pub spec: &'a KneedSpec,
+    /// Its walker.
+    pub walker: FlatKneedWalker<f64>,
+    /// The stance foot's posture at the section.
+    pub kind: SectionKind,
+}
+
+impl<'a> FlatKneedCycle<'a> {
+    /// The walker of `spec`, `None` when it has no flat feet.
+    pub fn new(spec: &'a KneedSpec) -> Option<Self> {
+        let (walker, kind) = spec.flat_walker()?;
+        Some(FlatKneedCycle { spec, walker, kind })
     }
-}
 
-/// Newton–Poincaré on the return map from the full section state `guess`; the fixed point as
-/// a full section state.
-pub fn fixed_point(
-    p: &KneedSpec,
-    walker: &FlatKneedWalker<f64>,
-    kind: SectionKind,
-    guess: Section<f64>,
-) -> (FixedPoint, Section<f64>) {
-    let m = map(p, walker, kind);
-    let g = m.project(&guess);
-    let fp = match kind {
-        SectionKind::Flat => solve::<_, 6>(&m, std::array::from_fn(|i| g[i]), &p.solver),
-        SectionKind::HeelOff => solve::<_, 8>(&m, std::array::from_fn(|i| g[i]), &p.solver),
-    };
-    let u = m.embed(fp.u.as_slice());
-    (fp, u)
-}
-
-/// One step from section state `u` (physical leg `landing` strikes first) with how deep and
-/// how long its swinging foot is below the ground.
-fn observed_step(
-    p: &KneedSpec,
-    walker: &FlatKneedWalker<f64>,
-    kind: SectionKind,
-    landing: usize,
-    u: &Section<f64>,
-) -> Result<(FlatKneedStep<f64>, [f64; 2]), Failure> {
-    let frame = walker.frame(landing);
-    let mut scuff = [0.0_f64, 0.0];
-    let mut obs = |seg: &ode::Segment<f64, NX>, mode: &Mode| {
-        if mode.contacts.touches(Leg::Two) {
-            return;
+    /// The return map.
+    pub fn map(&self) -> FlatKneedMap<'_> {
+        FlatKneedMap {
+            walker: &self.walker,
+            kind: self.kind,
+            ode: ode_settings(self.spec),
+            max_time: self.spec.solver.max_step_time,
         }
-        let n = 8;
-        let dt = (seg.t1() - seg.t0()) / n as f64;
-        for k in 0..n {
-            let y = seg.eval(seg.t0() + dt * k as f64);
-            let q: [f64; NQ] = std::array::from_fn(|i| y[i]);
-            let pts = frame.points(&q);
-            let low = pts[Point::Heel(1).index()][1].min(pts[Point::Toe(1).index()][1]);
-            if low < 0.0 {
-                scuff[0] = scuff[0].max(-low);
-                scuff[1] += dt;
+    }
+
+    /// One step from section state `u` (physical leg `landing` strikes first) with how deep and
+    /// how long its swinging foot is below the ground.
+    fn observed_step(
+        &self,
+        landing: usize,
+        u: &Section<f64>,
+    ) -> Result<(FlatKneedStep<f64>, [f64; 2]), Failure> {
+        let (p, walker, kind) = (self.spec, &self.walker, self.kind);
+        let frame = walker.frame(landing);
+        let mut scuff = [0.0_f64, 0.0];
+        let mut obs = |seg: &ode::Segment<f64, NX>, mode: &Mode| {
+            if mode.contacts.touches(Leg::Two) {
+                return;
             }
-        }
-    };
-    let step = walker.step(
-        landing,
-        kind,
-        u,
-        &ode_settings(p),
-        p.solver.max_step_time,
-        Some(&mut obs),
-    )?;
-    Ok((step, scuff))
-}
-
-fn step_metrics(
-    p: &KneedSpec,
-    walker: &FlatKneedWalker<f64>,
-    stance: usize,
-    step: &FlatKneedStep<f64>,
-    scuff: [f64; 2],
-) -> FlatStepMetrics {
-    let frame = walker.frame(stance);
-    let mass = frame.walker_mass();
-    let g = walker.kneed.body.gravity;
-    let speed = step.length / step.period;
-    let postures: Vec<String> = step.postures.iter().map(|n| n.0.clone()).collect();
-    FlatStepMetrics {
-        stance_leg: stance,
-        period_s: step.period,
-        length_m: step.length,
-        speed_m_s: speed,
-        froude: speed / (g * p.leg_length()).sqrt(),
-        heel_off: postures.iter().any(|n| n == "SSP:L1HO:L2S"),
-        postures,
-        events: EventRecord::log(&step.events),
-        knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
-        motor_work_j: step.motor_work,
-        energy: EnergyBudget::of(p, &walker.kneed, step.motor_work[1], mass * g * step.length),
-        impact_loss_j: step.impact_losses,
-        damping_loss_j: step.damping_loss,
-        scuff_depth_m: scuff[0],
-        scuff_time_s: scuff[1],
-    }
-}
-
-/// The steps of one return from section state `u` and their metrics.
-pub fn metrics(
-    p: &KneedSpec,
-    walker: &FlatKneedWalker<f64>,
-    kind: SectionKind,
-    u: &Section<f64>,
-) -> Result<(FlatKneedMetrics, Vec<FlatKneedStep<f64>>), Failure> {
-    // The map lets physical leg 1 land first (leg 0 in stance before the first heel strike).
-    let (first, scuff) = observed_step(p, walker, kind, 1, u)?;
-    let mut metrics = vec![step_metrics(p, walker, 1, &first, scuff)];
-    let mut steps = vec![first];
-    if !walker.kneed.body.symmetric() {
-        let (second, scuff) = observed_step(p, walker, kind, 0, &steps[0].next)?;
-        metrics.push(step_metrics(p, walker, 0, &second, scuff));
-        steps.push(second);
-    }
-    let (period, length) = match metrics.as_slice() {
-        [a] => (2.0 * a.period_s, 2.0 * a.length_m),
-        [a, b, ..] => (a.period_s + b.period_s, a.length_m + b.length_m),
-        [] => (f64::NAN, f64::NAN),
-    };
-    Ok((
-        FlatKneedMetrics {
-            mass_kg: walker.frame(0).walker_mass(),
-            leg_length_m: p.leg_length(),
-            section: kind,
-            steps: metrics,
-            stride_period_s: period,
-            stride_length_m: length,
-        },
-        steps,
-    ))
-}
-
-/// `stride limit-cycle` on a kneed walker on flat feet.
-pub fn limit_cycle(
-    p: &KneedSpec,
-    walker: &FlatKneedWalker<f64>,
-    kind: SectionKind,
-) -> LimitCycleReport {
-    let start = Instant::now();
-    let (fp, u) = fixed_point(p, walker, kind, p.flat_guess());
-    let m = map(p, walker, kind);
-    let fixed = FixedPointValues(
-        kind.states()
-            .iter()
-            .zip(m.project(&u))
-            .map(|(k, v)| (k.to_string(), v))
-            .collect(),
-    );
-    let mut converged = fp.status == Status::Converged;
-    let mut status = LimitCycleStatus::of_newton(&fp.status);
-    let mut state = BTreeMap::new();
-    if let Ok(y) = walker.section_state(0, &u) {
-        state.insert("q".to_string(), y[..NQ].to_vec());
-        state.insert("qdot".to_string(), y[NQ..2 * NQ].to_vec());
-        state.insert("psi".to_string(), vec![y[PSI]]);
-    }
-    let (metrics, postures) = match metrics(p, walker, kind, &u) {
-        Ok((m, _)) => {
-            let postures = m.steps[0].postures.clone();
-            (Some(m), postures)
-        }
-        Err(e) => {
-            if converged {
-                converged = false;
-                status = LimitCycleStatus::StepFailed(e.to_string());
+            let n = 8;
+            let dt = (seg.t1() - seg.t0()) / n as f64;
+            for k in 0..n {
+                let y = seg.eval(seg.t0() + dt * k as f64);
+                let q: [f64; NQ] = std::array::from_fn(|i| y[i]);
+                let pts = frame.points(&q);
+                let low = pts[Point::Heel(1).index()][1].min(pts[Point::Toe(1).index()][1]);
+                if low < 0.0 {
+                    scuff[0] = scuff[0].max(-low);
+                    scuff[1] += dt;
+                }
             }
-            (None, Vec::new())
+        };
+        let step = walker.step(
+            landing,
+            kind,
+            u,
+            &ode_settings(p),
+            p.solver.max_step_time,
+            Some(&mut obs),
+        )?;
+        Ok((step, scuff))
+    }
+
+    fn step_metrics(
+        &self,
+        stance: usize,
+        step: &FlatKneedStep<f64>,
+        scuff: [f64; 2],
+    ) -> FlatStepMetrics {
+        let (p, walker) = (self.spec, &self.walker);
+        let frame = walker.frame(stance);
+        let mass = frame.walker_mass();
+        let g = walker.kneed.body.gravity;
+        let speed = step.length / step.period;
+        let postures: Vec<String> = step.postures.iter().map(|n| n.0.clone()).collect();
+        FlatStepMetrics {
+            stance_leg: stance,
+            period_s: step.period,
+            length_m: step.length,
+            speed_m_s: speed,
+            froude: speed / (g * p.leg_length()).sqrt(),
+            heel_off: postures.iter().any(|n| n == "SSP:L1HO:L2S"),
+            postures,
+            events: EventRecord::log(&step.events),
+            knee_strike_s: EventRecord::first(&step.events, EventKind::KneeStrike),
+            motor_work_j: step.motor_work,
+            energy: EnergyBudget::of(p, &walker.kneed, step.motor_work[1], mass * g * step.length),
+            impact_loss_j: step.impact_losses,
+            damping_loss_j: step.damping_loss,
+            scuff_depth_m: scuff[0],
+            scuff_time_s: scuff[1],
         }
-    };
-    let heel_off = metrics
-        .as_ref()
-        .is_some_and(|m| m.steps.iter().any(|s| s.heel_off));
-    LimitCycleReport {
-        converged,
-        status,
-        state,
-        postures,
-        heel_off,
-        metrics: metrics.map(Metrics::FlatKneed),
-        parameters: serde_json::to_value(p).expect("a problem serializes"),
-        wall_time_s: start.elapsed().as_secs_f64(),
-        ..LimitCycleReport::from_newton("kneed (flat feet)", &fp, fixed)
+    }
+
+    /// The steps of one return from section state `u` and their metrics.
+    pub fn metrics(
+        &self,
+        u: &Section<f64>,
+    ) -> Result<(FlatKneedMetrics, Vec<FlatKneedStep<f64>>), Failure> {
+        let (p, walker, kind) = (self.spec, &self.walker, self.kind);
+        // The map lets physical leg 1 land first (leg 0 in stance before the first heel strike).
+        let (first, scuff) = self.observed_step(1, u)?;
+        let mut metrics = vec![self.step_metrics(1, &first, scuff)];
+        let mut steps = vec![first];
+        if !walker.kneed.body.symmetric() {
+            let (second, scuff) = self.observed_step(0, &steps[0].next)?;
+            metrics.push(self.step_metrics(0, &second, scuff));
+            steps.push(second);
+        }
+        let (period, length) = match metrics.as_slice() {
+            [a] => (2.0 * a.period_s, 2.0 * a.length_m),
+            [a, b, ..] => (a.period_s + b.period_s, a.length_m + b.length_m),
+            [] => (f64::NAN, f64::NAN),
+        };
+        Ok((
+            FlatKneedMetrics {
+                mass_kg: walker.frame(0).walker_mass(),
+                leg_length_m: p.leg_length(),
+                section: kind,
+                steps: metrics,
+                stride_period_s: period,
+                stride_length_m: length,
+            },
+            steps,
+        ))
+    }
+}
+
+impl Walker for FlatKneedCycle<'_> {
+    /// The full section state; the Newton unknowns are its projection
+    /// ([`FlatKneedMap::project`]).
+    type Section = Section<f64>;
+    type StepError = Failure;
+
+    fn model(&self) -> &'static str {
+        "kneed (flat feet)"
+    }
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::to_value(self.spec).expect("a problem serializes")
+    }
+    fn newton_settings(&self) -> newton::Settings {
+        newton_settings(&self.spec.solver)
+    }
+    /// Newton–Poincaré on the return map from the full section state `guess`; the fixed point
+    /// as a full section state.
+    fn fixed_point_with(
+        &self,
+        guess: &Section<f64>,
+        settings: &newton::Settings,
+    ) -> (FixedPoint, Section<f64>) {
+        let m = self.map();
+        let g = m.project(guess);
+        let fp = match self.kind {
+            SectionKind::Flat => solve_with::<_, 6>(&m, std::array::from_fn(|i| g[i]), settings),
+            SectionKind::HeelOff => solve_with::<_, 8>(&m, std::array::from_fn(|i| g[i]), settings),
+        };
+        let u = m.embed(fp.u.as_slice());
+        (fp, u)
+    }
+    fn independent_states(&self, u: &Section<f64>) -> FixedPointValues {
+        FixedPointValues(
+            self.kind
+                .states()
+                .iter()
+                .zip(self.map().project(u))
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+        )
+    }
+    fn section_state(&self, u: &Section<f64>) -> BTreeMap<String, Vec<f64>> {
+        let mut state = BTreeMap::new();
+        if let Ok(y) = self.walker.section_state(0, u) {
+            state.insert("q".to_string(), y[..NQ].to_vec());
+            state.insert("qdot".to_string(), y[NQ..2 * NQ].to_vec());
+            state.insert("psi".to_string(), vec![y[PSI]]);
+        }
+        state
+    }
+    fn step_report(&self, u: &Section<f64>) -> Result<StepReport, Failure> {
+        let (m, _) = self.metrics(u)?;
+        Ok(StepReport {
+            postures: m.steps[0].postures.clone(),
+            heel_off: m.steps.iter().any(|s| s.heel_off),
+            metrics: Metrics::FlatKneed(m),
+            events: Vec::new(),
+        })
     }
 }

@@ -29,7 +29,8 @@
 //!   smooth). A feasible slice point better than the optimum starts one more search, up to
 //!   [`ROUNDS`] times; the best end is the result, and a slice point still better is reported.
 
-use super::kneed::{fixed_point, metrics, KneedMetrics};
+use super::cycle::Walker;
+use super::kneed::{KneedCycle, KneedMetrics};
 use super::limit_cycle::floquet;
 use super::optimise::{
     check_radius_and_iterations, check_variables, default_objective, default_radius, Objective,
@@ -402,12 +403,12 @@ impl Space<'_> {
     fn solve(&self, x: &[f64], guess: [f64; 4]) -> Result<Evaluation, String> {
         self.solves.fetch_add(1, Ordering::Relaxed);
         let p = self.problem_at(x);
-        let w = p.walker();
-        let (fp, u) = fixed_point(&p, &w, guess);
+        let w = KneedCycle::new(&p);
+        let (fp, u) = w.fixed_point(&guess);
         if fp.status != Status::Converged {
             return Err(format!("no cycle ({})", fp.status));
         }
-        let m = metrics(&p, &w, &u).map_err(|e| e.to_string())?;
+        let m = w.metrics(&u).map_err(|e| e.to_string())?;
         let (_, rho) = floquet(&fp);
         let (cot_total, cot_mechanical) = cost_of_transport(&m, p.ground.gravity);
         let speed = m.stride_length_m / m.stride_period_s;

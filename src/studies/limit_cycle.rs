@@ -1,7 +1,8 @@
 //! Newton–Poincaré limit cycles with Floquet multipliers, metrics and posture sequence.
 
+use super::cycle::{self, StepReport, Walker};
 use crate::gait::{GaitMetrics, Normalization, StepMeasures};
-use crate::hybrid::simulate::{SimSettings, Walker};
+use crate::hybrid::simulate::{self, SimSettings};
 use crate::hybrid::step_map::{self, has_heel_off, FlatFootMap, Step};
 use crate::hybrid::{value_and_jacobian, EventRecord, ReturnMap};
 use crate::models::flat_foot::Geometry;
@@ -10,7 +11,6 @@ use crate::studies::spec::{FlatFootSpec, SimplestSpec, SolverSpec};
 use nalgebra::DVector;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::time::Instant;
 use stride_solvers::newton::{self, FixedPoint, Status};
 use stride_solvers::ode;
 
@@ -357,17 +357,93 @@ pub fn step_metrics(g: &Geometry, s: &Step<f64>) -> GaitMetrics {
 }
 
 /// Builds the f64 walker of a problem.
-pub fn walker(p: &FlatFootSpec) -> Walker<f64> {
-    Walker {
+pub fn walker(p: &FlatFootSpec) -> simulate::Walker<f64> {
+    simulate::Walker {
         geometry: p.geometry.clone(),
         actuation: p.actuation.actuation(),
         fall_angle: p.fall_angle_deg.to_radians(),
     }
 }
 
+/// The flat-foot walker of a problem (Ch. 3) as a [`Walker`]: section `(θ1, θ2, θ̇1)` right
+/// after the trailing toe lifts off.
+pub struct FlatFootCycle<'a> {
+    /// The problem.
+    pub spec: &'a FlatFootSpec,
+    /// Its walker.
+    pub walker: simulate::Walker<f64>,
+    /// Its simulation settings.
+    pub settings: SimSettings,
+}
+
+impl<'a> FlatFootCycle<'a> {
+    /// The walker of `spec` with its simulation settings.
+    pub fn new(spec: &'a FlatFootSpec) -> Self {
+        FlatFootCycle {
+            walker: walker(spec),
+            settings: sim_settings(&spec.solver),
+            spec,
+        }
+    }
+}
+
+impl Walker for FlatFootCycle<'_> {
+    type Section = [f64; 3];
+    type StepError = crate::hybrid::Failure;
+
+    fn model(&self) -> &'static str {
+        "flat_foot"
+    }
+    fn parameters(&self) -> serde_json::Value {
+        let p = self.spec;
+        serde_json::json!({
+            "geometry": p.geometry,
+            "actuation": p.actuation,
+            "fall_angle_deg": p.fall_angle_deg,
+            "solver": p.solver,
+        })
+    }
+    fn newton_settings(&self) -> newton::Settings {
+        newton_settings(&self.spec.solver)
+    }
+    fn fixed_point_with(
+        &self,
+        guess: &[f64; 3],
+        settings: &newton::Settings,
+    ) -> (FixedPoint, [f64; 3]) {
+        let map = FlatFootMap {
+            walker: &self.walker,
+            settings: &self.settings,
+        };
+        let fp = solve_with(&map, *guess, settings);
+        let u = [fp.u[0], fp.u[1], fp.u[2]];
+        (fp, u)
+    }
+    fn independent_states(&self, u: &[f64; 3]) -> FixedPointValues {
+        FixedPointValues::new(&FLAT_FOOT_STATES, u)
+    }
+    fn section_state(&self, u: &[f64; 3]) -> BTreeMap<String, Vec<f64>> {
+        let mut state = BTreeMap::new();
+        if let Ok((q, qd)) = step_map::section_state(&self.spec.geometry, u) {
+            state.insert("q".into(), q.to_vec());
+            state.insert("qdot".into(), qd.to_vec());
+        }
+        state
+    }
+    fn step_report(&self, u: &[f64; 3]) -> Result<StepReport, Self::StepError> {
+        let s = step_map::step(&self.walker, u, &self.settings, None)?;
+        Ok(StepReport {
+            postures: s.postures.iter().map(|p| p.0.clone()).collect(),
+            heel_off: has_heel_off(&s.postures),
+            metrics: Metrics::FlatFoot(step_metrics(&self.spec.geometry, &s)),
+            events: s.events,
+        })
+    }
+}
+
 /// Limit cycle of the flat-foot walker from `guess`.
 pub fn flat_foot(p: &FlatFootSpec, guess: [f64; 3]) -> LimitCycleReport {
-    flat_foot_with(p, guess, &newton_settings(&p.solver))
+    cycle::limit_cycle(&FlatFootCycle::new(p), &guess)
 }
 
 /// [`flat_foot`] with explicit Newton settings (the problem's solver table sets only the
@@ -377,97 +453,85 @@ pub fn flat_foot_with(
     guess: [f64; 3],
     newton: &newton::Settings,
 ) -> LimitCycleReport {
-    let start = Instant::now();
-    let w = walker(p);
-    let settings = sim_settings(&p.solver);
-    let map = FlatFootMap {
-        walker: &w,
-        settings: &settings,
-    };
-    let fp = solve_with(&map, guess, newton);
-    let u = [fp.u[0], fp.u[1], fp.u[2]];
-    let step = step_map::step(&w, &u, &settings, None);
-    let wall = start.elapsed().as_secs_f64();
-    let mut report = LimitCycleReport {
-        parameters: serde_json::json!({
-            "geometry": p.geometry,
-            "actuation": p.actuation,
-            "fall_angle_deg": p.fall_angle_deg,
-            "solver": p.solver,
-        }),
-        wall_time_s: wall,
-        ..LimitCycleReport::from_newton(
-            "flat_foot",
-            &fp,
-            FixedPointValues::new(&FLAT_FOOT_STATES, &u),
-        )
-    };
-    match step {
-        Ok(s) => {
-            report.state.insert("q".into(), s.start.0.to_vec());
-            report.state.insert("qdot".into(), s.start.1.to_vec());
-            report.postures = s.postures.iter().map(|p| p.0.clone()).collect();
-            report.heel_off = has_heel_off(&s.postures);
-            report.metrics = Some(Metrics::FlatFoot(step_metrics(&p.geometry, &s)));
-            report.events = s.events;
-        }
-        Err(e) => {
-            if report.converged {
-                report.converged = false;
-                report.status = LimitCycleStatus::StepFailed(e.to_string());
-            }
+    cycle::limit_cycle_with(&FlatFootCycle::new(p), &guess, newton)
+}
+
+/// The simplest walker of a problem as a [`Walker`]: section `(θ, θ̇)` of the stance leg
+/// right after heel strike.
+pub struct SimplestCycle<'a> {
+    /// The problem.
+    pub spec: &'a SimplestSpec,
+    /// Its walker.
+    pub walker: SimplestWalker,
+}
+
+impl<'a> SimplestCycle<'a> {
+    /// The walker of `spec`.
+    pub fn new(spec: &'a SimplestSpec) -> Self {
+        SimplestCycle {
+            walker: SimplestWalker {
+                slope: spec.slope,
+                ode: ode_settings(&spec.solver),
+                max_step_time: spec.solver.max_step_time,
+            },
+            spec,
         }
     }
-    report
+}
+
+impl Walker for SimplestCycle<'_> {
+    type Section = [f64; 2];
+    type StepError = crate::models::simplest::SimplestFailure;
+
+    fn model(&self) -> &'static str {
+        "simplest_walker"
+    }
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::json!({ "slope": self.spec.slope, "solver": self.spec.solver })
+    }
+    fn newton_settings(&self) -> newton::Settings {
+        newton_settings(&self.spec.solver)
+    }
+    fn fixed_point_with(
+        &self,
+        guess: &[f64; 2],
+        settings: &newton::Settings,
+    ) -> (FixedPoint, [f64; 2]) {
+        let fp = solve_with(&self.walker, *guess, settings);
+        let u = [fp.u[0], fp.u[1]];
+        (fp, u)
+    }
+    fn independent_states(&self, u: &[f64; 2]) -> FixedPointValues {
+        FixedPointValues::new(&["theta", "dtheta"], u)
+    }
+    fn section_state(&self, u: &[f64; 2]) -> BTreeMap<String, Vec<f64>> {
+        let mut state = BTreeMap::new();
+        state.insert("q".to_string(), vec![u[0], 2.0 * u[0]]);
+        state.insert(
+            "qdot".to_string(),
+            vec![u[1], (1.0 - (2.0 * u[0]).cos()) * u[1]],
+        );
+        state
+    }
+    fn step_report(&self, u: &[f64; 2]) -> Result<StepReport, Self::StepError> {
+        let s = self.walker.step(u)?;
+        let step_length = 2.0 * s.theta_minus.abs().sin();
+        Ok(StepReport {
+            postures: vec!["SSP".into(), "HS".into()],
+            heel_off: false,
+            metrics: Metrics::Simplest(SimplestMetrics {
+                step_length,
+                step_period: s.period,
+                froude: step_length / s.period,
+                cot: self.spec.slope.sin(),
+            }),
+            events: Vec::new(),
+        })
+    }
 }
 
 /// Limit cycle of the simplest walker.
 pub fn simplest(p: &SimplestSpec) -> LimitCycleReport {
-    let start = Instant::now();
-    let w = SimplestWalker {
-        slope: p.slope,
-        ode: ode_settings(&p.solver),
-        max_step_time: p.solver.max_step_time,
-    };
-    let fp = solve(&w, [p.guess.theta, p.guess.dtheta], &p.solver);
-    let u = [fp.u[0], fp.u[1]];
-    let step = w.step(&u);
-    let wall = start.elapsed().as_secs_f64();
-    let fixed = FixedPointValues::new(&["theta", "dtheta"], &u);
-    let mut state = BTreeMap::new();
-    state.insert("q".to_string(), vec![u[0], 2.0 * u[0]]);
-    state.insert(
-        "qdot".to_string(),
-        vec![u[1], (1.0 - (2.0 * u[0]).cos()) * u[1]],
-    );
-    let mut converged = fp.status == Status::Converged;
-    let mut status = LimitCycleStatus::of_newton(&fp.status);
-    let metrics = match step {
-        Ok(s) => {
-            let step_length = 2.0 * s.theta_minus.abs().sin();
-            Some(Metrics::Simplest(SimplestMetrics {
-                step_length,
-                step_period: s.period,
-                froude: step_length / s.period,
-                cot: p.slope.sin(),
-            }))
-        }
-        Err(e) => {
-            if converged {
-                converged = false;
-                status = LimitCycleStatus::StepFailed(e.to_string());
-            }
-            None
-        }
-    };
-    LimitCycleReport {
-        converged,
-        status,
-        state,
-        postures: vec!["SSP".into(), "HS".into()],
-        metrics,
-        parameters: serde_json::json!({ "slope": p.slope, "solver": p.solver }),
-        wall_time_s: wall,
-        ..LimitCycleReport::from_newton("simplest_walker", &fp, fixed)
-    }
+    let guess = [p.guess.theta, p.guess.dtheta];
+    cycle::limit_cycle(&SimplestCycle::new(p), &guess)
 }

@@ -4,6 +4,7 @@ pub mod boundaries;
 pub mod boundary_curve;
 pub mod calibrate;
 pub mod census;
+pub mod cycle;
 pub mod family;
 pub mod journal;
 pub mod kneed;
