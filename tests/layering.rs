@@ -32,7 +32,7 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The top-level module a library file belongs to (`src/studies/sweep.rs` → `studies`).
+/// The top-level module a library file belongs to (`src/studies/sweep/grid.rs` → `studies`).
 fn module_of(path: &Path) -> String {
     let rel = path.strip_prefix("src").unwrap();
     let first = rel
