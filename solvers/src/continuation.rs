@@ -439,6 +439,109 @@ fn tests(e: &Evaluation, t: &DVector<f64>, multipliers: &[(f64, f64)]) -> (f64, 
     )
 }
 
+/// A step of a branch between two accepted points, on which the test functions change sign
+/// where a bifurcation lies.
+struct Segment<'a> {
+    /// The earlier point `(u, λ)`, its evaluation and tangent, and its branch point.
+    y: &'a DVector<f64>,
+    e: &'a Evaluation,
+    t: &'a DVector<f64>,
+    prev: &'a BranchPoint,
+    /// The later point's evaluation and tangent, and its branch point.
+    e1: &'a Evaluation,
+    t1: &'a DVector<f64>,
+    next: &'a BranchPoint,
+    /// Arclength from the earlier point to the later.
+    h: f64,
+}
+
+impl Segment<'_> {
+    /// The bifurcations on the segment (fold, flip, Neimark–Sacker, in that order), each
+    /// placed after the first `after` points of the branch; and whether a fold is among them.
+    fn bifurcations<M: ParametrisedMap + ?Sized>(
+        &self,
+        map: &M,
+        settings: &Settings,
+        after: usize,
+    ) -> (Vec<Bifurcation>, bool) {
+        let (prev, p) = (self.prev, self.next);
+        let (a0, f0, c0) = tests(self.e, self.t, &prev.multipliers);
+        let (a1, f1, c1) = tests(self.e1, self.t1, &p.multipliers);
+        let near_plus_one = |m: &[(f64, f64)]| {
+            m.iter()
+                .any(|(re, im)| im.abs() < 1e-9 && (re - 1.0).abs() < 0.5)
+        };
+        let place = |kind, g0, g1| self.place(map, settings, after, kind, (g0, g1));
+        let mut found = Vec::new();
+        let fold = a0 * a1 < 0.0;
+        if fold {
+            found.push(place(BifurcationKind::Fold, a0, a1));
+        }
+        if f0 * f1 < 0.0 && !(near_plus_one(&prev.multipliers) && near_plus_one(&p.multipliers)) {
+            found.push(place(BifurcationKind::Flip, f0, f1));
+        }
+        if c0 != c1 {
+            let g = |m: &[(f64, f64)]| {
+                m.iter()
+                    .filter(|(_, im)| im.abs() > 1e-9)
+                    .map(|(re, im)| re.hypot(*im))
+                    .fold(0.0, f64::max)
+                    - 1.0
+            };
+            found.push(place(
+                BifurcationKind::NeimarkSacker,
+                g(&prev.multipliers),
+                g(&p.multipliers),
+            ));
+        }
+        (found, fold)
+    }
+
+    /// The bifurcation of `kind` whose test function goes from `g0` to `g1` on the segment:
+    /// refined by the secant method on the corrector, else interpolated.
+    fn place<M: ParametrisedMap + ?Sized>(
+        &self,
+        map: &M,
+        settings: &Settings,
+        after: usize,
+        kind: BifurcationKind,
+        (g0, g1): (f64, f64),
+    ) -> Bifurcation {
+        let (prev, p) = (self.prev, self.next);
+        let refined = refine(map, self.y, self.t, self.h, kind, g0, g1, settings);
+        let location = if refined.is_some() {
+            Location::Refined
+        } else {
+            Location::Interpolated
+        };
+        let (u, lambda, multipliers) = refined.unwrap_or_else(|| {
+            let s = if g0 != g1 { g0 / (g0 - g1) } else { 0.5 };
+            (
+                &prev.u + (&p.u - &prev.u) * s,
+                prev.lambda + s * (p.lambda - prev.lambda),
+                Vec::new(),
+            )
+        });
+        // A turning point is a fold only where a multiplier is checked at +1.
+        let kind = match kind {
+            BifurcationKind::Fold
+                if real_multiplier_distance_from_one(&multipliers)
+                    > settings.fold_multiplier_tolerance =>
+            {
+                BifurcationKind::TurningPoint
+            }
+            other => other,
+        };
+        Bifurcation {
+            kind,
+            after,
+            lambda,
+            u,
+            location,
+        }
+    }
+}
+
 /// Continues the branch through `(u0, λ0)` (corrected first) starting in the direction of
 /// increasing λ if `forward`, else decreasing. The settings are not checked here: see
 /// [`Settings::validate`].
@@ -452,6 +555,28 @@ pub fn continue_branch<M: ParametrisedMap + ?Sized>(
     continue_branch_observed(map, u0, lambda0, forward, settings, &mut Quiet)
 }
 
+/// The start `(u0, λ0)` corrected at fixed `λ`, its evaluation and the unit tangent oriented
+/// towards increasing `λ` if `forward`, else decreasing.
+fn corrected_start<M: ParametrisedMap + ?Sized>(
+    map: &M,
+    u0: &DVector<f64>,
+    lambda0: f64,
+    forward: bool,
+    settings: &Settings,
+) -> Result<(DVector<f64>, Evaluation, DVector<f64>), CorrectorError> {
+    let n = u0.len();
+    let mut y0 = DVector::zeros(n + 1);
+    y0.rows_mut(0, n).copy_from(u0);
+    y0[n] = lambda0;
+    let mut lam_dir = DVector::zeros(n + 1);
+    lam_dir[n] = if forward { 1.0 } else { -1.0 };
+    correct(map, y0.clone(), &y0, &lam_dir, 0.0, settings).and_then(|(y, e, _)| {
+        tangent(&e, &lam_dir)
+            .map(|t| (y, e, t))
+            .ok_or(CorrectorError::NoTangent)
+    })
+}
+
 /// [`continue_branch`], telling `observer` of every accepted point (iteration 0 the corrected
 /// start; `x` is `(u, λ)`, `residual` the corrected `‖f(u, λ) − u‖∞`).
 pub fn continue_branch_observed<M: ParametrisedMap + ?Sized>(
@@ -463,17 +588,7 @@ pub fn continue_branch_observed<M: ParametrisedMap + ?Sized>(
     observer: &mut dyn Observer,
 ) -> Branch {
     let n = u0.len();
-    let mut y0 = DVector::zeros(n + 1);
-    y0.rows_mut(0, n).copy_from(u0);
-    y0[n] = lambda0;
-    let mut lam_dir = DVector::zeros(n + 1);
-    lam_dir[n] = if forward { 1.0 } else { -1.0 };
-    let start = correct(map, y0.clone(), &y0, &lam_dir, 0.0, settings).and_then(|(y, e, _)| {
-        tangent(&e, &lam_dir)
-            .map(|t| (y, e, t))
-            .ok_or(CorrectorError::NoTangent)
-    });
-    let (mut y, mut e, mut t) = match start {
+    let (mut y, mut e, mut t) = match corrected_start(map, u0, lambda0, forward, settings) {
         Ok(s) => s,
         Err(m) => {
             return Branch {
@@ -522,69 +637,18 @@ pub fn continue_branch_observed<M: ParametrisedMap + ?Sized>(
                 };
                 arclength += h;
                 let p = point(&y1, &e1, &t1, arclength);
-                let prev = points.last().expect("a point");
-                let (a0, f0, c0) = tests(&e, &t, &prev.multipliers);
-                let (a1, f1, c1) = tests(&e1, &t1, &p.multipliers);
-                let near_plus_one = |m: &[(f64, f64)]| {
-                    m.iter()
-                        .any(|(re, im)| im.abs() < 1e-9 && (re - 1.0).abs() < 0.5)
+                let segment = Segment {
+                    y: &y,
+                    e: &e,
+                    t: &t,
+                    prev: points.last().expect("a point"),
+                    e1: &e1,
+                    t1: &t1,
+                    next: &p,
+                    h,
                 };
-                let place = |kind, g0: f64, g1: f64| {
-                    let refined = refine(map, &y, &t, h, kind, g0, g1, settings);
-                    let location = if refined.is_some() {
-                        Location::Refined
-                    } else {
-                        Location::Interpolated
-                    };
-                    let (u, lambda, multipliers) = refined.unwrap_or_else(|| {
-                        let s = if g0 != g1 { g0 / (g0 - g1) } else { 0.5 };
-                        (
-                            &prev.u + (&p.u - &prev.u) * s,
-                            prev.lambda + s * (p.lambda - prev.lambda),
-                            Vec::new(),
-                        )
-                    });
-                    // A turning point is a fold only where a multiplier is checked at +1.
-                    let kind = match kind {
-                        BifurcationKind::Fold
-                            if real_multiplier_distance_from_one(&multipliers)
-                                > settings.fold_multiplier_tolerance =>
-                        {
-                            BifurcationKind::TurningPoint
-                        }
-                        other => other,
-                    };
-                    Bifurcation {
-                        kind,
-                        after: points.len(),
-                        lambda,
-                        u,
-                        location,
-                    }
-                };
-                let fold = a0 * a1 < 0.0;
-                if fold {
-                    bifurcations.push(place(BifurcationKind::Fold, a0, a1));
-                }
-                if f0 * f1 < 0.0
-                    && !(near_plus_one(&prev.multipliers) && near_plus_one(&p.multipliers))
-                {
-                    bifurcations.push(place(BifurcationKind::Flip, f0, f1));
-                }
-                if c0 != c1 {
-                    let g = |m: &[(f64, f64)]| {
-                        m.iter()
-                            .filter(|(_, im)| im.abs() > 1e-9)
-                            .map(|(re, im)| re.hypot(*im))
-                            .fold(0.0, f64::max)
-                            - 1.0
-                    };
-                    bifurcations.push(place(
-                        BifurcationKind::NeimarkSacker,
-                        g(&prev.multipliers),
-                        g(&p.multipliers),
-                    ));
-                }
+                let (found, fold) = segment.bifurcations(map, settings, points.len());
+                bifurcations.extend(found);
                 let out = !(settings.lambda_min..=settings.lambda_max).contains(&p.lambda);
                 points.push(p);
                 (y, e, t) = (y1, e1, t1);

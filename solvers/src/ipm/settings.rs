@@ -197,56 +197,75 @@ impl Settings {
 
     /// Checks every field; the error names the first offending one.
     pub fn validate(&self) -> Result<(), SettingsError> {
+        self.validate_termination()?;
+        self.validate_initial_point()?;
+        self.validate_barrier()?;
+        self.validate_filter()?;
+        self.validate_inertia_correction()?;
+        self.validate_restoration()
+    }
+
+    /// Termination: the tolerance of the scaled test, the absolute and acceptable levels, the
+    /// multiplier bound.
+    fn validate_termination(&self) -> Result<(), SettingsError> {
         let check = SettingsError::check;
-        let pos = |v: f64| v > 0.0 && v.is_finite();
-        let unit_open = |v: f64| v > 0.0 && v < 1.0;
-        let ge1 = |v: f64| (1.0..f64::INFINITY).contains(&v);
-        let nonneg = |v: f64| (0.0..f64::INFINITY).contains(&v);
-        let positive = "positive and finite";
-        check("tol", self.tol, pos(self.tol), positive)?;
+        check("tol", self.tol, pos(self.tol), POSITIVE)?;
         check(
             "constr_viol_tol",
             self.constr_viol_tol,
             pos(self.constr_viol_tol),
-            positive,
+            POSITIVE,
         )?;
         check(
             "dual_inf_tol",
             self.dual_inf_tol,
             pos(self.dual_inf_tol),
-            positive,
+            POSITIVE,
         )?;
         check(
             "compl_inf_tol",
             self.compl_inf_tol,
             pos(self.compl_inf_tol),
-            positive,
+            POSITIVE,
         )?;
         check(
             "acceptable_tol",
             self.acceptable_tol,
             pos(self.acceptable_tol),
-            positive,
+            POSITIVE,
         )?;
         let a = self.acceptable_constr_viol_tol;
-        check("acceptable_constr_viol_tol", a, pos(a), positive)?;
+        check("acceptable_constr_viol_tol", a, pos(a), POSITIVE)?;
         let a = self.acceptable_dual_inf_tol;
-        check("acceptable_dual_inf_tol", a, pos(a), positive)?;
+        check("acceptable_dual_inf_tol", a, pos(a), POSITIVE)?;
         let a = self.acceptable_compl_inf_tol;
-        check("acceptable_compl_inf_tol", a, pos(a), positive)?;
+        check("acceptable_compl_inf_tol", a, pos(a), POSITIVE)?;
         let b = self.multiplier_max;
         check("multiplier_max", b, b > 0.0, "positive")?;
+        Ok(())
+    }
+
+    /// The initial point: bound push and fraction, initial multipliers.
+    fn validate_initial_point(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
         let b = self.bound_push;
-        check("bound_push", b, pos(b), positive)?;
+        check("bound_push", b, pos(b), POSITIVE)?;
         let b = self.bound_frac;
         check("bound_frac", b, b > 0.0 && b <= 0.5, "in (0, 0.5]")?;
         let b = self.bound_mult_init;
-        check("bound_mult_init", b, pos(b), positive)?;
+        check("bound_mult_init", b, pos(b), POSITIVE)?;
         let b = self.constr_mult_init_max;
         check("constr_mult_init_max", b, nonneg(b), "non-negative")?;
-        check("mu_init", self.mu_init, pos(self.mu_init), positive)?;
+        Ok(())
+    }
+
+    /// The barrier parameter and the step: the `μ` updates, the fraction to the boundary, the
+    /// multiplier safeguard `κ_Σ`, the scaling bound `s_max` and the damping `κ_d`.
+    fn validate_barrier(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
+        check("mu_init", self.mu_init, pos(self.mu_init), POSITIVE)?;
         let k = self.barrier_tol_factor;
-        check("barrier_tol_factor", k, pos(k), positive)?;
+        check("barrier_tol_factor", k, pos(k), POSITIVE)?;
         let k = self.mu_linear_decrease_factor;
         check("mu_linear_decrease_factor", k, unit_open(k), "in (0, 1)")?;
         let k = self.mu_superlinear_decrease_power;
@@ -260,7 +279,7 @@ impl Settings {
             "mu_max_fact",
             self.mu_max_fact,
             pos(self.mu_max_fact),
-            positive,
+            POSITIVE,
         )?;
         check(
             "tau_min",
@@ -281,6 +300,13 @@ impl Settings {
             nonneg(self.kappa_d),
             "non-negative",
         )?;
+        Ok(())
+    }
+
+    /// The filter line search: margins, switching condition, Armijo, second-order
+    /// corrections, `θ_max` and `θ_min`.
+    fn validate_filter(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
         check(
             "gamma_theta",
             self.gamma_theta,
@@ -293,7 +319,7 @@ impl Settings {
             unit_open(self.gamma_phi),
             "in (0, 1)",
         )?;
-        check("delta", self.delta, pos(self.delta), positive)?;
+        check("delta", self.delta, pos(self.delta), POSITIVE)?;
         check(
             "s_theta",
             self.s_theta,
@@ -320,7 +346,7 @@ impl Settings {
             "in (0, 1)",
         )?;
         let t = self.theta_max_fact;
-        check("theta_max_fact", t, pos(t), positive)?;
+        check("theta_max_fact", t, pos(t), POSITIVE)?;
         let t = self.theta_min_fact;
         check(
             "theta_min_fact",
@@ -328,8 +354,14 @@ impl Settings {
             pos(t) && t < self.theta_max_fact,
             "in (0, theta_max_fact)",
         )?;
+        Ok(())
+    }
+
+    /// The inertia correction: the Hessian perturbations and the Jacobian regularisation.
+    fn validate_inertia_correction(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
         let d0 = self.first_hessian_perturbation;
-        check("first_hessian_perturbation", d0, pos(d0), positive)?;
+        check("first_hessian_perturbation", d0, pos(d0), POSITIVE)?;
         let dmin = self.min_hessian_perturbation;
         check(
             "min_hessian_perturbation",
@@ -361,7 +393,7 @@ impl Settings {
             "greater than 1",
         )?;
         let d = self.jacobian_regularization_value;
-        check("jacobian_regularization_value", d, pos(d), positive)?;
+        check("jacobian_regularization_value", d, pos(d), POSITIVE)?;
         let k = self.jacobian_regularization_exponent;
         check(
             "jacobian_regularization_exponent",
@@ -369,8 +401,14 @@ impl Settings {
             nonneg(k),
             "non-negative",
         )?;
+        Ok(())
+    }
+
+    /// The restoration phase.
+    fn validate_restoration(&self) -> Result<(), SettingsError> {
+        let check = SettingsError::check;
         let r = self.resto_penalty;
-        check("resto_penalty", r, pos(r), positive)?;
+        check("resto_penalty", r, pos(r), POSITIVE)?;
         let r = self.resto_infeasibility_reduction;
         check(
             "resto_infeasibility_reduction",
@@ -381,6 +419,29 @@ impl Settings {
         Ok(())
     }
 }
+
+/// Positive and finite.
+fn pos(v: f64) -> bool {
+    v > 0.0 && v.is_finite()
+}
+
+/// In `(0, 1)`.
+fn unit_open(v: f64) -> bool {
+    v > 0.0 && v < 1.0
+}
+
+/// In `[1, ∞)`.
+fn ge1(v: f64) -> bool {
+    (1.0..f64::INFINITY).contains(&v)
+}
+
+/// In `[0, ∞)`.
+fn nonneg(v: f64) -> bool {
+    (0.0..f64::INFINITY).contains(&v)
+}
+
+/// The message of a failed [`pos`].
+const POSITIVE: &str = "positive and finite";
 
 /// Termination status of [`super::solve`].
 #[derive(Clone, Debug, PartialEq)]

@@ -1,5 +1,6 @@
 use super::*;
 use crate::hock_schittkowski::{subset, Problem as Hs, TestProblem};
+use crate::observe::Iteration;
 use crate::Real;
 
 const INF: f64 = f64::INFINITY;

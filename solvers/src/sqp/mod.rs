@@ -39,6 +39,7 @@
 mod eqp;
 mod globalisation;
 mod hessian;
+mod iteration;
 mod problem;
 mod qp;
 mod settings;
@@ -56,9 +57,9 @@ use std::time::Instant;
 use crate::nlp::Nlp;
 use crate::observe::{Iteration, Observer, Quiet};
 use eqp::{newton_step, projection_correction, NewtonInput};
-use globalisation::{line_search, Correction, Merit, Point, StepModel, Trials};
+use globalisation::{Correction, Merit, Point, Trials};
 use hessian::HessianModel;
-use problem::{all_finite, dot, norm_inf, validate, Problem, RowType};
+use problem::{all_finite, norm_inf, validate, Problem, RowType};
 use qp::{QpData, QpSolution, QpStats, QpWorkspace};
 use termination::Kkt;
 
@@ -80,7 +81,8 @@ struct Iterate {
     z: Vec<f64>,
 }
 
-/// The solver proper: problem, workspaces, accumulated log and timers.
+/// The solver proper: problem, workspaces, accumulated log and timers (its main loop is in
+/// `iteration.rs`).
 struct Sqp<'a, P: Nlp + ?Sized> {
     nlp: &'a P,
     prob: &'a Problem,
@@ -268,305 +270,6 @@ impl<P: Nlp + ?Sized> Sqp<'_, P> {
             factor_time_s: self.factor_time_s,
             wall_time_s: start.elapsed().as_secs_f64(),
         }
-    }
-
-    /// The main loop.
-    fn run(mut self, it: &mut Iterate, start: Instant) -> Solution {
-        let settings = self.settings;
-        let mut merit = Merit::new(settings.merit);
-        let mut have_active_set = false;
-        // Proximal term `δ_p I` of the QP: grows when steps are cut back, shrinks when full
-        // steps are accepted (a Levenberg–Marquardt-like step-size control).
-        let mut prox: f64 = 0.0;
-        // The first QP has no multiplier estimate (λ = 0) to stay close to: full stabilisation.
-        let mut mu = settings.stabilization_max;
-        let mut skip = 0;
-        let (mut stalled, mut restarted) = (0usize, false);
-        // After a failed local phase, skip it for `local_wait` iterations, doubling the wait
-        // (up to LOCAL_MAX_WAIT) while it keeps failing: a failed attempt costs up to
-        // MAX_PASSES factorisations and two evaluations.
-        let (mut local_wait, mut local_backoff) = (0usize, 1usize);
-        for iteration in 0..settings.max_iterations {
-            if skip > 0 {
-                skip -= 1;
-                continue;
-            }
-            let (eval0, factor0) = (self.eval_time_s, self.factor_time_s);
-            let kkt = self.kkt(it);
-            let mut entry = IterationLog {
-                iteration,
-                objective: it.f,
-                constraint_violation: kkt.violation,
-                stationarity: kkt.stationarity,
-                complementarity: kkt.complementarity,
-                multiplier_norm: norm_inf(&it.lambda).max(norm_inf(&it.z)),
-                step_norm: 0.0,
-                alpha: 0.0,
-                kind: StepKind::None,
-                stabilization: mu,
-                qp_iterations: 0,
-                qp_time_s: 0.0,
-                qp_solves: 0,
-                qp_rebuilds: 0,
-                qp_acceptable: 0,
-                eval_time_s: 0.0,
-                factor_time_s: 0.0,
-                penalty: merit.penalty,
-                regularization: 0.0,
-            };
-            let mut stats = QpStats::default();
-            self.qp_tolerance = if kkt.residual().is_finite() {
-                (0.01 * kkt.residual()).clamp(settings.qp_tolerance, settings.qp_tolerance_loose)
-            } else {
-                settings.qp_tolerance_loose
-            };
-            if kkt.converged(settings) {
-                self.push_log(entry, &stats, eval0, factor0);
-                return self.finish(Status::Converged, it, start);
-            }
-            if let Err(status) = self.eval_hessian(&it.x, &it.lambda) {
-                self.push_log(entry, &stats, eval0, factor0);
-                return self.finish(status, it, start);
-            }
-
-            // Local phase: up to two Newton–KKT steps, accepted if the last halves the KKT
-            // residual (the first may raise it: a long, exact step onto a curved manifold).
-            let try_local = settings.local_phase
-                && have_active_set
-                && kkt.residual() <= settings.local_threshold;
-            if try_local && local_wait > 0 {
-                local_wait -= 1;
-            } else if try_local {
-                let res0 = kkt.residual();
-                let mut chain: Vec<(Iterate, f64, f64)> = Vec::new();
-                if let Some(first) = self.newton_point(it, mu) {
-                    let res1 = self.kkt(&first.0).residual();
-                    chain.push(first);
-                    if res1 > 0.5 * res0 && res1 < 1e3 * res0 {
-                        let from = &chain[0].0;
-                        let mu1 = self.stabilization(&self.kkt(from));
-                        if self.eval_hessian(&from.x, &from.lambda).is_ok() {
-                            if let Some(second) = self.newton_point(from, mu1) {
-                                chain.push(second);
-                            }
-                        }
-                    }
-                }
-                let accepted = chain
-                    .last()
-                    .is_some_and(|(next, _, _)| self.kkt(next).residual() <= 0.5 * res0);
-                if accepted {
-                    let n_steps = chain.len();
-                    for (k, (next, delta, d_norm)) in chain.into_iter().enumerate() {
-                        let mut e = entry.clone();
-                        if k > 0 {
-                            let at = self.kkt(it);
-                            e.iteration = iteration + k;
-                            e.objective = it.f;
-                            e.constraint_violation = at.violation;
-                            e.stationarity = at.stationarity;
-                            e.complementarity = at.complementarity;
-                            e.multiplier_norm = norm_inf(&it.lambda).max(norm_inf(&it.z));
-                        }
-                        e.kind = StepKind::Newton;
-                        e.alpha = 1.0;
-                        e.step_norm = d_norm;
-                        e.regularization = delta;
-                        if k + 1 == n_steps {
-                            self.push_log(e, &stats, eval0, factor0);
-                        } else {
-                            self.log.push(e);
-                        }
-                        *it = next;
-                        self.observe(iteration + k + 1, it);
-                    }
-                    mu = self.stabilization(&self.kkt(it));
-                    skip = n_steps - 1;
-                    stalled = 0;
-                    local_backoff = 1;
-                    continue;
-                }
-                local_wait = local_backoff;
-                local_backoff = (2 * local_backoff).min(LOCAL_MAX_WAIT);
-                if chain.len() > 1 {
-                    // The Hessian was re-evaluated at the rejected trial point.
-                    if let Err(status) = self.eval_hessian(&it.x, &it.lambda) {
-                        self.push_log(entry, &stats, eval0, factor0);
-                        return self.finish(status, it, start);
-                    }
-                }
-            }
-
-            // Stabilised QP with line search; μ shrinks when the step is unusable.
-            let mut outcome = None;
-            let mut mu_try = mu;
-            let mut qp_failures = 0;
-            loop {
-                let rho = 1.0 / mu_try;
-                let t = Instant::now();
-                let conv = match self.hm.convexify(&it.jv, rho, prox, settings) {
-                    Ok(c) => c,
-                    Err(status) => {
-                        self.factor_time_s += t.elapsed().as_secs_f64();
-                        self.push_log(entry, &stats, eval0, factor0);
-                        return self.finish(status, it, start);
-                    }
-                };
-                self.factor_time_s += t.elapsed().as_secs_f64();
-                entry.regularization = conv.delta;
-                entry.stabilization = mu_try;
-                let q_d = self.q_d(it, &it.c, rho);
-                let sol = match self.solve_qp(it, &conv.p_vals, &q_d, &it.c, rho, &mut stats) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        // A badly conditioned QP: more stabilisation and regularisation.
-                        qp_failures += 1;
-                        if qp_failures > 3 {
-                            self.push_log(entry, &stats, eval0, factor0);
-                            return self.finish(Status::QpFailed(e.to_string()), it, start);
-                        }
-                        mu_try = (mu_try * 100.0).min(settings.stabilization_max);
-                        prox = (100.0 * conv.delta).max(1e4 * settings.regularization_min);
-                        continue;
-                    }
-                };
-                let d = &sol.d;
-                let jd = self.prob.jac_times(&it.jv, d);
-                let c_lin: Vec<f64> = it.c.iter().zip(&jd).map(|(a, b)| a + b).collect();
-                let model = StepModel {
-                    gd: dot(&it.g, d),
-                    dpd: quad_form(&self.hm.p_colptr, &self.hm.p_rowval, &conv.p_vals, d),
-                    viol1: kkt.violation_l1,
-                    lin1: self.prob.violation(&c_lin).0,
-                    multiplier_norm: norm_inf(&sol.lambda).max(norm_inf(&sol.z)),
-                    lambda: &sol.lambda,
-                    c: &it.c,
-                    jd: &jd,
-                };
-                let mut trial_merit = merit.clone();
-                let dphi = trial_merit.update(self.prob, &model, settings);
-                let at_min = mu_try <= settings.stabilization_min;
-                let step_norm = norm_inf(d);
-                entry.step_norm = step_norm;
-                let tiny = step_norm <= 1e-15 * (1.0 + norm_inf(&it.x));
-                if tiny {
-                    // The QP stays at x_k: adopt its multipliers.
-                    outcome = Some((it.x.clone(), it.f, it.c.clone(), 1.0, false, sol));
-                    merit = trial_merit;
-                    break;
-                }
-                // (The violation must clearly exceed the tolerance: near a feasible point the
-                // stabilised QP may trade a tiny violation for multiplier accuracy.)
-                let no_reduction = model.viol1 - model.lin1 <= 1e-6 * model.viol1
-                    && kkt.violation > 1e3 * settings.tol_constraint;
-                if no_reduction && at_min {
-                    // Even the plain SQP subproblem cannot reduce the linearised violation:
-                    // x_k is a stationary point of the infeasibility.
-                    entry.penalty = trial_merit.penalty;
-                    self.push_log(entry, &stats, eval0, factor0);
-                    return self.finish(Status::Infeasible, it, start);
-                }
-                if dphi < 0.0 && !no_reduction {
-                    let phi0 = trial_merit.value(self.prob, it.f, &it.c);
-                    let mut trials = StepTrials {
-                        sqp: &mut self,
-                        merit: &trial_merit,
-                        it,
-                        d: &sol.d,
-                        jd: &jd,
-                        p_d: &conv.p_vals,
-                        rho,
-                        stats: &mut stats,
-                        qp_lambda: &sol.lambda,
-                        qp_z: &sol.z,
-                    };
-                    let accepted = line_search(phi0, dphi, settings, &mut trials);
-                    if let Some(acc) = accepted {
-                        merit = trial_merit;
-                        outcome = Some((acc.x, acc.f, acc.c, acc.alpha, acc.soc, sol));
-                        break;
-                    }
-                }
-                if at_min {
-                    break;
-                }
-                mu_try = (mu_try / 10.0).max(settings.stabilization_min);
-            }
-            entry.penalty = merit.penalty;
-            let Some((x_new, f_new, c_new, alpha, soc, sol)) = outcome else {
-                self.push_log(entry, &stats, eval0, factor0);
-                return self.finish(Status::LineSearchFailed, it, start);
-            };
-            entry.alpha = alpha;
-            if alpha < 1.0 {
-                prox = 4.0 * entry.regularization.max(settings.regularization_min);
-            } else {
-                prox = if prox > 4.0 * settings.regularization_min {
-                    prox / 4.0
-                } else {
-                    0.0
-                };
-            }
-            entry.kind = if soc {
-                StepKind::SecondOrderCorrection
-            } else {
-                StepKind::Qp
-            };
-            self.push_log(entry, &stats, eval0, factor0);
-
-            let Some((g_new, jv_new)) = self.eval_derivatives(&x_new) else {
-                return self.finish(Status::NonFinite, it, start);
-            };
-            if self.hm.is_bfgs() {
-                let s: Vec<f64> = x_new.iter().zip(&it.x).map(|(a, b)| a - b).collect();
-                let jtl_new = self.prob.jac_transpose_times(&jv_new, &sol.lambda);
-                let jtl_old = self.prob.jac_transpose_times(&it.jv, &sol.lambda);
-                let y: Vec<f64> = (0..self.prob.n)
-                    .map(|j| (g_new[j] - jtl_new[j]) - (it.g[j] - jtl_old[j]))
-                    .collect();
-                if all_finite(&y) {
-                    self.hm.bfgs_update(&s, &y);
-                }
-            }
-            let moved = x_new
-                .iter()
-                .zip(&it.x)
-                .any(|(a, b)| (a - b).abs() > 1e-12 * (1.0 + b.abs()));
-            *it = Iterate {
-                x: x_new,
-                f: f_new,
-                g: g_new,
-                c: c_new,
-                jv: jv_new,
-                lambda: sol.lambda,
-                z: sol.z,
-            };
-            self.observe(iteration + 1, it);
-            have_active_set = true;
-            mu = self.stabilization(&self.kkt(it));
-            // Stall guard: if the iterate has not moved for STALL_ITERATIONS iterations (the
-            // multiplier estimates cycle), restart the stabilisation from λ = 0 once; after a
-            // second stall, stop instead of spending the iteration budget.
-            stalled = if moved { 0 } else { stalled + 1 };
-            if stalled >= STALL_ITERATIONS {
-                if restarted {
-                    return self.finish(Status::LineSearchFailed, it, start);
-                }
-                restarted = true;
-                stalled = 0;
-                it.lambda.fill(0.0);
-                it.z.fill(0.0);
-                have_active_set = false;
-                mu = settings.stabilization_max;
-                prox = 0.0;
-                merit = Merit::new(settings.merit);
-            }
-        }
-        let kkt = self.kkt(it);
-        if kkt.converged(settings) {
-            return self.finish(Status::Converged, it, start);
-        }
-        self.finish(Status::MaxIterations, it, start)
     }
 
     /// `q_d = ∇f − J_Eᵀλ_E + ρ J_Eᵀ(c_E − lo_E)` for constraint values `c`.
