@@ -40,6 +40,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+use stride::check::FieldError;
 use stride::planning::{prepare, GaitSpec, Prepared, Scheme};
 use stride::problem::PlanProblem;
 use stride_solvers::ipm;
@@ -336,7 +337,7 @@ fn run() -> Result<(), String> {
         spec.step_length = sl;
     }
     spec.validate()
-        .map_err(|(field, message)| format!("{field} {message}"))?;
+        .map_err(|FieldError { field, message }| format!("{field} {message}"))?;
     let mut times = Vec::with_capacity(a.repeat);
     let mut cpu_times = Vec::with_capacity(a.repeat);
     let mut last = None;

@@ -12,8 +12,8 @@
 //! own floor or above (`tests/layering.rs` reads every `crate::` path and keeps this true).
 //! Bottom first:
 //!
-//! 1. [`gait`], [`mechanics`]: gait metrics; point-mass Lagrangian mechanics by automatic
-//!    differentiation.
+//! 1. [`check`], [`gait`], [`mechanics`]: input checks that name the field; gait metrics;
+//!    point-mass Lagrangian mechanics by automatic differentiation.
 //! 2. [`models`]: the walkers' bodies (kinematics, parameters, actuators).
 //! 3. [`hybrid`], [`planning`]: contact sets, events, impacts and step maps; the Chapter 2
 //!    gait-planning NLP and the thesis's GCIPM framework.
@@ -46,6 +46,7 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod gait;
 pub mod hybrid;
 pub mod mechanics;

@@ -27,6 +27,7 @@
 //! # Ok::<(), stride::walker::Error>(())
 //! ```
 
+use crate::check::FieldError;
 use crate::gait::GaitMetrics;
 use crate::hybrid::step_map::FlatFootMap;
 use crate::hybrid::Failure;
@@ -467,11 +468,12 @@ impl SweepBuilder<'_> {
             compare: None,
             curves: Vec::new(),
         };
-        let grid = Grid::new(&spec).map_err(|(field, message)| ProblemError::Invalid {
-            origin: "sweep".into(),
-            field,
-            message,
-        })?;
+        let grid =
+            Grid::new(&spec).map_err(|FieldError { field, message }| ProblemError::Invalid {
+                origin: "sweep".into(),
+                field,
+                message,
+            })?;
         let base = &self.walker.problem;
         for &v in grid.continuation_values() {
             let mut p = base.clone();

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// The floors, bottom first. `src/lib.rs` states the same order.
 const FLOORS: &[&[&str]] = &[
-    &["gait", "mechanics"],
+    &["check", "gait", "mechanics"],
     &["models"],
     &["hybrid", "planning"],
     &["studies"],

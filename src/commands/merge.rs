@@ -159,8 +159,7 @@ pub fn run(
         .sweep
         .as_ref()
         .ok_or_else(|| input(first.dir, "the stored problem has no [sweep] table"))?;
-    let grid =
-        Grid::new(spec).map_err(|(field, msg)| input(first.dir, format!("{field} {msg}")))?;
+    let grid = Grid::new(spec).map_err(|e| input(first.dir, e.to_string()))?;
     let branches = grid.branches().len();
     let per_branch = grid.continuation_values().len();
     if (record.branches, record.points) != (branches, grid.len()) {

@@ -410,7 +410,7 @@ fn best_grid_point(p: &FlatFootProblem) -> Result<Option<PointResult>, CommandEr
         .sweep
         .as_ref()
         .ok_or_else(|| embedded("no [sweep] table".into()))?;
-    let grid = Grid::new(spec).map_err(|(field, m)| embedded(format!("{field} {m}")))?;
+    let grid = Grid::new(spec).map_err(|e| embedded(e.to_string()))?;
     let points = Mutex::new(Vec::new());
     let emit = |r: PointResult| {
         if let Ok(mut v) = points.lock() {

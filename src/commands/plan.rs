@@ -15,6 +15,7 @@ use super::{command_line, write_file, CommandError, Format};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
+use stride::check::FieldError;
 use stride::models::five_link::{NL, TORQUE_NAMES};
 use stride::planning::gcipm::{nlp_start, FrameworkSpec};
 use stride::planning::metrics::{self, PlanMetrics, Point};
@@ -84,7 +85,7 @@ fn effective(
     if let Some(fraction) = o.clearance_profile {
         spec.clearance_profile = Some(ClearanceProfile { fraction });
     }
-    spec.validate().map_err(|(field, message)| {
+    spec.validate().map_err(|FieldError { field, message }| {
         let name = match field.as_str() {
             "nodes" if o.nodes.is_some() => "--nodes".to_string(),
             "clearance_profile.fraction" if o.clearance_profile.is_some() => {

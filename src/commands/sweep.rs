@@ -112,9 +112,8 @@ pub fn load(problem: &Path) -> Result<(FlatFootProblem, Grid), CommandError> {
             problem.display()
         )));
     };
-    let grid = Grid::new(spec).map_err(|(field, msg)| {
-        CommandError::Input(format!("{}: {field} {msg}", problem.display()))
-    })?;
+    let grid =
+        Grid::new(spec).map_err(|e| CommandError::Input(format!("{}: {e}", problem.display())))?;
     Ok((*p, grid))
 }
 

@@ -28,6 +28,7 @@ pub mod nlp;
 pub mod reintegrate;
 pub mod solved;
 
+use crate::check::FieldError;
 use crate::models::five_link::FiveLink;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -173,9 +174,9 @@ impl GaitSpec {
     }
 
     /// Checks the specification; the error names the field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let fail = |f: &str, m: String| Err((f.to_string(), m));
-        let pos = |f: &str, v: f64| -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let fail = |f: &str, m: String| Err(FieldError::new(f.to_string(), m));
+        let pos = |f: &str, v: f64| -> Result<(), FieldError> {
             if !(v.is_finite() && v > 0.0) {
                 return fail(f, format!("must be a finite number > 0, got {v}"));
             }
@@ -315,9 +316,19 @@ pub struct Prepared {
 
 /// Builds the NLP of `spec` (layout, rows, derivative patterns) and its initial guess.
 pub fn prepare(spec: &GaitSpec) -> Result<Prepared, PlanError> {
-    spec.validate().map_err(|(f, m)| PlanError::Invalid(f, m))?;
+    spec.validate().map_err(
+        |FieldError {
+             field: f,
+             message: m,
+         }| PlanError::Invalid(f, m),
+    )?;
     let start = Instant::now();
-    let nlp = nlp::GaitNlp::new(spec.clone()).map_err(|(f, m)| PlanError::Invalid(f, m))?;
+    let nlp = nlp::GaitNlp::new(spec.clone()).map_err(
+        |FieldError {
+             field: f,
+             message: m,
+         }| PlanError::Invalid(f, m),
+    )?;
     let initial_guess = guess::initial_guess(&nlp).map_err(PlanError::Guess)?;
     Ok(Prepared {
         nlp,

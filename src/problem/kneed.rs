@@ -4,6 +4,7 @@
 //! The walker itself is a [`KneedSpec`] (its fields are the file's top-level keys and tables,
 //! documented there); the file adds its `model` tag, a title and the `[optimise]` table.
 
+use crate::check::FieldError;
 use crate::models::kneed::{Boom, LegBody, Segment};
 use crate::models::kneed_flat_foot::FlatFoot;
 use crate::studies::kneed_optimise::KneedOptimiseSpec;
@@ -125,12 +126,12 @@ impl KneedProblem {
     }
 
     /// Physical checks of the walker, then of the `[optimise]` table against it;
-    /// `Err((field, message))` names the first offending field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// `Err(FieldError)` names the first offending field.
+    pub fn validate(&self) -> Result<(), FieldError> {
         self.spec.validate()?;
         if let Some(spec) = &self.optimise {
             if self.spec.flat_foot.is_some() {
-                return Err((
+                return Err(FieldError::new(
                     "optimise".into(),
                     "optimising a kneed walker on flat feet is not available yet".into(),
                 ));

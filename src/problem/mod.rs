@@ -16,13 +16,14 @@ pub mod parameters;
 
 pub use kneed::KneedProblem;
 
+use crate::check::{Checker, FieldError};
 use crate::models::five_link::FiveLink;
 use crate::models::flat_foot::Geometry;
 use crate::planning::{default_settings, gcipm, ClearanceProfile, GaitSpec, Objective, Scheme};
 use crate::studies::calibrate::CalibrationRecord;
 use crate::studies::optimise::OptimiseSpec;
 use crate::studies::spec::{
-    ActuationSpec, Checker, FlatFootGuess, FlatFootSpec, SimplestGuess, SimplestSpec, SolverSpec,
+    ActuationSpec, FlatFootGuess, FlatFootSpec, SimplestGuess, SimplestSpec, SolverSpec,
 };
 use crate::studies::sweep::SweepSpec;
 use serde::{Deserialize, Serialize};
@@ -271,8 +272,8 @@ fn not_utf8(bytes: &[u8], valid_up_to: usize) -> String {
 }
 
 /// A validation failure as a [`ProblemError`].
-fn invalid(origin: &str) -> impl Fn((String, String)) -> ProblemError + '_ {
-    move |(field, message)| ProblemError::Invalid {
+fn invalid(origin: &str) -> impl Fn(FieldError) -> ProblemError + '_ {
+    move |FieldError { field, message }| ProblemError::Invalid {
         origin: origin.to_string(),
         field,
         message,
@@ -335,7 +336,7 @@ impl Problem {
         self.validate().map_err(invalid(origin))
     }
 
-    fn validate(&self) -> Result<(), (String, String)> {
+    fn validate(&self) -> Result<(), FieldError> {
         match self {
             Problem::FlatFoot(p) => {
                 p.spec.validate()?;
@@ -351,7 +352,7 @@ impl FlatFootProblem {
     /// The calibration record, and the `[optimise]` and `[sweep]` tables, each value they generate checked against the
     /// problem: a grid value or a design-variable bound that gives an invalid problem is
     /// rejected here, naming the grid axis or the bound.
-    fn validate_studies(&self) -> Result<(), (String, String)> {
+    fn validate_studies(&self) -> Result<(), FieldError> {
         if let Some(record) = &self.calibration {
             record.validate()?;
         }
@@ -676,9 +677,9 @@ impl PlanProblem {
         }
     }
 
-    fn validate(&self) -> Result<(), (String, String)> {
+    fn validate(&self) -> Result<(), FieldError> {
         let mut c = Checker::default();
-        if let Err((field, message)) = self.spec().validate() {
+        if let Err(FieldError { field, message }) = self.spec().validate() {
             c.fail(&plan_file_field(&field), message);
         }
         let s = &self.solver;

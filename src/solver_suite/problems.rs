@@ -1,6 +1,7 @@
 //! The problems of the suite: names, how each is built, its start, its tolerances and its
 //! published optimum where one exists.
 
+use crate::check::FieldError;
 use crate::planning::gcipm::framework_bvp;
 use crate::planning::{prepare, GaitSpec, Scheme};
 use crate::problem::{PlanProblem, Problem, FIVE_LINK_CH2, FIVE_LINK_FAST, REFERENCE_GAIT};
@@ -55,7 +56,12 @@ impl FiveLinkCase {
         if self == FiveLinkCase::FastShortStep {
             spec.step_length = 0.30;
         }
-        spec.validate().map_err(|(f, m)| format!("{f} {m}"))?;
+        spec.validate().map_err(
+            |FieldError {
+                 field: f,
+                 message: m,
+             }| format!("{f} {m}"),
+        )?;
         Ok(spec)
     }
 }

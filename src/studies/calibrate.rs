@@ -10,9 +10,10 @@
 //! are reported, not fitted. If the starting values admit no limit cycle, a coarse grid over
 //! `K_h × B_a` supplies the start with the smallest cost.
 
+use crate::check::{Checker, FieldError};
 use crate::gait::GaitMetrics;
 use crate::studies::limit_cycle::{self, Metrics};
-use crate::studies::spec::{Checker, FlatFootSpec};
+use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::{check_parameter, problem_at};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -110,7 +111,7 @@ pub struct CalibrationRecord {
 impl CalibrationRecord {
     /// Checks the record: fitted names are parameters, the cost is finite and ≥ 0, residuals
     /// are finite and named after calibration targets; errors name the field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         for (i, name) in self.fitted.iter().enumerate() {
             check_parameter(&format!("calibration.fitted[{i}]"), name)?;
         }

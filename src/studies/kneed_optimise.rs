@@ -36,6 +36,7 @@ use super::optimise::{
     check_radius_and_iterations, check_variables, default_objective, default_radius, Objective,
     Variable,
 };
+use crate::check::FieldError;
 use crate::studies::spec::KneedSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -207,18 +208,20 @@ pub fn unit(name: &str) -> &'static str {
 impl KneedOptimiseSpec {
     /// Checks names and bounds against `base`: both bounds of every variable, set into it, must
     /// give a valid problem. Errors name the field.
-    pub fn validate(&self, base: &KneedSpec) -> Result<(), (String, String)> {
+    pub fn validate(&self, base: &KneedSpec) -> Result<(), FieldError> {
         check_variables(&self.variables, true, |field, name| {
             let mut p = base.clone();
-            set_parameter(&mut p, name, file_value(base, name)).map_err(|m| (field.into(), m))
+            set_parameter(&mut p, name, file_value(base, name))
+                .map_err(|m| FieldError::new(field.into(), m))
         })?;
         for (i, v) in self.variables.iter().enumerate() {
             for (end, x) in [("lower", v.lower), ("upper", v.upper)] {
                 let mut p = base.clone();
-                set_parameter(&mut p, &v.parameter, x)
-                    .map_err(|m| (format!("optimise.variables[{i}].parameter"), m))?;
-                p.validate().map_err(|(field, m)| {
-                    (
+                set_parameter(&mut p, &v.parameter, x).map_err(|m| {
+                    FieldError::new(format!("optimise.variables[{i}].parameter"), m)
+                })?;
+                p.validate().map_err(|FieldError { field, message: m }| {
+                    FieldError::new(
                         format!("optimise.variables[{i}].{end}"),
                         format!(
                             "{} = {x} gives an invalid problem: {field}: {m}",
@@ -230,14 +233,14 @@ impl KneedOptimiseSpec {
         }
         check_radius_and_iterations(self.max_spectral_radius, self.max_iterations)?;
         if !(self.min_speed >= 0.0 && self.min_speed.is_finite()) {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.min_speed".into(),
                 format!("must be ≥ 0 and finite, got {}", self.min_speed),
             ));
         }
         let grid = (self.grid_points as f64).powi(self.variables.len() as i32);
         if self.grid_points == 0 || grid > MAX_GRID as f64 {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.grid_points".into(),
                 format!(
                     "need grid_points ≥ 1 and at most {MAX_GRID} grid points in all ({} per variable, {} variables give {grid})",
@@ -247,7 +250,7 @@ impl KneedOptimiseSpec {
             ));
         }
         if self.starts > 16 {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.starts".into(),
                 format!("need starts ≤ 16, got {}", self.starts),
             ));
@@ -553,8 +556,12 @@ pub fn optimise(
     objective: Objective,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<KneedOptimum, KneedOptimiseError> {
-    spec.validate(base)
-        .map_err(|(f, m)| KneedOptimiseError::Invalid(f, m))?;
+    spec.validate(base).map_err(
+        |FieldError {
+             field: f,
+             message: m,
+         }| KneedOptimiseError::Invalid(f, m),
+    )?;
     let space = Space {
         base,
         spec,
@@ -804,7 +811,7 @@ mod tests {
         let with = |f: &dyn Fn(&mut KneedOptimiseSpec)| {
             let mut s = KneedOptimiseSpec::default();
             f(&mut s);
-            s.validate(&p).unwrap_err().0
+            s.validate(&p).unwrap_err().field
         };
         assert_eq!(
             with(&|s| s.variables[1].parameter = "hip.stiffness".into()),
@@ -828,7 +835,8 @@ mod tests {
         // A walker without a hip has no hip variables.
         let mut locked = p.clone();
         locked.hip = None;
-        let (field, message) = KneedOptimiseSpec::default().validate(&locked).unwrap_err();
+        let FieldError { field, message } =
+            KneedOptimiseSpec::default().validate(&locked).unwrap_err();
         assert_eq!(field, "optimise.variables[0].parameter");
         assert!(message.contains("[hip]"), "{message}");
     }

@@ -57,6 +57,7 @@ pub use atoms::{
 };
 pub use derivatives::DerivativePath;
 
+use crate::check::FieldError;
 use crate::planning::GaitSpec;
 use atoms::AtomGroups;
 use evaluate::Cache;
@@ -86,7 +87,7 @@ pub struct GaitNlp {
 impl GaitNlp {
     /// Builds the NLP: layout, rows, bounds, objective and derivative patterns. Fails (with the
     /// field name) only for an invalid specification.
-    pub fn new(spec: GaitSpec) -> Result<Self, (String, String)> {
+    pub fn new(spec: GaitSpec) -> Result<Self, FieldError> {
         spec.validate()?;
         let layout = Layout::new(&spec);
         let atoms = AtomGroups::new(&layout);

@@ -4,6 +4,7 @@
 //! `(4/3) ε_r/h ‖τ_k − 2τ_{m,k} + τ_{k+1}‖²`), all divided by `W·D`.
 
 use super::layout::Layout;
+use crate::check::FieldError;
 use crate::models::five_link::NL;
 use crate::planning::{GaitSpec, Objective};
 use std::collections::BTreeMap;
@@ -19,13 +20,13 @@ pub(super) struct Quadratic {
 
 impl Quadratic {
     /// The objective of `spec` on `layout`; fails only if the quadrature does.
-    pub(super) fn new(spec: &GaitSpec, layout: &Layout) -> Result<Self, (String, String)> {
+    pub(super) fn new(spec: &GaitSpec, layout: &Layout) -> Result<Self, FieldError> {
         let (lay, h, n_int) = (layout, layout.h, layout.intervals);
         let scale = 1.0 / (spec.model.weight() * spec.distance());
         let (node_q, mid_q) = lay
             .tr
             .quadrature_weights(&vec![h; n_int])
-            .map_err(|e| ("nodes".to_string(), e.to_string()))?;
+            .map_err(|e| FieldError::new("nodes".to_string(), e.to_string()))?;
         let (work_w, tau_w) = match spec.objective {
             Objective::Cot => (1.0, spec.eps_tau),
             Objective::Torque2 => (crate::planning::TORQUE2_WORK_WEIGHT, 1.0),

@@ -33,6 +33,7 @@ pub use design_nlp::sqp_settings;
 pub use slices::{Slice, SlicePoint, BETTER};
 
 use super::sweep::{check_parameter, check_values, run_branch, set_parameter, Grid, PointResult};
+use crate::check::FieldError;
 use crate::gait::GaitMetrics;
 use crate::studies::spec::FlatFootSpec;
 use evaluate::Evaluator;
@@ -171,10 +172,10 @@ const MAX_STARTS: usize = 64;
 pub fn check_variables(
     variables: &[Variable],
     zero_lower: bool,
-    mut check_name: impl FnMut(&str, &str) -> Result<(), (String, String)>,
-) -> Result<(), (String, String)> {
+    mut check_name: impl FnMut(&str, &str) -> Result<(), FieldError>,
+) -> Result<(), FieldError> {
     if variables.is_empty() {
-        return Err((
+        return Err(FieldError::new(
             "optimise.variables".into(),
             "must list at least one variable".into(),
         ));
@@ -182,7 +183,7 @@ pub fn check_variables(
     for (i, v) in variables.iter().enumerate() {
         let f = format!("optimise.variables[{i}]");
         if variables[..i].iter().any(|w| w.parameter == v.parameter) {
-            return Err((
+            return Err(FieldError::new(
                 format!("{f}.parameter"),
                 format!("`{}` is listed twice", v.parameter),
             ));
@@ -194,7 +195,7 @@ pub fn check_variables(
             v.lower > 0.0
         };
         if !(v.lower.is_finite() && v.upper.is_finite() && lower_ok) || v.upper <= v.lower {
-            return Err((
+            return Err(FieldError::new(
                 format!("{f}.lower"),
                 format!(
                     "infeasible bounds [{}, {}] (need 0 {} lower < upper, finite)",
@@ -213,15 +214,15 @@ pub fn check_variables(
 pub fn check_radius_and_iterations(
     max_spectral_radius: f64,
     max_iterations: usize,
-) -> Result<(), (String, String)> {
+) -> Result<(), FieldError> {
     if !(max_spectral_radius > 0.0 && max_spectral_radius <= 1.0) {
-        return Err((
+        return Err(FieldError::new(
             "optimise.max_spectral_radius".into(),
             format!("must lie in (0, 1], got {max_spectral_radius}"),
         ));
     }
     if max_iterations == 0 {
-        return Err((
+        return Err(FieldError::new(
             "optimise.max_iterations".into(),
             "must be at least 1".into(),
         ));
@@ -231,20 +232,20 @@ pub fn check_radius_and_iterations(
 
 impl OptimiseSpec {
     /// Checks names and bounds; errors name the field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         check_variables(&self.variables, false, |field, name| {
             check_parameter(field, name)
         })?;
         check_radius_and_iterations(self.max_spectral_radius, self.max_iterations)?;
         if !(self.min_froude >= 0.0 && self.min_froude.is_finite()) {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.min_froude".into(),
                 format!("must be ≥ 0, got {}", self.min_froude),
             ));
         }
         let grid_size = (self.grid_points as f64).powi(self.variables.len() as i32);
         if self.grid_points < 2 || grid_size > MAX_GRID as f64 {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.grid_points".into(),
                 format!(
                     "need grid_points ≥ 2 and at most {MAX_GRID} grid points in all ({} per variable, {} variables give {grid_size})",
@@ -254,7 +255,7 @@ impl OptimiseSpec {
             ));
         }
         if self.starts == 0 || self.starts > MAX_STARTS {
-            return Err((
+            return Err(FieldError::new(
                 "optimise.starts".into(),
                 format!("need 1 ≤ starts ≤ {MAX_STARTS}, got {}", self.starts),
             ));
@@ -265,7 +266,7 @@ impl OptimiseSpec {
     /// Checks that both bounds of every variable, set into `base`, give a valid problem (then
     /// every design in the box does: each check is an interval on one parameter); errors name
     /// the bound, `optimise.variables[i].lower` or `.upper`.
-    pub fn check_against(&self, base: &FlatFootSpec) -> Result<(), (String, String)> {
+    pub fn check_against(&self, base: &FlatFootSpec) -> Result<(), FieldError> {
         for (i, v) in self.variables.iter().enumerate() {
             for (end, x) in [("lower", v.lower), ("upper", v.upper)] {
                 let field = format!("optimise.variables[{i}].{end}");
@@ -575,7 +576,7 @@ pub fn with_design_nlp<R>(
     solve: impl FnOnce(&dyn stride_solvers::nlp::Nlp, &[f64]) -> R,
 ) -> Result<R, OptimiseError> {
     spec.check_against(p)
-        .map_err(|(field, message)| OptimiseError::Invalid { field, message })?;
+        .map_err(|FieldError { field, message }| OptimiseError::Invalid { field, message })?;
     let ev = Evaluator::new(p, spec, objective);
     let base = ev
         .base_design()
@@ -595,7 +596,7 @@ pub fn optimise(
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Optimum, OptimiseError> {
     spec.check_against(p)
-        .map_err(|(field, message)| OptimiseError::Invalid { field, message })?;
+        .map_err(|FieldError { field, message }| OptimiseError::Invalid { field, message })?;
     let ev = Evaluator::new(p, spec, objective);
     let base = ev.base_design().map_err(OptimiseError::NoBase)?;
     let (grid, grid_points) = coarse_grid(&ev, progress);

@@ -1,6 +1,7 @@
 //! The flat-foot walker of Chapter 3 as a study sees it.
 
-use super::{Checker, SolverSpec};
+use super::SolverSpec;
+use crate::check::{Checker, FieldError};
 use crate::models::flat_foot::{Actuation, Geometry};
 use serde::{Deserialize, Serialize};
 
@@ -71,9 +72,9 @@ impl FlatFootSpec {
     pub const FALL_ANGLE_DEG: f64 = 60.0;
 
     /// Checks the model, the guess and the solver settings for physical sense, as when a
-    /// problem file is read; `Err((field, message))` names the first offending field. Every
+    /// problem file is read; `Err(FieldError)` names the first offending field. Every
     /// variant a study generates goes through this ([`crate::studies::sweep::problem_at`]).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let mut c = Checker::default();
         let g = &self.geometry;
         for (name, v) in [

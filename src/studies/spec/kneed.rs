@@ -5,7 +5,8 @@
 //! normal, positive when a segment's upper end is ahead of its lower end, so right after heel
 //! strike the stance angle `theta1` is negative.
 
-use super::{Checker, SolverSpec};
+use super::SolverSpec;
+use crate::check::{Checker, FieldError};
 use crate::hybrid::kneed::KneedWalker;
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Section, SectionKind};
 use crate::models::hip_servo::{HipActuation, KneeControl};
@@ -303,8 +304,8 @@ impl KneedSpec {
         ]
     }
 
-    /// Physical checks; `Err((field, message))` names the first offending field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Physical checks; `Err(FieldError)` names the first offending field.
+    pub fn validate(&self) -> Result<(), FieldError> {
         let mut c = Checker::default();
         c.positive("ground.gravity", self.ground.gravity);
         c.range("ground.slope", self.ground.slope, -0.3, 0.3);

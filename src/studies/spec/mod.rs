@@ -16,6 +16,7 @@ pub use flat_foot::{ActuationSpec, FlatFootGuess, FlatFootSpec};
 pub use kneed::KneedSpec;
 pub use simplest::{SimplestGuess, SimplestSpec};
 
+use crate::check::Checker;
 use serde::{Deserialize, Serialize};
 
 /// Integration and Newton settings of a walker study.
@@ -55,55 +56,6 @@ impl SolverSpec {
         c.positive("solver.max_step_time", self.max_step_time);
         if self.max_iterations == 0 {
             c.fail("solver.max_iterations", "must be at least 1".into());
-        }
-    }
-}
-
-/// Collects the first validation failure as `(field, message)`, the field dotted as a problem
-/// file spells it.
-#[derive(Default)]
-pub(crate) struct Checker {
-    first: Option<(String, String)>,
-}
-
-impl Checker {
-    /// Records a failure of `field` unless an earlier one was recorded.
-    pub(crate) fn fail(&mut self, field: &str, message: String) {
-        if self.first.is_none() {
-            self.first = Some((field.to_string(), message));
-        }
-    }
-    /// Whether `v` is finite (records a failure if not).
-    pub(crate) fn finite(&mut self, field: &str, v: f64) -> bool {
-        if !v.is_finite() {
-            self.fail(field, format!("must be a finite number, got {v}"));
-            return false;
-        }
-        true
-    }
-    /// `v > 0`.
-    pub(crate) fn positive(&mut self, field: &str, v: f64) {
-        if self.finite(field, v) && v <= 0.0 {
-            self.fail(field, format!("must be > 0, got {v}"));
-        }
-    }
-    /// `v ≥ 0`.
-    pub(crate) fn non_negative(&mut self, field: &str, v: f64) {
-        if self.finite(field, v) && v < 0.0 {
-            self.fail(field, format!("must be ≥ 0, got {v}"));
-        }
-    }
-    /// `lo ≤ v ≤ hi`.
-    pub(crate) fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
-        if self.finite(field, v) && !(lo..=hi).contains(&v) {
-            self.fail(field, format!("must lie in [{lo}, {hi}], got {v}"));
-        }
-    }
-    /// The first failure, if any.
-    pub(crate) fn result(self) -> Result<(), (String, String)> {
-        match self.first {
-            None => Ok(()),
-            Some(e) => Err(e),
         }
     }
 }

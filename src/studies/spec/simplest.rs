@@ -1,6 +1,7 @@
 //! The simplest walking model of Garcia et al. (1998) as a study sees it.
 
-use super::{Checker, SolverSpec};
+use super::SolverSpec;
+use crate::check::{Checker, FieldError};
 use serde::{Deserialize, Serialize};
 
 /// Guess for the simplest walker's section state `(θ, θ̇)`.
@@ -25,8 +26,8 @@ pub struct SimplestSpec {
 }
 
 impl SimplestSpec {
-    /// Physical checks; `Err((field, message))` names the first offending field.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Physical checks; `Err(FieldError)` names the first offending field.
+    pub fn validate(&self) -> Result<(), FieldError> {
         let mut c = Checker::default();
         c.range("slope", self.slope, 0.0, 0.1);
         c.range("guess.theta", self.guess.theta, 0.0, 1.0);

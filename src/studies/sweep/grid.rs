@@ -1,6 +1,7 @@
 //! The grid of a sweep: the validated axes with the continuation axis last, and its branches.
 
 use super::spec::{check_parameter, check_values, AxisSpec, SweepSpec};
+use crate::check::FieldError;
 use crate::studies::boundary_curve::CurveKind;
 use crate::studies::spec::FlatFootSpec;
 
@@ -25,13 +26,16 @@ pub struct Grid {
 }
 
 /// A validation failure: `(dotted field, message)`.
-type Invalid = (String, String);
+type Invalid = FieldError;
 
 impl Grid {
     /// Validates a sweep table against the known parameters; errors name the field.
-    pub fn new(spec: &SweepSpec) -> Result<Grid, (String, String)> {
+    pub fn new(spec: &SweepSpec) -> Result<Grid, FieldError> {
         if spec.axes.is_empty() {
-            return Err(("sweep.axes".into(), "must list at least one axis".into()));
+            return Err(FieldError::new(
+                "sweep.axes".into(),
+                "must list at least one axis".into(),
+            ));
         }
         let mut names = Vec::new();
         let mut values = Vec::new();
@@ -39,7 +43,7 @@ impl Grid {
             let field = format!("sweep.axes[{i}]");
             check_parameter(&format!("{field}.parameter"), &a.parameter)?;
             if names.contains(&a.parameter) {
-                return Err((
+                return Err(FieldError::new(
                     format!("{field}.parameter"),
                     format!("`{}` appears twice", a.parameter),
                 ));
@@ -49,7 +53,7 @@ impl Grid {
         }
         check_size(&values)?;
         let Some(ci) = names.iter().position(|n| *n == spec.continuation) else {
-            return Err((
+            return Err(FieldError::new(
                 "sweep.continuation".into(),
                 format!("`{}` is not one of the axes {:?}", spec.continuation, names),
             ));
@@ -59,7 +63,7 @@ impl Grid {
         names.push(c);
         values.push(cv);
         if !(spec.min_step_fraction > 0.0 && spec.min_step_fraction <= 1.0) {
-            return Err((
+            return Err(FieldError::new(
                 "sweep.min_step_fraction".into(),
                 format!("must lie in (0, 1], got {}", spec.min_step_fraction),
             ));
@@ -84,7 +88,7 @@ impl Grid {
     /// [`FlatFootSpec::validate`] on a sweepable parameter is an interval on that one
     /// parameter (the others fixed), so then every grid point, and every point on the
     /// continuation paths between them and the base, is a valid problem too.
-    pub fn for_problem(spec: &SweepSpec, base: &FlatFootSpec) -> Result<Grid, (String, String)> {
+    pub fn for_problem(spec: &SweepSpec, base: &FlatFootSpec) -> Result<Grid, FieldError> {
         let grid = Grid::new(spec)?;
         for (i, axis) in spec.axes.iter().enumerate() {
             let k = grid
@@ -165,17 +169,20 @@ fn axis_values(field: &str, a: &AxisSpec) -> Result<Vec<f64>, Invalid> {
         (Some(v), None, None, None) => v.clone(),
         (None, Some(from), Some(to), Some(step)) => range_values(field, from, to, step)?,
         _ => {
-            return Err((
+            return Err(FieldError::new(
                 field.to_string(),
                 "give either `values` or all of `from`, `to`, `step`".into(),
             ))
         }
     };
     if vals.is_empty() {
-        return Err((format!("{field}.values"), "empty list of values".into()));
+        return Err(FieldError::new(
+            format!("{field}.values"),
+            "empty list of values".into(),
+        ));
     }
     if vals.len() > MAX_GRID_POINTS {
-        return Err((
+        return Err(FieldError::new(
             format!("{field}.values"),
             format!(
                 "{} values, more than the limit of {MAX_GRID_POINTS} grid points",
@@ -185,7 +192,7 @@ fn axis_values(field: &str, a: &AxisSpec) -> Result<Vec<f64>, Invalid> {
     }
     if let Some(v) = vals.iter().find(|v| !v.is_finite() || **v < 0.0) {
         let end = if a.values.is_some() { "values" } else { "from" };
-        return Err((
+        return Err(FieldError::new(
             format!("{field}.{end}"),
             format!("values must be finite and ≥ 0, got {v}"),
         ));
@@ -196,10 +203,13 @@ fn axis_values(field: &str, a: &AxisSpec) -> Result<Vec<f64>, Invalid> {
 /// `from, from + step, …` up to `to` (inclusive up to rounding).
 fn range_values(field: &str, from: f64, to: f64, step: f64) -> Result<Vec<f64>, Invalid> {
     if !(step.is_finite() && step > 0.0) {
-        return Err((format!("{field}.step"), format!("must be > 0, got {step}")));
+        return Err(FieldError::new(
+            format!("{field}.step"),
+            format!("must be > 0, got {step}"),
+        ));
     }
     if !(from.is_finite() && to.is_finite()) || to < from {
-        return Err((
+        return Err(FieldError::new(
             format!("{field}.to"),
             format!("empty range from {from} to {to}"),
         ));
@@ -208,7 +218,7 @@ fn range_values(field: &str, from: f64, to: f64, step: f64) -> Result<Vec<f64>, 
     // a tiny step must not reach the allocator.
     let n = ((to - from) / step + 1e-9).floor();
     if n >= MAX_GRID_POINTS as f64 {
-        return Err((
+        return Err(FieldError::new(
             format!("{field}.step"),
             format!(
                 "step {step} from {from} to {to} gives {} values, more than the limit of {MAX_GRID_POINTS} grid points",
@@ -229,7 +239,7 @@ fn check_size(values: &[Vec<f64>]) -> Result<(), Invalid> {
         .filter(|&n| n <= MAX_GRID_POINTS);
     if points.is_none() {
         let sizes: Vec<String> = values.iter().map(|v| v.len().to_string()).collect();
-        return Err((
+        return Err(FieldError::new(
             "sweep.axes".into(),
             format!(
                 "the grid has {} points, more than the limit of {MAX_GRID_POINTS}",
@@ -244,13 +254,13 @@ fn check_size(values: &[Vec<f64>]) -> Result<(), Invalid> {
 fn check_compare(c: &str, names: &[String]) -> Result<(), Invalid> {
     let has = |n: &str| names.iter().any(|x| x == n);
     if c != "tables_3_3_3_4" {
-        return Err((
+        return Err(FieldError::new(
             "sweep.compare".into(),
             format!("unknown reference `{c}` (known: \"tables_3_3_3_4\")"),
         ));
     }
     if !(has("actuation.ratio") && has("actuation.k_ft")) {
-        return Err((
+        return Err(FieldError::new(
             "sweep.compare".into(),
             "tables_3_3_3_4 needs the axes actuation.ratio and actuation.k_ft".into(),
         ));
@@ -263,7 +273,7 @@ fn check_curves(names: &[String]) -> Result<(), Invalid> {
     let differentiable =
         |n: &String| crate::studies::sensitivity::DIFFERENTIABLE.contains(&n.as_str());
     if names.len() != 2 || !names.iter().all(differentiable) {
-        return Err((
+        return Err(FieldError::new(
             "sweep.curves".into(),
             format!(
                 "needs exactly two axes, both among {}",

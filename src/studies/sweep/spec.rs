@@ -1,6 +1,7 @@
 //! The `[sweep]` table of a problem file and the parameters a sweep may vary: read, set and
 //! check them by dotted name, and build validated problem variants.
 
+use crate::check::FieldError;
 use crate::studies::boundary_curve::CurveKind;
 use crate::studies::spec::FlatFootSpec;
 use serde::{Deserialize, Serialize};
@@ -101,12 +102,12 @@ pub fn set_parameter(p: &mut FlatFootSpec, name: &str, v: f64) -> Result<(), Str
     Ok(())
 }
 
-/// `Err((field, message))` unless `name` is one of [`PARAMETERS`].
-pub fn check_parameter(field: &str, name: &str) -> Result<(), (String, String)> {
+/// `Err(FieldError)` unless `name` is one of [`PARAMETERS`].
+pub fn check_parameter(field: &str, name: &str) -> Result<(), FieldError> {
     if PARAMETERS.contains(&name) {
         return Ok(());
     }
-    Err((
+    Err(FieldError::new(
         field.to_string(),
         format!(
             "unknown parameter `{name}` (known: {})",
@@ -146,7 +147,7 @@ pub fn problem_at(
         set_parameter(&mut p, n, *v).map_err(|_| VariantError::UnknownParameter(n.clone()))?;
     }
     p.validate()
-        .map_err(|(field, message)| VariantError::Invalid {
+        .map_err(|FieldError { field, message }| VariantError::Invalid {
             assignment: names
                 .iter()
                 .zip(values)
@@ -159,18 +160,18 @@ pub fn problem_at(
     Ok(p)
 }
 
-/// `Err((field, message))` naming `field` (a grid axis or a design variable) when setting
+/// `Err(FieldError)` naming `field` (a grid axis or a design variable) when setting
 /// parameter `name` of `base` to one of `values` gives an invalid problem.
 pub fn check_values(
     base: &FlatFootSpec,
     field: &str,
     name: &str,
     values: &[f64],
-) -> Result<(), (String, String)> {
+) -> Result<(), FieldError> {
     let names = [name.to_string()];
     for v in values {
         problem_at(base, &names, std::slice::from_ref(v))
-            .map_err(|e| (field.to_string(), format!("value {v}: {e}")))?;
+            .map_err(|e| FieldError::new(field.to_string(), format!("value {v}: {e}")))?;
     }
     Ok(())
 }
