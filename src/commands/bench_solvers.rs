@@ -6,8 +6,8 @@
 //! virtual environment, set up on first use; never a dependency of the build). A child that
 //! outlives its deadline is killed and recorded as a failure. Each finished record is one file,
 //! so an interrupted run resumes where it stopped and shards (`--shard K/N`) merge by copying
-//! (`--merge`). The report (`suite.md`, `suite.json`, profiles) is rewritten from the records
-//! at the end of every run.
+//! (`--merge`). The report (`suite.md`, `suite.json`, profiles;
+//! [`stride::report::solver_suite`]) is rewritten from the records at the end of every run.
 
 use super::CommandError;
 use std::io::IsTerminal;
@@ -16,9 +16,9 @@ use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use stride::report::figures::Provenance;
-use stride::report::solver_suite::{markdown, write_profiles, SuiteData};
+use stride::report::solver_suite::write_report;
 use stride::solver_suite::record::{self, CrossStart, Record, RunLog};
-use stride::solver_suite::verdict::{self, Judged, Verdict};
+use stride::solver_suite::verdict::{self, Verdict};
 use stride::solver_suite::{run, shard, tasks, Shard, Suite, SuiteProblem, SuiteSolver, Task};
 
 /// Options of `stride bench-solvers`.
@@ -132,59 +132,13 @@ pub fn run(o: &BenchOptions<'_>) -> Result<String, CommandError> {
     if o.cross_check {
         cross_check(&problems, o)?;
     }
-    let (judged, written) = report(&problems, o)?;
+    let (judged, written) = write_report(o.out, o.made, &problems, o.solvers, o.command)?;
     let ok = judged.iter().filter(|j| j.verdict.success()).count();
     Ok(format!(
         "{} records ({ran} computed now), {ok} successes; report {}\n",
         judged.len(),
         written.display()
     ))
-}
-
-/// Judges every record under `o.out` and writes `suite.md`, `suite.json` and the profiles.
-fn report(
-    problems: &[SuiteProblem],
-    o: &BenchOptions<'_>,
-) -> Result<(Vec<Judged>, PathBuf), CommandError> {
-    let failed = |e: record::RecordError| CommandError::Failed(e.to_string());
-    let records = record::read_all(o.out).map_err(failed)?;
-    let cross = record::read_cross_starts(o.out).map_err(failed)?;
-    let runs = record::read_runs(o.out).map_err(failed)?;
-    let judged: Vec<Judged> = problems
-        .iter()
-        .flat_map(|p| verdict::judge(p, &records, &cross))
-        .filter(|j| o.solvers.iter().any(|s| s.name() == j.record.solver))
-        .collect();
-    let data = SuiteData {
-        problems,
-        solvers: o.solvers,
-        judged: &judged,
-        runs: &runs,
-    };
-    let figures =
-        write_profiles(o.out, o.made, &data).map_err(|e| CommandError::Failed(e.to_string()))?;
-    let md = markdown(&data, o.command, &figures);
-    let path = o.out.join("suite.md");
-    write(&path, &md)?;
-    // Each record with its verdict and the summary of its times.
-    let rows: Vec<serde_json::Value> = judged
-        .iter()
-        .map(|j| {
-            let mut v = serde_json::to_value(j).expect("serialises");
-            let r = &j.record;
-            v["success"] = j.verdict.success().into();
-            v["wall_median_s"] = r.wall_median_s().into();
-            v["wall_spread_s"] = r.wall_spread_s().into();
-            v["cpu_median_s"] = r.cpu_median_s().into();
-            v
-        })
-        .collect();
-    let json = serde_json::json!({ "records": rows, "cross_starts": cross, "runs": runs });
-    write(
-        &o.out.join("suite.json"),
-        &(serde_json::to_string_pretty(&json).expect("serialises") + "\n"),
-    )?;
-    Ok((judged, path))
 }
 
 fn write(path: &Path, text: &str) -> Result<(), CommandError> {

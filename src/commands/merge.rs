@@ -12,13 +12,14 @@
 //! problem fingerprint and code version (this build's), and every grid point is present exactly
 //! once; a shard cut mid-run is named with the command that finishes it (`--resume`).
 
-use super::sweep::{stamp_command, summary, write_outputs};
+use super::sweep::summary;
 use super::{CommandError, Format};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use stride::problem::FlatFootProblem;
 use stride::report::figures::Provenance;
+use stride::report::sweep::{stamp_command, write_outputs};
 use stride::studies::journal::{fingerprint, Journal, JournalHeader, ShardRecord, CODE_VERSION};
 use stride::studies::sweep::{Grid, PointResult};
 
@@ -109,8 +110,63 @@ pub fn run(
             "merge needs the output folders of the shards".into(),
         ));
     };
+    let by_k = by_number(&shards)?;
     let n = first.record.shard.n;
-    for s in &shards {
+    let record = &by_k[&1].record;
+    let p = &by_k[&1].problem;
+    let spec = p
+        .sweep
+        .as_ref()
+        .ok_or_else(|| input(first.dir, "the stored problem has no [sweep] table"))?;
+    let grid =
+        Grid::new(spec).map_err(|(field, msg)| input(first.dir, format!("{field} {msg}")))?;
+    let branches = grid.branches().len();
+    if (record.branches, record.points) != (branches, grid.len()) {
+        return Err(input(
+            first.dir,
+            format!(
+                "the header records {} branches and {} points, its problem's grid has {branches} and {}",
+                record.branches,
+                record.points,
+                grid.len()
+            ),
+        ));
+    }
+    let results = points(&shards, &grid)?;
+    std::fs::create_dir_all(out).map_err(|e| CommandError::Output {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    })?;
+    write_outputs(
+        out,
+        made,
+        p,
+        &grid,
+        &results,
+        &stamp_command(&record.problem_path, out),
+        &|line| eprintln!("{line}"),
+    )?;
+    let journal = Journal::text(&JournalHeader::of(p), &results.iter().collect::<Vec<_>>());
+    super::write_file(&out.join("points.jsonl"), &journal)?;
+    let wrote =
+        format!("points.csv, points.json, points.jsonl, census.md and figures (from {n} shards)");
+    Ok(summary(
+        format,
+        &results,
+        start.elapsed().as_secs_f64(),
+        out,
+        &wrote,
+    ))
+}
+
+/// The shards by their number K, checked to be one layout (the same N) of one problem, each
+/// shard 1..N exactly once.
+fn by_number<'s, 'd>(
+    shards: &'s [ShardOutput<'d>],
+) -> Result<BTreeMap<usize, &'s ShardOutput<'d>>, CommandError> {
+    let first = &shards[0];
+    let n = first.record.shard.n;
+    for s in shards {
         if s.record.shard.n != n {
             return Err(input(
                 s.dir,
@@ -135,7 +191,7 @@ pub fn run(
         }
     }
     let mut by_k: BTreeMap<usize, &ShardOutput<'_>> = BTreeMap::new();
-    for s in &shards {
+    for s in shards {
         if let Some(other) = by_k.insert(s.record.shard.k, s) {
             return Err(input(
                 s.dir,
@@ -153,29 +209,16 @@ pub fn run(
             "shard {k}/{n} is missing: give the output folders of all {n} shards"
         )));
     }
-    let record = &by_k[&1].record;
-    let p = &by_k[&1].problem;
-    let spec = p
-        .sweep
-        .as_ref()
-        .ok_or_else(|| input(first.dir, "the stored problem has no [sweep] table"))?;
-    let grid =
-        Grid::new(spec).map_err(|(field, msg)| input(first.dir, format!("{field} {msg}")))?;
+    Ok(by_k)
+}
+
+/// Every point of a complete set of shards of `grid`, in grid order; an error names a shard
+/// that holds a point it does not compute or misses one it does.
+fn points(shards: &[ShardOutput<'_>], grid: &Grid) -> Result<Vec<PointResult>, CommandError> {
     let branches = grid.branches().len();
     let per_branch = grid.continuation_values().len();
-    if (record.branches, record.points) != (branches, grid.len()) {
-        return Err(input(
-            first.dir,
-            format!(
-                "the header records {} branches and {} points, its problem's grid has {branches} and {}",
-                record.branches,
-                record.points,
-                grid.len()
-            ),
-        ));
-    }
     let mut results: Vec<PointResult> = Vec::with_capacity(grid.len());
-    for s in &shards {
+    for s in shards {
         let shard = s.record.shard;
         let foreign =
             |&&(b, i): &&(usize, usize)| b >= branches || i >= per_branch || !shard.owns(b);
@@ -205,27 +248,5 @@ pub fn run(
         results.extend(s.journal.points.values().cloned());
     }
     results.sort_by_key(|r| (r.branch, r.index));
-    std::fs::create_dir_all(out).map_err(|e| CommandError::Output {
-        path: out.display().to_string(),
-        message: e.to_string(),
-    })?;
-    write_outputs(
-        out,
-        made,
-        p,
-        &grid,
-        &results,
-        &stamp_command(&record.problem_path, out),
-    )?;
-    let journal = Journal::text(&JournalHeader::of(p), &results.iter().collect::<Vec<_>>());
-    super::write_file(&out.join("points.jsonl"), &journal)?;
-    let wrote =
-        format!("points.csv, points.json, points.jsonl, census.md and figures (from {n} shards)");
-    Ok(summary(
-        format,
-        &results,
-        start.elapsed().as_secs_f64(),
-        out,
-        &wrote,
-    ))
+    Ok(results)
 }

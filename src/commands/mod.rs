@@ -1,5 +1,6 @@
-//! CLI subcommands: each parses nothing itself, takes typed options from `main`, runs a study
-//! and writes its results. Errors carry the process exit status: 2 for bad input, 1 for a
+//! CLI subcommands: each parses nothing itself, takes typed options from `main`, calls the
+//! library (the studies and planners, and [`stride::report`] for every rendered output) and
+//! writes what it returns. Errors carry the process exit status: 2 for bad input, 1 for a
 //! solver or model failure (finished results are written first).
 
 pub mod bench_solvers;
@@ -47,6 +48,19 @@ impl CommandError {
     }
 }
 
+/// A report that could not be written names the file; any other report failure is a failure
+/// of the study it runs.
+impl From<stride::report::ReportError> for CommandError {
+    fn from(e: stride::report::ReportError) -> Self {
+        match e {
+            stride::report::ReportError::Output { path, message } => {
+                CommandError::Output { path, message }
+            }
+            e => CommandError::Failed(e.to_string()),
+        }
+    }
+}
+
 impl From<stride::problem::ProblemError> for CommandError {
     fn from(e: stride::problem::ProblemError) -> Self {
         CommandError::Input(e.to_string())
@@ -62,16 +76,9 @@ pub enum Format {
     Json,
 }
 
-/// Writes `text` to `path`, creating parent folders.
+/// Writes `text` to `path`, creating parent folders ([`stride::report::write_text`]).
 pub fn write_file(path: &Path, text: &str) -> Result<(), CommandError> {
-    let err = |e: std::io::Error| CommandError::Output {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(err)?;
-    }
-    std::fs::write(path, text).map_err(err)
+    Ok(stride::report::write_text(path, text)?)
 }
 
 /// The command line that produced a result, for stamping generated files.

@@ -6,7 +6,7 @@
 
 use crate::models::kneed::{Boom, LegBody, Segment};
 use crate::models::kneed_flat_foot::FlatFoot;
-use crate::studies::kneed_optimise::KneedOptimiseSpec;
+use crate::studies::kneed_optimise::{set_parameter, KneedOptimiseSpec, KneedOptimum};
 use crate::studies::limit_cycle::LimitCycleReport;
 use crate::studies::spec::kneed::{
     AnkleSpec, ElectricalSpec, GroundSpec, HipSpec, KneedGuess, KneesSpec,
@@ -122,6 +122,25 @@ impl KneedProblem {
             parameters: serde_json::to_value(self).expect("a problem serializes"),
             ..crate::studies::kneed::limit_cycle(&self.spec)
         }
+    }
+
+    /// The problem at the optimum of `opt` (found on this problem): the design variables set to
+    /// the optimum's, the guess its cycle's section state, the title naming the `command` that
+    /// found it. An error names a design variable the walker does not have.
+    pub fn at_optimum(&self, opt: &KneedOptimum, command: &str) -> Result<KneedProblem, String> {
+        let mut best = self.clone();
+        for (n, v) in opt.names.iter().zip(&opt.best.values) {
+            set_parameter(&mut best.spec, n, *v)?;
+        }
+        let u = opt.best.fixed_point;
+        best.spec.guess.theta1 = u[0];
+        best.spec.guess.dtheta1 = u[1];
+        best.spec.guess.dtheta2 = u[2];
+        if best.spec.hip.is_some() {
+            best.spec.guess.psi = Some(u[3]);
+        }
+        best.title = format!("{} — optimum of `{command}`", self.title);
+        Ok(best)
     }
 
     /// Physical checks of the walker, then of the `[optimise]` table against it;

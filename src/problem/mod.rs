@@ -11,6 +11,7 @@
 //! problems ([`PlanProblem`]: `model = "five_link"`, for `plan`). Each loader refuses the other
 //! family's files, naming the command that takes them.
 
+pub mod calibration;
 pub mod kneed;
 pub mod parameters;
 
@@ -20,6 +21,7 @@ use crate::models::five_link::FiveLink;
 use crate::models::flat_foot::Geometry;
 use crate::planning::{default_settings, gcipm, ClearanceProfile, GaitSpec, Objective, Scheme};
 use crate::studies::calibrate::CalibrationRecord;
+use crate::studies::limit_cycle::{self, LimitCycleReport};
 use crate::studies::optimise::OptimiseSpec;
 use crate::studies::spec::{
     ActuationSpec, Checker, FlatFootGuess, FlatFootSpec, SimplestGuess, SimplestSpec, SolverSpec,
@@ -317,6 +319,16 @@ impl Problem {
         match path {
             None => Problem::from_toml(REFERENCE_GAIT, "<embedded reference_gait.toml>"),
             Some(p) => read_with(p, Problem::from_toml),
+        }
+    }
+
+    /// The limit cycle of the problem's walker from the problem's guess (`stride
+    /// limit-cycle`).
+    pub fn limit_cycle(&self) -> LimitCycleReport {
+        match self {
+            Problem::FlatFoot(p) => limit_cycle::flat_foot(&p.spec, p.spec.guess.state()),
+            Problem::Simplest(p) => limit_cycle::simplest(&p.spec),
+            Problem::Kneed(p) => p.limit_cycle(),
         }
     }
 

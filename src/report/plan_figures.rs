@@ -90,7 +90,15 @@ pub fn write_all(
     spec: &GaitSpec,
     points: &[Point],
 ) -> Result<(), FigureError> {
-    let model = &spec.model;
+    motion_figures(dir, made, points)?;
+    torque_figure(dir, made, points)?;
+    ground_figures(dir, made, spec, points)?;
+    stick_frames(dir, made, spec, points)
+}
+
+/// The paths of hip and swing ankle, the link angles, and the phase portraits of both legs
+/// ([`FILES`] 0–3).
+fn motion_figures(dir: &Path, made: &Provenance, points: &[Point]) -> Result<(), FigureError> {
     line_plot(
         &dir.join(FILES[0]),
         made,
@@ -128,6 +136,11 @@ pub fn write_all(
             &per_link(points, &links, |p, i| (p.theta[i], p.omega[i])),
         )?;
     }
+    Ok(())
+}
+
+/// The joint torques ([`FILES`] 4).
+fn torque_figure(dir: &Path, made: &Provenance, points: &[Point]) -> Result<(), FigureError> {
     let torques: Vec<Series> = (0..NL)
         .map(|j| {
             Series::new(
@@ -144,7 +157,18 @@ pub fn write_all(
         TIME,
         "τ [N·m]",
         &torques,
-    )?;
+    )
+}
+
+/// ZMP and CMP in the stance foot, and the ground reaction against the friction cone
+/// ([`FILES`] 5–6).
+fn ground_figures(
+    dir: &Path,
+    made: &Provenance,
+    spec: &GaitSpec,
+    points: &[Point],
+) -> Result<(), FigureError> {
+    let model = &spec.model;
     let band = spec.cmp_ratio * model.foot_length();
     let band_edges: Vec<(f64, f64)> = curve(points, |p| (p.t, p.out.zmp() + band))
         .into_iter()
@@ -204,7 +228,16 @@ pub fn write_all(
                 SeriesStyle::Dashed,
             ),
         ],
-    )?;
+    )
+}
+
+/// [`STICK_FRAMES`] postures at nodes spread evenly over the step ([`FILES`] 7).
+fn stick_frames(
+    dir: &Path,
+    made: &Provenance,
+    spec: &GaitSpec,
+    points: &[Point],
+) -> Result<(), FigureError> {
     let nodes: Vec<&Point> = points.iter().filter(|p| !p.midpoint).collect();
     let frames = STICK_FRAMES.min(nodes.len());
     let chosen: Vec<[f64; NL]> = (0..frames)
@@ -220,7 +253,7 @@ pub fn write_all(
     stick_figure(
         &dir.join(FILES[7]),
         made,
-        model,
+        &spec.model,
         &chosen,
         "Stick figures over one step (stance-ankle frame)",
     )

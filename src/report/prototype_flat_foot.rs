@@ -5,7 +5,8 @@
 use super::figures::{
     line_plot, stick_poses, Provenance, Series, SeriesStyle, StickLeg, StickPose,
 };
-use super::prototype::{in_a_row, scan_table, ReportError, ScanPoint, Solved};
+use super::prototype::{in_a_row, scan_table, ScanPoint, Solved};
+use super::ReportError;
 use crate::hybrid::kneed_flat_foot::{FlatKneedWalker, Mode, Section, SectionKind, NX};
 use crate::hybrid::EventKind;
 use crate::mechanics::Kinematics;
@@ -81,11 +82,26 @@ pub fn same_actuation(twin: &KneedProblem, flat: &KneedProblem) -> KneedProblem 
 /// The comparison of the flat-foot variant with the round-foot twin (as in its file and with
 /// the variant's actuation, see [`same_actuation`]) and the measured robot.
 pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "Variant: `problems/prototype_flat_foot.toml` (its header lists the choices and what differs from the twin). Stride map of two steps; Floquet multipliers {} (spectral radius {:.4}, {}).\n", format_multipliers(&flat.multipliers), flat.spectral_radius, if flat.spectral_radius < 1.0 { "stable" } else { "unstable" });
+    gait_table(&mut s, flat, twin, same);
+    energy_table(&mut s, flat, twin, same);
+    gait_steps(&mut s, flat);
+    ankle_ratio_scan(&mut s, flat);
+    s
+}
+
+/// A per-step quantity of the round-foot walker and the same of the flat-foot walker.
+type Of<'a> = (
+    &'a dyn Fn(&crate::studies::kneed::StepMetrics) -> f64,
+    &'a dyn Fn(&crate::studies::kneed_flat_foot::FlatStepMetrics) -> f64,
+);
+
+/// The gait of the robot, the twin, the round feet at the variant's actuation and the variant.
+fn gait_table(s: &mut String, flat: &SolvedFlat, twin: &Solved, same: &Solved) {
     let (f, t, r) = (&flat.metrics, &twin.metrics, &same.metrics);
     let measured = thesis_ch4::Measured::default();
     let (mp, ml) = (measured.period_s.mid(), measured.length_m.mid());
-    let mut s = String::new();
-    let _ = writeln!(s, "Variant: `problems/prototype_flat_foot.toml` (its header lists the choices and what differs from the twin). Stride map of two steps; Floquet multipliers {} (spectral radius {:.4}, {}).\n", format_multipliers(&flat.multipliers), flat.spectral_radius, if flat.spectral_radius < 1.0 { "stable" } else { "unstable" });
     let hip = |p: &KneedProblem| {
         p.spec
             .hip
@@ -96,10 +112,6 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let _ = writeln!(
         s,
         "| quantity | robot (per-step reading) | round-foot twin (A {ta} rad, motor at {td} s) | round feet, A {fa} rad, motor at {fd} s | flat-foot variant (A {fa} rad, motor at {fd} s) | flat / round at the same actuation |\n|---|---|---|---|---|---|"
-    );
-    type Of<'a> = (
-        &'a dyn Fn(&crate::studies::kneed::StepMetrics) -> f64,
-        &'a dyn Fn(&crate::studies::kneed_flat_foot::FlatStepMetrics) -> f64,
     );
     let rows: [(&str, f64, Of<'_>); 7] = [
         ("step period [s]", mp, (&|x| x.period_s, &|x| x.period_s)),
@@ -147,6 +159,11 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
         verdict(same.spectral_radius), same.spectral_radius, verdict(flat.spectral_radius), flat.spectral_radius,
         f.mean(|x| x.length_m) / r.mean(|x| x.length_m), f.mean(|x| x.speed_m_s) / r.mean(|x| x.speed_m_s),
         f.mean(|x| x.energy.cot_total) / r.mean(|x| x.cot_total));
+}
+
+/// Where the energy goes per step, round feet against flat.
+fn energy_table(s: &mut String, flat: &SolvedFlat, twin: &Solved, same: &Solved) {
+    let (f, t, r) = (&flat.metrics, &twin.metrics, &same.metrics);
     let _ = writeln!(
         s,
         "## Where the energy goes, per step (mean of the two steps)\n"
@@ -190,6 +207,11 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
         );
     }
     let _ = writeln!(s, "\nOn level ground the motor's signed work equals what the impacts and dampers take over a cycle (checked by `tests/prototype_flat_foot.rs` for one step: ΔE = W − losses to 1e-8).\n");
+}
+
+/// The variant's steps: periods, lengths, postures, heel-off and scuffing.
+fn gait_steps(s: &mut String, flat: &SolvedFlat) {
+    let f = &flat.metrics;
     let _ = writeln!(s, "## The gait\n");
     for st in &f.steps {
         let _ = writeln!(
@@ -207,6 +229,11 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     let heel_off = f.steps.iter().any(|x| x.heel_off);
     let _ = writeln!(s, "\nSingle-support heel-off: {}. Section: right before heel strike, stance foot {}. Scuffing: the swinging foot dips at most {:.3} mm below the ground, for {:.3} s per step (permitted in this file, Ch. 3's assumption (b)).\n", if heel_off { "yes" } else { "no" }, match flat.kind { SectionKind::Flat => "flat", SectionKind::HeelOff => "on its toe" }, depth * 1e3, time);
     let _ = writeln!(s, "Figures: `postures.svg` (the stance leg's step at its contact events), `ground_forces.svg` (normal force under each heel and toe over the stride).\n");
+}
+
+/// Continuation of the variant's cycle in the ankle stiffness ratio, both ways from the file's.
+fn ankle_ratio_scan(s: &mut String, flat: &SolvedFlat) {
+    let f = &flat.metrics;
     let _ = writeln!(s, "## Two-sided ankle stiffness\n\nNatural-parameter continuation of the cycle in the ratio r = K_bk / K_ft of Eq. 3.1 (the file's r = 1 is uniform), from the file's cycle upwards and downwards in steps of 0.025, each solve warm-started at the last cycle; every other parameter as in the file.\n");
     let base = flat.problem.spec.ankle.as_ref().map_or(1.0, |a| a.ratio);
     let up: Vec<f64> = (1..=40).map(|i| base + 0.025 * i as f64).collect();
@@ -225,7 +252,7 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
         cot_total: f.mean(|x| x.energy.cot_total),
     });
     below.extend(above);
-    s += &scan_table("r", "", &below, &None);
+    *s += &scan_table("r", "", &below, &None);
     for (side, stop) in [("Downwards", stop_below), ("Upwards", stop_above)] {
         if let Some(why) = stop {
             let _ = writeln!(s, "\n{side} the continuation stops {why}.");
@@ -238,7 +265,6 @@ pub fn comparison_markdown(flat: &SolvedFlat, twin: &Solved, same: &Solved) -> S
     if let Some(b) = best {
         let _ = writeln!(s, "\nLowest total CoT among the stable cycles: {:.4} at r = {:.3} (the file's r = {base}: {:.4}).", b.cot_total, b.value, f.mean(|x| x.energy.cot_total));
     }
-    s
 }
 
 /// Continuation of the cycle in the ankle stiffness ratio over `values` (in order), warm

@@ -1,9 +1,11 @@
 //! The solver suite's report: the Markdown table of every (problem, solver) with its verdict,
-//! the summary per solver, the targets computed from the records, and the
-//! Dolan–Moré performance profiles (CPU time and iterations) as SVG + PNG.
+//! the summary per solver, the targets computed from the records, the Dolan–Moré
+//! performance profiles (CPU time and iterations) as SVG + PNG, and `suite.json`
+//! ([`write_report`] writes them all from a folder of records).
 
 use super::figures::{line_plot, FigureError, Provenance, Series, SeriesStyle};
-use crate::solver_suite::record::RunLog;
+use super::{json_text, write_text, ReportError};
+use crate::solver_suite::record::{self, RunLog};
 use crate::solver_suite::verdict::{self, Cost, Judged};
 use crate::solver_suite::{SuiteProblem, SuiteSolver};
 use std::fmt::Write;
@@ -262,6 +264,16 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
     let five: Vec<SuiteProblem> = crate::solver_suite::problems::five_link();
     let have = |sv| d.solvers.contains(&sv);
     let with_five_link = five.iter().all(|p| d.problems.contains(p));
+    if with_five_link && have(SuiteSolver::Ipm) && have(SuiteSolver::Ipopt) {
+        speed_targets(s, d, &five);
+    }
+    wall_time_target(s, d);
+    let _ = writeln!(s);
+}
+
+/// The IPM against IPOPT on the five-link combinations `five`: the reference case, how many
+/// converge, and the geometric-mean speed-up.
+fn speed_targets(s: &mut String, d: &SuiteData<'_>, five: &[SuiteProblem]) {
     // The speed targets are for one solve at a time: with several jobs the solves slow each
     // other down (they share the machine's caches and memory bandwidth).
     let jobs = d.runs.iter().map(|r| r.jobs).max().unwrap_or(1);
@@ -272,90 +284,93 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
             format!("not judged here ({jobs} solves ran at once; the target is for one at a time, `--jobs 1`)")
         }
     };
-    if with_five_link && have(SuiteSolver::Ipm) && have(SuiteSolver::Ipopt) {
-        let reference = SuiteProblem::FiveLink {
-            case: crate::solver_suite::FiveLinkCase::Reference,
-            scheme: crate::planning::Scheme::Trap,
-            nodes: 40,
-        };
-        let t = |sv| {
-            d.find(&reference, sv)
-                .filter(|j| j.verdict.success())
-                .and_then(|j| j.record.cpu_median_s())
-        };
-        match (t(SuiteSolver::Ipm), t(SuiteSolver::Ipopt)) {
-            (Some(a), Some(b)) => {
-                let _ = writeln!(
-                    s,
-                    "- IPM on ref_T1.5 trap N = 40: {} against IPOPT's {}, {:.2}× faster (target ≥ {TARGET_REFERENCE_SPEEDUP}× at the same objective): {}.",
-                    Seconds(a),
-                    Seconds(b),
-                    b / a,
-                    speed_verdict(b / a >= TARGET_REFERENCE_SPEEDUP)
-                );
-            }
-            _ => {
-                let _ = writeln!(
-                    s,
-                    "- IPM on ref_T1.5 trap N = 40: no successful pair of records: **missed**."
-                );
-            }
-        }
-        let ipm = d.successful_times(&five, SuiteSolver::Ipm);
-        let ipopt = d.successful_times(&five, SuiteSolver::Ipopt);
-        let converged_times = |sv| -> Vec<Option<f64>> {
-            five.iter()
-                .map(|p| {
-                    d.find(p, sv)
-                        .filter(|j| j.record.converged)
-                        .and_then(|j| j.record.cpu_median_s())
-                })
-                .collect()
-        };
-        let (ipm_c, ipopt_c) = (
-            converged_times(SuiteSolver::Ipm),
-            converged_times(SuiteSolver::Ipopt),
-        );
-        let converged = ipm_c.iter().filter(|t| t.is_some()).count();
-        let counted = ipm.iter().filter(|t| t.is_some()).count();
-        let _ = writeln!(
-            s,
-            "- IPM converges on {converged} of {} five-link combinations (target: all): {}; {counted} of them are successes (at the best known objective or a verified other minimum).",
-            five.len(),
-            met(converged == five.len())
-        );
-        let pairs = |a: &[Option<f64>], b: &[Option<f64>]| {
-            a.iter()
-                .zip(b)
-                .filter(|(x, y)| x.is_some() && y.is_some())
-                .count()
-        };
-        match geometric_mean_ratio(&ipopt_c, &ipm_c) {
-            Some(g) => {
-                let n = pairs(&ipm_c, &ipopt_c);
-                let _ = writeln!(
-                    s,
-                    "- Geometric-mean CPU-time ratio IPOPT / IPM over the {n} five-link combinations where both converge (whichever minimum): {g:.2}× (target ≥ {TARGET_GEOMEAN_SPEEDUP}× over all {}): {}.",
-                    five.len(),
-                    speed_verdict(g >= TARGET_GEOMEAN_SPEEDUP && n == five.len())
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    s,
-                    "- Geometric-mean ratio: no five-link combination where both converge: **missed**."
-                );
-            }
-        }
-        if let Some(g) = geometric_mean_ratio(&ipopt, &ipm) {
+    let reference = SuiteProblem::FiveLink {
+        case: crate::solver_suite::FiveLinkCase::Reference,
+        scheme: crate::planning::Scheme::Trap,
+        nodes: 40,
+    };
+    let t = |sv| {
+        d.find(&reference, sv)
+            .filter(|j| j.verdict.success())
+            .and_then(|j| j.record.cpu_median_s())
+    };
+    match (t(SuiteSolver::Ipm), t(SuiteSolver::Ipopt)) {
+        (Some(a), Some(b)) => {
             let _ = writeln!(
                 s,
-                "- The same over the {} combinations both solve (same objective to {:.0e}, or a verified other minimum): {g:.2}×.",
-                pairs(&ipm, &ipopt),
-                verdict::TOL_OBJECTIVE
+                "- IPM on ref_T1.5 trap N = 40: {} against IPOPT's {}, {:.2}× faster (target ≥ {TARGET_REFERENCE_SPEEDUP}× at the same objective): {}.",
+                Seconds(a),
+                Seconds(b),
+                b / a,
+                speed_verdict(b / a >= TARGET_REFERENCE_SPEEDUP)
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                s,
+                "- IPM on ref_T1.5 trap N = 40: no successful pair of records: **missed**."
             );
         }
     }
+    let ipm = d.successful_times(five, SuiteSolver::Ipm);
+    let ipopt = d.successful_times(five, SuiteSolver::Ipopt);
+    let converged_times = |sv| -> Vec<Option<f64>> {
+        five.iter()
+            .map(|p| {
+                d.find(p, sv)
+                    .filter(|j| j.record.converged)
+                    .and_then(|j| j.record.cpu_median_s())
+            })
+            .collect()
+    };
+    let (ipm_c, ipopt_c) = (
+        converged_times(SuiteSolver::Ipm),
+        converged_times(SuiteSolver::Ipopt),
+    );
+    let converged = ipm_c.iter().filter(|t| t.is_some()).count();
+    let counted = ipm.iter().filter(|t| t.is_some()).count();
+    let _ = writeln!(
+        s,
+        "- IPM converges on {converged} of {} five-link combinations (target: all): {}; {counted} of them are successes (at the best known objective or a verified other minimum).",
+        five.len(),
+        met(converged == five.len())
+    );
+    let pairs = |a: &[Option<f64>], b: &[Option<f64>]| {
+        a.iter()
+            .zip(b)
+            .filter(|(x, y)| x.is_some() && y.is_some())
+            .count()
+    };
+    match geometric_mean_ratio(&ipopt_c, &ipm_c) {
+        Some(g) => {
+            let n = pairs(&ipm_c, &ipopt_c);
+            let _ = writeln!(
+                s,
+                "- Geometric-mean CPU-time ratio IPOPT / IPM over the {n} five-link combinations where both converge (whichever minimum): {g:.2}× (target ≥ {TARGET_GEOMEAN_SPEEDUP}× over all {}): {}.",
+                five.len(),
+                speed_verdict(g >= TARGET_GEOMEAN_SPEEDUP && n == five.len())
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "- Geometric-mean ratio: no five-link combination where both converge: **missed**."
+            );
+        }
+    }
+    if let Some(g) = geometric_mean_ratio(&ipopt, &ipm) {
+        let _ = writeln!(
+            s,
+            "- The same over the {} combinations both solve (same objective to {:.0e}, or a verified other minimum): {g:.2}×.",
+            pairs(&ipm, &ipopt),
+            verdict::TOL_OBJECTIVE
+        );
+    }
+}
+
+/// The whole suite's wall time against its target (judged only for the whole suite at the
+/// target's repeat count).
+fn wall_time_target(s: &mut String, d: &SuiteData<'_>) {
     let full: Vec<&RunLog> = d.runs.iter().collect();
     let whole_suite = crate::solver_suite::Suite::All
         .problems()
@@ -385,7 +400,6 @@ fn targets(s: &mut String, d: &SuiteData<'_>) {
             }
         );
     }
-    let _ = writeln!(s);
 }
 
 /// Writes the time and iteration profiles into `dir` (`profile_time.svg`,
@@ -427,6 +441,53 @@ pub fn write_profiles(
         written.push(path);
     }
     Ok(written)
+}
+
+/// Judges every record under `dir` (of `problems` and `solvers`) and writes `suite.md`,
+/// `suite.json` and the profiles there; `command` is named in `suite.md`. Returns the judged
+/// records and the path of `suite.md`.
+pub fn write_report(
+    dir: &Path,
+    made: &Provenance,
+    problems: &[SuiteProblem],
+    solvers: &[SuiteSolver],
+    command: &str,
+) -> Result<(Vec<Judged>, PathBuf), ReportError> {
+    let failed = |e: record::RecordError| ReportError::Failed(e.to_string());
+    let records = record::read_all(dir).map_err(failed)?;
+    let cross = record::read_cross_starts(dir).map_err(failed)?;
+    let runs = record::read_runs(dir).map_err(failed)?;
+    let judged: Vec<Judged> = problems
+        .iter()
+        .flat_map(|p| verdict::judge(p, &records, &cross))
+        .filter(|j| solvers.iter().any(|s| s.name() == j.record.solver))
+        .collect();
+    let data = SuiteData {
+        problems,
+        solvers,
+        judged: &judged,
+        runs: &runs,
+    };
+    let figures =
+        write_profiles(dir, made, &data).map_err(|e| ReportError::Failed(e.to_string()))?;
+    let path = dir.join("suite.md");
+    write_text(&path, &markdown(&data, command, &figures))?;
+    // Each record with its verdict and the summary of its times.
+    let rows: Vec<serde_json::Value> = judged
+        .iter()
+        .map(|j| {
+            let mut v = serde_json::to_value(j).expect("serialises");
+            let r = &j.record;
+            v["success"] = j.verdict.success().into();
+            v["wall_median_s"] = r.wall_median_s().into();
+            v["wall_spread_s"] = r.wall_spread_s().into();
+            v["cpu_median_s"] = r.cpu_median_s().into();
+            v
+        })
+        .collect();
+    let json = serde_json::json!({ "records": rows, "cross_starts": cross, "runs": runs });
+    write_text(&dir.join("suite.json"), &json_text(&json))?;
+    Ok((judged, path))
 }
 
 /// The step function of `p` as a polyline from `log₂ τ = 0` to `right`.

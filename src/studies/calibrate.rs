@@ -11,7 +11,8 @@
 //! `K_h × B_a` supplies the start with the smallest cost.
 
 use crate::gait::GaitMetrics;
-use crate::studies::limit_cycle::{self, Metrics};
+use crate::models::flat_foot::FootMassReference;
+use crate::studies::limit_cycle::{self, LimitCycleReport, Metrics};
 use crate::studies::spec::{Checker, FlatFootSpec};
 use crate::studies::sweep::{check_parameter, problem_at};
 use serde::{Deserialize, Serialize};
@@ -265,4 +266,30 @@ pub fn calibrate(p: &FlatFootSpec, command: &str) -> Result<Calibration, Calibra
         record,
         start,
     })
+}
+
+/// The fitted walker's cycle under both readings of where Table 3.2 measures the foot's centre
+/// of mass `l_fc` from: the prose says the toe, Eq. 3.9 and Appendix C the ankle (our default).
+#[derive(Clone, Debug)]
+pub struct FootMassReadings {
+    /// `l_fc` from the ankle.
+    pub ankle: LimitCycleReport,
+    /// `l_fc` from the toe.
+    pub toe: LimitCycleReport,
+}
+
+/// The cycles of `p` with the fitted `K_h`, `B_a` of `cal` under both foot-mass readings, each
+/// by Newton from the fitted fixed point.
+pub fn foot_mass_readings(p: &FlatFootSpec, cal: &Calibration) -> FootMassReadings {
+    let reading = |from: FootMassReference| {
+        let mut q = p.clone();
+        q.actuation.k_h = cal.k_h;
+        q.actuation.b_a = cal.b_a;
+        q.geometry.foot_mass_from = from;
+        limit_cycle::flat_foot(&q, cal.fixed_point)
+    };
+    FootMassReadings {
+        ankle: reading(FootMassReference::Ankle),
+        toe: reading(FootMassReference::Toe),
+    }
 }

@@ -23,7 +23,7 @@ use self::boundary::{boundary_conditions, BoundaryConditions};
 use self::bvp::{FrameworkBvp, FrameworkNode};
 use self::paths::{AnklePath, HipPath};
 use self::pendulum::{Gcipm, Paths};
-use super::metrics::Point;
+use super::metrics::{MetricsError, PlanMetrics, Point};
 use super::GaitSpec;
 use crate::models::five_link::NL;
 use serde::Serialize;
@@ -159,6 +159,13 @@ pub struct FrameworkGait {
     pub points: Vec<Point>,
     /// The BVP solve.
     pub bvp: BvpReport,
+}
+
+impl FrameworkGait {
+    /// The planner's metrics of the gait ([`super::metrics::metrics`] at its points).
+    pub fn metrics(&self) -> Result<PlanMetrics, MetricsError> {
+        super::metrics::metrics(&self.spec.gait, &self.points)
+    }
 }
 
 /// The framework BVP of `spec` (steps 1–3 of the [module](self): boundary conditions, paths,

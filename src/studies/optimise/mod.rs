@@ -24,6 +24,7 @@
 //!   ([`Optimum::restart`]), and both are reported; [`Optimum::best`] is the better of the two
 //!   *ends*, never a slice point itself.
 
+pub mod baseline;
 mod design_nlp;
 mod evaluate;
 mod simplex;

@@ -50,6 +50,13 @@ pub struct FlatFootGuess {
     pub dtheta1: f64,
 }
 
+impl FlatFootGuess {
+    /// The guess as a section state `[θ1, θ2, θ̇1]` [rad, rad, rad/s].
+    pub fn state(&self) -> [f64; 3] {
+        [self.theta1, self.theta2, self.dtheta1]
+    }
+}
+
 /// The flat-foot walker: masses and lengths, springs and torque, the fall angle, the Newton
 /// guess and the solver settings.
 #[derive(Clone, Debug, PartialEq)]

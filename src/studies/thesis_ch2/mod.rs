@@ -5,6 +5,8 @@
 //! of its last printed digit (`0.14` is `[0.135, 0.145]`); otherwise the row says by how much
 //! it is missed. "About 0.50" is read at its two printed decimals.
 
+pub mod comparison;
+
 use super::thesis_ch4::Interval;
 use crate::models::five_link::NL;
 use crate::planning::gcipm::FrameworkGait;

@@ -1,5 +1,7 @@
-//! Reports of the framework planner (`stride plan --method gcipm`): the thesis's own checks of
-//! Sec. 2.3.1 as figures, and its printed numbers beside ours as Markdown tables.
+//! Reports of the framework planner (`stride plan --method gcipm`, `stride gcipm-report`): the
+//! thesis's own checks of Sec. 2.3.1 as figures, its printed numbers beside ours as Markdown
+//! tables, the files of one framework gait, and `results/five_link/gcipm.md`, the framework
+//! beside the NLP optimum ([`write_report`]).
 //!
 //! * `gcipm_zmp.svg`: the ZMP of the GCIPM (the linear profile of Eq. 2.26) against the ZMP of
 //!   the full biped under the inverse-dynamics torques, with the heel and toe (Fig. 2.8a);
@@ -9,11 +11,18 @@
 //! needed) are the planner's `zmp_cmp.svg` and `grf.svg` ([`super::plan_figures`]).
 
 use super::figures::{line_plot, FigureError, Provenance, Series, SeriesStyle};
+use crate::models::five_link::NL;
 use crate::planning::gcipm::FrameworkGait;
 use crate::planning::metrics::PlanMetrics;
 use crate::studies::thesis_ch2::{self, Row};
 use std::fmt::Write;
 use std::path::Path;
+
+mod case;
+mod comparison;
+
+pub use case::{failure_json, framework_csv, text, write_case, FrameworkRun};
+pub use comparison::{markdown, write_report, FrameworkSource};
 
 /// The figures [`write_figures`] adds to the planner's.
 pub const FILES: [&str; 2] = ["gcipm_zmp.svg", "gcipm_momentum.svg"];
@@ -171,4 +180,25 @@ pub fn thesis_tables(gait: &FrameworkGait, metrics: &PlanMetrics) -> String {
         metrics.cot_positive_work,
     );
     s
+}
+
+/// A five-vector with four decimals: `(a, b, c, d, e)`.
+fn v5(v: &[f64; NL]) -> String {
+    format!(
+        "({:.4}, {:.4}, {:.4}, {:.4}, {:.4})",
+        v[0], v[1], v[2], v[3], v[4]
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_five_vector_has_four_decimals() {
+        assert_eq!(
+            v5(&[0.01, -0.02, 0.05, 0.0, 1.23456]),
+            "(0.0100, -0.0200, 0.0500, 0.0000, 1.2346)"
+        );
+    }
 }
