@@ -1,5 +1,5 @@
 //! Checks of input values: a [`FieldError`] names the value that fails a check as a problem file
-//! spells it (`actuation.k_ft`, `sweep.axes[1].values`), and a [`Checker`] collects the first
+//! spells it (`actuation.k_ft`, `sweep.axes[1].values`), and a `Checker` collects the first
 //! one. Walker specs, gait-planning specs, study tables and problem files all report through it,
 //! so a value a study generates (a sweep point, a trial design) fails exactly as a file would.
 
