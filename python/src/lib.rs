@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 mod errors;
 mod problem;
 mod shipped;
+mod sweep;
 
 /// The extension module.
 #[pymodule]
@@ -23,5 +24,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<problem::NativeProblem>()?;
     m.add_function(wrap_pyfunction!(shipped::shipped_problems, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     Ok(())
 }

@@ -21,6 +21,7 @@ from ._named import NamedVector
 from ._walkers import FlatFootWalker, KneedWalker, LimitCycle, SimplestWalker, Walker
 from ._problems import ShippedProblem, problems
 from ._load import load
+from ._sweep import Sweep, sweep
 
 __all__ = [
     "__version__",
@@ -33,8 +34,10 @@ __all__ = [
     "SimplestWalker",
     "SolverError",
     "StrideError",
+    "Sweep",
     "SweepInterrupted",
     "Walker",
     "load",
     "problems",
+    "sweep",
 ]

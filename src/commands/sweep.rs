@@ -18,7 +18,6 @@
 //! byte-identical to it.
 
 use super::{write_file, CommandError, Format};
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -30,7 +29,7 @@ use stride::report::sweep::{
     csv_row, stamp_command, summary_json, summary_text, write_outputs, CSV_HEADER,
 };
 use stride::studies::journal::{Journal, JournalHeader, Shard, ShardRecord};
-use stride::studies::sweep::{run_branch, Grid, PointResult};
+use stride::studies::sweep::{run_branches, BranchSelection, Grid, PointResult};
 
 /// Options of the sweep command.
 pub struct SweepOptions<'a> {
@@ -114,30 +113,27 @@ pub fn run(o: &SweepOptions<'_>) -> Result<String, CommandError> {
         results: BTreeMap::new(),
         error: None,
     });
-    let work = || {
-        branches
-            .par_iter()
-            .enumerate()
-            .filter(|&(b, _)| owns(b))
-            .for_each(|(b, fixed)| {
-                let done = |i: usize| previous.get(&(b, i)).cloned();
-                let emit = |r: PointResult| {
-                    // Compare serialized forms: NaN fields make `==` false for equal records.
-                    let resumed = previous.get(&(r.branch, r.index)).is_some_and(|p| {
-                        serde_json::to_string(p).ok() == serde_json::to_string(&r).ok()
-                    });
-                    let mut s = sink.lock().expect("sink lock");
-                    if !resumed {
-                        if let Err(e) = s.record(&r) {
-                            s.error.get_or_insert(e.to_string());
-                        }
-                        progress.point(&r);
-                    }
-                    s.results.insert((r.branch, r.index), r);
-                };
-                run_branch(&p.spec, &grid, b, fixed, &done, &emit);
-            })
+    let done = |b: usize, i: usize| previous.get(&(b, i)).cloned();
+    let emit = |r: PointResult| {
+        // Compare serialized forms: NaN fields make `==` false for equal records.
+        let resumed = previous
+            .get(&(r.branch, r.index))
+            .is_some_and(|p| serde_json::to_string(p).ok() == serde_json::to_string(&r).ok());
+        let mut s = sink.lock().expect("sink lock");
+        if !resumed {
+            if let Err(e) = s.record(&r) {
+                s.error.get_or_insert(e.to_string());
+            }
+            progress.point(&r);
+        }
+        s.results.insert((r.branch, r.index), r);
     };
+    let select = BranchSelection {
+        owns: &owns,
+        done: &done,
+        stop: &|| false,
+    };
+    let work = || run_branches(&p.spec, &grid, &select, &emit);
     match o.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.get())

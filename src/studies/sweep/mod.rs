@@ -19,11 +19,13 @@ mod branch;
 mod classify;
 mod continuation;
 mod grid;
+mod parallel;
 mod point;
 mod spec;
 
 pub use branch::run_branch;
 pub use grid::{Grid, MAX_GRID_POINTS};
+pub use parallel::{run_branches, BranchSelection};
 pub use point::PointResult;
 pub use spec::{
     check_parameter, check_values, get_parameter, problem_at, set_parameter, AxisSpec, SweepSpec,
