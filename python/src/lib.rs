@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 mod errors;
 mod problem;
 mod shipped;
+mod simulate;
 mod sweep;
 
 /// The extension module.
@@ -25,5 +26,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<problem::NativeProblem>()?;
     m.add_function(wrap_pyfunction!(shipped::shipped_problems, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     Ok(())
 }

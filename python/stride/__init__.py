@@ -22,6 +22,7 @@ from ._walkers import FlatFootWalker, KneedWalker, LimitCycle, SimplestWalker, W
 from ._problems import ShippedProblem, problems
 from ._load import load
 from ._sweep import Sweep, sweep
+from ._simulation import Simulation
 
 __all__ = [
     "__version__",
@@ -32,6 +33,7 @@ __all__ = [
     "NamedVector",
     "ShippedProblem",
     "SimplestWalker",
+    "Simulation",
     "SolverError",
     "StrideError",
     "Sweep",

@@ -40,6 +40,8 @@ class SolverError(StrideError, RuntimeError):
         last_iterate: the last iterate (a dict of named values or a list of floats).
         report: the whole report the library returned (a dict, as the CLI's JSON), or
             ``None``.
+        partial: what finished before the failure, where there is something (the steps of a
+            :class:`stride.Simulation` before the one that failed), or ``None``.
     """
 
     def __init__(
@@ -50,6 +52,7 @@ class SolverError(StrideError, RuntimeError):
         residual: Optional[float] = None,
         last_iterate: Any = None,
         report: Optional[dict] = None,
+        partial: Any = None,
     ) -> None:
         super().__init__(message)
         self.status = status
@@ -57,6 +60,7 @@ class SolverError(StrideError, RuntimeError):
         self.residual = residual
         self.last_iterate = last_iterate
         self.report = report
+        self.partial = partial
 
 
 class SweepInterrupted(KeyboardInterrupt):

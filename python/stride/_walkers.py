@@ -9,8 +9,9 @@ from typing import Any, Dict, List, Optional, Tuple, Type, TypeVar, Union
 import numpy as np
 
 from . import _native
-from ._errors import InputError
+from ._errors import InputError, SolverError
 from ._named import NamedVector, flat_floats
+from ._simulation import Simulation
 
 PathLike = Union[str, "os.PathLike[str]"]
 W = TypeVar("W", bound="Walker")
@@ -185,6 +186,28 @@ class FlatFootWalker(Walker):
     def reference(cls) -> "FlatFootWalker":
         """The embedded reference gait (what ``stride limit-cycle`` solves without a file)."""
         return cls._wrap(_native.Problem.reference())
+
+    def simulate(self, steps: int) -> Simulation:
+        """Walks ``steps`` steps from the problem's guess (``stride simulate``), sampled every
+        2 ms with the contact forces; the GIL is released while it runs.
+
+        Raises:
+            SolverError: a step failed (a fall, running, a contact or integration failure);
+                the steps before it are in its ``.partial`` (a :class:`Simulation`).
+        """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise InputError(f"steps must be a whole number of at least 1, got {steps!r}", "steps")
+        simulation = Simulation(_native.simulate(self._native, int(steps)))
+        if simulation.failure is not None:
+            error = SolverError(
+                f"{self.origin}: step {simulation.steps + 1} failed: {simulation.failure}",
+                "step failed",
+                iterations=simulation.steps,
+                last_iterate=simulation.q[-1] if len(simulation.t) else None,
+                partial=simulation,
+            )
+            raise error
+        return simulation
 
 
 class KneedWalker(Walker):
