@@ -14,6 +14,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod optimise;
 mod problem;
 mod shipped;
 mod simulate;
@@ -27,5 +28,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shipped::shipped_problems, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(optimise::optimise, m)?)?;
     Ok(())
 }

@@ -23,6 +23,7 @@ from ._problems import ShippedProblem, problems
 from ._load import load
 from ._sweep import Sweep, sweep
 from ._simulation import Simulation
+from ._optimise import Optimum, optimise
 
 __all__ = [
     "__version__",
@@ -31,6 +32,7 @@ __all__ = [
     "KneedWalker",
     "LimitCycle",
     "NamedVector",
+    "Optimum",
     "ShippedProblem",
     "SimplestWalker",
     "Simulation",
@@ -40,6 +42,7 @@ __all__ = [
     "SweepInterrupted",
     "Walker",
     "load",
+    "optimise",
     "problems",
     "sweep",
 ]

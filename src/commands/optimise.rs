@@ -8,7 +8,9 @@ use std::time::Instant;
 use stride::problem::Problem;
 use stride::report::figures::Provenance;
 use stride::report::optimise::{baselines, markdown, optimum_json, summary, write_figures};
-use stride::studies::optimise::{apply, optimise, Objective, OptimiseError};
+use stride::studies::optimise::{
+    apply, optimise, restrict_variables, Objective, OptimiseError, Variable,
+};
 
 /// Options of the optimise command.
 pub struct OptimiseOptions<'a> {
@@ -28,25 +30,15 @@ pub struct OptimiseOptions<'a> {
     pub made: &'a Provenance,
 }
 
-/// Keeps only the design variables named in `keep` (in the spec's order); a name the spec does
-/// not list is an input error.
+/// Keeps only the design variables named in `keep`; a name the spec does not list is an
+/// input error naming `--variables`.
 pub fn restrict(
-    variables: &mut Vec<stride::studies::optimise::Variable>,
+    variables: &mut Vec<Variable>,
     keep: Option<&[String]>,
 ) -> Result<(), CommandError> {
     let Some(keep) = keep else { return Ok(()) };
-    if let Some(name) = keep
-        .iter()
-        .find(|n| !variables.iter().any(|v| &v.parameter == *n))
-    {
-        let listed: Vec<&str> = variables.iter().map(|v| v.parameter.as_str()).collect();
-        return Err(CommandError::Input(format!(
-            "--variables: `{name}` is not a design variable of this problem (it lists {})",
-            listed.join(", ")
-        )));
-    }
-    variables.retain(|v| keep.contains(&v.parameter));
-    Ok(())
+    restrict_variables(variables, keep)
+        .map_err(|e| CommandError::Input(format!("--variables: {}", e.message)))
 }
 
 /// Runs the optimisation and writes its outputs.

@@ -722,3 +722,26 @@ pub fn apply(p: &mut FlatFootSpec, names: &[String], x: &[f64]) -> Result<(), St
     }
     Ok(())
 }
+
+/// Keeps only the design variables named in `keep` (in the spec's order). A name the spec
+/// does not list is an error naming the field `variables`.
+pub fn restrict_variables(
+    variables: &mut Vec<Variable>,
+    keep: &[String],
+) -> Result<(), FieldError> {
+    if let Some(name) = keep
+        .iter()
+        .find(|n| !variables.iter().any(|v| &v.parameter == *n))
+    {
+        let listed: Vec<&str> = variables.iter().map(|v| v.parameter.as_str()).collect();
+        return Err(FieldError::new(
+            "variables".into(),
+            format!(
+                "`{name}` is not a design variable of this problem (it lists {})",
+                listed.join(", ")
+            ),
+        ));
+    }
+    variables.retain(|v| keep.contains(&v.parameter));
+    Ok(())
+}
