@@ -99,22 +99,26 @@ pub fn sweep<'py>(
                 None => work(),
             }
         });
+        // A KeyboardInterrupt (from a signal check, or raised inside the callback) stops the
+        // sweep and keeps its points; any other exception of the callback is re-raised.
+        let mut stop_on = |e: PyErr| {
+            if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                interrupted = true;
+            } else {
+                failure.get_or_insert(e);
+            }
+            stop.store(true, Ordering::Relaxed);
+        };
         while let Some(batch) = next_batch(py, &receiver) {
             let before = found.len();
             found.extend(batch);
             if let (Some(callback), true) = (&progress, found.len() > before) {
                 if let Err(e) = callback.call1((found.len(), total)) {
-                    failure.get_or_insert(e);
-                    stop.store(true, Ordering::Relaxed);
+                    stop_on(e);
                 }
             }
             if let Err(e) = py.check_signals() {
-                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-                    interrupted = true;
-                } else {
-                    failure.get_or_insert(e);
-                }
-                stop.store(true, Ordering::Relaxed);
+                stop_on(e);
             }
         }
     });

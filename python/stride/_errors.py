@@ -8,7 +8,7 @@ iterate and the whole report. An interrupted sweep raises :class:`SweepInterrupt
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 
 class StrideError(Exception):
@@ -51,7 +51,7 @@ class SolverError(StrideError, RuntimeError):
         iterations: Optional[int] = None,
         residual: Optional[float] = None,
         last_iterate: Any = None,
-        report: Optional[dict] = None,
+        report: Optional[Dict[str, Any]] = None,
         partial: Any = None,
     ) -> None:
         super().__init__(message)
