@@ -19,6 +19,7 @@ mod problem;
 mod shipped;
 mod simulate;
 mod sweep;
+mod thesis;
 
 /// The extension module.
 #[pymodule]
@@ -29,5 +30,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(optimise::optimise, m)?)?;
+    m.add_function(wrap_pyfunction!(thesis::thesis_tables_3_3_3_4, m)?)?;
     Ok(())
 }

@@ -24,6 +24,7 @@ from ._load import load
 from ._sweep import Sweep, sweep
 from ._simulation import Simulation
 from ._optimise import Optimum, optimise
+from ._thesis import thesis_tables
 
 __all__ = [
     "__version__",
@@ -45,4 +46,5 @@ __all__ = [
     "optimise",
     "problems",
     "sweep",
+    "thesis_tables",
 ]
