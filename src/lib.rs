@@ -23,6 +23,8 @@
 //! 6. [`solver_suite`], [`walker`]: the NLP solver benchmark; the Chapter 3 walker as a library
 //!    facade.
 //! 7. [`report`]: CSV, JSON, Markdown and figures.
+//! 8. [`error`]: [`Error`], every error of the floors below (and of [`solvers`]) in one type,
+//!    telling bad input from failures.
 //!
 //! The command line (the `stride` binary) sits on top and is not part of the library; tests
 //! may use any floor. The numerics that know nothing about legs are the [`solvers`] crate
@@ -47,6 +49,7 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod error;
 pub mod gait;
 pub mod hybrid;
 pub mod mechanics;
@@ -58,5 +61,6 @@ pub mod solver_suite;
 pub mod studies;
 pub mod walker;
 
+pub use error::Error;
 pub use stride_solvers as solvers;
 pub use walker::{FlatFootWalker, LimitCycle, Parameter};

@@ -15,6 +15,7 @@ const FLOORS: &[&[&str]] = &[
     &["problem"],
     &["solver_suite", "walker"],
     &["report"],
+    &["error"],
 ];
 
 fn floor(module: &str) -> Option<usize> {

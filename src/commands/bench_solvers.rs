@@ -662,7 +662,7 @@ pub fn solve_one(o: &SolveOptions<'_>) -> Result<String, CommandError> {
     })?;
     if let Some((x0, from)) = o.cross_start {
         let c = run::cross_start(&problem, o.solver, from, &read_solution(x0)?)
-            .map_err(CommandError::Failed)?;
+            .map_err(|e| CommandError::Failed(e.to_string()))?;
         write(
             o.record,
             &(serde_json::to_string_pretty(&c).expect("serialises") + "\n"),
@@ -675,7 +675,7 @@ pub fn solve_one(o: &SolveOptions<'_>) -> Result<String, CommandError> {
     };
     let solved = run::solve_reporting(&problem, o.solver, o.repeat, o.time_limit_s, &tick);
     let _ = std::fs::remove_file(&progress);
-    let (r, x) = solved.map_err(CommandError::Failed)?;
+    let (r, x) = solved.map_err(|e| CommandError::Failed(e.to_string()))?;
     write(
         o.solution,
         &serde_json::json!({ "solution": x }).to_string(),

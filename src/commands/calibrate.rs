@@ -14,7 +14,7 @@ pub fn run(problem: &Path, write: bool, report: Option<&Path>) -> Result<String,
         Problem::Kneed(k) => {
             k.spec
                 .require_round_feet("calibrate")
-                .map_err(CommandError::Input)?;
+                .map_err(|e| CommandError::Input(e.to_string()))?;
             if write {
                 return Err(CommandError::Input(format!(
                     "{}: --write records fitted values only in flat_foot problems; for a kneed walker the fit is a report (no measured gait is reached)",

@@ -56,7 +56,9 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     let p = match Problem::load(o.problem)? {
         Problem::FlatFoot(p) => p,
         Problem::Kneed(k) => {
-            k.spec.require_round_feet("optimise").map_err(CommandError::Input)?;
+            k.spec
+                .require_round_feet("optimise")
+                .map_err(|e| CommandError::Input(e.to_string()))?;
             let origin = o.problem.map_or(String::new(), |p| p.display().to_string());
             let (spinner, progress) = progress_line();
             let mut k = *k;
@@ -97,7 +99,8 @@ pub fn run(o: &OptimiseOptions<'_>) -> Result<String, CommandError> {
     })?;
     let wall = start.elapsed().as_secs_f64();
     let mut best_problem = (*p).clone();
-    apply(&mut best_problem.spec, &opt.names, &opt.best.values).map_err(CommandError::Input)?;
+    apply(&mut best_problem.spec, &opt.names, &opt.best.values)
+        .map_err(|e| CommandError::Input(e.to_string()))?;
     let command = command_line();
     let text = optimum_json(&opt, objective, &spec, &command, wall);
     write_file(&o.out.join("optimum.json"), &text)?;

@@ -28,7 +28,9 @@ pub fn run(
     })?;
     let wall = start.elapsed().as_secs_f64();
     let command = command_line();
-    let best = p.at_optimum(&opt, &command).map_err(CommandError::Input)?;
+    let best = p
+        .at_optimum(&opt, &command)
+        .map_err(|e| CommandError::Input(e.to_string()))?;
     let text = optimum_json(&spec, objective, &opt, &command, wall);
     write_file(&out.join("optimum.json"), &text)?;
     write_file(&out.join("optimum.toml"), &optimum_toml(&best, &command)?)?;

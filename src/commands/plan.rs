@@ -172,9 +172,9 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
     let points = metrics::points(nlp, sol.x);
     let evaluated = points
         .as_ref()
-        .map_err(|e| e.to_string())
-        .and_then(|p| metrics::metrics(&spec, p).map_err(|e| e.to_string()));
-    let replay = reintegrate(nlp, sol.x).map_err(|e| e.to_string());
+        .map_err(Clone::clone)
+        .and_then(|p| metrics::metrics(&spec, p));
+    let replay = reintegrate(nlp, sol.x);
     let worst = nlp.worst_rows(sol.x, WORST_ROWS);
 
     let command = command_line();

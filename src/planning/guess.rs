@@ -32,8 +32,34 @@ pub fn gradient<const D: usize>(y: &[[f64; D]], h: f64) -> Vec<[f64; D]> {
     out
 }
 
+/// Why a start point of the NLP could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GuessError {
+    /// The legs cannot reach the posture of the guess at a node.
+    #[error("posture at node {node} out of reach (hip {hip:?}, swing ankle {ankle:?})")]
+    Unreachable {
+        /// Node index `k`.
+        node: usize,
+        /// Hip position `(x, z)` \[m\].
+        hip: [f64; 2],
+        /// Swing-ankle position `(x, z)` \[m\].
+        ankle: [f64; 2],
+    },
+    /// The motion has another number of nodes than the NLP.
+    #[error("a motion on {nodes} nodes for N = {intervals}")]
+    Nodes {
+        /// Nodes of the motion.
+        nodes: usize,
+        /// Intervals `N` of the NLP (it has `N + 1` nodes).
+        intervals: usize,
+    },
+    /// The assembled vector has NaN or infinite entries.
+    #[error("non-finite entries in the NLP start point")]
+    NonFinite,
+}
+
 /// The initial guess `w_0` of the benchmark for `nlp`; fails if a posture is out of reach.
-pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, String> {
+pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, GuessError> {
     let spec = nlp.spec();
     let model = &spec.model;
     let n = spec.intervals;
@@ -44,8 +70,10 @@ pub fn initial_guess(nlp: &GaitNlp) -> Result<Vec<f64>, String> {
         let s = k as f64 / n as f64;
         let hip = [-sl / 2.0 + sl * s, zh];
         let ankle = [-sl * (PI * s).cos(), hm * (PI * s).sin().powi(2)];
-        let th = model.posture(hip, ankle).ok_or_else(|| {
-            format!("posture at node {k} out of reach (hip {hip:?}, swing ankle {ankle:?})")
+        let th = model.posture(hip, ankle).ok_or(GuessError::Unreachable {
+            node: k,
+            hip,
+            ankle,
         })?;
         theta.push(th);
     }
@@ -65,11 +93,14 @@ pub fn assemble(
     theta: &[[f64; NL]],
     omega: &[[f64; NL]],
     taus: &[[f64; NL]],
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, GuessError> {
     let spec = nlp.spec();
     let n = spec.intervals;
     if theta.len() != n + 1 || omega.len() != n + 1 || taus.len() != n + 1 {
-        return Err(format!("a motion on {} nodes for N = {n}", theta.len()));
+        return Err(GuessError::Nodes {
+            nodes: theta.len(),
+            intervals: n,
+        });
     }
     let mut w = vec![0.0; nlp.num_variables()];
     for k in 0..=n {
@@ -98,7 +129,7 @@ pub fn assemble(
         }
     }
     if w.iter().any(|v| !v.is_finite()) {
-        return Err("non-finite entries in the NLP start point".into());
+        return Err(GuessError::NonFinite);
     }
     Ok(w)
 }

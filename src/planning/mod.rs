@@ -274,12 +274,12 @@ impl PlanOutcome {
 /// Why a plan could not be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
-    /// The specification is invalid (field, message).
-    #[error("{0} {1}")]
-    Invalid(String, String),
+    /// The specification is invalid (prints as "{field} {message}").
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
     /// The initial guess could not be built (a posture out of reach).
     #[error("initial guess: {0}")]
-    Guess(String),
+    Guess(#[from] guess::GuessError),
 }
 
 /// SQP settings used by the planner unless overridden: the solver's defaults with
@@ -316,20 +316,10 @@ pub struct Prepared {
 
 /// Builds the NLP of `spec` (layout, rows, derivative patterns) and its initial guess.
 pub fn prepare(spec: &GaitSpec) -> Result<Prepared, PlanError> {
-    spec.validate().map_err(
-        |FieldError {
-             field: f,
-             message: m,
-         }| PlanError::Invalid(f, m),
-    )?;
+    spec.validate()?;
     let start = Instant::now();
-    let nlp = nlp::GaitNlp::new(spec.clone()).map_err(
-        |FieldError {
-             field: f,
-             message: m,
-         }| PlanError::Invalid(f, m),
-    )?;
-    let initial_guess = guess::initial_guess(&nlp).map_err(PlanError::Guess)?;
+    let nlp = nlp::GaitNlp::new(spec.clone())?;
+    let initial_guess = guess::initial_guess(&nlp)?;
     Ok(Prepared {
         nlp,
         initial_guess,

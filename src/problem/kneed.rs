@@ -7,7 +7,9 @@
 use crate::check::FieldError;
 use crate::models::kneed::{Boom, LegBody, Segment};
 use crate::models::kneed_flat_foot::FlatFoot;
-use crate::studies::kneed_optimise::{set_parameter, KneedOptimiseSpec, KneedOptimum};
+use crate::studies::kneed_optimise::{
+    set_parameter, DesignVariableError, KneedOptimiseSpec, KneedOptimum,
+};
 use crate::studies::limit_cycle::LimitCycleReport;
 use crate::studies::spec::kneed::{
     AnkleSpec, ElectricalSpec, GroundSpec, HipSpec, KneedGuess, KneesSpec,
@@ -128,7 +130,11 @@ impl KneedProblem {
     /// The problem at the optimum of `opt` (found on this problem): the design variables set to
     /// the optimum's, the guess its cycle's section state, the title naming the `command` that
     /// found it. An error names a design variable the walker does not have.
-    pub fn at_optimum(&self, opt: &KneedOptimum, command: &str) -> Result<KneedProblem, String> {
+    pub fn at_optimum(
+        &self,
+        opt: &KneedOptimum,
+        command: &str,
+    ) -> Result<KneedProblem, DesignVariableError> {
         let mut best = self.clone();
         for (n, v) in opt.names.iter().zip(&opt.best.values) {
             set_parameter(&mut best.spec, n, *v)?;

@@ -5,8 +5,8 @@
 use super::json_text;
 use super::plan_figures;
 use crate::models::five_link::{NL, TORQUE_NAMES};
-use crate::planning::metrics::{self, PlanMetrics, Point};
-use crate::planning::reintegrate::Reintegration;
+use crate::planning::metrics::{self, MetricsError, PlanMetrics, Point};
+use crate::planning::reintegrate::{Reintegration, ReintegrationError};
 use crate::planning::{GaitSpec, PlanOutcome, SolveSummary};
 use crate::problem::PlanProblem;
 use std::fmt::Write;
@@ -82,9 +82,9 @@ pub struct PlanReport<'a> {
     /// The solve.
     pub outcome: &'a PlanOutcome,
     /// The metrics of the last iterate, or why there are none.
-    pub metrics: &'a Result<PlanMetrics, String>,
+    pub metrics: &'a Result<PlanMetrics, MetricsError>,
     /// The re-integration of the last iterate, or why there is none.
-    pub replay: &'a Result<Reintegration, String>,
+    pub replay: &'a Result<Reintegration, ReintegrationError>,
     /// The most violated rows `(name, violation)`.
     pub worst: &'a [(String, f64)],
 }
@@ -138,9 +138,9 @@ impl PlanReport<'_> {
                 "tol_stationarity": self.settings.tol_stationarity,
             },
             "metrics": m,
-            "metrics_error": self.metrics.as_ref().err(),
+            "metrics_error": self.metrics.as_ref().err().map(ToString::to_string),
             "reintegration": self.replay.as_ref().ok(),
-            "reintegration_error": self.replay.as_ref().err(),
+            "reintegration_error": self.replay.as_ref().err().map(ToString::to_string),
             "worst_rows": worst,
             "iteration_log": log,
             "problem": self.problem,

@@ -2,10 +2,12 @@
 //! published optimum where one exists.
 
 use crate::check::FieldError;
-use crate::planning::gcipm::framework_bvp;
-use crate::planning::{prepare, GaitSpec, Scheme};
-use crate::problem::{PlanProblem, Problem, FIVE_LINK_CH2, FIVE_LINK_FAST, REFERENCE_GAIT};
-use crate::studies::optimise::{self, Objective};
+use crate::planning::gcipm::{framework_bvp, FrameworkError};
+use crate::planning::{prepare, GaitSpec, PlanError, Scheme};
+use crate::problem::{
+    PlanProblem, Problem, ProblemError, FIVE_LINK_CH2, FIVE_LINK_FAST, REFERENCE_GAIT,
+};
+use crate::studies::optimise::{self, Objective, OptimiseError};
 use std::fmt;
 use stride_solvers::hock_schittkowski;
 use stride_solvers::nlp::Nlp;
@@ -40,30 +42,51 @@ impl FiveLinkCase {
     }
 
     /// The shipped problem file of the case, parsed.
-    pub fn problem(self) -> Result<PlanProblem, String> {
+    pub fn problem(self) -> Result<PlanProblem, BuildError> {
         let (text, origin) = match self {
             FiveLinkCase::Reference => (FIVE_LINK_CH2, "<embedded five_link_ch2.toml>"),
             _ => (FIVE_LINK_FAST, "<embedded five_link_fast.toml>"),
         };
-        PlanProblem::from_toml(text, origin).map_err(|e| e.to_string())
+        Ok(PlanProblem::from_toml(text, origin)?)
     }
 
     /// The planning specification of the case with `scheme` and `nodes` intervals.
-    pub fn spec(self, scheme: Scheme, nodes: usize) -> Result<GaitSpec, String> {
+    pub fn spec(self, scheme: Scheme, nodes: usize) -> Result<GaitSpec, BuildError> {
         let mut spec = self.problem()?.spec();
         spec.intervals = nodes;
         spec.scheme = scheme;
         if self == FiveLinkCase::FastShortStep {
             spec.step_length = 0.30;
         }
-        spec.validate().map_err(
-            |FieldError {
-                 field: f,
-                 message: m,
-             }| format!("{f} {m}"),
-        )?;
+        spec.validate()?;
         Ok(spec)
     }
+}
+
+/// Why a problem of the suite could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// An embedded problem file does not read.
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+    /// The case's specification fails its checks.
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
+    /// The planning NLP could not be set up.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The GCIPM framework gives no BVP.
+    #[error(transparent)]
+    Framework(#[from] FrameworkError),
+    /// The stiffness design NLP could not be set up.
+    #[error(transparent)]
+    Design(#[from] OptimiseError),
+    /// A Hock–Schittkowski name that the subset does not hold.
+    #[error("no HS problem {0}")]
+    NoHs(&'static str),
+    /// The embedded reference gait is not a flat-foot problem.
+    #[error("the embedded reference gait is not a flat-foot walker")]
+    NotFlatFoot,
 }
 
 /// One problem of the suite.
@@ -200,7 +223,7 @@ impl SuiteProblem {
 
     /// Builds the problem afresh and hands it to `solve` (each call builds a new NLP, so no
     /// evaluation cache survives from one solve to the next).
-    pub fn with<R>(&self, solve: impl FnOnce(Setup<'_>) -> R) -> Result<R, String> {
+    pub fn with<R>(&self, solve: impl FnOnce(Setup<'_>) -> R) -> Result<R, BuildError> {
         match self {
             SuiteProblem::FiveLink {
                 case,
@@ -208,7 +231,7 @@ impl SuiteProblem {
                 nodes,
             } => {
                 let sqp = case.problem()?.settings();
-                let prepared = prepare(&case.spec(*scheme, *nodes)?).map_err(|e| e.to_string())?;
+                let prepared = prepare(&case.spec(*scheme, *nodes)?)?;
                 Ok(solve(Setup {
                     nlp: &prepared.nlp,
                     x0: &prepared.initial_guess,
@@ -219,7 +242,7 @@ impl SuiteProblem {
                 let e = hock_schittkowski::subset()
                     .into_iter()
                     .find(|e| e.name == *name)
-                    .ok_or_else(|| format!("no HS problem {name}"))?;
+                    .ok_or(BuildError::NoHs(name))?;
                 Ok(solve(Setup {
                     nlp: e.nlp.as_ref(),
                     x0: &e.start,
@@ -228,7 +251,7 @@ impl SuiteProblem {
             }
             SuiteProblem::Gcipm(case) => {
                 let spec = case.problem()?.framework_spec();
-                let (bvp, _, _) = framework_bvp(&spec).map_err(|e| e.to_string())?;
+                let (bvp, _, _) = framework_bvp(&spec)?;
                 let x0 = bvp.initial_guess();
                 Ok(solve(Setup {
                     nlp: &bvp,
@@ -238,10 +261,9 @@ impl SuiteProblem {
             }
             SuiteProblem::Design => {
                 let Problem::FlatFoot(p) =
-                    Problem::from_toml(REFERENCE_GAIT, "<embedded reference_gait.toml>")
-                        .map_err(|e| e.to_string())?
+                    Problem::from_toml(REFERENCE_GAIT, "<embedded reference_gait.toml>")?
                 else {
-                    return Err("the embedded reference gait is not a flat-foot walker".into());
+                    return Err(BuildError::NotFlatFoot);
                 };
                 let spec = p.optimise.clone().unwrap_or_default();
                 let settings = optimise::sqp_settings(spec.max_iterations);
@@ -252,7 +274,7 @@ impl SuiteProblem {
                         sqp: settings,
                     })
                 })
-                .map_err(|e| e.to_string())
+                .map_err(BuildError::from)
             }
         }
     }

@@ -11,6 +11,7 @@
 //! A failed solve, or one longer than the time limit, is not repeated: a failure's time enters
 //! no comparison.
 
+use super::problems::BuildError;
 use super::record::{stride_version, CrossStart, Machine, Record};
 use super::{SuiteProblem, SuiteSolver};
 use std::collections::BTreeMap;
@@ -30,6 +31,40 @@ struct Solve {
     split: BTreeMap<String, f64>,
 }
 
+/// Why a suite problem could not be solved in this process.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The problem could not be built.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The solver runs in another process (or needs a feature of the build).
+    #[error("{solver} does not run in this process{hint}")]
+    NotInProcess {
+        /// Solver name.
+        solver: &'static str,
+        /// How to get it, if it can be built in (or empty).
+        hint: &'static str,
+    },
+    /// The solver does not apply to the problem.
+    #[error("{solver} on {problem}: {why}")]
+    NotApplicable {
+        /// Solver name.
+        solver: &'static str,
+        /// Problem name.
+        problem: String,
+        /// Why not.
+        why: &'static str,
+    },
+    /// A start point of the wrong length.
+    #[error("the start has {start} values, the problem {variables} variables")]
+    StartLength {
+        /// Values of the start.
+        start: usize,
+        /// Variables of the problem.
+        variables: usize,
+    },
+}
+
 /// Solves `problem` with the in-process `solver` `repeat` times (at least once); a solve
 /// longer than `time_limit_s` ends the repeats. `Err` if the problem cannot be built or the
 /// solver is not in this build.
@@ -38,7 +73,7 @@ pub fn solve(
     solver: SuiteSolver,
     repeat: usize,
     time_limit_s: f64,
-) -> Result<(Record, Vec<f64>), String> {
+) -> Result<(Record, Vec<f64>), RunError> {
     solve_from(problem, solver, None, repeat, time_limit_s, &|_| {})
 }
 
@@ -50,7 +85,7 @@ pub fn solve_reporting(
     repeat: usize,
     time_limit_s: f64,
     after_solve: &dyn Fn(usize),
-) -> Result<(Record, Vec<f64>), String> {
+) -> Result<(Record, Vec<f64>), RunError> {
     solve_from(problem, solver, None, repeat, time_limit_s, after_solve)
 }
 
@@ -62,7 +97,7 @@ pub fn cross_start(
     solver: SuiteSolver,
     from_solver: SuiteSolver,
     x0: &[f64],
-) -> Result<CrossStart, String> {
+) -> Result<CrossStart, RunError> {
     let (r, _) = solve_from(problem, solver, Some(x0), 1, f64::INFINITY, &|_| {})?;
     Ok(CrossStart::of(r, from_solver))
 }
@@ -75,21 +110,24 @@ fn solve_from(
     repeat: usize,
     time_limit_s: f64,
     after_solve: &dyn Fn(usize),
-) -> Result<(Record, Vec<f64>), String> {
+) -> Result<(Record, Vec<f64>), RunError> {
     if !solver.in_process() {
-        return Err(format!(
-            "{} does not run in this process{}",
-            solver.name(),
-            if solver == SuiteSolver::Ripopt {
+        return Err(RunError::NotInProcess {
+            solver: solver.name(),
+            hint: if solver == SuiteSolver::Ripopt {
                 " (build stride with `--features ripopt`)"
             } else {
                 ""
-            }
-        ));
+            },
+        });
     }
     solver
         .applies_to(problem)
-        .map_err(|why| format!("{} on {problem}: {why}", solver.name()))?;
+        .map_err(|why| RunError::NotApplicable {
+            solver: solver.name(),
+            problem: problem.to_string(),
+            why,
+        })?;
     let mut wall = Vec::new();
     let mut cpu = Vec::new();
     let mut note = None;
@@ -98,11 +136,10 @@ fn solve_from(
         let (solved, size, violation) = problem.with(|setup| {
             let start = x0.unwrap_or(setup.x0);
             if start.len() != setup.nlp.n() {
-                return Err(format!(
-                    "the start has {} values, the problem {} variables",
-                    start.len(),
-                    setup.nlp.n()
-                ));
+                return Err(RunError::StartLength {
+                    start: start.len(),
+                    variables: setup.nlp.n(),
+                });
             }
             let cpu0 = thread_cpu_s();
             let clock = Instant::now();
@@ -271,12 +308,19 @@ mod tests {
         let c = cross_start(&p, SuiteSolver::Ipm, SuiteSolver::Sqp, &x).expect("solves");
         assert!(c.converged, "{c:?}");
         assert!((c.objective.unwrap() - 17.0140173).abs() < 1e-6);
-        assert!(cross_start(&p, SuiteSolver::Ipm, SuiteSolver::Sqp, &x[..3]).is_err());
+        assert!(matches!(
+            cross_start(&p, SuiteSolver::Ipm, SuiteSolver::Sqp, &x[..3]),
+            Err(RunError::StartLength { start: 3, .. })
+        ));
     }
 
     #[test]
     fn the_ipm_refuses_a_problem_without_an_exact_hessian() {
         let e = solve(&SuiteProblem::Design, SuiteSolver::Ipm, 1, 60.0).unwrap_err();
-        assert!(e.contains("exact Hessian"), "{e}");
+        assert!(
+            matches!(e, RunError::NotApplicable { solver: "ipm", .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("exact Hessian"), "{e}");
     }
 }

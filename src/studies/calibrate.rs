@@ -13,9 +13,9 @@
 use crate::check::{Checker, FieldError};
 use crate::gait::GaitMetrics;
 use crate::models::flat_foot::FootMassReference;
-use crate::studies::limit_cycle::{self, LimitCycleReport, Metrics};
+use crate::studies::limit_cycle::{self, LimitCycleReport, LimitCycleStatus, Metrics};
 use crate::studies::spec::FlatFootSpec;
-use crate::studies::sweep::{check_parameter, problem_at};
+use crate::studies::sweep::{check_parameter, problem_at, VariantError};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -158,10 +158,31 @@ pub struct Calibration {
 pub enum CalibrationError {
     /// No limit cycle anywhere on the start grid.
     #[error("no limit cycle found for any start (K_h, B_a) on the search grid (last: {0})")]
-    NoStart(String),
-    /// The optimiser failed.
+    NoStart(#[source] CalibrationPointError),
+    /// The optimiser failed (its message).
     #[error("least-squares fit failed: {0}")]
     Fit(String),
+    /// The fitted values have no limit cycle.
+    #[error("least-squares fit failed: at the optimum: {0}")]
+    AtOptimum(#[source] CalibrationPointError),
+}
+
+/// Why a point `(K_h, B_a)` of the calibration has no limit cycle.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationPointError {
+    /// The values give an invalid problem.
+    #[error(transparent)]
+    Variant(#[from] VariantError),
+    /// Newton–Poincaré found no limit cycle there.
+    #[error("no limit cycle at K_h = {k_h}, B_a = {b_a}: {status}")]
+    NoCycle {
+        /// Hip stiffness `K_h` [N·m/rad].
+        k_h: f64,
+        /// Ankle damping `B_a` [N·m·s/rad].
+        b_a: f64,
+        /// How the solve ended.
+        status: LimitCycleStatus,
+    },
 }
 
 /// Fixed point and metrics of `p` with `(K_h, B_a)` set (the variant validated like a problem
@@ -171,16 +192,17 @@ fn solve_at(
     k_h: f64,
     b_a: f64,
     guess: [f64; 3],
-) -> Result<([f64; 3], GaitMetrics), String> {
+) -> Result<([f64; 3], GaitMetrics), CalibrationPointError> {
     let names = ["actuation.k_h".to_string(), "actuation.b_a".to_string()];
-    let q = problem_at(p, &names, &[k_h, b_a]).map_err(|e| e.to_string())?;
+    let q = problem_at(p, &names, &[k_h, b_a])?;
     let r = limit_cycle::flat_foot(&q, guess);
     match (r.converged, r.metrics) {
         (true, Some(Metrics::FlatFoot(m))) => Ok((r.fixed_point.flat_foot_state(), m)),
-        _ => Err(format!(
-            "no limit cycle at K_h = {k_h}, B_a = {b_a}: {}",
-            r.status
-        )),
+        _ => Err(CalibrationPointError::NoCycle {
+            k_h,
+            b_a,
+            status: r.status,
+        }),
     }
 }
 
@@ -201,18 +223,22 @@ pub fn calibrate(p: &FlatFootSpec, command: &str) -> Result<Calibration, Calibra
     };
     let mut start = [p.actuation.k_h, p.actuation.b_a];
     if p.actuation.k_h <= 0.0 || p.actuation.b_a <= 0.0 || cost_at(start[0], start[1]).is_err() {
-        let mut best: Result<(f64, [f64; 2]), String> = Err("no start tried".into());
+        // The cheapest start with a cycle, else the last failure.
+        let mut best: Option<Result<(f64, [f64; 2]), CalibrationPointError>> = None;
         for kh in [2.0, 4.0, 8.0, 12.0, 16.0, 24.0, 32.0] {
             for ba in [0.001, 0.003, 0.01, 0.03] {
                 match cost_at(kh, ba) {
-                    Ok(c) if best.as_ref().is_ok_and(|(b, _)| *b <= c) => {}
-                    Ok(c) => best = Ok((c, [kh, ba])),
-                    Err(e) if best.is_err() => best = Err(e),
+                    Ok(c) if matches!(&best, Some(Ok((b, _))) if *b <= c) => {}
+                    Ok(c) => best = Some(Ok((c, [kh, ba]))),
+                    Err(e) if !matches!(best, Some(Ok(_))) => best = Some(Err(e)),
                     Err(_) => {}
                 }
             }
         }
-        start = best.map_err(CalibrationError::NoStart)?.1;
+        start = best
+            .expect("the start grid has points")
+            .map_err(CalibrationError::NoStart)?
+            .1;
     }
     let warm = RefCell::new(guess0);
     let fit = least_squares::levenberg_marquardt(
@@ -221,7 +247,7 @@ pub fn calibrate(p: &FlatFootSpec, command: &str) -> Result<Calibration, Calibra
             let (u, m) = solve_at(p, x[0].exp(), x[1].exp(), g)
                 .or_else(|_| solve_at(p, x[0].exp(), x[1].exp(), guess0))?;
             *warm.borrow_mut() = u;
-            Ok::<_, String>(residuals(&u, &m))
+            Ok::<_, CalibrationPointError>(residuals(&u, &m))
         },
         &[start[0].ln(), start[1].ln()],
         &least_squares::Settings {
@@ -234,8 +260,7 @@ pub fn calibrate(p: &FlatFootSpec, command: &str) -> Result<Calibration, Calibra
         return Err(CalibrationError::Fit(msg.clone()));
     }
     let (k_h, b_a) = (fit.x[0].exp(), fit.x[1].exp());
-    let (u, m) = solve_at(p, k_h, b_a, *warm.borrow())
-        .map_err(|e| CalibrationError::Fit(format!("at the optimum: {e}")))?;
+    let (u, m) = solve_at(p, k_h, b_a, *warm.borrow()).map_err(CalibrationError::AtOptimum)?;
     let comparison: Vec<(String, f64, f64)> = REFERENCE_TARGETS
         .iter()
         .map(|t| (t.name.to_string(), t.thesis, value_of(t.name, &u, &m)))

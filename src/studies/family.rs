@@ -10,9 +10,11 @@
 
 use crate::hybrid::simulate::{SimSettings, Walker};
 use crate::hybrid::step_map;
+use crate::hybrid::Failure;
 use crate::studies::limit_cycle::{sim_settings, walker};
-use crate::studies::sensitivity::seeded;
+use crate::studies::sensitivity::{seeded, SensitivityError};
 use crate::studies::spec::FlatFootSpec;
+use crate::studies::sweep::VariantError;
 use nalgebra::{Const, DMatrix, DVector, U1};
 use num_dual::DualSVec64;
 use serde::{Deserialize, Serialize};
@@ -35,9 +37,9 @@ impl<'a> Family<'a> {
     /// The family of `problem` in `parameter` (one of
     /// [`DIFFERENTIABLE`](crate::studies::sensitivity::DIFFERENTIABLE)); `Err` names a
     /// parameter without an exact derivative.
-    pub fn new(problem: &'a FlatFootSpec, parameter: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, parameter: &str) -> Result<Self, SensitivityError> {
         let act = problem.actuation.actuation();
-        seeded::<f64>(&act, &[parameter.to_string()], |_, v| v).map_err(|e| e.to_string())?;
+        seeded::<f64>(&act, &[parameter.to_string()], |_, v| v)?;
         Ok(Self {
             problem,
             parameter: parameter.to_string(),
@@ -46,42 +48,53 @@ impl<'a> Family<'a> {
     }
 
     /// The problem with the free parameter set to `lambda`, validated like a problem file.
-    pub fn problem_at(&self, lambda: f64) -> Result<FlatFootSpec, String> {
+    pub fn problem_at(&self, lambda: f64) -> Result<FlatFootSpec, VariantError> {
         crate::studies::sweep::problem_at(
             self.problem,
             std::slice::from_ref(&self.parameter),
             &[lambda],
         )
-        .map_err(|e| e.to_string())
     }
 
     /// Posture sequence of one step from `u` at `lambda`, or why the step fails.
-    pub fn postures(&self, u: &[f64; 3], lambda: f64) -> Result<Vec<String>, String> {
+    pub fn postures(&self, u: &[f64; 3], lambda: f64) -> Result<Vec<String>, FamilyError> {
         let p = self.problem_at(lambda)?;
-        step_map::step(&walker(&p), u, &self.settings, None)
-            .map(|s| s.postures.into_iter().map(|n| n.0).collect())
-            .map_err(|e| e.to_string())
+        Ok(step_map::step(&walker(&p), u, &self.settings, None)
+            .map(|s| s.postures.into_iter().map(|n| n.0).collect())?)
     }
 }
 
+/// Why the step map of a [`Family`] cannot be evaluated at a point.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum FamilyError {
+    /// The parameter value gives an invalid problem.
+    #[error(transparent)]
+    Variant(#[from] VariantError),
+    /// The parameter has no exact derivative.
+    #[error(transparent)]
+    Sensitivity(#[from] SensitivityError),
+    /// The step could not be simulated.
+    #[error(transparent)]
+    Step(#[from] Failure),
+}
+
 impl ParametrisedMap for Family<'_> {
-    type Error = String;
-    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, String> {
+    type Error = FamilyError;
+    fn evaluate(&self, u: &DVector<f64>, lambda: f64) -> Result<Evaluation, FamilyError> {
         // The validation of a problem variant refuses non-physical values (e.g. K_ft ≤ 0).
         let p = self.problem_at(lambda)?;
         let act = seeded(
             &p.actuation.actuation(),
             std::slice::from_ref(&self.parameter),
             |_, v| D::from_re(v).derivative(3),
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         let w = Walker {
             geometry: p.geometry.clone(),
             actuation: act,
             fall_angle: p.fall_angle_deg.to_radians(),
         };
         let us: [D; 3] = std::array::from_fn(|i| D::from_re(u[i]).derivative(i));
-        let st = step_map::step(&w, &us, &self.settings, None).map_err(|e| e.to_string())?;
+        let st = step_map::step(&w, &us, &self.settings, None)?;
         let mut jac_u = DMatrix::zeros(3, 3);
         let mut jac_lambda = DVector::zeros(3);
         for (r, x) in st.u_next.iter().enumerate() {
@@ -111,7 +124,7 @@ pub struct TracedPoint {
     /// Arclength from the start.
     pub arclength: f64,
     /// Posture sequence of the step (or why the f64 step fails there).
-    pub postures: Result<Vec<String>, String>,
+    pub postures: Result<Vec<String>, FamilyError>,
 }
 
 /// A family traced from a converged cycle, with the posture changes along it.
@@ -161,8 +174,10 @@ pub fn trace(
             }
         })
         .collect();
+    // A failing step's sequence is its message: two failures that print alike are no change.
+    let sequence = |p: &TracedPoint| p.postures.as_ref().map_err(ToString::to_string).cloned();
     let posture_changes = (1..points.len())
-        .filter(|&i| points[i].postures != points[i - 1].postures)
+        .filter(|&i| sequence(&points[i]) != sequence(&points[i - 1]))
         .collect();
     Trace {
         points,

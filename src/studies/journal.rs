@@ -62,23 +62,50 @@ impl std::fmt::Display for Shard {
     }
 }
 
+/// A `--shard` text that is not a [`Shard`]: the text and what is wrong with it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{text}` is not a shard K/N: {problem}")]
+pub struct ShardError {
+    /// The text given.
+    pub text: String,
+    /// What is wrong with it.
+    pub problem: ShardProblem,
+}
+
+/// What is wrong with a shard's text.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardProblem {
+    /// No `/` between `K` and `N`.
+    #[error("write it as K/N, e.g. 2/4")]
+    NoSlash,
+    /// `K` or `N` is not a whole number.
+    #[error("`{0}` is not a whole number")]
+    NotWhole(String),
+    /// `K` is 0 or larger than `N`.
+    #[error("K and N must satisfy 1 ≤ K ≤ N")]
+    OutOfRange,
+}
+
 impl std::str::FromStr for Shard {
-    type Err = String;
+    type Err = ShardError;
 
     /// Parses `K/N` with whole numbers `1 ≤ K ≤ N`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = |why: &str| format!("`{s}` is not a shard K/N: {why}");
+    fn from_str(s: &str) -> Result<Self, ShardError> {
+        let bad = |problem| ShardError {
+            text: s.to_string(),
+            problem,
+        };
         let (k, n) = s
             .split_once('/')
-            .ok_or_else(|| bad("write it as K/N, e.g. 2/4"))?;
+            .ok_or_else(|| bad(ShardProblem::NoSlash))?;
         let whole = |x: &str| {
             x.trim()
                 .parse::<usize>()
-                .map_err(|_| bad(&format!("`{x}` is not a whole number")))
+                .map_err(|_| bad(ShardProblem::NotWhole(x.to_string())))
         };
         let (k, n) = (whole(k)?, whole(n)?);
         if n == 0 || k == 0 || k > n {
-            return Err(bad("K and N must satisfy 1 ≤ K ≤ N"));
+            return Err(bad(ShardProblem::OutOfRange));
         }
         Ok(Shard { k, n })
     }
@@ -180,10 +207,20 @@ pub struct Journal {
     pub cut: Option<String>,
 }
 
+/// A line of a journal that is not a point (and not its cut last line).
+#[derive(Debug, thiserror::Error)]
+#[error("line {line}: {source}")]
+pub struct JournalError {
+    /// Line number (1-based).
+    pub line: usize,
+    /// Why it is not a [`PointResult`].
+    pub source: serde_json::Error,
+}
+
 impl Journal {
     /// Parses the text of a journal; the error names the line that is not a point (a cut
     /// last line is not an error: see [`Journal::cut`]).
-    pub fn parse(text: &str) -> Result<Journal, String> {
+    pub fn parse(text: &str) -> Result<Journal, JournalError> {
         let header = text.lines().next().and_then(JournalHeader::parse);
         let count = text.lines().count();
         let mut journal = Journal {
@@ -201,7 +238,12 @@ impl Journal {
                     journal.points.insert((r.branch, r.index), r);
                 }
                 Err(e) if n + 1 == count => journal.cut = Some(e.to_string()),
-                Err(e) => return Err(format!("line {}: {e}", n + 1)),
+                Err(source) => {
+                    return Err(JournalError {
+                        line: n + 1,
+                        source,
+                    })
+                }
             }
         }
         Ok(journal)
@@ -239,7 +281,8 @@ mod tests {
         assert_eq!(owned, [1, 4, 7]);
         for bad in ["0/4", "5/4", "x/y", "4", "1/0", "-1/4", "1/4/2", ""] {
             let e = bad.parse::<Shard>().unwrap_err();
-            assert!(e.contains(&format!("`{bad}`")), "{bad}: {e}");
+            assert_eq!(e.text, bad);
+            assert!(e.to_string().contains(&format!("`{bad}`")), "{bad}: {e}");
         }
     }
 

@@ -12,6 +12,7 @@
 use super::cycle::Walker;
 use super::kneed::KneedCycle;
 use super::limit_cycle::floquet;
+use crate::hybrid::Failure;
 use crate::studies::spec::KneedSpec;
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -78,14 +79,31 @@ pub fn with_parameters(base: &KneedSpec, x: &[f64]) -> Option<KneedSpec> {
     Some(p)
 }
 
+/// Why a trial of the fit has no gait to compare with the target.
+#[derive(Debug, thiserror::Error)]
+enum NoGait {
+    /// The parameters leave the bounds of [`with_parameters`].
+    #[error("outside the parameter bounds")]
+    OutOfBounds,
+    /// Newton–Poincaré did not converge (its status).
+    #[error("no cycle: {0}")]
+    Newton(Status),
+    /// The step from the fixed point could not be simulated.
+    #[error(transparent)]
+    Step(#[from] Failure),
+    /// The cycle is unstable (spectral radius ≥ 1).
+    #[error("unstable cycle (spectral radius {0:.3})")]
+    Unstable(f64),
+}
+
 /// Mean step period and length of the cycle of `p` found from `guess`; the section state too.
-fn gait(p: &KneedSpec, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), String> {
+fn gait(p: &KneedSpec, guess: [f64; 4]) -> Result<([f64; 2], [f64; 4], f64), NoGait> {
     let w = KneedCycle::new(p);
     let (fp, u) = w.fixed_point(&guess);
     if fp.status != Status::Converged {
-        return Err(format!("no cycle: {}", fp.status));
+        return Err(NoGait::Newton(fp.status));
     }
-    let m = w.metrics(&u).map_err(|e| e.to_string())?;
+    let m = w.metrics(&u)?;
     let (_, rho) = floquet(&fp);
     Ok(([m.mean(|s| s.period_s), m.mean(|s| s.length_m)], u, rho))
 }
@@ -112,12 +130,12 @@ pub fn fit(base: &KneedSpec, reading: &'static str, target: [f64; 2]) -> Prototy
             .min_by(|a, b| d(&a.0).total_cmp(&d(&b.0)))
             .map_or(base.guess_state(), |f| f.1)
     };
-    let mut residual = |x: &[f64]| -> Result<Vec<f64>, String> {
-        let p = with_parameters(base, x).ok_or("outside the parameter bounds")?;
+    let mut residual = |x: &[f64]| -> Result<Vec<f64>, NoGait> {
+        let p = with_parameters(base, x).ok_or(NoGait::OutOfBounds)?;
         let ([t, l], u, rho) = gait(&p, nearest(&found, x))?;
         found.push(([x[0], x[1], x[2]], u));
         if rho >= 1.0 {
-            return Err(format!("unstable cycle (spectral radius {rho:.3})"));
+            return Err(NoGait::Unstable(rho));
         }
         Ok(vec![
             (t - target[0]) / target[0],

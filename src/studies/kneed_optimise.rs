@@ -37,6 +37,7 @@ use super::optimise::{
     Variable,
 };
 use crate::check::FieldError;
+use crate::hybrid::Failure;
 use crate::studies::spec::KneedSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -165,10 +166,24 @@ impl Default for KneedOptimiseSpec {
     }
 }
 
+/// A design variable that a kneed walker does not have.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DesignVariableError {
+    /// A hip variable of a walker without a series-elastic hip.
+    #[error("`{0}` needs a [hip] table (a series-elastic hip)")]
+    NoHip(String),
+    /// A solenoid timing of knees that are not latched.
+    #[error("`{0}` needs knees.control = \"latched\"")]
+    NotLatched(String),
+    /// A name that is not one of [`PARAMETERS`].
+    #[error("unknown design variable `{0}` (kneed walkers offer {list})", list = PARAMETERS.map(|(n, _)| n).join(", "))]
+    Unknown(String),
+}
+
 /// Sets the design variable `name` of `p` to `v` (the set point also moves the guess of the
 /// neutral angle to `−v`).
-pub fn set_parameter(p: &mut KneedSpec, name: &str, v: f64) -> Result<(), String> {
-    let no_hip = || format!("`{name}` needs a [hip] table (a series-elastic hip)");
+pub fn set_parameter(p: &mut KneedSpec, name: &str, v: f64) -> Result<(), DesignVariableError> {
+    let no_hip = || DesignVariableError::NoHip(name.to_string());
     match name {
         "hip.stiffness" => p.hip.as_mut().ok_or_else(no_hip)?.stiffness = v,
         "hip.amplitude" => {
@@ -178,7 +193,7 @@ pub fn set_parameter(p: &mut KneedSpec, name: &str, v: f64) -> Result<(), String
         "hip.motor_delay" => p.hip.as_mut().ok_or_else(no_hip)?.motor_delay = v,
         "knees.solenoid_time" | "knees.release_delay" => {
             if p.knees.control != "latched" {
-                return Err(format!("`{name}` needs knees.control = \"latched\""));
+                return Err(DesignVariableError::NotLatched(name.to_string()));
             }
             if name == "knees.solenoid_time" {
                 p.knees.solenoid_time = v;
@@ -186,13 +201,7 @@ pub fn set_parameter(p: &mut KneedSpec, name: &str, v: f64) -> Result<(), String
                 p.knees.release_delay = v;
             }
         }
-        _ => {
-            let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
-            return Err(format!(
-                "unknown design variable `{name}` (kneed walkers offer {})",
-                known.join(", ")
-            ));
-        }
+        _ => return Err(DesignVariableError::Unknown(name.to_string())),
     }
     Ok(())
 }
@@ -212,13 +221,13 @@ impl KneedOptimiseSpec {
         check_variables(&self.variables, true, |field, name| {
             let mut p = base.clone();
             set_parameter(&mut p, name, file_value(base, name))
-                .map_err(|m| FieldError::new(field.into(), m))
+                .map_err(|e| FieldError::new(field.into(), e.to_string()))
         })?;
         for (i, v) in self.variables.iter().enumerate() {
             for (end, x) in [("lower", v.lower), ("upper", v.upper)] {
                 let mut p = base.clone();
-                set_parameter(&mut p, &v.parameter, x).map_err(|m| {
-                    FieldError::new(format!("optimise.variables[{i}].parameter"), m)
+                set_parameter(&mut p, &v.parameter, x).map_err(|e| {
+                    FieldError::new(format!("optimise.variables[{i}].parameter"), e.to_string())
                 })?;
                 p.validate().map_err(|FieldError { field, message: m }| {
                     FieldError::new(
@@ -362,12 +371,23 @@ pub struct KneedOptimum {
 /// Why optimisation could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum KneedOptimiseError {
-    /// The spec does not fit the problem.
-    #[error("{0}: {1}")]
-    Invalid(String, String),
+    /// The spec does not fit the problem (prints as "{field}: {message}").
+    #[error("{}: {}", .0.field, .0.message)]
+    Invalid(#[from] FieldError),
     /// The file's own design has no cycle to start from.
     #[error("the problem's own design has no limit cycle to start from ({0})")]
-    NoStart(String),
+    NoStart(#[source] NoCycle),
+}
+
+/// Why a design has no limit cycle.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NoCycle {
+    /// Newton–Poincaré did not converge (its status).
+    #[error("no cycle ({0})")]
+    Newton(Status),
+    /// The step from the fixed point could not be simulated.
+    #[error(transparent)]
+    Step(#[from] Failure),
 }
 
 /// The design space of one optimisation.
@@ -403,15 +423,15 @@ impl Space<'_> {
     }
 
     /// Newton–Poincaré at `x` from the section state `guess`.
-    fn solve(&self, x: &[f64], guess: [f64; 4]) -> Result<Evaluation, String> {
+    fn solve(&self, x: &[f64], guess: [f64; 4]) -> Result<Evaluation, NoCycle> {
         self.solves.fetch_add(1, Ordering::Relaxed);
         let p = self.problem_at(x);
         let w = KneedCycle::new(&p);
         let (fp, u) = w.fixed_point(&guess);
         if fp.status != Status::Converged {
-            return Err(format!("no cycle ({})", fp.status));
+            return Err(NoCycle::Newton(fp.status));
         }
-        let m = w.metrics(&u).map_err(|e| e.to_string())?;
+        let m = w.metrics(&u)?;
         let (_, rho) = floquet(&fp);
         let (cot_total, cot_mechanical) = cost_of_transport(&m, p.ground.gravity);
         let speed = m.stride_length_m / m.stride_period_s;
@@ -457,7 +477,7 @@ impl Space<'_> {
 
     /// The cycle at `x` from the solved design `from`: directly, else by continuation in
     /// [`SUBSTEPS`] substeps.
-    fn reach(&self, from: &Evaluation, x: &[f64]) -> Result<Evaluation, String> {
+    fn reach(&self, from: &Evaluation, x: &[f64]) -> Result<Evaluation, NoCycle> {
         if let Ok(e) = self.solve(x, from.fixed_point) {
             return Ok(e);
         }
@@ -556,12 +576,7 @@ pub fn optimise(
     objective: Objective,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<KneedOptimum, KneedOptimiseError> {
-    spec.validate(base).map_err(
-        |FieldError {
-             field: f,
-             message: m,
-         }| KneedOptimiseError::Invalid(f, m),
-    )?;
+    spec.validate(base)?;
     let space = Space {
         base,
         spec,
@@ -801,7 +816,8 @@ mod tests {
             "the set point moves the guess of ψ"
         );
         let err = set_parameter(&mut p, "hip.mass", 1.0).unwrap_err();
-        assert!(err.contains("hip.stiffness"), "{err}");
+        assert_eq!(err, DesignVariableError::Unknown("hip.mass".into()));
+        assert!(err.to_string().contains("hip.stiffness"), "{err}");
     }
 
     #[test]

@@ -55,7 +55,7 @@ pub struct Sensitivity {
 }
 
 /// Why sensitivities could not be computed.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum SensitivityError {
     /// A parameter without dual support.
     #[error("parameter `{0}` has no exact derivative (differentiable: {list})", list = DIFFERENTIABLE.join(", "))]

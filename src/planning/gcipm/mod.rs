@@ -254,21 +254,32 @@ pub fn plan(spec: &FrameworkSpec) -> Result<FrameworkGait, FrameworkError> {
     })
 }
 
+/// Why the framework gait gives no start point for the NLP ([`nlp_start`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StartError {
+    /// The framework produced no gait on the NLP's grid.
+    #[error("the framework gait: {0}")]
+    Framework(FrameworkError),
+    /// The gait could not be assembled into an NLP vector.
+    #[error(transparent)]
+    Assemble(#[from] super::guess::GuessError),
+}
+
 /// A start point for the NLP of `nlp` from the framework gait of `spec`: the framework solved
 /// on the NLP's grid (its `N` intervals, so the nodes coincide), its angles, rates and
 /// torques assembled as by [`super::guess::assemble`] (work slacks from the joint powers, HS
 /// midpoint torques averaged).
-pub fn nlp_start(nlp: &super::nlp::GaitNlp, spec: &FrameworkSpec) -> Result<Vec<f64>, String> {
+pub fn nlp_start(nlp: &super::nlp::GaitNlp, spec: &FrameworkSpec) -> Result<Vec<f64>, StartError> {
     let on_grid = FrameworkSpec {
         intervals: nlp.spec().intervals,
         ..spec.clone()
     };
-    let gait = plan(&on_grid).map_err(|e| format!("the framework gait: {e}"))?;
+    let gait = plan(&on_grid).map_err(StartError::Framework)?;
     let pick = |f: fn(&Point) -> [f64; NL]| gait.points.iter().map(f).collect::<Vec<_>>();
-    super::guess::assemble(
+    Ok(super::guess::assemble(
         nlp,
         &pick(|p| p.theta),
         &pick(|p| p.omega),
         &pick(|p| p.tau),
-    )
+    )?)
 }

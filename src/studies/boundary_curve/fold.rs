@@ -5,10 +5,11 @@
 //! part the states and both parameters (giving `∂f/∂(u, x, y)` and `∂H/∂(u, x, y)`), with
 //! Jacobi's formula `d det A = tr(adj(A) dA)`.
 
-use super::{Condition, Plane, Start};
+use super::{Condition, CurveError, Plane, Start};
 use crate::hybrid::step_map;
 use crate::studies::family::{trace, Family, Settlement};
 use crate::studies::limit_cycle::sim_settings;
+use crate::studies::sensitivity::SensitivityError;
 use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::{problem_at, PointResult};
 use nalgebra::{Const, DMatrix, DVector, Matrix3, RowSVector, Vector3};
@@ -33,13 +34,13 @@ fn adjugate(a: &Matrix3<f64>) -> Matrix3<f64> {
 
 impl<'a> FoldCondition<'a> {
     /// The condition for `problem` with free parameters `x` (continued family) and `y`.
-    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, SensitivityError> {
         Plane::new(problem, x, y, sim_settings(&problem.solver)).map(Self)
     }
 }
 
 impl Condition for FoldCondition<'_> {
-    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
+    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, CurveError> {
         let walker = self
             .0
             .walker((w[3], y), |k, v| Hd::from_re(v).derivative2(3 + k))?;
@@ -51,7 +52,7 @@ impl Condition for FoldCondition<'_> {
                 Derivative::none(),
             )
         });
-        let st = step_map::step(&walker, &us, &self.0.settings, None).map_err(|e| e.to_string())?;
+        let st = step_map::step(&walker, &us, &self.0.settings, None)?;
         // H, ∂f/∂(u, x, y) and ∂H/∂(u, x, y)_j.
         let mut h = Matrix3::zeros();
         let mut df = [[0.0; 5]; 3];
@@ -136,11 +137,10 @@ pub(crate) fn start<'a>(
     [x_name, y_name]: &[String; 2],
     points: &[PointResult],
     middle: f64,
-) -> Option<Result<Start<'a>, String>> {
+) -> Option<Result<Start<'a>, CurveError>> {
     let FoldSeed { y, from, at, u } = seed(points, middle)?;
     Some((|| {
-        let p = problem_at(base, &[y_name.clone(), x_name.clone()], &[y, from])
-            .map_err(|e| e.to_string())?;
+        let p = problem_at(base, &[y_name.clone(), x_name.clone()], &[y, from])?;
         let family = Family::new(&p, x_name)?;
         let settings = Settings {
             initial_step: 0.25 * (at - from).abs(),
@@ -155,7 +155,10 @@ pub(crate) fn start<'a>(
             .bifurcations
             .iter()
             .find(|b| b.kind == BifurcationKind::Fold)
-            .ok_or_else(|| format!("the fold at {x_name} = {at} was not found again"))?;
+            .ok_or_else(|| CurveError::FoldLost {
+                parameter: x_name.clone(),
+                at,
+            })?;
         Ok(Start {
             condition: Box::new(FoldCondition::new(base, x_name, y_name)?),
             u: [fold.u[0], fold.u[1], fold.u[2]],

@@ -8,10 +8,11 @@
 //! states and both parameters gives `∂f/∂(u, x, y)` and `∂g/∂(u, x, y)` (the latter at the
 //! minimising instant, see [`step_map::heel_force_minimum`]).
 
-use super::{Condition, Plane, Start};
+use super::{Condition, CurveError, Plane, Start};
 use crate::hybrid::simulate::SimSettings;
 use crate::hybrid::step_map;
 use crate::studies::limit_cycle::sim_settings;
+use crate::studies::sensitivity::SensitivityError;
 use crate::studies::spec::FlatFootSpec;
 use crate::studies::sweep::PointResult;
 use nalgebra::{DMatrix, DVector};
@@ -27,7 +28,7 @@ pub struct HeelOffCondition<'a>(Plane<'a>);
 
 impl<'a> HeelOffCondition<'a> {
     /// The condition for `problem` with free parameters `x` and `y`.
-    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, String> {
+    pub fn new(problem: &'a FlatFootSpec, x: &str, y: &str) -> Result<Self, SensitivityError> {
         let settings = SimSettings {
             hold_stance_heel: true,
             ..sim_settings(&problem.solver)
@@ -37,12 +38,12 @@ impl<'a> HeelOffCondition<'a> {
 }
 
 impl Condition for HeelOffCondition<'_> {
-    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
+    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, CurveError> {
         let walker = self.0.walker((w[3], y), |k, v| D::variable(v, 3 + k))?;
         let us: [D; 3] = std::array::from_fn(|i| D::variable(w[i], i));
-        let st = step_map::step(&walker, &us, &self.0.settings, None).map_err(|e| e.to_string())?;
+        let st = step_map::step(&walker, &us, &self.0.settings, None)?;
         let g = step_map::heel_force_minimum(&walker, &us, &self.0.settings)
-            .ok_or("the step has no single support on a flat stance foot")?
+            .ok_or(CurveError::NoFlatStance)?
             .force_ratio;
         let mut value = DVector::zeros(4);
         let mut jac_u = DMatrix::zeros(4, 4);
@@ -99,20 +100,20 @@ impl HeelOffCondition<'_> {
         x_from: f64,
         x_to: f64,
         u: [f64; 3],
-    ) -> Result<([f64; 3], f64), String> {
+    ) -> Result<([f64; 3], f64), OnsetError> {
         const STEPS: usize = 8;
         let mut last = (x_from, u, f64::NAN);
         for k in 0..=STEPS {
             let x = x_from + (x_to - x_from) * k as f64 / STEPS as f64;
             let (u, g) = self
                 .held_cycle(x, y, last.1)
-                .ok_or_else(|| format!("no held-heel cycle at {x:.5}"))?;
+                .ok_or(OnsetError::NoHeldCycle { x })?;
             if g > 0.0 {
                 last = (x, u, g);
                 continue;
             }
             if k == 0 {
-                return Err(format!("the margin is not positive at {x:.5}"));
+                return Err(OnsetError::NotPositive { x });
             }
             let x0 = last.0 + last.2 / (last.2 - g) * (x - last.0);
             let w0 = DVector::from_row_slice(&[last.1[0], last.1[1], last.1[2], x0]);
@@ -123,16 +124,66 @@ impl HeelOffCondition<'_> {
                 &newton::Settings::default(),
             );
             if found.status != Status::Converged {
-                return Err(format!(
-                    "Newton's method for the onset between {:.5} and {x:.5}: {} after {} iterations (residual {:.2e})",
-                    last.0, found.status, found.iterations, found.residual
-                ));
+                return Err(OnsetError::Newton {
+                    from: last.0,
+                    to: x,
+                    status: found.status,
+                    iterations: found.iterations,
+                    residual: found.residual,
+                });
             }
             let w = found.u;
             return Ok(([w[0], w[1], w[2]], w[3]));
         }
-        Err(format!("the margin stays positive up to {x_to:.5}"))
+        Err(OnsetError::StaysPositive { x: x_to })
     }
+}
+
+/// Why no heel-off onset was located between two sweep points (at values `x` of the
+/// continuation parameter).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum OnsetError {
+    /// Newton found no held-heel cycle at `x`.
+    #[error("no held-heel cycle at {x:.5}")]
+    NoHeldCycle {
+        /// The parameter value.
+        x: f64,
+    },
+    /// The heel-force margin is not positive at the point without heel-off.
+    #[error("the margin is not positive at {x:.5}")]
+    NotPositive {
+        /// The parameter value.
+        x: f64,
+    },
+    /// Newton's method for the onset did not converge.
+    #[error("Newton's method for the onset between {from:.5} and {to:.5}: {status} after {iterations} iterations (residual {residual:.2e})")]
+    Newton {
+        /// Last parameter value with a positive margin.
+        from: f64,
+        /// First parameter value with a non-positive margin.
+        to: f64,
+        /// How Newton ended.
+        status: Status,
+        /// Newton iterations.
+        iterations: usize,
+        /// `‖F(w) − w‖∞` at the last iterate.
+        residual: f64,
+    },
+    /// The margin stays positive up to the point with heel-off.
+    #[error("the margin stays positive up to {x:.5}")]
+    StaysPositive {
+        /// The parameter value of the point with heel-off.
+        x: f64,
+    },
+}
+
+/// The failures of [`CurveError::NoOnset`] as text: `at {y_name} = {y}: {why}`, joined by `; `.
+pub(super) fn describe(y_name: &str, failures: &[(f64, OnsetError)]) -> String {
+    failures
+        .iter()
+        .map(|(y, e)| format!("at {y_name} = {y}: {e}"))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The heel-force margin `g` of the held-heel cycle on both sides of one curve point.
@@ -165,7 +216,7 @@ pub fn sign_checks(
     y_name: &str,
     curve: &super::Curve,
     delta: f64,
-) -> Result<Vec<SignCheck>, String> {
+) -> Result<Vec<SignCheck>, SensitivityError> {
     let condition = HeelOffCondition::new(base, x_name, y_name)?;
     Ok(curve
         .points
@@ -217,7 +268,7 @@ pub(crate) fn start<'a>(
     [x_name, y_name]: &[String; 2],
     points: &[PointResult],
     middle: f64,
-) -> Option<Result<Start<'a>, String>> {
+) -> Option<Result<Start<'a>, CurveError>> {
     let y_of = |p: &PointResult| p.parameters[0].1;
     let x_of = |p: &PointResult| p.parameters[1].1;
     let mut cycles: Vec<&PointResult> = points
@@ -258,12 +309,12 @@ pub(crate) fn start<'a>(
                         y,
                     })
                 }
-                Err(e) => failures.push(format!("at {y_name} = {y}: {e}")),
+                Err(e) => failures.push((y, e)),
             }
         }
-        Err(format!(
-            "no heel-off onset located ({})",
-            failures.join("; ")
-        ))
+        Err(CurveError::NoOnset {
+            parameter: y_name.clone(),
+            failures,
+        })
     })())
 }

@@ -13,9 +13,11 @@ pub mod fold;
 pub mod heel_off;
 
 use crate::hybrid::simulate::{SimSettings, Walker};
-use crate::studies::sensitivity::seeded;
+use crate::hybrid::Failure;
+use crate::studies::family::FamilyError;
+use crate::studies::sensitivity::{seeded, SensitivityError};
 use crate::studies::spec::FlatFootSpec;
-use crate::studies::sweep::{problem_at, PointResult};
+use crate::studies::sweep::{problem_at, PointResult, VariantError};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use stride_solvers::continuation::{
@@ -27,15 +29,54 @@ use stride_solvers::Real;
 pub trait Condition: Sync {
     /// `R`, `∂R/∂w` (4 × 4) and `∂R/∂y` at `w = (u, x)`, `y`, as `value`, `jac_u`,
     /// `jac_lambda`.
-    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String>;
+    fn residual(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, CurveError>;
+}
+
+/// Why a boundary curve could not be started or a point of it evaluated.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum CurveError {
+    /// The parameters give an invalid problem.
+    #[error(transparent)]
+    Variant(#[from] VariantError),
+    /// A parameter has no exact derivative.
+    #[error(transparent)]
+    Sensitivity(#[from] SensitivityError),
+    /// The step could not be simulated.
+    #[error(transparent)]
+    Step(#[from] Failure),
+    /// The one-parameter family through the sweep's fold point.
+    #[error(transparent)]
+    Family(#[from] FamilyError),
+    /// The fold seen between two sweep points was not found again by the family's trace.
+    #[error("the fold at {parameter} = {at} was not found again")]
+    FoldLost {
+        /// The continuation parameter `x`.
+        parameter: String,
+        /// Its value at the sweep's fold point.
+        at: f64,
+    },
+    /// The step has no single support on a flat stance foot, so no heel force.
+    #[error("the step has no single support on a flat stance foot")]
+    NoFlatStance,
+    /// No heel-off onset could be located between any pair of sweep points.
+    #[error(
+        "no heel-off onset located ({})",
+        heel_off::describe(parameter, failures)
+    )]
+    NoOnset {
+        /// The second parameter `y`.
+        parameter: String,
+        /// Why each pair failed, by its `y`.
+        failures: Vec<(f64, heel_off::OnsetError)>,
+    },
 }
 
 /// The map `F(w, y) = w − R(w, y)` whose fixed points are a condition's zeros.
 pub struct Zeros<'c, C: ?Sized>(pub &'c C);
 
 impl<C: Condition + ?Sized> ParametrisedMap for Zeros<'_, C> {
-    type Error = String;
-    fn evaluate(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, String> {
+    type Error = CurveError;
+    fn evaluate(&self, w: &DVector<f64>, y: f64) -> Result<Evaluation, CurveError> {
         let r = self.0.residual(w, y)?;
         Ok(Evaluation {
             value: w - r.value,
@@ -80,10 +121,9 @@ impl<'a> Plane<'a> {
         x: &str,
         y: &str,
         settings: SimSettings,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SensitivityError> {
         let names = [x.to_string(), y.to_string()];
-        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)
-            .map_err(|e| e.to_string())?;
+        seeded::<f64>(&problem.actuation.actuation(), &names, |_, v| v)?;
         Ok(Self {
             problem,
             names,
@@ -97,10 +137,9 @@ impl<'a> Plane<'a> {
         &self,
         (x, y): (f64, f64),
         seed: impl Fn(usize, f64) -> S,
-    ) -> Result<Walker<S>, String> {
-        let p = problem_at(self.problem, &self.names, &[x, y]).map_err(|e| e.to_string())?;
-        let actuation =
-            seeded(&p.actuation.actuation(), &self.names, seed).map_err(|e| e.to_string())?;
+    ) -> Result<Walker<S>, CurveError> {
+        let p = problem_at(self.problem, &self.names, &[x, y])?;
+        let actuation = seeded(&p.actuation.actuation(), &self.names, seed)?;
         Ok(Walker {
             geometry: p.geometry.clone(),
             actuation,
@@ -182,7 +221,7 @@ pub fn from_sweep(
     base: &FlatFootSpec,
     names: &[String],
     points: &[PointResult],
-) -> Option<Result<Curve, String>> {
+) -> Option<Result<Curve, CurveError>> {
     let [y_name, x_name] = names else {
         return None;
     };

@@ -172,13 +172,13 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The problem's own design, solved from its guess (`None` when it violates the heel-off
-    /// requirement); `Err` with Newton's status when it has no limit cycle.
-    pub fn base_design(&self) -> Result<Option<Design>, String> {
+    /// requirement); `Err` with the solve's status when it has no limit cycle.
+    pub fn base_design(&self) -> Result<Option<Design>, LimitCycleStatus> {
         let p = self.base;
         let r = limit_cycle::flat_foot(p, [p.guess.theta1, p.guess.theta2, p.guess.dtheta1]);
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         if !r.converged {
-            return Err(r.status.to_string());
+            return Err(r.status);
         }
         let x: Vec<f64> = self
             .names

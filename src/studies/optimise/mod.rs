@@ -33,9 +33,12 @@ mod slices;
 pub use design_nlp::sqp_settings;
 pub use slices::{Slice, SlicePoint, BETTER};
 
-use super::sweep::{check_parameter, check_values, run_branch, set_parameter, Grid, PointResult};
+use super::sweep::{
+    check_parameter, check_values, run_branch, set_parameter, Grid, PointResult, VariantError,
+};
 use crate::check::FieldError;
 use crate::gait::GaitMetrics;
+use crate::studies::limit_cycle::LimitCycleStatus;
 use crate::studies::spec::FlatFootSpec;
 use evaluate::Evaluator;
 use rayon::prelude::*;
@@ -410,7 +413,10 @@ pub enum OptimiseError {
     },
     /// The problem has no limit cycle at its own parameters.
     #[error("no limit cycle at the problem's own parameters: {0}")]
-    NoBase(String),
+    NoBase(LimitCycleStatus),
+    /// The problem's own limit cycle violates the heel-off requirement.
+    #[error("no limit cycle at the problem's own parameters: its limit cycle violates the heel-off requirement")]
+    BaseHeelOff,
     /// No design of the start grid has a limit cycle (and the problem's own design is outside
     /// the box or violates the heel-off requirement).
     #[error("no stable gait satisfying the constraints on the {0}-point start grid (no limit cycle with the required heel-off at any grid point)")]
@@ -569,7 +575,8 @@ fn run_start(
 ///
 /// # Errors
 /// [`OptimiseError::Invalid`] for a specification that does not fit `p`,
-/// [`OptimiseError::NoBase`] if the problem's own design has no admissible limit cycle.
+/// [`OptimiseError::NoBase`] if the problem's own design has no limit cycle,
+/// [`OptimiseError::BaseHeelOff`] if its cycle violates the heel-off requirement.
 pub fn with_design_nlp<R>(
     p: &FlatFootSpec,
     spec: &OptimiseSpec,
@@ -582,9 +589,7 @@ pub fn with_design_nlp<R>(
     let base = ev
         .base_design()
         .map_err(OptimiseError::NoBase)?
-        .ok_or_else(|| {
-            OptimiseError::NoBase("its limit cycle violates the heel-off requirement".into())
-        })?;
+        .ok_or(OptimiseError::BaseHeelOff)?;
     Ok(design_nlp::with_design_nlp(&ev, &base, solve))
 }
 
@@ -716,7 +721,7 @@ fn status_of(
 }
 
 /// Checks that every named variable exists and sets it (used by tests and commands).
-pub fn apply(p: &mut FlatFootSpec, names: &[String], x: &[f64]) -> Result<(), String> {
+pub fn apply(p: &mut FlatFootSpec, names: &[String], x: &[f64]) -> Result<(), VariantError> {
     for (n, v) in names.iter().zip(x) {
         set_parameter(p, n, *v)?;
     }

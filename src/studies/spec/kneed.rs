@@ -280,11 +280,11 @@ impl KneedSpec {
 
     /// An error naming the command if the walker is on flat feet, which `what` does not
     /// support yet.
-    pub fn require_round_feet(&self, what: &str) -> Result<(), String> {
+    pub fn require_round_feet(&self, what: &str) -> Result<(), FlatFeetUnsupported> {
         match self.flat_foot {
-            Some(_) => Err(format!(
-                "{what} is not available for a kneed walker on flat feet yet (limit-cycle is)"
-            )),
+            Some(_) => Err(FlatFeetUnsupported {
+                command: what.to_string(),
+            }),
             None => Ok(()),
         }
     }
@@ -476,4 +476,13 @@ impl KneedSpec {
             }
         }
     }
+}
+
+/// A command that does not support a kneed walker on flat feet yet
+/// ([`KneedSpec::require_round_feet`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{command} is not available for a kneed walker on flat feet yet (limit-cycle is)")]
+pub struct FlatFeetUnsupported {
+    /// The command asked for (`optimise`, `calibrate`).
+    pub command: String,
 }

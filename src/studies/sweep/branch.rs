@@ -2,10 +2,11 @@
 //! the start point and then down, and the settling of the points where it failed.
 
 use super::classify::{classify, flip_signalled, period_two, postures_at};
-use super::continuation::{continue_to, newton_at, secant_between, Anchor, Solved};
+use super::continuation::{continue_to, newton_at, secant_between, Anchor, PointError, Solved};
 use super::grid::Grid;
 use super::point::{failed_point, record, PointResult};
 use super::spec::{get_parameter, problem_at};
+use crate::hybrid::Failure;
 use crate::studies::family::{settle, Family, Settlement, Verdict};
 use crate::studies::spec::FlatFootSpec;
 use std::cell::RefCell;
@@ -128,7 +129,7 @@ fn trace_families(
         let family = match Family::new(&p, cname) {
             Ok(f) => f,
             Err(e) => {
-                note(e);
+                note(e.to_string());
                 continue;
             }
         };
@@ -160,7 +161,7 @@ fn settle_point(
             let target = grid.branch_point(fixed, r.index);
             let named = grid.named(&target);
             let solved = problem_at(base, names, &target)
-                .map_err(|e| e.to_string())
+                .map_err(PointError::from)
                 .and_then(|p| newton_at(&p, u).map(|sol| (p, sol)));
             match solved {
                 Ok((p, sol)) => {
@@ -196,6 +197,17 @@ struct Branch<'a> {
     /// The stored result of a point of an interrupted run, if any.
     done: &'a dyn Fn(usize) -> Option<PointResult>,
     emit: &'a dyn Fn(PointResult),
+}
+
+/// Why the base problem gives no seed for a branch.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+enum SeedError {
+    /// Newton found no cycle of the base problem.
+    #[error(transparent)]
+    Newton(#[from] PointError),
+    /// The step from the base problem's fixed point could not be simulated.
+    #[error("the step from the fixed point fails: {0}")]
+    Step(Failure),
 }
 
 /// Where continuation goes on from after a point: its converged anchor (`Ok`), or the last
@@ -255,7 +267,7 @@ impl Branch<'_> {
 
     /// The seed: the base problem's own limit cycle, from which a homotopy reaches the
     /// branch's start point.
-    fn seed(&self) -> Result<Anchor, String> {
+    fn seed(&self) -> Result<Anchor, SeedError> {
         let base = self.base;
         let base_params: Vec<f64> = self
             .grid
@@ -264,8 +276,7 @@ impl Branch<'_> {
             .map(|n| get_parameter(base, n).expect("validated"))
             .collect();
         let sol = newton_at(base, self.base_guess())?;
-        let postures = postures_at(base, &sol.u)
-            .map_err(|e| format!("the step from the fixed point fails: {e}"))?;
+        let postures = postures_at(base, &sol.u).map_err(SeedError::Step)?;
         Ok(Anchor {
             params: base_params,
             u: sol.u,
@@ -277,7 +288,7 @@ impl Branch<'_> {
     }
 
     /// Every point failed, because the base problem has no limit cycle (`e`).
-    fn fail_all(&self, e: &str) {
+    fn fail_all(&self, e: &SeedError) {
         for i in 0..self.grid.continuation_values().len() {
             let v = self.grid.branch_point(self.fixed, i);
             (self.emit)(failed_point(
@@ -327,7 +338,7 @@ impl Branch<'_> {
             }
             Err(failure) => {
                 let (last, msg) = *failure;
-                Err(self.no_cycle(&p, i, &target, last, &msg))
+                Err(self.no_cycle(&p, i, &target, last, &msg.to_string()))
             }
         }
     }

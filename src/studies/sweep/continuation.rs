@@ -1,7 +1,7 @@
 //! Natural-parameter continuation between grid points: Newton from a neighbouring cycle with a
 //! secant predictor, the step halved where Newton fails.
 
-use super::spec::problem_at;
+use super::spec::{problem_at, VariantError};
 use crate::hybrid::step_map::FlatFootMap;
 use crate::studies::limit_cycle::{self, sim_settings, walker};
 use crate::studies::spec::FlatFootSpec;
@@ -49,13 +49,27 @@ pub(super) struct Solved {
     pub(super) iterations: usize,
 }
 
+/// Why a point of a branch has no cycle by Newton.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub(super) enum PointError {
+    /// The point's parameters do not give a valid problem.
+    #[error(transparent)]
+    Variant(#[from] VariantError),
+    /// The step map failed at a Newton iterate (its message).
+    #[error("{0}")]
+    Model(String),
+    /// Newton ended without converging (its status).
+    #[error("{0}")]
+    Newton(Status),
+}
+
 /// Newton iterations allowed per continuation sub-step: from a neighbouring limit cycle Newton
 /// converges in a handful; more means the step was too long.
 const CONTINUATION_ITERATIONS: usize = 12;
 
 /// Newton on the step map of `p` from `guess`, at most [`CONTINUATION_ITERATIONS`] iterations:
 /// the cycle with its Floquet multipliers, or why Newton failed.
-pub(super) fn newton_at(p: &FlatFootSpec, guess: [f64; 3]) -> Result<Solved, String> {
+pub(super) fn newton_at(p: &FlatFootSpec, guess: [f64; 3]) -> Result<Solved, PointError> {
     let w = walker(p);
     let s = sim_settings(&p.solver);
     let map = FlatFootMap {
@@ -75,21 +89,21 @@ pub(super) fn newton_at(p: &FlatFootSpec, guess: [f64; 3]) -> Result<Solved, Str
                 iterations: fp.iterations,
             })
         }
-        Status::ModelFailure(m) => Err(m),
-        other => Err(other.to_string()),
+        Status::ModelFailure(m) => Err(PointError::Model(m)),
+        other => Err(PointError::Newton(other)),
     }
 }
 
 /// Continues from `from` (converged at `from.params`) to `target` along the straight line in
 /// parameter space, halving the step when Newton fails. Returns the solution and the Newton
-/// iterations spent, or the last good anchor and the failure message.
+/// iterations spent, or the last good anchor and the failure.
 pub(super) fn continue_to(
     base: &FlatFootSpec,
     names: &[String],
     from: &Anchor,
     target: &[f64],
     min_fraction: f64,
-) -> Result<(Anchor, usize), Box<(Anchor, String)>> {
+) -> Result<(Anchor, usize), Box<(Anchor, PointError)>> {
     let mut anchor = from.clone();
     let mut s = 0.0_f64;
     let mut ds = 1.0_f64;
@@ -111,7 +125,7 @@ pub(super) fn continue_to(
             .collect();
         let p = match problem_at(base, names, &params) {
             Ok(p) => p,
-            Err(e) => return Err(Box::new((anchor, e.to_string()))),
+            Err(e) => return Err(Box::new((anchor, e.into()))),
         };
         // Secant predictor along the previous direction (none when turning back).
         let d = distance(&params, &anchor.params);

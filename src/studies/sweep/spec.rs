@@ -80,7 +80,7 @@ pub fn get_parameter(p: &FlatFootSpec, name: &str) -> Option<f64> {
 }
 
 /// Sets a parameter of a problem by its dotted name.
-pub fn set_parameter(p: &mut FlatFootSpec, name: &str, v: f64) -> Result<(), String> {
+pub fn set_parameter(p: &mut FlatFootSpec, name: &str, v: f64) -> Result<(), VariantError> {
     let slot = match name {
         "actuation.k_ft" => &mut p.actuation.k_ft,
         "actuation.ratio" => &mut p.actuation.ratio,
@@ -91,12 +91,7 @@ pub fn set_parameter(p: &mut FlatFootSpec, name: &str, v: f64) -> Result<(), Str
         "geometry.ankle_to_heel" => &mut p.geometry.ankle_to_heel,
         "geometry.foot_mass" => &mut p.geometry.foot_mass,
         "geometry.hip_mass" => &mut p.geometry.hip_mass,
-        other => {
-            return Err(format!(
-                "unknown parameter `{other}` (known: {})",
-                PARAMETERS.join(", ")
-            ))
-        }
+        other => return Err(VariantError::UnknownParameter(other.to_string())),
     };
     *slot = v;
     Ok(())
@@ -144,7 +139,7 @@ pub fn problem_at(
 ) -> Result<FlatFootSpec, VariantError> {
     let mut p = base.clone();
     for (n, v) in names.iter().zip(values) {
-        set_parameter(&mut p, n, *v).map_err(|_| VariantError::UnknownParameter(n.clone()))?;
+        set_parameter(&mut p, n, *v)?;
     }
     p.validate()
         .map_err(|FieldError { field, message }| VariantError::Invalid {

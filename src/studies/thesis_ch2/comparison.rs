@@ -11,7 +11,9 @@
 use super::DECIMALS;
 use crate::models::five_link::NL;
 use crate::planning::gcipm::paths::AnklePath;
-use crate::planning::gcipm::{self, boundary, FrameworkError, FrameworkGait, FrameworkSpec};
+use crate::planning::gcipm::{
+    self, boundary, FrameworkError, FrameworkGait, FrameworkSpec, StartError,
+};
 use crate::planning::metrics::{self, PlanMetrics};
 use crate::planning::{prepare, GaitSpec, PlanError};
 use serde::Serialize;
@@ -43,7 +45,7 @@ pub enum ComparisonError {
     Nlp(#[from] PlanError),
     /// The framework gait gave no start point for the NLP.
     #[error("{0}")]
-    NlpStart(String),
+    NlpStart(#[from] StartError),
 }
 
 /// One NLP solve for the comparison.
@@ -250,8 +252,7 @@ pub fn nlp_runs(
     log: &dyn Fn(&str),
 ) -> Result<[NlpRun; 2], ComparisonError> {
     let prepared = prepare(spec)?;
-    let from_framework =
-        gcipm::nlp_start(&prepared.nlp, framework).map_err(ComparisonError::NlpStart)?;
+    let from_framework = gcipm::nlp_start(&prepared.nlp, framework)?;
     let run = |start: &'static str, x0: &[f64]| {
         log(&format!(
             "gcipm-report: NLP ({}, N = {}) from {start}",
