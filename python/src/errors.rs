@@ -84,6 +84,35 @@ pub fn problem(py: Python<'_>, e: ProblemError) -> PyErr {
     }
 }
 
+/// Any library error, prefixed by `origin` when it is not empty: `InputError` naming the field
+/// when [`stride::Error::is_input`] says it is bad input, `FileNotFoundError`/`OSError` for an
+/// unreadable file, `SolverError` (status `"failed"`) otherwise.
+pub fn library(py: Python<'_>, origin: &str, e: impl Into<stride::Error>) -> PyErr {
+    let e = e.into();
+    if let stride::Error::Problem(p) = e {
+        return problem(py, p);
+    }
+    let message = if origin.is_empty() {
+        e.to_string()
+    } else {
+        format!("{origin}: {e}")
+    };
+    if e.is_input() {
+        return input(py, message, e.field());
+    }
+    solver(
+        py,
+        Failure {
+            message,
+            status: "failed".into(),
+            iterations: None,
+            residual: None,
+            last_iterate: None,
+            report: None,
+        },
+    )
+}
+
 /// A result that could not be turned into Python objects (a bug, never bad input).
 pub fn conversion(e: impl std::fmt::Display) -> PyErr {
     PyRuntimeError::new_err(format!("stride: result conversion failed: {e}"))

@@ -61,12 +61,7 @@ pub fn optimise(
             let objective = objective.unwrap_or(spec.objective);
             let opt = py
                 .detach(|| flat_optimise::optimise(&p.spec, &spec, objective, &report))
-                .map_err(|e| match e {
-                    flat_optimise::OptimiseError::Invalid { ref field, .. } => {
-                        errors::input(py, format!("{}: {e}", problem.origin), Some(field))
-                    }
-                    other => errors::solver(py, no_optimum(&problem.origin, &other)),
-                })?;
+                .map_err(|e| errors::library(py, &problem.origin, e))?;
             let wall = start.elapsed().as_secs_f64();
             Ok((
                 flat_report::optimum_json(&opt, objective, &spec, MADE_BY, wall),
@@ -76,18 +71,13 @@ pub fn optimise(
         Problem::Kneed(k) => {
             k.spec
                 .require_round_feet("optimise")
-                .map_err(|m| errors::input(py, m, Some("feet")))?;
+                .map_err(|e| errors::library(py, &problem.origin, e))?;
             let mut spec = k.optimise.clone().unwrap_or_default();
             restrict(&mut spec.variables)?;
             let objective = objective.unwrap_or(spec.objective);
             let opt = py
                 .detach(|| kneed_optimise::optimise(&k.spec, &spec, objective, &report))
-                .map_err(|e| match e {
-                    kneed_optimise::KneedOptimiseError::Invalid(ref field, _) => {
-                        errors::input(py, format!("{}: {e}", problem.origin), Some(field))
-                    }
-                    other => errors::solver(py, no_optimum(&problem.origin, &other)),
-                })?;
+                .map_err(|e| errors::library(py, &problem.origin, e))?;
             let wall = start.elapsed().as_secs_f64();
             Ok((
                 kneed_report::optimum_json(&spec, objective, &opt, MADE_BY, wall),
@@ -102,17 +92,5 @@ pub fn optimise(
             ),
             Some("model"),
         )),
-    }
-}
-
-/// The failure of an optimisation that could not start or finish.
-fn no_optimum<'py>(origin: &str, e: &dyn std::fmt::Display) -> errors::Failure<'py> {
-    errors::Failure {
-        message: format!("{origin}: {e}"),
-        status: "no optimum".into(),
-        iterations: None,
-        residual: None,
-        last_iterate: None,
-        report: None,
     }
 }

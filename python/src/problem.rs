@@ -147,22 +147,23 @@ impl NativeProblem {
     fn with_values(&self, py: Python<'_>, values: Vec<(String, f64)>) -> PyResult<Self> {
         let mut problem = self.problem.clone();
         for (name, v) in &values {
-            let set = match &mut problem {
-                Problem::FlatFoot(p) => sweep::set_parameter(&mut p.spec, name, *v),
-                Problem::Simplest(p) if name == "slope" => {
+            if !self.parameter_names().contains(&name.as_str()) {
+                return Err(self.unknown(py, name));
+            }
+            let set: Result<(), stride::Error> = match &mut problem {
+                Problem::FlatFoot(p) => {
+                    sweep::set_parameter(&mut p.spec, name, *v).map_err(Into::into)
+                }
+                Problem::Simplest(p) => {
                     p.spec.slope = *v;
                     Ok(())
                 }
-                Problem::Simplest(_) => Err(String::new()),
-                Problem::Kneed(p) => kneed_optimise::set_parameter(&mut p.spec, name, *v),
+                Problem::Kneed(p) => {
+                    kneed_optimise::set_parameter(&mut p.spec, name, *v).map_err(Into::into)
+                }
             };
-            if let Err(message) = set {
-                return Err(if self.parameter_names().contains(&name.as_str()) {
-                    errors::input(py, message, Some(name))
-                } else {
-                    self.unknown(py, name)
-                });
-            }
+            // A known name the walker cannot take (a kneed walker without a hip table).
+            set.map_err(|e| errors::input(py, e.to_string(), Some(name)))?;
         }
         problem
             .check(&self.origin)
