@@ -15,6 +15,7 @@ use pyo3::prelude::*;
 
 mod errors;
 mod optimise;
+mod plan;
 mod problem;
 mod shipped;
 mod simulate;
@@ -26,10 +27,13 @@ mod thesis;
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<problem::NativeProblem>()?;
+    m.add_class::<plan::NativePlanProblem>()?;
     m.add_function(wrap_pyfunction!(shipped::shipped_problems, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(optimise::optimise, m)?)?;
     m.add_function(wrap_pyfunction!(thesis::thesis_tables_3_3_3_4, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::gcipm, m)?)?;
     Ok(())
 }

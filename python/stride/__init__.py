@@ -25,15 +25,20 @@ from ._sweep import Sweep, sweep
 from ._simulation import Simulation
 from ._optimise import Optimum, optimise
 from ._thesis import thesis_tables
+from ._plan import FrameworkPlan, Nodes, Plan, PlanProblem, gcipm, plan
 
 __all__ = [
     "__version__",
     "FlatFootWalker",
+    "FrameworkPlan",
     "InputError",
     "KneedWalker",
     "LimitCycle",
     "NamedVector",
+    "Nodes",
     "Optimum",
+    "Plan",
+    "PlanProblem",
     "ShippedProblem",
     "SimplestWalker",
     "Simulation",
@@ -42,8 +47,10 @@ __all__ = [
     "Sweep",
     "SweepInterrupted",
     "Walker",
+    "gcipm",
     "load",
     "optimise",
+    "plan",
     "problems",
     "sweep",
     "thesis_tables",

@@ -43,15 +43,19 @@ def cli() -> Any:
 
 
 def canonical(value: Any, drop: List[str] = ["wall_time_s"]) -> str:
-    """JSON text of `value` with NaN as null and the named keys removed at every level: two
-    documents are equal bit for bit exactly when their canonical texts are (Python writes the
-    shortest repr of each float, which identifies it)."""
+    """JSON text of `value` with NaN as null and the keys in `drop` removed at every level (a
+    key ending in `_time_s` too when `drop` holds `"*_time_s"`): two documents are equal bit
+    for bit exactly when their canonical texts are (Python writes the shortest repr of each
+    float, which identifies it)."""
+
+    def dropped(key: str) -> bool:
+        return key in drop or ("*_time_s" in drop and key.endswith("_time_s"))
 
     def clean(v: Any) -> Any:
         if isinstance(v, float) and math.isnan(v):
             return None
         if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items() if k not in drop}
+            return {k: clean(x) for k, x in v.items() if not dropped(k)}
         if isinstance(v, (list, tuple)):
             return [clean(x) for x in v]
         return v

@@ -13,10 +13,14 @@ def test_the_shipped_list_is_the_problems_folder() -> None:
         assert shipped.text == (PROBLEMS / f"{name}.toml").read_text()
 
 
-def test_every_walker_problem_loads_as_its_class() -> None:
-    classes = {"flat_foot": stride.FlatFootWalker, "kneed": stride.KneedWalker, "simplest_walker": stride.SimplestWalker}
+def test_every_shipped_problem_loads_as_its_class() -> None:
+    classes = {
+        "flat_foot": stride.FlatFootWalker,
+        "kneed": stride.KneedWalker,
+        "simplest_walker": stride.SimplestWalker,
+        "five_link": stride.PlanProblem,
+    }
     for name, shipped in stride.problems.items():
-        if shipped.model in classes:
-            loaded = shipped.load()
-            assert type(loaded) is classes[shipped.model], name
-            assert loaded.origin == f"<shipped {name}.toml>"
+        loaded = shipped.load()
+        assert type(loaded) is classes[shipped.model], name
+        assert loaded.origin == f"<shipped {name}.toml>"

@@ -16,20 +16,14 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 use stride::check::FieldError;
-use stride::planning::gcipm::{nlp_start, FrameworkSpec};
-use stride::planning::metrics;
-use stride::planning::reintegrate::reintegrate;
-use stride::planning::{
-    ipm_settings, prepare, ClearanceProfile, GaitSpec, Objective, PlanSolver, Scheme,
-};
-use stride::problem::{plan_file_field, PlanProblem, FIVE_LINK_CH2_ORIGIN};
+use stride::planning::gcipm::nlp_start;
+use stride::planning::last_iterate::{LastIterate, WORST_ROWS};
+use stride::planning::{ipm_settings, prepare, GaitSpec, Objective, PlanSolver, Scheme};
+use stride::problem::{plan_file_field, PlanOverrides, PlanProblem, FIVE_LINK_CH2_ORIGIN};
 use stride::report::figures::Provenance;
 use stride::report::plan::{case_name, nodes_csv, time_split, PlanReport};
 use stride::report::plan_figures;
 use stride_solvers::sqp::Settings;
-
-/// Number of violated rows named when the solver does not converge.
-pub const WORST_ROWS: usize = 10;
 
 /// The planner of `stride plan`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -70,40 +64,33 @@ pub struct PlanOptions<'a> {
     pub made: &'a Provenance,
 }
 
-/// The problem's specification and SQP settings with the command-line overrides applied and
-/// validated; errors name the option or the file field.
+/// The problem's gait and settings with the command's options applied; errors name the option
+/// when it set the value, else the file's field.
 fn effective(
     problem: &PlanProblem,
     source: &str,
     o: &PlanOptions<'_>,
 ) -> Result<(GaitSpec, Settings), CommandError> {
-    let mut spec = problem.spec();
-    spec.intervals = o.nodes.unwrap_or(spec.intervals);
-    spec.scheme = o.scheme.unwrap_or(spec.scheme);
-    spec.objective = o.objective.unwrap_or(spec.objective);
-    if let Some(fraction) = o.clearance_profile {
-        spec.clearance_profile = Some(ClearanceProfile { fraction });
-    }
-    spec.validate().map_err(|FieldError { field, message }| {
-        let name = match field.as_str() {
-            "nodes" if o.nodes.is_some() => "--nodes".to_string(),
-            "clearance_profile.fraction" if o.clearance_profile.is_some() => {
-                "--clearance-profile".to_string()
-            }
-            _ => format!("{source}: {}", plan_file_field(&field)),
-        };
-        CommandError::Input(format!("{name} {message}"))
-    })?;
-    let mut settings = problem.settings();
-    if let Some(n) = o.max_iterations {
-        if n == 0 {
-            return Err(CommandError::Input(
-                "--max-iterations must be at least 1".into(),
-            ));
-        }
-        settings.max_iterations = n;
-    }
-    Ok((spec, settings))
+    let overrides = PlanOverrides {
+        nodes: o.nodes,
+        scheme: o.scheme,
+        objective: o.objective,
+        clearance_profile: o.clearance_profile,
+        max_iterations: o.max_iterations,
+    };
+    problem
+        .configured(&overrides)
+        .map_err(|FieldError { field, message }| {
+            let name = match field.as_str() {
+                "nodes" if o.nodes.is_some() => "--nodes".to_string(),
+                "clearance_profile.fraction" if o.clearance_profile.is_some() => {
+                    "--clearance-profile".to_string()
+                }
+                "max_iterations" => "--max-iterations".to_string(),
+                _ => format!("{source}: {}", plan_file_field(&field)),
+            };
+            CommandError::Input(format!("{name} {message}"))
+        })
 }
 
 /// Plans the step and writes its outputs.
@@ -127,14 +114,8 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
     let nlp = &prepared.nlp;
     let start_point = match (o.warm_start, o.from_gcipm) {
         (Some(path), _) => warm_start(path, nlp.num_variables())?,
-        (None, true) => {
-            let framework = FrameworkSpec {
-                gait: spec.clone(),
-                ..problem.framework_spec()
-            };
-            nlp_start(nlp, &framework)
-                .map_err(|e| CommandError::Failed(format!("--from-gcipm: no start point: {e}")))?
-        }
+        (None, true) => nlp_start(nlp, &problem.framework_for(&spec))
+            .map_err(|e| CommandError::Failed(format!("--from-gcipm: no start point: {e}")))?,
         (None, false) => prepared.initial_guess.clone(),
     };
     eprintln!(
@@ -169,13 +150,8 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
         sol.stationarity
     );
 
-    let points = metrics::points(nlp, sol.x);
-    let evaluated = points
-        .as_ref()
-        .map_err(Clone::clone)
-        .and_then(|p| metrics::metrics(&spec, p));
-    let replay = reintegrate(nlp, sol.x);
-    let worst = nlp.worst_rows(sol.x, WORST_ROWS);
+    let last = LastIterate::of(nlp, sol.x, WORST_ROWS);
+    let (points, worst) = (&last.points, &last.worst);
 
     let command = command_line();
     if let Ok(p) = &points {
@@ -191,9 +167,9 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
         spec: &spec,
         settings: &settings,
         outcome: &outcome,
-        metrics: &evaluated,
-        replay: &replay,
-        worst: &worst,
+        metrics: &last.metrics,
+        replay: &last.replay,
+        worst,
     };
     let json = summary.json(&command, start.elapsed().as_secs_f64());
     write_file(&o.out.join("summary.json"), &json)?;
@@ -214,7 +190,7 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
         o.out.display(),
         worst.len()
     );
-    for (name, v) in &worst {
+    for (name, v) in worst {
         let _ = write!(msg, "\n  {name:<28} {v:.3e}");
     }
     Err(CommandError::Failed(msg))

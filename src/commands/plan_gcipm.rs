@@ -37,15 +37,9 @@ pub fn run(o: &PlanOptions<'_>) -> Result<String, CommandError> {
     let source = o.problem.map_or(FIVE_LINK_CH2_ORIGIN.to_string(), |p| {
         p.display().to_string()
     });
-    let mut spec = problem.framework_spec();
-    if let Some(n) = o.nodes {
-        if n < 4 || !n.is_multiple_of(2) || n > 4000 {
-            return Err(CommandError::Input(format!(
-                "--nodes must be even and in [4, 4000] for the framework BVP, got {n}"
-            )));
-        }
-        spec.intervals = n;
-    }
+    let spec = problem
+        .framework_with(o.nodes)
+        .map_err(|e| CommandError::Input(format!("--nodes {}", e.message)))?;
     eprintln!(
         "plan: {} by the GCIPM framework (Sec. 2.2): BVP on {} Hermite–Simpson intervals",
         case_name(&problem),

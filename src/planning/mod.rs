@@ -23,6 +23,7 @@
 
 pub mod gcipm;
 pub mod guess;
+pub mod last_iterate;
 pub mod metrics;
 pub mod nlp;
 pub mod reintegrate;

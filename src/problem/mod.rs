@@ -382,6 +382,22 @@ impl FlatFootProblem {
 /// Default number of intervals `N` of a gait-planning problem.
 pub const DEFAULT_INTERVALS: usize = 40;
 
+/// Changes to a gait-planning problem's gait and solver settings (the options of `stride plan`
+/// and the keywords of the Python `stride.plan`); `None` keeps the file's value.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanOverrides {
+    /// Collocation intervals `N`.
+    pub nodes: Option<usize>,
+    /// Transcription scheme.
+    pub scheme: Option<Scheme>,
+    /// Objective.
+    pub objective: Option<Objective>,
+    /// Swing-foot clearance profile, as a fraction of the step's clearance.
+    pub clearance_profile: Option<f64>,
+    /// SQP iteration limit.
+    pub max_iterations: Option<usize>,
+}
+
 /// The benchmark's values for everything of a gait-planning problem but the gait.
 fn benchmark() -> GaitSpec {
     GaitSpec::reference(DEFAULT_INTERVALS, Scheme::Trap)
@@ -665,6 +681,31 @@ impl PlanProblem {
         }
     }
 
+    /// The gait and the SQP settings with `o` applied, validated. The error names the field of
+    /// the gait spec (`nodes`, `clearance_profile.fraction`, … — [`plan_file_field`] gives the
+    /// file's name) or `max_iterations`.
+    pub fn configured(&self, o: &PlanOverrides) -> Result<(GaitSpec, Settings), FieldError> {
+        let mut spec = self.spec();
+        spec.intervals = o.nodes.unwrap_or(spec.intervals);
+        spec.scheme = o.scheme.unwrap_or(spec.scheme);
+        spec.objective = o.objective.unwrap_or(spec.objective);
+        if let Some(fraction) = o.clearance_profile {
+            spec.clearance_profile = Some(ClearanceProfile { fraction });
+        }
+        spec.validate()?;
+        let mut settings = self.settings();
+        if let Some(n) = o.max_iterations {
+            if n == 0 {
+                return Err(FieldError::new(
+                    "max_iterations".into(),
+                    "must be at least 1".into(),
+                ));
+            }
+            settings.max_iterations = n;
+        }
+        Ok((spec, settings))
+    }
+
     /// The SQP settings.
     pub fn settings(&self) -> Settings {
         Settings {
@@ -672,6 +713,32 @@ impl PlanProblem {
             tol_constraint: self.solver.tol_constraint,
             tol_stationarity: self.solver.tol_stationarity,
             ..default_settings()
+        }
+    }
+
+    /// The framework planner's specification with `nodes` Hermite–Simpson intervals (`None`:
+    /// the file's); the framework's BVP needs an even number in [4, 4000] (the error names
+    /// `nodes`).
+    pub fn framework_with(&self, nodes: Option<usize>) -> Result<gcipm::FrameworkSpec, FieldError> {
+        let mut spec = self.framework_spec();
+        if let Some(n) = nodes {
+            if n < 4 || !n.is_multiple_of(2) || n > 4000 {
+                return Err(FieldError::new(
+                    "nodes".into(),
+                    format!("must be even and in [4, 4000] for the framework BVP, got {n}"),
+                ));
+            }
+            spec.intervals = n;
+        }
+        Ok(spec)
+    }
+
+    /// The framework planner's specification for another gait (the NLP's, to start it from the
+    /// framework's solution).
+    pub fn framework_for(&self, gait: &GaitSpec) -> gcipm::FrameworkSpec {
+        gcipm::FrameworkSpec {
+            gait: gait.clone(),
+            ..self.framework_spec()
         }
     }
 

@@ -32,22 +32,11 @@ pub fn nodes_csv(points: &[Point], command: &str) -> String {
             let _ = write!(csv, ",{prefix}{i}");
         }
     }
-    csv.push_str(",zmp,cmp,fx,fz,hdot,swing_x,swing_z,hip_x,hip_z\n");
+    csv.push_str(&format!(",{}\n", DERIVED_COLUMNS.join(",")));
     for p in points {
         let kind = if p.midpoint { "mid" } else { "node" };
         let _ = write!(csv, "{kind},{},{:.9}", p.k, p.t);
-        let o = &p.out;
-        let derived = [
-            o.zmp(),
-            o.cmp(),
-            o.grf[0],
-            o.grf[1],
-            o.hdot,
-            o.swing_ankle[0],
-            o.swing_ankle[1],
-            o.hip[0],
-            o.hip[1],
-        ];
+        let derived = derived(p);
         let values = p.theta.iter().chain(&p.omega).chain(&p.tau).chain(&derived);
         for v in values {
             let _ = write!(csv, ",{v:.9e}");
@@ -55,6 +44,28 @@ pub fn nodes_csv(points: &[Point], command: &str) -> String {
         csv.push('\n');
     }
     csv
+}
+
+/// The names of [`derived`]'s values, as `nodes.csv` heads them.
+pub const DERIVED_COLUMNS: [&str; 9] = [
+    "zmp", "cmp", "fx", "fz", "hdot", "swing_x", "swing_z", "hip_x", "hip_z",
+];
+
+/// What a collocation point gives beyond its state and torques: ZMP and CMP \[m\], ground
+/// force `F_x`, `F_z` \[N\], `Ḣ` \[N·m\], swing-ankle and hip positions \[m\].
+pub fn derived(p: &Point) -> [f64; 9] {
+    let o = &p.out;
+    [
+        o.zmp(),
+        o.cmp(),
+        o.grf[0],
+        o.grf[1],
+        o.hdot,
+        o.swing_ankle[0],
+        o.swing_ankle[1],
+        o.hip[0],
+        o.hip[1],
+    ]
 }
 
 /// Where the solve's time went: the QP time (SQP) or the KKT factorisation time (IPM), and

@@ -95,7 +95,7 @@ pub fn write_case(
 }
 
 /// `summary.json` of a framework gait, with the command's wall time `wall` \[s\].
-fn summary_json(run: &FrameworkRun<'_>, command: &str, wall: f64) -> String {
+pub fn summary_json(run: &FrameworkRun<'_>, command: &str, wall: f64) -> String {
     let (gait, m) = (&run.gait, &run.metrics);
     let g = &gait.spec.gait;
     json_text(&serde_json::json!({

@@ -21,7 +21,7 @@ use std::path::Path;
 mod case;
 mod comparison;
 
-pub use case::{failure_json, framework_csv, text, write_case, FrameworkRun};
+pub use case::{failure_json, framework_csv, summary_json, text, write_case, FrameworkRun};
 pub use comparison::{markdown, write_report, FrameworkSource};
 
 /// The figures [`write_figures`] adds to the planner's.
