@@ -14,8 +14,6 @@ import argparse
 from typing import Any, Dict, Tuple
 
 import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import stride
@@ -71,6 +69,7 @@ def main() -> None:
     parser.add_argument("--out", default="stiffness_ratio.png", help="figure file (PNG, SVG, PDF)")
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args()
+    matplotlib.use("Agg")  # a file, no window
     study = run_study(args.threads)
     print(study)
     figure(study).savefig(args.out, dpi=120)
