@@ -2,7 +2,8 @@
 //! Jacobian (one pass on `FlatDual<3>`), and a full Newton–Poincaré solve from a guess perturbed
 //! by 1e-2; and, as measured alternatives to that pass, one pass on num-dual's `DualSVec64<3>`
 //! (derivative in an `Option<SVector>`), three passes on the first-order `Dual64` and one on a
-//! single-direction `DualSVec64<1>`.
+//! single-direction `DualSVec64<1>`. Last, the whole limit-cycle study of the reference gait
+//! (the call the Python package's overhead is measured against).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
@@ -84,6 +85,13 @@ fn benches(c: &mut Criterion) {
             let h = fp.jacobian.expect("converged");
             stride_solvers::newton::floquet_multipliers(&h)
         })
+    });
+    // The whole `stride limit-cycle` study of the embedded reference gait, as the Python
+    // package's `FlatFootWalker.reference().limit_cycle()` calls it (its overhead is measured
+    // against this; results/bench/python.md).
+    let problem = Problem::load(None).expect("embedded problem");
+    g.bench_function("reference_limit_cycle_report", |b| {
+        b.iter(|| black_box(&problem).limit_cycle())
     });
     g.finish();
 }
