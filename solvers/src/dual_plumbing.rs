@@ -5,9 +5,21 @@
 //!
 //! Every item here is determined by a type's real part `re`, its constructor `constant(re)`,
 //! its by-reference arithmetic cores (`add_ref`, `sub_ref`, `mul_ref`, `div_ref`, `rem_ref`,
-//! in scope where the macro is invoked), its `Neg` and its `*Assign<f64>` implementations. The
+//! in scope where the macro is invoked), its `Neg` and its `MulAssign<f64>`/`DivAssign<f64>`
+//! implementations (`+=`, `-=` and `%=` with an `f64` touch only `re` and are here). The
 //! conventions are num-dual's: comparisons and `is_zero` look at real parts only, `abs` and
 //! `signum` follow the sign of `re`, parsing and conversions give constants.
+
+/// Writes `v` as `a, b, …` (the derivative parts in the flat duals' `Display`).
+pub(crate) fn write_list(f: &mut std::fmt::Formatter, v: &[f64]) -> std::fmt::Result {
+    for (i, e) in v.iter().enumerate() {
+        if i > 0 {
+            write!(f, ", ")?;
+        }
+        write!(f, "{e}")?;
+    }
+    Ok(())
+}
 
 /// Implements the shared plumbing for `$t` with generic parameters `[$($g)*]`.
 macro_rules! flat_dual_plumbing {
@@ -24,6 +36,9 @@ macro_rules! flat_dual_plumbing {
         flat_dual_plumbing!(@binop [$($g)*], $t, Mul, mul, mul_ref, MulAssign, mul_assign);
         flat_dual_plumbing!(@binop [$($g)*], $t, Div, div, div_ref, DivAssign, div_assign);
         flat_dual_plumbing!(@binop [$($g)*], $t, Rem, rem, rem_ref, RemAssign, rem_assign);
+        flat_dual_plumbing!(@re_only [$($g)*], $t, AddAssign, add_assign, +=);
+        flat_dual_plumbing!(@re_only [$($g)*], $t, SubAssign, sub_assign, -=);
+        flat_dual_plumbing!(@re_only [$($g)*], $t, RemAssign, rem_assign, %=);
         flat_dual_plumbing!(@scalar [$($g)*], $t, Add, add, add_assign);
         flat_dual_plumbing!(@scalar [$($g)*], $t, Sub, sub, sub_assign);
         flat_dual_plumbing!(@scalar [$($g)*], $t, Mul, mul, mul_assign);
@@ -247,6 +262,17 @@ macro_rules! flat_dual_plumbing {
         }
     };
 
+    // `x + c`, `x - c` and `x % c` with a constant `c`: only the real part changes (the
+    // derivatives of `x % c` pass through unchanged).
+    (@re_only [$($g:tt)*], $t:ty, $atrt:ident, $amth:ident, $op:tt) => {
+        impl<$($g)*> $atrt<f64> for $t {
+            #[inline]
+            fn $amth(&mut self, c: f64) {
+                self.re $op c;
+            }
+        }
+    };
+
     // Arithmetic with f64, forwarded to the type's `*Assign<f64>`.
     (@scalar [$($g:tt)*], $t:ty, $trt:ident, $mth:ident, $amth:ident) => {
         impl<$($g)*> $trt<f64> for $t {
@@ -278,6 +304,38 @@ macro_rules! flat_dual_plumbing {
         #[inline]
         fn scale(self, factor: &f64) -> Self {
             self * *factor
+        }
+    };
+
+    // Inside `impl DualNum`: `powi` and `powf` with num-dual's special cases (`n` = 0, 1, 2:
+    // one, the number itself, its square) and otherwise `$power(self, x, x^(n−3), n)`, the
+    // type's chain rule for `xⁿ` at `x = re` from `x^(n−3)` (`n` as an `f64`).
+    (@powers $power:expr) => {
+        #[inline]
+        fn powi(&self, n: i32) -> Self {
+            match n {
+                0 => Self::one(),
+                1 => *self,
+                2 => self * self,
+                _ => {
+                    let x = self.re;
+                    ($power)(self, x, x.powi(n - 3), f64::from(n))
+                }
+            }
+        }
+
+        #[inline]
+        fn powf(&self, n: f64) -> Self {
+            if n == 0.0 {
+                Self::one()
+            } else if n == 1.0 {
+                *self
+            } else if (n - 2.0).abs() < f64::EPSILON {
+                self * self
+            } else {
+                let x = self.re;
+                ($power)(self, x, x.powf(n - 3.0), n)
+            }
         }
     };
 
@@ -344,4 +402,119 @@ macro_rules! flat_dual_plumbing {
             )*
         }
     };
+}
+
+/// Test cases shared by the flat duals' tests: each case runs on a flat dual and on its
+/// num-dual counterpart (`FlatDual<3>` and `DualSVec64<3>`, `FlatDual2<3, 6>` and
+/// `Dual2SVec64<3>`), and the tests compare the two results.
+#[cfg(test)]
+pub(crate) mod cases {
+    use num_dual::DualNum;
+    use std::iter::Product;
+    use std::ops::Mul;
+
+    /// A unary case: its name, the function and the points to evaluate it at.
+    pub(crate) type Unary<T> = (&'static str, fn(T) -> T, &'static [f64]);
+
+    /// Points anywhere on the real line.
+    pub(crate) const GENERAL: &[f64] = &[-2.3, -0.7, 0.3, 1.1, 4.2];
+    /// Points where `sqrt`, `ln`, … are defined.
+    pub(crate) const POSITIVE: &[f64] = &[0.05, 0.3, 1.1, 4.2, 17.0];
+    /// Points inside `(−1, 1)` (`asin`, `atanh`, `ln_1p`).
+    pub(crate) const UNIT: &[f64] = &[-0.9, -0.3, 0.2, 0.75];
+    /// Points above 1 (`acosh`).
+    pub(crate) const ABOVE_ONE: &[f64] = &[1.05, 2.0, 7.5];
+
+    /// Every elementary function of `DualNum` and the arithmetic with an `f64`, `cbrt` at
+    /// `cbrt_points`.
+    pub(crate) fn unary<T: DualNum<Primitive = f64, InnerDual = f64> + Copy>(
+        cbrt_points: &'static [f64],
+    ) -> Vec<Unary<T>> {
+        let (general, positive, unit, above_one) = (GENERAL, POSITIVE, UNIT, ABOVE_ONE);
+        vec![
+            ("recip", |x| x.recip(), general),
+            ("inv", |x| x.inv(), general),
+            ("sqrt", |x| x.sqrt(), positive),
+            ("cbrt", |x| x.cbrt(), cbrt_points),
+            ("exp", |x| x.exp(), general),
+            ("exp2", |x| x.exp2(), general),
+            ("exp_m1", |x| x.exp_m1(), general),
+            ("ln", |x| x.ln(), positive),
+            ("log2", |x| x.log2(), positive),
+            ("log10", |x| x.log10(), positive),
+            ("log3.7", |x| x.log(3.7), positive),
+            ("ln_1p", |x| x.ln_1p(), unit),
+            ("sin", |x| x.sin(), general),
+            ("cos", |x| x.cos(), general),
+            ("tan", |x| x.tan(), general),
+            ("sin_cos.0", |x| x.sin_cos().0, general),
+            ("sin_cos.1", |x| x.sin_cos().1, general),
+            ("asin", |x| x.asin(), unit),
+            ("acos", |x| x.acos(), unit),
+            ("atan", |x| x.atan(), general),
+            ("sinh", |x| x.sinh(), general),
+            ("cosh", |x| x.cosh(), general),
+            ("tanh", |x| x.tanh(), general),
+            ("asinh", |x| x.asinh(), general),
+            ("acosh", |x| x.acosh(), above_one),
+            ("atanh", |x| x.atanh(), unit),
+            ("sph_j0", |x| x.sph_j0(), general),
+            ("sph_j1", |x| x.sph_j1(), general),
+            ("sph_j2", |x| x.sph_j2(), general),
+            ("powi0", |x| x.powi(0), general),
+            ("powi1", |x| x.powi(1), general),
+            ("powi2", |x| x.powi(2), general),
+            ("powi3", |x| x.powi(3), general),
+            ("powi5", |x| x.powi(5), general),
+            ("powi-1", |x| x.powi(-1), general),
+            ("powi-3", |x| x.powi(-3), general),
+            ("powf0", |x| x.powf(0.0), positive),
+            ("powf1", |x| x.powf(1.0), positive),
+            ("powf2", |x| x.powf(2.0), positive),
+            ("powf2.5", |x| x.powf(2.5), positive),
+            ("powf-0.3", |x| x.powf(-0.3), positive),
+            ("abs", |x| x.abs(), general),
+            ("signum", |x| x.signum(), general),
+            ("neg", |x| -x, general),
+            ("scale", |x| x.scale(&-1.7), general),
+            ("x+c", |x| x + 0.4, general),
+            ("x-c", |x| x - 0.4, general),
+            ("x*c", |x| x * 0.4, general),
+            ("x/c", |x| x / 0.4, general),
+            ("mul_add", |x| x.mul_add(x, x), general),
+        ]
+    }
+
+    /// The binary operations on `(a, b)`, named: the operators (by value and by reference),
+    /// `atan2`, `powd`, `mul_add`, a chain of every assignment operator, `sum` and `product`.
+    #[allow(clippy::op_ref)]
+    pub(crate) fn binary<T>(a: T, b: T) -> Vec<(&'static str, T)>
+    where
+        T: DualNum<Primitive = f64, InnerDual = f64> + Copy + for<'r> Product<&'r T>,
+        for<'r> &'r T: Mul<&'r T, Output = T>,
+    {
+        let mut c = a;
+        c += b;
+        c *= b;
+        c -= a;
+        c /= b;
+        c += 1.5;
+        c *= -2.0;
+        c -= 0.25;
+        c /= 3.0;
+        vec![
+            ("add", a + b),
+            ("sub", a - b),
+            ("mul", a * b),
+            ("div", a / b),
+            // The by-reference `Mul` impl (num-dual requires it), on purpose.
+            ("mul ref", &a * &b),
+            ("atan2", a.atan2(b)),
+            ("powd", a.powd(b.abs())),
+            ("mul_add", a.mul_add(b, a)),
+            ("assign ops", c),
+            ("sum", [a, b, a].into_iter().sum()),
+            ("product", [a, b, a].iter().product()),
+        ]
+    }
 }

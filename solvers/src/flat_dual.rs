@@ -21,6 +21,7 @@
 //! It nests inside num-dual types (`Dual<FlatDual<N>>`, `Dual2<FlatDual<N>>`, …) like any other
 //! `DualNum<f64>`.
 
+use crate::dual_plumbing::write_list;
 use num_dual::{DualNum, DualStruct, Mappable};
 use num_traits::{FromPrimitive, Inv, Num, One, Signed, Zero};
 use std::fmt;
@@ -113,22 +114,8 @@ fn rem_ref<const N: usize>(a: &FlatDual<N>, b: &FlatDual<N>) -> FlatDual<N> {
     FlatDual::new(a.re % b.re, a.zip_eps(b, |x, y| x - q * y))
 }
 
-// `x + c`, `x - c` leave `eps` alone; `x * c`, `x / c` scale it (division divides each part,
-// as num-dual does, rather than multiplying by 1/c).
-
-impl<const N: usize> AddAssign<f64> for FlatDual<N> {
-    #[inline]
-    fn add_assign(&mut self, c: f64) {
-        self.re += c;
-    }
-}
-
-impl<const N: usize> SubAssign<f64> for FlatDual<N> {
-    #[inline]
-    fn sub_assign(&mut self, c: f64) {
-        self.re -= c;
-    }
-}
+// `x * c`, `x / c` scale `eps` (division divides each part, as num-dual does, rather than
+// multiplying by 1/c); `x + c`, `x - c`, `x % c` leave it alone (`flat_dual_plumbing!`).
 
 impl<const N: usize> MulAssign<f64> for FlatDual<N> {
     #[inline]
@@ -150,14 +137,6 @@ impl<const N: usize> DivAssign<f64> for FlatDual<N> {
     }
 }
 
-impl<const N: usize> RemAssign<f64> for FlatDual<N> {
-    /// `x % c` with `c` constant: the derivative passes through unchanged.
-    #[inline]
-    fn rem_assign(&mut self, c: f64) {
-        self.re %= c;
-    }
-}
-
 impl<const N: usize> Neg for FlatDual<N> {
     type Output = Self;
     #[inline]
@@ -170,12 +149,7 @@ impl<const N: usize> Neg for FlatDual<N> {
 impl<const N: usize> fmt::Display for FlatDual<N> {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         write!(f, "{} + [", self.re)?;
-        for (i, e) in self.eps.iter().enumerate() {
-            if i > 0 {
-                write!(f, ", ")?;
-            }
-            write!(f, "{e}")?;
-        }
+        write_list(f, &self.eps)?;
         write!(f, "]ε")
     }
 }
@@ -206,34 +180,9 @@ impl<const N: usize> DualNum for FlatDual<N> {
 
     flat_dual_plumbing!(@constructors);
 
-    #[inline]
-    fn powi(&self, n: i32) -> Self {
-        match n {
-            0 => Self::one(),
-            1 => *self,
-            2 => self * self,
-            _ => {
-                let x = self.re;
-                let p3 = x.powi(n - 3);
-                self.chain(p3 * x * x * x, p3 * x * x * f64::from(n))
-            }
-        }
-    }
-
-    #[inline]
-    fn powf(&self, n: f64) -> Self {
-        if n == 0.0 {
-            Self::one()
-        } else if n == 1.0 {
-            *self
-        } else if (n - 2.0).abs() < f64::EPSILON {
-            self * self
-        } else {
-            let x = self.re;
-            let p3 = x.powf(n - 3.0);
-            self.chain(p3 * x * x * x, p3 * x * x * n)
-        }
-    }
+    flat_dual_plumbing!(@powers |d: &Self, x: f64, p3: f64, n: f64| {
+        d.chain(p3 * x * x * x, p3 * x * x * n)
+    });
 
     chain_fns! {
         recip => |x| { let r = x.recip(); (r, -r * r) }
@@ -276,6 +225,7 @@ impl<const N: usize> DualNum for FlatDual<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dual_plumbing::cases;
     use nalgebra::{Const, U1};
     use num_dual::{Dual, Dual2, DualSVec64};
 
@@ -308,65 +258,12 @@ mod tests {
 
     #[test]
     fn unary_functions_match_dual_svec() {
-        type Case = (&'static str, fn(F3) -> F3, fn(V3) -> V3, &'static [f64]);
-        let general: &[f64] = &[-2.3, -0.7, 0.3, 1.1, 4.2];
-        let positive: &[f64] = &[0.05, 0.3, 1.1, 4.2, 17.0];
-        let unit: &[f64] = &[-0.9, -0.3, 0.2, 0.75];
-        let above_one: &[f64] = &[1.05, 2.0, 7.5];
-        let cases: &[Case] = &[
-            ("recip", |x| x.recip(), |x| x.recip(), general),
-            ("inv", |x| x.inv(), |x| x.inv(), general),
-            ("sqrt", |x| x.sqrt(), |x| x.sqrt(), positive),
-            ("cbrt", |x| x.cbrt(), |x| x.cbrt(), general),
-            ("exp", |x| x.exp(), |x| x.exp(), general),
-            ("exp2", |x| x.exp2(), |x| x.exp2(), general),
-            ("exp_m1", |x| x.exp_m1(), |x| x.exp_m1(), general),
-            ("ln", |x| x.ln(), |x| x.ln(), positive),
-            ("log2", |x| x.log2(), |x| x.log2(), positive),
-            ("log10", |x| x.log10(), |x| x.log10(), positive),
-            ("log3.7", |x| x.log(3.7), |x| x.log(3.7), positive),
-            ("ln_1p", |x| x.ln_1p(), |x| x.ln_1p(), unit),
-            ("sin", |x| x.sin(), |x| x.sin(), general),
-            ("cos", |x| x.cos(), |x| x.cos(), general),
-            ("tan", |x| x.tan(), |x| x.tan(), general),
-            ("sin_cos.0", |x| x.sin_cos().0, |x| x.sin_cos().0, general),
-            ("sin_cos.1", |x| x.sin_cos().1, |x| x.sin_cos().1, general),
-            ("asin", |x| x.asin(), |x| x.asin(), unit),
-            ("acos", |x| x.acos(), |x| x.acos(), unit),
-            ("atan", |x| x.atan(), |x| x.atan(), general),
-            ("sinh", |x| x.sinh(), |x| x.sinh(), general),
-            ("cosh", |x| x.cosh(), |x| x.cosh(), general),
-            ("tanh", |x| x.tanh(), |x| x.tanh(), general),
-            ("asinh", |x| x.asinh(), |x| x.asinh(), general),
-            ("acosh", |x| x.acosh(), |x| x.acosh(), above_one),
-            ("atanh", |x| x.atanh(), |x| x.atanh(), unit),
-            ("sph_j0", |x| x.sph_j0(), |x| x.sph_j0(), general),
-            ("sph_j1", |x| x.sph_j1(), |x| x.sph_j1(), general),
-            ("sph_j2", |x| x.sph_j2(), |x| x.sph_j2(), general),
-            ("powi0", |x| x.powi(0), |x| x.powi(0), general),
-            ("powi1", |x| x.powi(1), |x| x.powi(1), general),
-            ("powi2", |x| x.powi(2), |x| x.powi(2), general),
-            ("powi3", |x| x.powi(3), |x| x.powi(3), general),
-            ("powi5", |x| x.powi(5), |x| x.powi(5), general),
-            ("powi-1", |x| x.powi(-1), |x| x.powi(-1), general),
-            ("powi-3", |x| x.powi(-3), |x| x.powi(-3), general),
-            ("powf0", |x| x.powf(0.0), |x| x.powf(0.0), positive),
-            ("powf1", |x| x.powf(1.0), |x| x.powf(1.0), positive),
-            ("powf2", |x| x.powf(2.0), |x| x.powf(2.0), positive),
-            ("powf2.5", |x| x.powf(2.5), |x| x.powf(2.5), positive),
-            ("powf-0.3", |x| x.powf(-0.3), |x| x.powf(-0.3), positive),
-            ("abs", |x| x.abs(), |x| x.abs(), general),
-            ("signum", |x| x.signum(), |x| x.signum(), general),
-            ("neg", |x| -x, |x| -x, general),
-            ("scale", |x| x.scale(&-1.7), |x| x.scale(&-1.7), general),
-            ("x+c", |x| x + 0.4, |x| x + 0.4, general),
-            ("x-c", |x| x - 0.4, |x| x - 0.4, general),
-            ("x*c", |x| x * 0.4, |x| x * 0.4, general),
-            ("x/c", |x| x / 0.4, |x| x / 0.4, general),
-            ("mul_add", |x| x.mul_add(x, x), |x| x.mul_add(x, x), general),
-        ];
-        for (name, f, v, points) in cases {
-            for &p in *points {
+        let cbrt = cases::GENERAL;
+        let both = cases::unary::<F3>(cbrt)
+            .into_iter()
+            .zip(cases::unary::<V3>(cbrt));
+        for ((name, f, points), (_, v, _)) in both {
+            for &p in points {
                 let (a, b) = pair(p, EPS);
                 same(f(a), v(b), &format!("{name}({p})"));
             }
@@ -396,45 +293,9 @@ mod tests {
         for (p, q) in points {
             let (a, va) = pair(p, EPS);
             let (b, vb) = pair(q, eps_b);
-            same(a + b, va + vb, "add");
-            same(a - b, va - vb, "sub");
-            same(a * b, va * vb, "mul");
-            same(a / b, va / vb, "div");
-            // The by-reference `Mul` impl (num-dual requires it), on purpose.
-            #[allow(clippy::op_ref)]
-            same(&a * &b, &va * &vb, "mul ref");
-            same(a.atan2(b), va.atan2(vb), "atan2");
-            same(a.powd(b.abs()), va.powd(vb.abs()), "powd");
-            same(a.mul_add(b, a), va.mul_add(vb, va), "mul_add");
-            let mut c = a;
-            c += b;
-            c *= b;
-            c -= a;
-            c /= b;
-            c += 1.5;
-            c *= -2.0;
-            c -= 0.25;
-            c /= 3.0;
-            let mut vc = va;
-            vc += vb;
-            vc *= vb;
-            vc -= va;
-            vc /= vb;
-            vc += 1.5;
-            vc *= -2.0;
-            vc -= 0.25;
-            vc /= 3.0;
-            same(c, vc, "assign ops");
-            same(
-                [a, b, a].into_iter().sum(),
-                [va, vb, va].into_iter().sum(),
-                "sum",
-            );
-            same(
-                [a, b, a].iter().product(),
-                [va, vb, va].iter().product(),
-                "product",
-            );
+            for ((name, f), (_, v)) in cases::binary(a, b).into_iter().zip(cases::binary(va, vb)) {
+                same(f, v, name);
+            }
         }
     }
 
