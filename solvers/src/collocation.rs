@@ -513,6 +513,30 @@ mod tests {
     use crate::nlp::{check_derivatives, Nlp};
     use crate::sqp::{solve, Settings, Status};
 
+    /// A test model's right-hand side (see [`Rhs`]).
+    type Model = fn(&[f64], &[f64], &[f64], &mut [f64], Option<&mut [f64]>);
+
+    /// `tr`'s defects of `model` into `c`, NaN everywhere in `c` if the lengths do not match.
+    fn defects_or_nan(tr: &Transcription, w: &[f64], h: &[f64], mut model: Model, c: &mut [f64]) {
+        if tr.defects(w, h, &mut model, c).is_err() {
+            c.fill(f64::NAN);
+        }
+    }
+
+    /// `tr`'s defect Jacobian values of `model` into `vals`, NaN everywhere if the lengths do
+    /// not match.
+    fn jacobian_or_nan(
+        tr: &Transcription,
+        w: &[f64],
+        h: &[f64],
+        mut model: Model,
+        vals: &mut [f64],
+    ) {
+        if tr.jacobian_values(w, h, &mut model, vals).is_err() {
+            vals.fill(f64::NAN);
+        }
+    }
+
     /// `ẋ = v, v̇ = u`.
     fn double_integrator(x: &[f64], u: &[f64], _p: &[f64], f: &mut [f64], jac: Option<&mut [f64]>) {
         f[0] = x[1];
@@ -586,25 +610,13 @@ mod tests {
             }
         }
         fn constraints(&self, w: &[f64], c: &mut [f64]) {
-            if self
-                .tr
-                .defects(w, &self.h, &mut double_integrator, c)
-                .is_err()
-            {
-                c.fill(f64::NAN);
-            }
+            defects_or_nan(&self.tr, w, &self.h, double_integrator, c);
         }
         fn jacobian_structure(&self) -> Vec<(usize, usize)> {
             self.tr.jacobian_structure()
         }
         fn jacobian_values(&self, w: &[f64], vals: &mut [f64]) {
-            if self
-                .tr
-                .jacobian_values(w, &self.h, &mut double_integrator, vals)
-                .is_err()
-            {
-                vals.fill(f64::NAN);
-            }
+            jacobian_or_nan(&self.tr, w, &self.h, double_integrator, vals);
         }
         fn hessian_structure(&self) -> Vec<(usize, usize)> {
             self.controls().iter().map(|&(i, _)| (i, i)).collect()
@@ -725,25 +737,13 @@ mod tests {
         fn constraints(&self, w: &[f64], c: &mut [f64]) {
             let r = self.tr.row_offset();
             c[..r].fill(0.0);
-            if self
-                .tr
-                .defects(w, &self.h, &mut pendulum, &mut c[r..])
-                .is_err()
-            {
-                c.fill(f64::NAN);
-            }
+            defects_or_nan(&self.tr, w, &self.h, pendulum, &mut c[r..]);
         }
         fn jacobian_structure(&self) -> Vec<(usize, usize)> {
             self.tr.jacobian_structure()
         }
         fn jacobian_values(&self, w: &[f64], vals: &mut [f64]) {
-            if self
-                .tr
-                .jacobian_values(w, &self.h, &mut pendulum, vals)
-                .is_err()
-            {
-                vals.fill(f64::NAN);
-            }
+            jacobian_or_nan(&self.tr, w, &self.h, pendulum, vals);
         }
         fn hessian_structure(&self) -> Vec<(usize, usize)> {
             Vec::new()

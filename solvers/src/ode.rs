@@ -1006,25 +1006,31 @@ mod tests {
         }
     }
 
-    /// Kepler problem [x, y, vx, vy] with μ = 1.
-    struct Kepler;
+    /// A system without events, `y' = f(t, y)`, from its right-hand side `f`.
+    #[derive(Clone, Copy)]
+    struct Eventless<const N: usize>(fn(f64, &[f64; N]) -> Result<[f64; N], String>);
 
-    impl OdeSystem<f64, 4> for Kepler {
+    impl<const N: usize> OdeSystem<f64, N> for Eventless<N> {
         type Error = String;
-        fn rhs(&mut self, _t: f64, y: &[f64; 4]) -> Result<[f64; 4], String> {
-            let r2 = y[0] * y[0] + y[1] * y[1];
-            let r3 = r2 * r2.sqrt();
-            Ok([y[2], y[3], -y[0] / r3, -y[1] / r3])
+        fn rhs(&mut self, t: f64, y: &[f64; N]) -> Result<[f64; N], String> {
+            (self.0)(t, y)
         }
         fn event_count(&self) -> usize {
             0
         }
-        fn events(&mut self, _: f64, _: &[f64; 4], _: &mut [f64]) -> Result<(), String> {
+        fn events(&mut self, _: f64, _: &[f64; N], _: &mut [f64]) -> Result<(), String> {
             Ok(())
         }
         fn direction(&self, _: usize) -> Direction {
             Direction::Either
         }
+    }
+
+    /// Kepler problem [x, y, vx, vy] with μ = 1.
+    fn kepler(_t: f64, y: &[f64; 4]) -> Result<[f64; 4], String> {
+        let r2 = y[0] * y[0] + y[1] * y[1];
+        let r3 = r2 * r2.sqrt();
+        Ok([y[2], y[3], -y[0] / r3, -y[1] / r3])
     }
 
     /// Exact Kepler orbit with semi-major axis 1 and eccentricity `e`, at perihelion at t = 0
@@ -1178,7 +1184,7 @@ mod tests {
         let mut obs = |s: &Segment<f64, 4>| segs.push(*s);
         let y0 = kepler_exact(e, 0.0);
         let out = integrate(
-            &mut Kepler,
+            &mut Eventless(kepler),
             0.0,
             y0,
             2.0 * PI,
@@ -1201,7 +1207,8 @@ mod tests {
                 let (y, ex) = (s.eval(t), kepler_exact(e, t));
                 // Interpolation error proper: against an accurate solution from the segment's
                 // start state (free of the global error accumulated before the segment).
-                let loc = integrate(&mut Kepler, t0, s.eval(t0), t, &reference, None).unwrap();
+                let loc =
+                    integrate(&mut Eventless(kepler), t0, s.eval(t0), t, &reference, None).unwrap();
                 global_dense = global_dense.max(max_diff(&y, &ex));
                 local = local.max(max_diff(&y, &loc.y));
             }
@@ -1237,7 +1244,7 @@ mod tests {
                     }
                 };
                 let out = integrate(
-                    &mut Kepler,
+                    &mut Eventless(kepler),
                     0.0,
                     kepler_exact(e, 0.0),
                     t_end,
@@ -1652,29 +1659,16 @@ mod tests {
 
     #[test]
     fn failures_are_reported_not_panicked() {
-        struct Blowup;
-        impl OdeSystem<f64, 1> for Blowup {
-            type Error = String;
-            fn rhs(&mut self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], String> {
-                if t > 5.0 {
-                    return Err(format!("out of domain at {t}"));
-                }
-                Ok([y[0] * y[0]])
+        let mut blowup = Eventless::<1>(|t, y| {
+            if t > 5.0 {
+                return Err(format!("out of domain at {t}"));
             }
-            fn event_count(&self) -> usize {
-                0
-            }
-            fn events(&mut self, _: f64, _: &[f64; 1], _: &mut [f64]) -> Result<(), String> {
-                Ok(())
-            }
-            fn direction(&self, _: usize) -> Direction {
-                Direction::Either
-            }
-        }
+            Ok([y[0] * y[0]])
+        });
         for m in METHODS {
             let s = base(m);
             // y' = y², y(0) = 1 blows up at t = 1.
-            let r = integrate(&mut Blowup, 0.0, [1.0], 2.0, &s, None);
+            let r = integrate(&mut blowup, 0.0, [1.0], 2.0, &s, None);
             assert!(
                 matches!(
                     r,
@@ -1684,21 +1678,21 @@ mod tests {
                 "{m:?} {r:?}"
             );
             // y' = y², y(0) = 0 stays at 0; the model fails beyond t = 5.
-            let r = integrate(&mut Blowup, 0.0, [0.0], 10.0, &s, None);
+            let r = integrate(&mut blowup, 0.0, [0.0], 10.0, &s, None);
             assert!(
                 matches!(r, Err(OdeError::Model(ref m)) if m.contains("out of domain")),
                 "{m:?} {r:?}"
             );
-            let r = integrate(&mut Blowup, 0.0, [f64::NAN], 1.0, &s, None);
+            let r = integrate(&mut blowup, 0.0, [f64::NAN], 1.0, &s, None);
             assert!(matches!(r, Err(OdeError::NonFinite { .. })));
-            let r = integrate(&mut Blowup, 1.0, [0.0], 0.5, &s, None);
+            let r = integrate(&mut blowup, 1.0, [0.0], 0.5, &s, None);
             assert!(matches!(r, Err(OdeError::InvalidInput { .. })));
             let bad = Settings {
                 rtol: 0.0,
                 atol: 0.0,
                 ..s
             };
-            let r = integrate(&mut Blowup, 0.0, [0.0], 0.5, &bad, None);
+            let r = integrate(&mut blowup, 0.0, [0.0], 0.5, &bad, None);
             assert!(matches!(r, Err(OdeError::Settings(ref e)) if e.field == "atol"));
             assert!(r
                 .unwrap_err()
@@ -1723,22 +1717,7 @@ mod tests {
         // y' = −y is only defined for y ≥ 0 (NaN below) but its solution stays positive: trial
         // steps whose stages leave the domain (a huge initial step) are rejected, not fatal;
         // with an observer too, whose dense stages are checked as well.
-        struct Sqrtish;
-        impl OdeSystem<f64, 1> for Sqrtish {
-            type Error = String;
-            fn rhs(&mut self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], String> {
-                Ok([if y[0] < 0.0 { f64::NAN } else { -y[0] }])
-            }
-            fn event_count(&self) -> usize {
-                0
-            }
-            fn events(&mut self, _: f64, _: &[f64; 1], _: &mut [f64]) -> Result<(), String> {
-                Ok(())
-            }
-            fn direction(&self, _: usize) -> Direction {
-                Direction::Either
-            }
-        }
+        let mut sqrtish = Eventless::<1>(|_t, y| Ok([if y[0] < 0.0 { f64::NAN } else { -y[0] }]));
         for m in METHODS {
             for with_obs in [false, true] {
                 let mut obs = |_: &Segment<f64, 1>| {};
@@ -1748,7 +1727,7 @@ mod tests {
                     h_init: Some(10.0),
                     ..base(m)
                 };
-                let out = integrate(&mut Sqrtish, 0.0, [1.0], 10.0, &s, o).unwrap();
+                let out = integrate(&mut sqrtish, 0.0, [1.0], 10.0, &s, o).unwrap();
                 let exact = (-10.0f64).exp();
                 assert!((out.y[0] - exact).abs() < 1e-8 * exact, "{m:?} {:?}", out.y);
                 assert!(out.stats.rejected > 0);
