@@ -70,6 +70,47 @@ pub struct LogRow {
     pub delta_w: Option<f64>,
 }
 
+/// The [`SolveSummary`] of `$s`, an [`sqp::Solution`] or an [`ipm::Solution`] (their common
+/// fields share names), with the SQP-only Clarabel time `$qp_time_s`.
+macro_rules! summary_of {
+    ($s:expr, $qp_time_s:expr) => {
+        SolveSummary {
+            x: &$s.x,
+            lambda: &$s.lambda,
+            z: &$s.z,
+            objective: $s.objective,
+            constraint_violation: $s.constraint_violation,
+            stationarity: $s.stationarity,
+            stationarity_abs: $s.stationarity_abs,
+            stationarity_ipopt: $s.stationarity_ipopt,
+            complementarity: $s.complementarity,
+            iterations: $s.iterations,
+            wall_time_s: $s.wall_time_s,
+            eval_time_s: $s.eval_time_s,
+            factor_time_s: $s.factor_time_s,
+            qp_time_s: $qp_time_s,
+        }
+    };
+}
+
+/// The [`LogRow`] of `$l`, an [`sqp::IterationLog`] or an [`ipm::IterationLog`] (their common
+/// fields share names), with the accepted (primal) step length `$alpha` and the
+/// solver-specific fields `{ … }`.
+macro_rules! log_row {
+    ($l:expr, $alpha:expr, { $($field:ident: $value:expr),* $(,)? }) => {
+        LogRow {
+            iteration: $l.iteration,
+            objective: $l.objective,
+            constraint_violation: $l.constraint_violation,
+            stationarity: $l.stationarity,
+            step_norm: $l.step_norm,
+            alpha: $alpha,
+            kind: format!("{:?}", $l.kind),
+            $($field: $value),*
+        }
+    };
+}
+
 impl Solved {
     /// Which solver.
     pub fn solver(&self) -> PlanSolver {
@@ -99,38 +140,8 @@ impl Solved {
     /// The common quantities.
     pub fn summary(&self) -> SolveSummary<'_> {
         match self {
-            Solved::Sqp(s) => SolveSummary {
-                x: &s.x,
-                lambda: &s.lambda,
-                z: &s.z,
-                objective: s.objective,
-                constraint_violation: s.constraint_violation,
-                stationarity: s.stationarity,
-                stationarity_abs: s.stationarity_abs,
-                stationarity_ipopt: s.stationarity_ipopt,
-                complementarity: s.complementarity,
-                iterations: s.iterations,
-                wall_time_s: s.wall_time_s,
-                eval_time_s: s.eval_time_s,
-                factor_time_s: s.factor_time_s,
-                qp_time_s: Some(s.qp_time_s),
-            },
-            Solved::Ipm(s) => SolveSummary {
-                x: &s.x,
-                lambda: &s.lambda,
-                z: &s.z,
-                objective: s.objective,
-                constraint_violation: s.constraint_violation,
-                stationarity: s.stationarity,
-                stationarity_abs: s.stationarity_abs,
-                stationarity_ipopt: s.stationarity_ipopt,
-                complementarity: s.complementarity,
-                iterations: s.iterations,
-                wall_time_s: s.wall_time_s,
-                eval_time_s: s.eval_time_s,
-                factor_time_s: s.factor_time_s,
-                qp_time_s: None,
-            },
+            Solved::Sqp(s) => summary_of!(s, Some(s.qp_time_s)),
+            Solved::Ipm(s) => summary_of!(s, None),
         }
     }
 
@@ -140,37 +151,27 @@ impl Solved {
             Solved::Sqp(s) => s
                 .log
                 .iter()
-                .map(|l| LogRow {
-                    iteration: l.iteration,
-                    objective: l.objective,
-                    constraint_violation: l.constraint_violation,
-                    stationarity: l.stationarity,
-                    step_norm: l.step_norm,
-                    alpha: l.alpha,
-                    kind: format!("{:?}", l.kind),
-                    qp_time_s: Some(l.qp_time_s),
-                    stabilization: Some(l.stabilization),
-                    multiplier_norm: Some(l.multiplier_norm),
-                    mu: None,
-                    delta_w: None,
+                .map(|l| {
+                    log_row!(l, l.alpha, {
+                        qp_time_s: Some(l.qp_time_s),
+                        stabilization: Some(l.stabilization),
+                        multiplier_norm: Some(l.multiplier_norm),
+                        mu: None,
+                        delta_w: None,
+                    })
                 })
                 .collect(),
             Solved::Ipm(s) => s
                 .log
                 .iter()
-                .map(|l| LogRow {
-                    iteration: l.iteration,
-                    objective: l.objective,
-                    constraint_violation: l.constraint_violation,
-                    stationarity: l.stationarity,
-                    step_norm: l.step_norm,
-                    alpha: l.alpha_primal,
-                    kind: format!("{:?}", l.kind),
-                    qp_time_s: None,
-                    stabilization: None,
-                    multiplier_norm: None,
-                    mu: Some(l.mu),
-                    delta_w: Some(l.delta_w),
+                .map(|l| {
+                    log_row!(l, l.alpha_primal, {
+                        qp_time_s: None,
+                        stabilization: None,
+                        multiplier_norm: None,
+                        mu: Some(l.mu),
+                        delta_w: Some(l.delta_w),
+                    })
                 })
                 .collect(),
         }
