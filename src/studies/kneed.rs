@@ -107,8 +107,13 @@ impl StepMetrics {
 impl KneedMetrics {
     /// The mean of `f` over the return map's steps (one or two).
     pub fn mean(&self, f: impl Fn(&StepMetrics) -> f64) -> f64 {
-        self.steps.iter().map(f).sum::<f64>() / self.steps.len() as f64
+        mean_over_steps(&self.steps, f)
     }
+}
+
+/// The mean of `f` over the steps of one return (round or flat feet).
+pub(super) fn mean_over_steps<T>(steps: &[T], f: impl Fn(&T) -> f64) -> f64 {
+    steps.iter().map(f).sum::<f64>() / steps.len() as f64
 }
 
 /// A kneed walker on round feet (Ch. 4) of a spec as a [`Walker`]: section right after heel
@@ -309,6 +314,11 @@ pub fn ode_settings(p: &KneedSpec) -> ode::Settings {
     }
 }
 
+/// The problem's `parameters` in a limit-cycle report (round or flat feet): the whole spec.
+pub(super) fn report_parameters(p: &KneedSpec) -> serde_json::Value {
+    serde_json::to_value(p).expect("a problem serializes")
+}
+
 /// `stride limit-cycle` on a kneed walker (on round or flat feet).
 pub fn limit_cycle(p: &KneedSpec) -> LimitCycleReport {
     match FlatKneedCycle::new(p) {
@@ -326,7 +336,7 @@ impl Walker for KneedCycle<'_> {
         "kneed"
     }
     fn parameters(&self) -> serde_json::Value {
-        serde_json::to_value(self.spec).expect("a problem serializes")
+        report_parameters(self.spec)
     }
     fn newton_settings(&self) -> newton::Settings {
         newton_settings(&self.spec.solver)

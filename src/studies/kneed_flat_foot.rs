@@ -8,7 +8,7 @@
 //! the advance of the heel-strike point (the striking heel minus the previous one).
 
 use super::cycle::{StepReport, Walker};
-use super::kneed::{ode_settings, EnergyBudget};
+use super::kneed::{mean_over_steps, ode_settings, report_parameters, EnergyBudget};
 use super::limit_cycle::{newton_settings, solve_with, FixedPointValues, Metrics};
 use crate::hybrid::kneed_flat_foot::{
     FlatKneedMap, FlatKneedStep, FlatKneedWalker, Mode, Section, SectionKind, NX, PSI,
@@ -81,7 +81,7 @@ pub struct FlatKneedMetrics {
 impl FlatKneedMetrics {
     /// The mean of `f` over the return map's steps (one or two).
     pub fn mean(&self, f: impl Fn(&FlatStepMetrics) -> f64) -> f64 {
-        self.steps.iter().map(f).sum::<f64>() / self.steps.len() as f64
+        mean_over_steps(&self.steps, f)
     }
 }
 
@@ -226,7 +226,7 @@ impl Walker for FlatKneedCycle<'_> {
         "kneed (flat feet)"
     }
     fn parameters(&self) -> serde_json::Value {
-        serde_json::to_value(self.spec).expect("a problem serializes")
+        report_parameters(self.spec)
     }
     fn newton_settings(&self) -> newton::Settings {
         newton_settings(&self.spec.solver)
