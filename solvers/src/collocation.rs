@@ -404,12 +404,7 @@ impl Transcription {
         rhs: &mut Rhs<'_>,
         out: &mut [f64],
     ) -> Result<(), LengthError> {
-        self.check(w, h)?;
-        check_len("out", out.len(), self.num_defects())?;
-        for (k, iv) in self.evaluate(w, h, rhs, false).into_iter().enumerate() {
-            out[k * self.nx..(k + 1) * self.nx].copy_from_slice(iv.defect.as_slice());
-        }
-        Ok(())
+        self.per_interval(w, h, rhs, false, |iv| &iv.defect, out)
     }
 
     /// Defect Jacobian values in the order of [`jacobian_structure`](Self::jacobian_structure)
@@ -446,10 +441,24 @@ impl Transcription {
         rhs: &mut Rhs<'_>,
         out: &mut [f64],
     ) -> Result<(), LengthError> {
+        self.per_interval(w, h, rhs, true, |iv| &iv.dh, out)
+    }
+
+    /// `part` (an `nx`-vector) of every interval into `out` (length `N·nx`, interval-major),
+    /// after checking the lengths; `jac`: whether the intervals need the model's Jacobian.
+    fn per_interval(
+        &self,
+        w: &[f64],
+        h: &[f64],
+        rhs: &mut Rhs<'_>,
+        jac: bool,
+        part: impl Fn(&Interval) -> &DVector<f64>,
+        out: &mut [f64],
+    ) -> Result<(), LengthError> {
         self.check(w, h)?;
         check_len("out", out.len(), self.num_defects())?;
-        for (k, iv) in self.evaluate(w, h, rhs, true).into_iter().enumerate() {
-            out[k * self.nx..(k + 1) * self.nx].copy_from_slice(iv.dh.as_slice());
+        for (k, iv) in self.evaluate(w, h, rhs, jac).into_iter().enumerate() {
+            out[k * self.nx..(k + 1) * self.nx].copy_from_slice(part(&iv).as_slice());
         }
         Ok(())
     }
