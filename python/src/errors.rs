@@ -11,6 +11,7 @@
 use pyo3::call::PyCallArgs;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
+use serde::de::DeserializeOwned;
 use stride::problem::ProblemError;
 
 /// An instance of the class `name` of `stride._errors`, called with `args`, as a `PyErr`.
@@ -116,4 +117,24 @@ pub fn library(py: Python<'_>, origin: &str, e: impl Into<stride::Error>) -> PyE
 /// A result that could not be turned into Python objects (a bug, never bad input).
 pub fn conversion(e: impl std::fmt::Display) -> PyErr {
     PyRuntimeError::new_err(format!("stride: result conversion failed: {e}"))
+}
+
+/// A keyword's text value as the library's enum (serde names), or `InputError` naming `field`.
+pub fn choice<T: DeserializeOwned>(
+    py: Python<'_>,
+    field: &str,
+    value: Option<&str>,
+    allowed: &str,
+) -> PyResult<Option<T>> {
+    value
+        .map(|v| {
+            serde_json::from_value(serde_json::Value::String(v.into())).map_err(|_| {
+                input(
+                    py,
+                    format!("{field} must be {allowed}, got {v:?}"),
+                    Some(field),
+                )
+            })
+        })
+        .transpose()
 }

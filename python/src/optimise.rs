@@ -28,17 +28,12 @@ pub fn optimise(
     variables: Option<Vec<String>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, bool)> {
-    let objective: Option<Objective> = objective
-        .map(|name| {
-            serde_json::from_value(serde_json::Value::String(name.to_string())).map_err(|_| {
-                errors::input(
-                    py,
-                    format!("objective must be \"cot\", \"speed\" or \"stability\", got {name:?}"),
-                    Some("objective"),
-                )
-            })
-        })
-        .transpose()?;
+    let objective: Option<Objective> = errors::choice(
+        py,
+        "objective",
+        objective,
+        "\"cot\", \"speed\" or \"stability\"",
+    )?;
     let report = |message: &str| {
         if let Some(callback) = &progress {
             Python::attach(|py| {

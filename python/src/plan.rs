@@ -5,7 +5,6 @@
 use crate::errors;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 use std::time::Instant;
 use stride::check::FieldError;
@@ -73,26 +72,6 @@ impl NativePlanProblem {
     }
 }
 
-/// A keyword's text value as the library's enum (serde names), or `InputError` naming `field`.
-fn choice<T: DeserializeOwned>(
-    py: Python<'_>,
-    field: &str,
-    value: Option<&str>,
-    allowed: &str,
-) -> PyResult<Option<T>> {
-    value
-        .map(|v| {
-            serde_json::from_value(serde_json::Value::String(v.into())).map_err(|_| {
-                errors::input(
-                    py,
-                    format!("{field} must be {allowed}, got {v:?}"),
-                    Some(field),
-                )
-            })
-        })
-        .transpose()
-}
-
 /// The collocation points as columns: `kind` (node/mid), `k`, `t` [s], `theta`, `dtheta`,
 /// `tau` (rows of link angles [rad], rates [rad/s], torques [N·m]) and [`DERIVED_COLUMNS`].
 fn columns<'py>(py: Python<'py>, points: &[Point]) -> PyResult<Bound<'py, PyDict>> {
@@ -148,13 +127,18 @@ pub fn plan<'py>(
     let origin = &problem.origin;
     let overrides = PlanOverrides {
         nodes,
-        scheme: choice::<Scheme>(py, "scheme", scheme, "\"trap\" or \"hs\"")?,
-        objective: choice::<Objective>(py, "objective", objective, "\"cot\" or \"torque2\"")?,
+        scheme: errors::choice::<Scheme>(py, "scheme", scheme, "\"trap\" or \"hs\"")?,
+        objective: errors::choice::<Objective>(
+            py,
+            "objective",
+            objective,
+            "\"cot\" or \"torque2\"",
+        )?,
         clearance_profile,
         max_iterations,
     };
     let solver: PlanSolver =
-        choice(py, "solver", solver, "\"sqp\" or \"ipm\"")?.unwrap_or_default();
+        errors::choice(py, "solver", solver, "\"sqp\" or \"ipm\"")?.unwrap_or_default();
     let (spec, settings) =
         problem
             .problem

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from typing import Any, Dict, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _native
 from ._errors import SolverError
+from ._problems import model_of
 
 PathLike = Union[str, "os.PathLike[str]"]
 PLAN_MODEL = "five_link"
@@ -64,8 +64,7 @@ def is_plan_problem(problem: PathLike) -> bool:
         content = shipped[text]
     else:
         return False
-    found = re.search(r'^model\s*=\s*"([^"]+)"', content, re.MULTILINE)
-    return bool(found) and found.group(1) == PLAN_MODEL  # type: ignore[union-attr]
+    return model_of(content) == PLAN_MODEL
 
 
 class Nodes:

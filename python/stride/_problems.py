@@ -9,6 +9,12 @@ from typing import Any, Dict, Iterator, Mapping
 from . import _native
 
 
+def model_of(text: str) -> str:
+    """The ``model = "…"`` of a problem file's text (empty when it has none)."""
+    found = re.search(r'^model\s*=\s*"([^"]+)"', text, re.MULTILINE)
+    return found.group(1) if found else ""
+
+
 class ShippedProblem:
     """One shipped problem file.
 
@@ -22,8 +28,7 @@ class ShippedProblem:
     def __init__(self, name: str, text: str) -> None:
         self.name = name
         self.text = text
-        found = re.search(r'^model\s*=\s*"([^"]+)"', text, re.MULTILINE)
-        self.model = found.group(1) if found else ""
+        self.model = model_of(text)
 
     def load(self) -> Any:
         """The problem as its class: a walker (:class:`stride.FlatFootWalker`,
